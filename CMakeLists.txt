@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(auface VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(AUFACE_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+option(AUFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(AUFACE_BUILD_BENCH "Build the auface-bench harness" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(AufaceDependencies)
+include(AufaceShaders)
+
+add_library(auface_warnings INTERFACE)
+target_compile_options(auface_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+  # Vulkan structs are initialised as {VK_STRUCTURE_TYPE_...}: the rest is zero by design.
+  -Wno-missing-field-initializers)
+if(AUFACE_WERROR)
+  target_compile_options(auface_warnings INTERFACE -Werror)
+endif()
+
+add_subdirectory(engine)
+add_subdirectory(trainer)
+if(AUFACE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(AUFACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

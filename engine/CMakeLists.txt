@@ -1,0 +1,29 @@
+find_package(Git QUIET)
+set(AUFACE_GIT_DESCRIBE "unknown")
+if(GIT_FOUND AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --tags
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE AUFACE_GIT_DESCRIBE
+                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(AUFACE_GIT_DESCRIBE STREQUAL "")
+    set(AUFACE_GIT_DESCRIBE "unknown")
+  endif()
+endif()
+configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.h @ONLY)
+
+add_library(auface_engine STATIC
+  tensor.cpp
+  vk/loader.cpp
+  vk/result.cpp
+  vk/instance.cpp
+  vk/device_query.cpp
+  vk/context.cpp
+  vk/buffer.cpp
+  vk/reflect.cpp
+  vk/kernel.cpp
+  vk/recorder.cpp
+  ops/blas.cpp
+)
+auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
+target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
+                      PRIVATE auface_warnings)

@@ -1,0 +1,108 @@
+#include "ops/blas.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+using vk::ceil_div;
+
+static void require_f32(const Tensor& t, const char* op) {
+  if (!t.defined()) throw Error(std::string(op) + ": undefined tensor");
+  if (t.dtype() != DType::f32) throw InputError(std::string(op) + ": tensor " + t.describe() + " must be f32");
+  if (t.numel() > std::numeric_limits<uint32_t>::max() / 2)
+    throw InputError(std::string(op) + ": tensor " + t.describe() + " is too large for 32-bit indexing; split it");
+}
+
+static bool vec4_ok(const Tensor& t) { return t.numel() % 4 == 0 && t.view().offset % 16 == 0; }
+
+void axpy(vk::Recorder& rec, float alpha, const Tensor& x, const Tensor& y) {
+  require_f32(x, "axpy");
+  require_f32(y, "axpy");
+  if (x.numel() != y.numel())
+    throw InputError("axpy: " + x.describe() + " and " + y.describe() + " differ in element count");
+  vk::Context& ctx = rec.context();
+  struct Push {
+    uint32_t n;
+    float alpha;
+  };
+  static_assert(sizeof(Push) == 8);
+  const bool v4 = vec4_ok(x) && vec4_ok(y);
+  const uint32_t n = static_cast<uint32_t>(v4 ? x.numel() / 4 : x.numel());
+  const auto& k = ctx.kernel(v4 ? "axpy_vec4" : "axpy");
+  rec.dispatch(k, {x, y}, Push{n, alpha}, vk::groups_1d(ctx, ceil_div(n, 1024)), "axpy");
+}
+
+void copy_vec4(vk::Recorder& rec, const Tensor& src, const Tensor& dst) {
+  require_f32(src, "copy_vec4");
+  require_f32(dst, "copy_vec4");
+  if (src.numel() != dst.numel() || !vec4_ok(src) || !vec4_ok(dst))
+    throw InputError("copy_vec4: " + src.describe() + " -> " + dst.describe() +
+                     " needs equal element counts that are multiples of 4, 16-byte aligned");
+  vk::Context& ctx = rec.context();
+  struct Push {
+    uint32_t n4;
+  };
+  const uint32_t n4 = static_cast<uint32_t>(src.numel() / 4);
+  rec.dispatch(ctx.kernel("copy_vec4"), {src, dst}, Push{n4}, vk::groups_1d(ctx, ceil_div(n4, 1024)), "copy_vec4");
+}
+
+SumPlan sum_plan(int64_t n) {
+  // Enough groups to fill a GPU, each with at least 16 Ki elements (64 per invocation);
+  // the chunk is a multiple of 1024 so the 4-way unrolled loop stays aligned.
+  const int64_t groups = std::clamp<int64_t>(ceil_div(std::max<int64_t>(n, 1), 16384), 1, 1024);
+  const int64_t chunk = ceil_div(ceil_div(std::max<int64_t>(n, 1), groups), 1024) * 1024;
+  return SumPlan{static_cast<uint32_t>(ceil_div(std::max<int64_t>(n, 1), chunk)), static_cast<uint32_t>(chunk)};
+}
+
+int64_t sum_scratch_elements(int64_t n) { return sum_plan(n).groups; }
+
+void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& scratch) {
+  require_f32(x, "sum");
+  require_f32(out, "sum");
+  require_f32(scratch, "sum");
+  if (out.numel() != 1) throw InputError("sum: output " + out.describe() + " must have one element");
+  const SumPlan plan = sum_plan(x.numel());
+  if (scratch.numel() < plan.groups)
+    throw InputError("sum: scratch " + scratch.describe() + " needs " + std::to_string(plan.groups) + " elements");
+  vk::Context& ctx = rec.context();
+  struct Push {
+    uint32_t n, chunk, groups;
+  };
+  static_assert(sizeof(Push) == 12);
+  const auto& k = ctx.kernel("reduce_sum");
+  const uint32_t n = static_cast<uint32_t>(x.numel());
+  if (plan.groups == 1) {
+    rec.dispatch(k, {x, out}, Push{n, plan.chunk, 1}, vk::Groups{1, 1, 1}, "sum");
+    return;
+  }
+  const Tensor partial = scratch.view(0, {plan.groups});
+  rec.dispatch(k, {x, partial}, Push{n, plan.chunk, plan.groups}, vk::groups_1d(ctx, plan.groups), "sum/partials");
+  rec.dispatch(k, {partial, out}, Push{plan.groups, plan.groups, 1}, vk::Groups{1, 1, 1}, "sum/final");
+}
+
+void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha, float beta) {
+  for (const Tensor* t : {&A, &B, &C}) {
+    require_f32(*t, "gemm");
+    if (t->rank() != 2) throw InputError("gemm: " + t->describe() + " must be a matrix");
+  }
+  const int64_t M = A.dim(0), K = A.dim(1), N = B.dim(1);
+  if (B.dim(0) != K || C.dim(0) != M || C.dim(1) != N)
+    throw InputError("gemm: shapes do not chain: A " + shape_str(A.shape()) + " x B " + shape_str(B.shape()) +
+                     " -> C " + shape_str(C.shape()));
+  vk::Context& ctx = rec.context();
+  struct Push {
+    uint32_t M, N, K, lda, ldb, ldc;
+    float alpha, beta;
+  };
+  static_assert(sizeof(Push) == 32);
+  const Push p{static_cast<uint32_t>(M), static_cast<uint32_t>(N), static_cast<uint32_t>(K), static_cast<uint32_t>(K),
+               static_cast<uint32_t>(N), static_cast<uint32_t>(N), alpha, beta};
+  const vk::Groups g{static_cast<uint32_t>(ceil_div(N, 64)), static_cast<uint32_t>(ceil_div(M, 64)), 1};
+  rec.dispatch(ctx.kernel("sgemm"), {A, B, C}, p, g, "sgemm");
+}
+
+}  // namespace auface::ops

@@ -1,0 +1,34 @@
+#pragma once
+// Dense linear-algebra kernels the rest of auface builds on (and the benchmark harness
+// measures): axpy, shader copy, deterministic sum, SGEMM. Each records into a Recorder.
+#include "tensor.h"
+#include "vk/recorder.h"
+
+namespace auface::ops {
+
+// y += alpha * x (f32, same element count). Uses the vec4 kernel when the count is a
+// multiple of 4 and both tensors are 16-byte aligned, the scalar one otherwise.
+void axpy(vk::Recorder& rec, float alpha, const Tensor& x, const Tensor& y);
+
+// dst = src with a shader (f32, element count a multiple of 4). For plain copies prefer
+// Recorder::copy (a transfer command); this one exists to measure shader bandwidth.
+void copy_vec4(vk::Recorder& rec, const Tensor& src, const Tensor& dst);
+
+// out[0] = sum of x (f32), in a fixed order independent of the device and of scheduling
+// (see shaders/reduce_sum.comp). `scratch` needs sum_scratch_elements(x.numel()) floats.
+int64_t sum_scratch_elements(int64_t n);
+void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& scratch);
+
+// The grid of the first pass of sum(): groups and elements per group, for tests that
+// replay the exact order on the CPU.
+struct SumPlan {
+  uint32_t groups;
+  uint32_t chunk;
+};
+SumPlan sum_plan(int64_t n);
+
+// C = alpha * A B + beta * C for row-major f32 matrices A [M, K], B [K, N], C [M, N].
+void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f,
+          float beta = 0.0f);
+
+}  // namespace auface::ops

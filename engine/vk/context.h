@@ -1,0 +1,157 @@
+#pragma once
+// The Vulkan runtime: instance (+ validation), device choice, logical device with the
+// features the kernels need, one compute queue, pipeline cache, kernels, allocation stats.
+//
+// Environment variables (each has a ContextOptions field that overrides it):
+//   AUFACE_DEVICE           device index (as `auface devices` lists it) or a case-insensitive
+//                           part of its name; default: discrete > integrated > virtual > CPU
+//   AUFACE_VALIDATION       1: enable the Khronos validation layer and collect its messages
+//   AUFACE_PIPELINE_CACHE   directory for the pipeline cache, or "off";
+//                           default $XDG_CACHE_HOME/auface or ~/.cache/auface
+//   AUFACE_VULKAN_LIBRARY   path of the Vulkan loader to open (default libvulkan.so.1)
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vk/api.h"
+#include "vk/capabilities.h"
+
+namespace auface::vk {
+
+class Buffer;
+class Kernel;
+struct SpecConstants;
+
+struct ContextOptions {
+  std::optional<bool> validation;           // unset: AUFACE_VALIDATION
+  std::optional<std::string> device;        // unset: AUFACE_DEVICE
+  std::optional<std::string> pipeline_cache_dir;  // unset: AUFACE_PIPELINE_CACHE / default
+  // Treat device memory as not host-visible even on unified-memory devices, so the staging
+  // path that discrete GPUs take is exercised (tests turn this on for coverage).
+  bool force_staging = false;
+  // Print validation messages to stderr as they arrive (they are always collected).
+  bool print_validation = true;
+};
+
+// A validation-layer (or loader error) message as the debug messenger delivered it.
+struct ValidationMessage {
+  std::string severity;  // "error" | "warning"
+  std::string id;        // VUID or message id name
+  std::string text;
+};
+
+// The instance and the list of physical devices; no logical device yet.
+class Instance {
+ public:
+  explicit Instance(bool validation, bool print_validation = true);
+  ~Instance();
+  Instance(const Instance&) = delete;
+  Instance& operator=(const Instance&) = delete;
+
+  VkInstance handle() const { return instance_; }
+  bool validation() const { return validation_; }
+  const std::vector<VkPhysicalDevice>& physical_devices() const { return physical_; }
+  // Supported capabilities of every device, in enumeration order.
+  const std::vector<Capabilities>& devices() const { return devices_; }
+  // Index of the device a Context would choose for `selector` ("" = automatic).
+  // Throws NoVulkan naming the selector and listing the devices when nothing matches.
+  uint32_t choose(const std::string& selector) const;
+
+  // Messages collected so far; take_messages() empties the list.
+  std::vector<ValidationMessage> take_messages();
+  size_t message_count() const;
+  void record_message(ValidationMessage m);
+
+ private:
+  void destroy();
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  bool validation_ = false, print_ = true;
+  std::vector<VkPhysicalDevice> physical_;
+  std::vector<Capabilities> devices_;
+  mutable std::mutex msg_mutex_;
+  std::vector<ValidationMessage> messages_;
+};
+
+struct AllocationStats {
+  uint64_t allocations = 0;      // vkAllocateMemory calls so far
+  uint64_t live_allocations = 0;
+  uint64_t live_bytes = 0, peak_bytes = 0;
+};
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options = {});
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  Instance& instance() { return *instance_; }
+  const Capabilities& caps() const { return caps_; }
+  VkDevice device() const { return device_; }
+  VkPhysicalDevice physical_device() const { return physical_; }
+  VkQueue queue() const { return queue_; }
+  bool force_staging() const { return options_.force_staging; }
+  bool validation() const { return instance_->validation(); }
+
+  // Memory type index for a buffer's requirements: device-local first for `device_local`,
+  // host-visible+coherent (cached preferred) otherwise. UINT32_MAX if none.
+  uint32_t memory_type(uint32_t type_bits, bool device_local) const;
+  bool memory_type_host_visible(uint32_t type) const;
+  bool memory_type_coherent(uint32_t type) const;
+
+  // Allocation bookkeeping (every vkAllocateMemory of auface goes through here).
+  VkDeviceMemory allocate(const VkMemoryAllocateInfo& info, const std::string& what);
+  void free(VkDeviceMemory memory, uint64_t bytes);
+  AllocationStats allocation_stats() const;
+
+  // The kernel named like its shader file (shaders/<name>.comp), compiled once and cached.
+  const Kernel& kernel(const std::string& name);
+  const Kernel& kernel(const std::string& name, const SpecConstants& spec);
+  VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
+
+  // Copies between host memory and a device buffer through one reusable staging buffer
+  // (grown on demand up to 64 MiB, larger transfers go in chunks). Blocking.
+  void staged_upload(VkBuffer dst, uint64_t offset, const void* src, uint64_t bytes);
+  void staged_download(VkBuffer src, uint64_t offset, void* dst, uint64_t bytes);
+
+  // Records commands into a one-time command buffer, submits and waits (uploads, downloads).
+  void run_once(const std::function<void(VkCommandBuffer)>& record, const char* what);
+  std::mutex& queue_mutex() { return queue_mutex_; }
+
+  // Names a Vulkan object for validation messages and debuggers (no-op without debug utils).
+  void set_name(VkObjectType type, uint64_t handle, const std::string& name) const;
+
+ private:
+  void create_device();
+  void load_pipeline_cache();
+  void save_pipeline_cache();
+
+  ContextOptions options_;
+  std::shared_ptr<Instance> instance_;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  Capabilities caps_;
+  VkPhysicalDeviceMemoryProperties mem_props_{};
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  VkCommandPool once_pool_ = VK_NULL_HANDLE;
+  VkFence once_fence_ = VK_NULL_HANDLE;
+  VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
+  std::string pipeline_cache_file_;
+  std::mutex queue_mutex_, kernel_mutex_, staging_mutex_;
+  std::unique_ptr<Buffer> staging_;
+  std::map<std::string, std::unique_ptr<Kernel>> kernels_;
+  mutable std::mutex alloc_mutex_;
+  AllocationStats stats_;
+};
+
+// Reads an environment variable; empty string when unset.
+std::string getenv_str(const char* name);
+
+}  // namespace auface::vk

@@ -1,0 +1,20 @@
+#pragma once
+// Sub-commands of the `auface` program. Each registers its options on the CLI11 app and
+// returns the function that runs it once parsing succeeded.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace auface::cli {
+
+using Action = std::function<int()>;
+
+// Options every sub-command that opens a device shares.
+struct DeviceOptions {
+  std::string device;  // --device, overrides AUFACE_DEVICE
+  bool validation = false;
+};
+void add_device_options(CLI::App& app, DeviceOptions& o);
+
+void register_devices(CLI::App& app, Action& action);
+
+}  // namespace auface::cli
