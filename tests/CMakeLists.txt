@@ -1,1 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_executable(auface_tests
+  vk_test.cpp
+  test_context.cpp
+  test_memory.cpp
+  test_reflect.cpp
+  test_recorder.cpp
+  test_blas.cpp
+  test_cli.cpp
+)
+target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings)
+target_compile_definitions(auface_tests PRIVATE
+  AUFACE_BIN="$<TARGET_FILE:auface>"
+  AUFACE_BENCH_BIN="$<$<TARGET_EXISTS:auface-bench>:$<TARGET_FILE:auface-bench>>")
+add_dependencies(auface_tests auface)
+if(TARGET auface-bench)
+  add_dependencies(auface_tests auface-bench)
+endif()
+# Every test runs with the Khronos validation layer on; a validation message fails it.
+gtest_discover_tests(auface_tests
+  PROPERTIES ENVIRONMENT "AUFACE_VALIDATION=1;AUFACE_PIPELINE_CACHE=off"
+  DISCOVERY_TIMEOUT 30)

@@ -36,6 +36,16 @@ void axpy(vk::Recorder& rec, float alpha, const Tensor& x, const Tensor& y) {
   rec.dispatch(k, {x, y}, Push{n, alpha}, vk::groups_1d(ctx, ceil_div(n, 1024)), "axpy");
 }
 
+void iota(vk::Recorder& rec, const Tensor& out, uint32_t start) {
+  if (out.dtype() != DType::u32) throw InputError("iota: tensor " + out.describe() + " must be u32");
+  vk::Context& ctx = rec.context();
+  struct Push {
+    uint32_t n, start;
+  };
+  const uint32_t n = static_cast<uint32_t>(out.numel());
+  rec.dispatch(ctx.kernel("iota"), {out}, Push{n, start}, vk::groups_1d(ctx, ceil_div(n, 64)), "iota");
+}
+
 void copy_vec4(vk::Recorder& rec, const Tensor& src, const Tensor& dst) {
   require_f32(src, "copy_vec4");
   require_f32(dst, "copy_vec4");

@@ -198,7 +198,7 @@ void Recorder::dispatch_raw(const Kernel& k, const BufferView* buffers, size_t n
     infos_[i] = VkDescriptorBufferInfo{v.buffer->handle(), v.offset, v.size};
     need_barrier = need_barrier || hazard({v.buffer->handle(), v.offset, v.offset + v.size}, !b.writeonly, !b.readonly);
   }
-  if (need_barrier) emit_barrier();
+  if (need_barrier && opt_.auto_barriers) emit_barrier();
   for (size_t i = 0; i < n; ++i) {
     const BufferView& v = buffers[i];
     const BindingInfo& b = L.bindings[i];
@@ -248,7 +248,7 @@ void Recorder::copy(const BufferView& src, const BufferView& dst, const std::str
   const Range rd{dst.buffer->handle(), dst.offset, dst.offset + dst.size};
   if (rs.buffer == rd.buffer && rs.begin < rd.end && rd.begin < rs.end)
     throw Error("copy " + src.describe() + " -> " + dst.describe() + ": source and destination overlap");
-  if (hazard(rs, true, false) || hazard(rd, false, true)) emit_barrier();
+  if (opt_.auto_barriers && (hazard(rs, true, false) || hazard(rd, false, true))) emit_barrier();
   track(rs, true, false);
   track(rd, false, true);
   keep_alive_.push_back(src.buffer);
@@ -263,7 +263,7 @@ void Recorder::fill(const BufferView& dst, uint32_t pattern, const std::string& 
   check_transfer_view(dst, "fill destination");
   if (dst.offset % 4 || dst.size % 4) throw Error("fill " + dst.describe() + ": offset and size must be multiples of 4");
   const Range rd{dst.buffer->handle(), dst.offset, dst.offset + dst.size};
-  if (hazard(rd, false, true)) emit_barrier();
+  if (opt_.auto_barriers && hazard(rd, false, true)) emit_barrier();
   track(rd, false, true);
   keep_alive_.push_back(dst.buffer);
   vkCmdFillBuffer(cb_, dst.buffer->handle(), dst.offset, dst.size, pattern);

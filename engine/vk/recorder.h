@@ -41,6 +41,9 @@ struct RecorderOptions {
   bool timing = false;           // write a timestamp after every operation
   uint32_t max_timed_ops = 4096;  // capacity of the timestamp pool; more ops are counted as overflow
   std::string name = "recorder";
+  // false: no automatic barriers, only explicit barrier() calls (for callers that place
+  // their own; the tests use it to show that synchronization validation sees a missing one).
+  bool auto_barriers = true;
 };
 
 class Recorder {

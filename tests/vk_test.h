@@ -1,0 +1,29 @@
+#pragma once
+// Shared test fixture: one Vulkan context per test process with the validation layer on.
+// Every validation message that arrives during a test fails that test.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+#include "tensor.h"
+#include "vk/context.h"
+#include "vk/kernel.h"
+#include "vk/recorder.h"
+
+namespace auface::test {
+
+vk::Context& shared_context();
+// Fails the current test for each validation message collected on `ctx` since the last call.
+void expect_no_validation_messages(vk::Context& ctx);
+
+class VkTest : public ::testing::Test {
+ protected:
+  vk::Context& ctx() { return shared_context(); }
+  void SetUp() override { shared_context().instance().take_messages(); }
+  void TearDown() override { expect_no_validation_messages(shared_context()); }
+};
+
+std::vector<float> random_floats(size_t n, uint32_t seed, float lo = -1.0f, float hi = 1.0f);
+
+}  // namespace auface::test
