@@ -21,8 +21,10 @@ void main() {
   const uint begin = g * p.chunk;
   const uint end = min(p.n, begin + p.chunk);
   float a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
-  for (uint i = begin + t; i < end; i += 1024u) {
-    a0 += x[i];
+  const uint steps = (p.chunk + 1023u) / 1024u;  // uniform trip count keeps lavapipe's loop vectorised
+  for (uint k = 0u; k < steps; ++k) {
+    const uint i = begin + k * 1024u + t;
+    if (i < end) a0 += x[i];
     if (i + 256u < end) a1 += x[i + 256u];
     if (i + 512u < end) a2 += x[i + 512u];
     if (i + 768u < end) a3 += x[i + 768u];

@@ -34,16 +34,35 @@ float replay_group(const float* x, uint32_t n) {
   return s[0];
 }
 
+// ... and of shaders/reduce_sum_vec4.comp (n4 vec4s).
+float replay_group_vec4(const float* x, uint32_t n4) {
+  float s[256];
+  for (uint32_t t = 0; t < 256; ++t) {
+    float a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0};
+    for (uint32_t i = t; i < n4; i += 512) {
+      for (int l = 0; l < 4; ++l) a0[l] += x[4 * i + l];
+      if (i + 256 < n4)
+        for (int l = 0; l < 4; ++l) a1[l] += x[4 * (i + 256) + l];
+    }
+    float a[4];
+    for (int l = 0; l < 4; ++l) a[l] = a0[l] + a1[l];
+    s[t] = (a[0] + a[1]) + (a[2] + a[3]);
+  }
+  for (uint32_t w = 128; w > 0; w >>= 1)
+    for (uint32_t t = 0; t < w; ++t) s[t] += s[t + w];
+  return s[0];
+}
+
 float replay_sum(const std::vector<float>& x) {
-  const auto plan = ops::sum_plan(static_cast<int64_t>(x.size()));
-  if (plan.groups == 1) return replay_group(x.data(), static_cast<uint32_t>(x.size()));
+  const auto plan = ops::sum_plan(static_cast<int64_t>(x.size()), x.size() % 4 == 0);
+  const size_t unit = plan.vec4 ? 4 : 1, units = x.size() / unit;
   std::vector<float> partial(plan.groups);
   for (uint32_t g = 0; g < plan.groups; ++g) {
     const size_t begin = size_t(g) * plan.chunk;
-    const size_t end = std::min(x.size(), begin + plan.chunk);
-    partial[g] = replay_group(x.data() + begin, static_cast<uint32_t>(end - begin));
+    const uint32_t len = static_cast<uint32_t>(std::min(units, begin + plan.chunk) - begin);
+    partial[g] = plan.vec4 ? replay_group_vec4(x.data() + begin * unit, len) : replay_group(x.data() + begin, len);
   }
-  return replay_group(partial.data(), plan.groups);
+  return plan.groups == 1 ? partial[0] : replay_group(partial.data(), plan.groups);
 }
 
 TEST_F(VkTest, AxpyMatchesCpuOnBothPaths) {
@@ -65,7 +84,7 @@ TEST_F(VkTest, AxpyMatchesCpuOnBothPaths) {
 }
 
 TEST_F(VkTest, SumIsBitExactReplayOfItsDocumentedOrder) {
-  for (int64_t n : {1, 7, 256, 1025, 16384, 16385, 100000, (1 << 20) + 3, 5000000}) {
+  for (int64_t n : {1, 4, 7, 256, 1025, 16384, 16385, 16388, 100000, (1 << 20) + 3, 5000000}) {
     auto v = random_floats(n, 100 + uint32_t(n), 0.0f, 1.0f);
     Tensor x = Tensor::from<float>(ctx(), v, {n}, "x");
     const float gpu = run_sum(ctx(), x);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 
 namespace {
@@ -80,6 +81,52 @@ TEST(Cli, BadDeviceSelectionNamesTheSelector) {
   const Proc r = run("AUFACE_DEVICE=quantum-gpu " + kAuface + " devices");
   EXPECT_EQ(r.status, 3) << r.out;
   EXPECT_NE(r.out.find("quantum-gpu"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+namespace {
+
+const std::string kBench = AUFACE_BENCH_BIN;
+
+TEST(Bench, QuickRunWritesVerifiedJson) {
+  if (kBench.empty()) GTEST_SKIP() << "auface-bench not built (AUFACE_BUILD_BENCH=OFF)";
+  const std::string json = ::testing::TempDir() + "auface_bench_quick.json";
+  std::remove(json.c_str());
+  const Proc r = run(kBench + " --quick --reps 2 --warmup 1 --json " + json);
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(json);
+  ASSERT_TRUE(in) << "no JSON written";
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_FALSE(j["device"]["name"].get<std::string>().empty());
+  EXPECT_FALSE(j["device"]["driver_info"].get<std::string>().empty());
+  std::set<std::string> kernels;
+  for (const auto& res : j["results"]) {
+    kernels.insert(res["kernel"].get<std::string>());
+    EXPECT_TRUE(res["verified"].get<bool>()) << res.dump();
+    const auto& g = res["gpu_ns"];
+    EXPECT_GT(g["median"].get<double>(), 0.0) << res["kernel"];
+    EXPECT_LE(g["min"].get<double>(), g["median"].get<double>());
+    EXPECT_LE(g["median"].get<double>(), g["max"].get<double>());
+    EXPECT_GT(res["wall_ns"]["median"].get<double>(), 0.0);
+    EXPECT_GT(res["metric"]["value"].get<double>(), 0.0) << res["kernel"];
+  }
+  for (const char* k : {"dispatch_overhead/empty", "copy_vec4", "axpy_vec4", "reduce_sum", "sgemm", "fma_peak"})
+    EXPECT_TRUE(kernels.count(k)) << "missing " << k;
+}
+
+TEST(Bench, FilterThatMatchesNothingIsAUsageError) {
+  if (kBench.empty()) GTEST_SKIP();
+  const Proc r = run(kBench + " --filter no-such-kernel");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("--list"), std::string::npos) << r.out;
+}
+
+TEST(Bench, JsonToAnUnwritablePlaceFailsCleanly) {
+  if (kBench.empty()) GTEST_SKIP();
+  const Proc r = run(kBench + " --quick --reps 1 --warmup 0 --filter copy --json /nonexistent-dir/out.json");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("/nonexistent-dir/out.json"), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -118,7 +118,7 @@ TEST_F(VkTest, TimestampsAreSane) {
   Tensor x = Tensor::from<float>(ctx(), random_floats(n, 3), {n}, "x");
   Tensor y = Tensor::from<float>(ctx(), random_floats(n, 4), {n}, "y");
   vk::RecorderOptions opt;
-  opt.timing = true;
+  opt.timing = vk::Timing::PerOp;
   opt.name = "timed";
   vk::Recorder rec(ctx(), opt);
   rec.begin();
@@ -143,11 +143,30 @@ TEST_F(VkTest, TimestampsAreSane) {
   EXPECT_EQ(rec.timing_overflow(), 0u);
 }
 
+TEST_F(VkTest, TotalTimingBracketsTheSubmission) {
+  const int64_t n = 1 << 20;
+  Tensor x = Tensor::from<float>(ctx(), random_floats(n, 3), {n}, "x");
+  Tensor y = Tensor::from<float>(ctx(), random_floats(n, 4), {n}, "y");
+  vk::RecorderOptions opt;
+  opt.timing = vk::Timing::Total;
+  vk::Recorder rec(ctx(), opt);
+  rec.begin();
+  for (int i = 0; i < 4; ++i) ops::axpy(rec, 0.5f, x, y);
+  rec.end();
+  rec.run();
+  const auto t0 = std::chrono::steady_clock::now();
+  rec.run();
+  const double wall_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(rec.timings().empty());
+  EXPECT_GT(rec.gpu_total_ns(), 4e3);
+  EXPECT_LE(rec.gpu_total_ns(), wall_ns * 1.05 + 1e5);
+}
+
 TEST_F(VkTest, TimingCapacityOverflowIsCounted) {
   Tensor x = Tensor::empty(ctx(), {64}, DType::f32, "x");
   Tensor y = Tensor::empty(ctx(), {64}, DType::f32, "y");
   vk::RecorderOptions opt;
-  opt.timing = true;
+  opt.timing = vk::Timing::PerOp;
   opt.max_timed_ops = 3;
   vk::Recorder rec(ctx(), opt);
   rec.begin();

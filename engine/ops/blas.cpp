@@ -60,22 +60,28 @@ void copy_vec4(vk::Recorder& rec, const Tensor& src, const Tensor& dst) {
   rec.dispatch(ctx.kernel("copy_vec4"), {src, dst}, Push{n4}, vk::groups_1d(ctx, ceil_div(n4, 1024)), "copy_vec4");
 }
 
-SumPlan sum_plan(int64_t n) {
+SumPlan sum_plan(int64_t n, bool vec4) {
   // Enough groups to fill a GPU, each with at least 16 Ki elements (64 per invocation);
-  // the chunk is a multiple of 1024 so the 4-way unrolled loop stays aligned.
-  const int64_t groups = std::clamp<int64_t>(ceil_div(std::max<int64_t>(n, 1), 16384), 1, 1024);
-  const int64_t chunk = ceil_div(ceil_div(std::max<int64_t>(n, 1), groups), 1024) * 1024;
-  return SumPlan{static_cast<uint32_t>(ceil_div(std::max<int64_t>(n, 1), chunk)), static_cast<uint32_t>(chunk)};
+  // the chunk is a multiple of the unrolled loop's stride so every group starts aligned.
+  const int64_t units = std::max<int64_t>(vec4 ? n / 4 : n, 1);
+  const int64_t stride = vec4 ? 512 : 1024;
+  const int64_t groups = std::clamp<int64_t>(ceil_div(units, vec4 ? 4096 : 16384), 1, 1024);
+  const int64_t chunk = ceil_div(ceil_div(units, groups), stride) * stride;
+  return SumPlan{vec4, static_cast<uint32_t>(ceil_div(units, chunk)), static_cast<uint32_t>(chunk)};
 }
 
-int64_t sum_scratch_elements(int64_t n) { return sum_plan(n).groups; }
+SumPlan sum_plan(const Tensor& x) { return sum_plan(x.numel(), vec4_ok(x) && x.numel() > 0); }
+
+int64_t sum_scratch_elements(int64_t n) {
+  return std::max(sum_plan(n, false).groups, sum_plan(n, n % 4 == 0).groups);
+}
 
 void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& scratch) {
   require_f32(x, "sum");
   require_f32(out, "sum");
   require_f32(scratch, "sum");
   if (out.numel() != 1) throw InputError("sum: output " + out.describe() + " must have one element");
-  const SumPlan plan = sum_plan(x.numel());
+  const SumPlan plan = sum_plan(x);
   if (scratch.numel() < plan.groups)
     throw InputError("sum: scratch " + scratch.describe() + " needs " + std::to_string(plan.groups) + " elements");
   vk::Context& ctx = rec.context();
@@ -83,15 +89,17 @@ void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& sc
     uint32_t n, chunk, groups;
   };
   static_assert(sizeof(Push) == 12);
-  const auto& k = ctx.kernel("reduce_sum");
-  const uint32_t n = static_cast<uint32_t>(x.numel());
+  const auto& first = ctx.kernel(plan.vec4 ? "reduce_sum_vec4" : "reduce_sum");
+  const uint32_t n = static_cast<uint32_t>(plan.vec4 ? x.numel() / 4 : x.numel());
   if (plan.groups == 1) {
-    rec.dispatch(k, {x, out}, Push{n, plan.chunk, 1}, vk::Groups{1, 1, 1}, "sum");
+    rec.dispatch(first, {x, out}, Push{n, plan.chunk, 1}, vk::Groups{1, 1, 1}, "sum");
     return;
   }
   const Tensor partial = scratch.view(0, {plan.groups});
-  rec.dispatch(k, {x, partial}, Push{n, plan.chunk, plan.groups}, vk::groups_1d(ctx, plan.groups), "sum/partials");
-  rec.dispatch(k, {partial, out}, Push{plan.groups, plan.groups, 1}, vk::Groups{1, 1, 1}, "sum/final");
+  rec.dispatch(first, {x, partial}, Push{n, plan.chunk, plan.groups}, vk::groups_1d(ctx, plan.groups),
+               "sum/partials");
+  rec.dispatch(ctx.kernel("reduce_sum"), {partial, out}, Push{plan.groups, plan.groups, 1}, vk::Groups{1, 1, 1},
+               "sum/final");
 }
 
 void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha, float beta) {

@@ -22,13 +22,16 @@ void copy_vec4(vk::Recorder& rec, const Tensor& src, const Tensor& dst);
 int64_t sum_scratch_elements(int64_t n);
 void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& scratch);
 
-// The grid of the first pass of sum(): groups and elements per group, for tests that
-// replay the exact order on the CPU.
+// The grid of the first pass of sum(), for tests that replay the exact order on the CPU:
+// `vec4` says which kernel runs (reduce_sum_vec4 when the count is a multiple of 4 and the
+// tensor 16-byte aligned), `chunk` is per group in the kernel's unit (vec4s or floats).
 struct SumPlan {
+  bool vec4;
   uint32_t groups;
   uint32_t chunk;
 };
-SumPlan sum_plan(int64_t n);
+SumPlan sum_plan(int64_t n, bool vec4);
+SumPlan sum_plan(const Tensor& x);
 
 // C = alpha * A B + beta * C for row-major f32 matrices A [M, K], B [K, N], C [M, N].
 void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f,

@@ -41,12 +41,12 @@ Recorder::Recorder(Context& ctx, RecorderOptions options) : ctx_(ctx), opt_(std:
   try {
     check(vkAllocateCommandBuffers(dev, &ai, &cb_), "vkAllocateCommandBuffers (" + opt_.name + ")");
     check(vkCreateFence(dev, &fi, nullptr, &fence_), "vkCreateFence (" + opt_.name + ")");
-    if (opt_.timing) {
+    if (opt_.timing != Timing::None) {
       if (!ctx.caps().timestamps)
         throw Error("recorder '" + opt_.name + "': timing was requested but the device's compute queue has no timestamps");
       VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
       qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-      qi.queryCount = opt_.max_timed_ops + 1;
+      qi.queryCount = opt_.timing == Timing::PerOp ? opt_.max_timed_ops + 1 : 2;
       check(vkCreateQueryPool(dev, &qi, nullptr, &queries_), "vkCreateQueryPool (" + opt_.name + ")");
     }
   } catch (...) {
@@ -95,7 +95,7 @@ void Recorder::begin() {
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, kWrites | VK_ACCESS_HOST_WRITE_BIT, kAll};
   vkCmdPipelineBarrier(cb_, kWorkStages | VK_PIPELINE_STAGE_HOST_BIT, kWorkStages, 0, 1, &mb, 0, nullptr, 0, nullptr);
   if (queries_) {
-    vkCmdResetQueryPool(cb_, queries_, 0, opt_.max_timed_ops + 1);
+    vkCmdResetQueryPool(cb_, queries_, 0, opt_.timing == Timing::PerOp ? opt_.max_timed_ops + 1 : 2);
     vkCmdWriteTimestamp(cb_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
     timestamps_ = 1;
   }
@@ -128,7 +128,7 @@ void Recorder::barrier() {
 
 void Recorder::after_op(const std::string& label) {
   ++ops_;
-  if (!queries_) return;
+  if (opt_.timing != Timing::PerOp) return;
   if (timestamps_ <= opt_.max_timed_ops) {
     vkCmdWriteTimestamp(cb_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, timestamps_++);
     labels_.push_back(label);
@@ -275,6 +275,10 @@ void Recorder::end() {
   // Results become visible to the host (mapped readback) once the fence signals.
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, kWrites, VK_ACCESS_HOST_READ_BIT};
   vkCmdPipelineBarrier(cb_, kWorkStages, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  if (opt_.timing == Timing::Total) {
+    vkCmdWriteTimestamp(cb_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, 1);
+    timestamps_ = 2;
+  }
   check(vkEndCommandBuffer(cb_), "vkEndCommandBuffer (" + opt_.name + ")");
   recording_ = false;
   recorded_ = true;
@@ -318,7 +322,8 @@ void Recorder::read_timestamps() {
   const uint64_t mask = bits >= 64 ? ~0ull : ((1ull << bits) - 1);
   const double period = ctx_.caps().timestamp_period_ns;
   auto delta = [&](uint64_t a, uint64_t b) { return static_cast<double>((b - a) & mask) * period; };
-  for (uint32_t i = 1; i < timestamps_; ++i) timings_.push_back({labels_[i - 1], delta(t[i - 1], t[i])});
+  if (opt_.timing == Timing::PerOp)
+    for (uint32_t i = 1; i < timestamps_; ++i) timings_.push_back({labels_[i - 1], delta(t[i - 1], t[i])});
   gpu_total_ns_ = delta(t[0], t[timestamps_ - 1]);
 }
 

@@ -37,9 +37,14 @@ struct OpTiming {
   double gpu_ns = 0;  // from the previous timestamp to the end of this operation
 };
 
+// What the recorder times with GPU timestamps. A timestamp after every operation makes a
+// software device such as lavapipe drain its pipeline there, so per-op timing costs time;
+// Total brackets the whole submission with two timestamps and changes nothing inside.
+enum class Timing { None, Total, PerOp };
+
 struct RecorderOptions {
-  bool timing = false;           // write a timestamp after every operation
-  uint32_t max_timed_ops = 4096;  // capacity of the timestamp pool; more ops are counted as overflow
+  Timing timing = Timing::None;
+  uint32_t max_timed_ops = 4096;  // PerOp: capacity of the timestamp pool; more ops are counted as overflow
   std::string name = "recorder";
   // false: no automatic barriers, only explicit barrier() calls (for callers that place
   // their own; the tests use it to show that synchronization validation sees a missing one).
@@ -89,8 +94,9 @@ class Recorder {
   size_t op_count() const { return ops_; }
   size_t dispatch_count() const { return dispatches_; }
   size_t barrier_count() const { return barriers_; }
-  // Timings of the last completed submission (timing enabled).
+  // Per-operation times of the last completed submission (Timing::PerOp).
   const std::vector<OpTiming>& timings() const { return timings_; }
+  // GPU time of the last completed submission (Timing::Total or PerOp).
   double gpu_total_ns() const { return gpu_total_ns_; }
   uint32_t timing_overflow() const { return timing_overflow_; }
   void set_wait_timeout(std::chrono::milliseconds t) { timeout_ = t; }

@@ -1,0 +1,37 @@
+#include "harness.h"
+
+#include <algorithm>
+#include <chrono>
+
+namespace auface::bench {
+
+Stats stats_of(std::vector<double> v) {
+  if (v.empty()) return {};
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  const double median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return Stats{median, v.front(), v.back()};
+}
+
+Result time_recording(vk::Recorder& rec, const Config& cfg, std::string kernel, nlohmann::json sizes,
+                      std::string metric, double work_per_run) {
+  for (int i = 0; i < cfg.warmup; ++i) rec.run();
+  std::vector<double> gpu, wall;
+  for (int i = 0; i < cfg.reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    rec.run();
+    wall.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
+    gpu.push_back(rec.gpu_total_ns());
+  }
+  Result r;
+  r.kernel = std::move(kernel);
+  r.sizes = std::move(sizes);
+  r.gpu_ns = stats_of(gpu);
+  r.wall_ns = stats_of(wall);
+  r.metric = std::move(metric);
+  r.metric_value = r.gpu_ns.median > 0 ? work_per_run / r.gpu_ns.median : 0;
+  r.verified = true;
+  return r;
+}
+
+}  // namespace auface::bench

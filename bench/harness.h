@@ -1,0 +1,53 @@
+#pragma once
+// The benchmark harness: each benchmark verifies its kernel's result against a CPU
+// computation first, then times warm-up + repeated submissions of one recording with GPU
+// timestamps (and the host clock around submit + wait), and reports median/min/max.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "vk/context.h"
+#include "vk/recorder.h"
+
+namespace auface::bench {
+
+struct Config {
+  int warmup = 3;
+  int reps = 10;
+  bool quick = false;  // small sizes: a smoke run (tests use it)
+};
+
+struct Stats {
+  double median = 0, min = 0, max = 0;
+};
+Stats stats_of(std::vector<double> v);
+
+struct Result {
+  std::string kernel;      // "copy_vec4"
+  nlohmann::json sizes;    // {"elements": 16777216}
+  Stats gpu_ns, wall_ns;   // per submission
+  std::string metric;      // "GB/s", "GFLOP/s", "us/dispatch"
+  double metric_value = 0; // from the median GPU time (wall time where the metric is latency)
+  bool verified = false;
+  std::string check;       // what the verification compared
+};
+
+// Runs `rec` (already recorded) warmup + reps times. `work_per_run` in the metric's unit
+// numerator (bytes for GB/s, flops for GFLOP/s); metric = work / median GPU ns.
+Result time_recording(vk::Recorder& rec, const Config& cfg, std::string kernel, nlohmann::json sizes,
+                      std::string metric, double work_per_run);
+
+struct Benchmark {
+  std::string name;
+  std::string description;
+  std::function<std::vector<Result>(vk::Context&, const Config&)> run;
+};
+const std::vector<Benchmark>& benchmarks();
+
+// Thrown by a benchmark whose kernel gave a wrong answer: nothing is timed.
+struct VerificationFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace auface::bench

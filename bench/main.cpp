@@ -1,0 +1,111 @@
+// auface-bench: named kernels, verified first, then timed with GPU timestamps.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "harness.h"
+#include "version.h"
+#include "vk/result.h"
+
+using namespace auface;
+
+static void write_json_atomically(const std::string& path, const nlohmann::json& j) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw Error("cannot write '" + tmp + "': check that the folder exists and is writable");
+    out << j.dump(2) << "\n";
+    if (!out) throw Error("writing '" + tmp + "' failed (disk full?)");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("cannot replace '" + path + "': " + ec.message());
+  }
+}
+
+int main(int argc, char** argv) {
+  CLI::App app{"auface-bench: verified GPU timings of auface kernels on the chosen Vulkan device"};
+  app.set_version_flag("--version", std::string("auface-bench ") + AUFACE_VERSION_STRING);
+  bench::Config cfg;
+  std::string json_path, filter, device;
+  bool list = false;
+  app.add_option("--json", json_path, "Also write the results as JSON to this file");
+  app.add_option("--filter", filter, "Run only benchmarks whose name contains this text");
+  app.add_option("--reps", cfg.reps, "Timed repetitions per kernel (median reported)")->check(CLI::Range(1, 100000));
+  app.add_option("--warmup", cfg.warmup, "Untimed runs before timing")->check(CLI::Range(0, 100000));
+  app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
+  app.add_flag("--list", list, "List the benchmarks and exit");
+  app.add_option("--device", device, "Vulkan device index or part of its name (default: $AUFACE_DEVICE or automatic)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (list) {
+    for (const auto& b : bench::benchmarks()) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
+    return 0;
+  }
+  try {
+    vk::ContextOptions opt;
+    if (!device.empty()) opt.device = device;
+    vk::Context ctx(opt);
+    const auto& caps = ctx.caps();
+    std::printf("device: %s (%s, %s), Vulkan %s\n", caps.name.c_str(), caps.type.c_str(), caps.driver_info.c_str(),
+                caps.api_version_string().c_str());
+    std::printf("%-30s %-28s %11s %11s %11s %11s %14s\n", "kernel", "size", "gpu med us", "gpu min us",
+                "gpu max us", "wall med us", "metric");
+    nlohmann::json results = nlohmann::json::array();
+    int failures = 0, ran = 0;
+    for (const auto& b : bench::benchmarks()) {
+      if (!filter.empty() && b.name.find(filter) == std::string::npos) continue;
+      ++ran;
+      try {
+        for (const auto& r : b.run(ctx, cfg)) {
+          std::string size = r.sizes.dump();
+          if (size.size() > 28) size = size.substr(0, 25) + "...";
+          std::printf("%-30s %-28s %11.1f %11.1f %11.1f %11.1f %8.3f %s\n", r.kernel.c_str(), size.c_str(),
+                      r.gpu_ns.median / 1e3, r.gpu_ns.min / 1e3, r.gpu_ns.max / 1e3, r.wall_ns.median / 1e3,
+                      r.metric_value, r.metric.c_str());
+          auto st = [](const bench::Stats& s) { return nlohmann::json{{"median", s.median}, {"min", s.min}, {"max", s.max}}; };
+          results.push_back({{"kernel", r.kernel}, {"benchmark", b.name}, {"sizes", r.sizes},
+                             {"gpu_ns", st(r.gpu_ns)}, {"wall_ns", st(r.wall_ns)},
+                             {"metric", {{"unit", r.metric}, {"value", r.metric_value}}},
+                             {"verified", r.verified}, {"check", r.check}, {"reps", cfg.reps},
+                             {"warmup", cfg.warmup}});
+        }
+      } catch (const bench::VerificationFailed& e) {
+        ++failures;
+        std::printf("%-30s VERIFICATION FAILED: %s (not timed)\n", b.name.c_str(), e.what());
+        results.push_back({{"kernel", b.name}, {"benchmark", b.name}, {"verified", false}, {"error", e.what()}});
+      }
+    }
+    if (ran == 0) throw InputError("--filter '" + filter + "' matches no benchmark (see --list)");
+    if (!json_path.empty()) {
+      nlohmann::json j;
+      j["auface_version"] = AUFACE_VERSION_STRING;
+      j["device"] = {{"name", caps.name}, {"type", caps.type}, {"driver", caps.driver_name},
+                     {"driver_info", caps.driver_info}, {"api_version", caps.api_version_string()},
+                     {"vendor_id", caps.vendor_id}, {"device_id", caps.device_id}};
+      j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}};
+      j["results"] = results;
+      write_json_atomically(json_path, j);
+      std::printf("wrote %s\n", json_path.c_str());
+    }
+    return failures ? 1 : 0;
+  } catch (const vk::NoVulkan& e) {
+    std::fprintf(stderr, "auface-bench: error: %s\n", e.what());
+    return 3;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "auface-bench: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "auface-bench: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian 12 machine for auface and runs the main job:
+#   1. installs the build and run-time packages (needs root or sudo, only if some are missing),
+#   2. configures and builds everything into ./build,
+#   3. runs `auface devices` (the Vulkan devices auface sees and the one it chooses).
+# Options: --werror (warnings are errors, as in CI), --no-run (skip step 3).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+werror=OFF
+run=1
+for arg in "$@"; do
+  case "$arg" in
+    --werror) werror=ON ;;
+    --no-run) run=0 ;;
+    *) echo "tools/setup.sh: unknown option '$arg' (use --werror, --no-run)" >&2; exit 2 ;;
+  esac
+done
+
+# What each package is for: README.md, "Dependencies".
+packages=(
+  cmake ninja-build g++ git
+  libvulkan-dev glslang-tools
+  mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
+  libcli11-dev nlohmann-json3-dev libgtest-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  sudo=""
+  if [ "$(id -u)" != 0 ]; then
+    command -v sudo >/dev/null || { echo "setup: run as root or install sudo to install: ${missing[*]}" >&2; exit 1; }
+    sudo=sudo
+  fi
+  $sudo apt-get update
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y --no-install-recommends "${missing[@]}"
+fi
+
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAUFACE_WERROR="$werror" ${AUFACE_CMAKE_ARGS:-}
+cmake --build build -j "$(nproc)"
+
+if ((run)); then
+  export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+  ./build/trainer/auface devices
+fi
