@@ -22,8 +22,16 @@ add_library(auface_engine STATIC
   vk/kernel.cpp
   vk/recorder.cpp
   ops/blas.cpp
+  model/face_model.cpp
+  model/h5.cpp
+  model/obj.cpp
+  model/mesh.cpp
+  model/au_model.cpp
+  model/ict_import.cpp
+  model/bfm_import.cpp
+  model/test_model.cpp
 )
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
-                      PRIVATE auface_warnings)
+                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen)

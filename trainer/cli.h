@@ -16,5 +16,6 @@ struct DeviceOptions {
 void add_device_options(CLI::App& app, DeviceOptions& o);
 
 void register_devices(CLI::App& app, Action& action);
+void register_model(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

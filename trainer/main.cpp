@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auface::cli::Action action;
   auface::cli::register_devices(app, action);
+  auface::cli::register_model(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
