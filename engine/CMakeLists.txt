@@ -30,6 +30,7 @@ add_library(auface_engine STATIC
   model/ict_import.cpp
   model/bfm_import.cpp
   model/test_model.cpp
+  model/device_model.cpp
 )
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -130,3 +130,43 @@ TEST(Bench, JsonToAnUnwritablePlaceFailsCleanly) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliModel, MakeTestThenInfoJsonHasTheKeys) {
+  const std::string file = ::testing::TempDir() + "cli_test_model.h5";
+  const Proc made = run(kAuface + " model make-test -o " + file);
+  ASSERT_EQ(made.status, 0) << made.out;
+  const Proc r = run(kAuface + " model info " + file + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  for (const char* key : {"vertices", "triangles", "identity_modes", "expression_shapes", "landmarks", "aus", "units", "source"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["vertices"].get<int>(), 525);
+  EXPECT_EQ(j["landmarks"].get<int>(), 68);
+}
+
+TEST(CliModel, InfoOnAMissingOrForeignFileIsAnInputError) {
+  const Proc r = run(kAuface + " model info /nonexistent/model.h5");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("/nonexistent/model.h5"), std::string::npos) << r.out;
+  EXPECT_EQ(run(kAuface + " model import-ict /nonexistent -o /tmp/x.h5").status, 2);
+  EXPECT_EQ(run(kAuface + " model import-ict /tmp -o /tmp/x.h5 --region middle").status, 2);
+}
+
+TEST(CliModel, ImportIctGivesTheCountsOfTheIssue) {
+  const char* ict = std::getenv("AUFACE_ICT_DIR");
+  if (!ict) GTEST_SKIP() << "AUFACE_ICT_DIR not set";
+  const std::string file = ::testing::TempDir() + "cli_ict.h5";
+  const Proc made = run(kAuface + " model import-ict " + std::string(ict) + " -o " + file);
+  ASSERT_EQ(made.status, 0) << made.out;
+  const Proc r = run(kAuface + " model info " + file + " --json");
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_EQ(j["vertices"].get<int>(), 6706);
+  EXPECT_EQ(j["identity_modes"].get<int>(), 100);
+  EXPECT_EQ(j["expression_shapes"].get<int>(), 53);
+  EXPECT_EQ(j["landmarks"].get<int>(), 68);
+  EXPECT_EQ(j["aus"].size(), 12u);
+}
+
+}  // namespace

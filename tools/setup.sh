@@ -2,7 +2,8 @@
 # Sets up a fresh Debian 12 machine for auface and runs the main job:
 #   1. installs the build and run-time packages (needs root or sudo, only if some are missing),
 #   2. configures and builds everything into ./build,
-#   3. runs `auface devices` (the Vulkan devices auface sees and the one it chooses).
+#   3. runs the main job: `auface devices` (the Vulkan devices auface sees and the one it
+#      chooses), then imports ICT-FaceKit into build/models/ict_narrow.h5 (tools/ict.sh).
 # Options: --werror (warnings are errors, as in CI), --no-run (skip step 3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -47,4 +48,13 @@ cmake --build build -j "$(nproc)"
 if ((run)); then
   export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
   ./build/trainer/auface devices
+  # The face model: ICT-FaceKit imported with the paper's AU masks and templates.
+  if ict=$(bash tools/ict.sh); then
+    mkdir -p build/models
+    ./build/trainer/auface model import-ict "$ict" -o build/models/ict_narrow.h5
+  else
+    echo "setup: no ICT-FaceKit archive found (AUFACE_ICT_ARCHIVE); writing the procedural test model instead"
+    mkdir -p build/models
+    ./build/trainer/auface model make-test -o build/models/test_model.h5
+  fi
 fi

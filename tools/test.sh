@@ -17,4 +17,15 @@ if [ -z "${AUFACE_TEST_ON_GPU:-}" ]; then
   [ -f "$icd" ] || { echo "test: lavapipe not found ($icd): apt-get install mesa-vulkan-drivers" >&2; exit 1; }
   export VK_DRIVER_FILES="$icd" VK_ICD_FILENAMES="$icd"
 fi
+# ICT-FaceKit for the face-model tests (they skip without it; CI must have it).
+if [ -z "${AUFACE_ICT_DIR:-}" ]; then
+  if dir=$(bash tools/ict.sh); then
+    export AUFACE_ICT_DIR="$dir"
+  elif [ -n "${CI:-}" ]; then
+    echo "test: CI needs the ICT-FaceKit archive (../shared/ict-facekit/ICT-FaceKit.tar.xz or \$AUFACE_ICT_ARCHIVE)" >&2
+    exit 1
+  else
+    echo "test: ICT-FaceKit not found: its tests will be skipped (set AUFACE_ICT_DIR or AUFACE_ICT_ARCHIVE)" >&2
+  fi
+fi
 ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"

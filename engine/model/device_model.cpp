@@ -1,0 +1,53 @@
+#include "model/device_model.h"
+
+#include "vk/context.h"
+
+namespace auface::model {
+
+namespace {
+
+template <class T>
+uint64_t padded_bytes(const std::vector<T>& v) {
+  return (std::max<uint64_t>(4, v.size() * sizeof(T)) + 255) & ~uint64_t(255);
+}
+
+}  // namespace
+
+DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
+  m.validate("model '" + m.name + "' for upload");
+  DeviceModel d;
+  d.V = m.vertices;
+  d.N = m.identity_modes();
+  d.M = m.expression_shapes();
+  d.K = m.au_count();
+  d.T = m.triangle_count();
+  d.A = m.albedo_modes();
+  const uint64_t bytes = padded_bytes(m.mean) + padded_bytes(m.id_basis) + padded_bytes(m.id_sigma) +
+                         padded_bytes(m.exp_basis) + padded_bytes(m.au_masks) + padded_bytes(m.au_templates) +
+                         padded_bytes(m.au_template_weights) + padded_bytes(m.template_neutral) +
+                         padded_bytes(m.triangles) + padded_bytes(m.landmarks) + padded_bytes(m.face_region) +
+                         padded_bytes(m.albedo_mean) + padded_bytes(m.albedo_basis);
+  d.arena = std::make_unique<vk::Arena>(ctx, bytes, "face model '" + m.name + "'");
+  auto put = [&](const auto& data, Shape shape, const std::string& name) {
+    using T = typename std::decay_t<decltype(data)>::value_type;
+    Tensor t = Tensor::empty(*d.arena, std::move(shape), dtype_of<T>(), name);
+    t.upload(std::span<const T>(data));
+    return t;
+  };
+  d.mean = put(m.mean, {d.V, 3}, "mean");
+  d.id_basis = put(m.id_basis, {d.N, d.V, 3}, "identity basis");
+  d.id_sigma = put(m.id_sigma, {d.N}, "identity sigma");
+  d.exp_basis = put(m.exp_basis, {d.M, d.V, 3}, "expression basis");
+  d.au_masks = put(m.au_masks, {d.K, d.V}, "AU masks");
+  d.au_templates = put(m.au_templates, {d.K, d.V, 3}, "AU templates");
+  d.au_template_weights = put(m.au_template_weights, {d.K, d.M}, "AU template weights");
+  d.template_neutral = put(m.template_neutral, {d.K ? d.V : 0, 3}, "template neutral");
+  d.triangles = put(m.triangles, {d.T, 3}, "triangles");
+  d.landmarks = put(m.landmarks, {int64_t(m.landmarks.size())}, "landmarks");
+  d.face_region = put(m.face_region, {int64_t(m.face_region.size())}, "face region");
+  d.albedo_mean = put(m.albedo_mean, {d.V, 3}, "albedo mean");
+  d.albedo_basis = put(m.albedo_basis, {d.A, d.V, 3}, "albedo basis");
+  return d;
+}
+
+}  // namespace auface::model
