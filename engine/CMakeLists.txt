@@ -22,6 +22,7 @@ add_library(auface_engine STATIC
   vk/kernel.cpp
   vk/recorder.cpp
   ops/blas.cpp
+  ops/assemble.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -1,0 +1,114 @@
+#include "ops/assemble.h"
+
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+namespace {
+
+struct AssemblePush {  // shaders/assemble.glsl
+  uint32_t B, V, N, M, K;
+};
+static_assert(sizeof(AssemblePush) == 20);
+
+AssemblePush push_of(const AssembleDims& d) {
+  return AssemblePush{uint32_t(d.B), uint32_t(d.V), uint32_t(d.N), uint32_t(d.M), uint32_t(d.K)};
+}
+
+constexpr int64_t kMaxKM = 2048;  // shared a_km[] in assemble.comp
+
+}  // namespace
+
+AssembleDims assemble_dims(const model::DeviceModel& m, const Tensor& beta) {
+  if (beta.rank() != 2) throw InputError("assemble: beta " + beta.describe() + " must be [B, N]");
+  AssembleDims d{beta.dim(0), m.V, m.N, m.M, m.K};
+  if (d.K * d.M > kMaxKM)
+    throw InputError("assemble: K x M = " + std::to_string(d.K * d.M) + " exceeds the kernel's " +
+                     std::to_string(kMaxKM));
+  if (d.B < 1 || d.B > 65535) throw InputError("assemble: batch size must be 1..65535");
+  return d;
+}
+
+void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tensor& beta, const Tensor& eta,
+                      const Tensor& alpha, const Tensor& S) {
+  const AssembleDims d = assemble_dims(m, beta);
+  beta.expect({d.B, d.N}, DType::f32);
+  eta.expect({d.B, d.K, d.M}, DType::f32);
+  alpha.expect({d.B, d.K}, DType::f32);
+  S.expect({d.B, d.V, 3}, DType::f32);
+  vk::Context& ctx = rec.context();
+  rec.dispatch(ctx.kernel("assemble"), {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
+               vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble");
+}
+
+AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d) {
+  return AssembleScratch{Tensor::empty(ctx, {d.B, d.M, d.V}, DType::f32, "assemble e"),
+                         Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G")};
+}
+
+void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Tensor& eta, const Tensor& alpha,
+                       const Tensor& gS, const Tensor& gbeta, const Tensor& geta, const Tensor& galpha,
+                       const AssembleScratch& s) {
+  const AssembleDims d = assemble_dims(m, gbeta);
+  gbeta.expect({d.B, d.N}, DType::f32);
+  eta.expect({d.B, d.K, d.M}, DType::f32);
+  alpha.expect({d.B, d.K}, DType::f32);
+  gS.expect({d.B, d.V, 3}, DType::f32);
+  geta.expect({d.B, d.K, d.M}, DType::f32);
+  galpha.expect({d.B, d.K}, DType::f32);
+  s.e.expect({d.B, d.M, d.V}, DType::f32);
+  s.G.expect({d.B, d.K, d.M}, DType::f32);
+  vk::Context& ctx = rec.context();
+  const AssemblePush p = push_of(d);
+  rec.dispatch(ctx.kernel("assemble_bwd_project"), {m.exp_basis, gS, s.e}, p,
+               vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble_bwd/project");
+  rec.dispatch(ctx.kernel("assemble_bwd_reduce"), {m.id_basis, m.au_masks, gS, s.e, gbeta, s.G}, p,
+               vk::groups_1d(ctx, d.B * (d.N + d.K * d.M)), "assemble_bwd/reduce");
+  rec.dispatch(ctx.kernel("assemble_bwd_coef"), {eta, alpha, s.G, geta, galpha}, p,
+               vk::Groups{uint32_t(vk::ceil_div(d.B * d.K, 64)), 1, 1}, "assemble_bwd/coef");
+}
+
+namespace ref {
+
+std::vector<double> assemble_forward(const model::FaceModel& m, int64_t B, const std::vector<double>& beta,
+                                     const std::vector<double>& eta, const std::vector<double>& alpha) {
+  const int64_t V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(), K = m.au_count();
+  std::vector<double> S(static_cast<size_t>(B * V * 3));
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t v = 0; v < V; ++v)
+      for (int c = 0; c < 3; ++c) {
+        double s = m.mean[3 * v + c];
+        for (int64_t n = 0; n < N; ++n) s += beta[b * N + n] * m.id_basis[(n * V + v) * 3 + c];
+        for (int64_t k = 0; k < K; ++k)
+          for (int64_t e = 0; e < M; ++e)
+            s += alpha[b * K + k] * eta[(b * K + k) * M + e] * m.au_masks[k * V + v] * m.exp_basis[(e * V + v) * 3 + c];
+        S[(b * V + v) * 3 + c] = s;
+      }
+  return S;
+}
+
+void assemble_backward(const model::FaceModel& m, int64_t B, const std::vector<double>& eta,
+                       const std::vector<double>& alpha, const std::vector<double>& gS, std::vector<double>& gbeta,
+                       std::vector<double>& geta, std::vector<double>& galpha) {
+  const int64_t V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(), K = m.au_count();
+  gbeta.assign(static_cast<size_t>(B * N), 0.0);
+  geta.assign(static_cast<size_t>(B * K * M), 0.0);
+  galpha.assign(static_cast<size_t>(B * K), 0.0);
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t v = 0; v < V; ++v)
+      for (int c = 0; c < 3; ++c) {
+        const double g = gS[(b * V + v) * 3 + c];
+        for (int64_t n = 0; n < N; ++n) gbeta[b * N + n] += g * m.id_basis[(n * V + v) * 3 + c];
+        for (int64_t k = 0; k < K; ++k)
+          for (int64_t e = 0; e < M; ++e) {
+            const double wb = g * m.au_masks[k * V + v] * m.exp_basis[(e * V + v) * 3 + c];
+            geta[(b * K + k) * M + e] += alpha[b * K + k] * wb;
+            galpha[b * K + k] += eta[(b * K + k) * M + e] * wb;
+          }
+      }
+}
+
+}  // namespace ref
+
+}  // namespace auface::ops
