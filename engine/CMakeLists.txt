@@ -23,6 +23,7 @@ add_library(auface_engine STATIC
   vk/recorder.cpp
   ops/blas.cpp
   ops/assemble.cpp
+  ops/project.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -11,6 +11,7 @@ add_executable(auface_tests
   test_cli.cpp
   test_model.cpp
   test_assemble.cpp
+  test_project.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings)
 target_compile_definitions(auface_tests PRIVATE

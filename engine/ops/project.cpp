@@ -1,0 +1,123 @@
+#include "ops/project.h"
+
+#include <cmath>
+
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+namespace {
+struct ProjectPush {  // shaders/project.glsl
+  uint32_t B, V;
+};
+static_assert(sizeof(ProjectPush) == 8);
+
+ProjectPush check_shapes(const Tensor& pose, const Tensor& S, const char* op) {
+  if (S.rank() != 3) throw InputError(std::string(op) + ": shape " + S.describe() + " must be [B, V, 3]");
+  const int64_t B = S.dim(0), V = S.dim(1);
+  S.expect({B, V, 3}, DType::f32);
+  pose.expect({B, kPoseParams}, DType::f32);
+  if (B > 65535) throw InputError(std::string(op) + ": batch size above 65535");
+  return ProjectPush{uint32_t(B), uint32_t(V)};
+}
+}  // namespace
+
+void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Tensor& X) {
+  const ProjectPush p = check_shapes(pose, S, "project");
+  X.expect({p.B, p.V, 3}, DType::f32);
+  rec.dispatch(rec.context().kernel("project"), {pose, S, X}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project");
+}
+
+void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Tensor& gX, const Tensor& gS,
+                      const Tensor& gpose, const Tensor& scratch) {
+  const ProjectPush p = check_shapes(pose, S, "project_backward");
+  gX.expect({p.B, p.V, 3}, DType::f32);
+  gS.expect({p.B, p.V, 3}, DType::f32);
+  gpose.expect({p.B, kPoseParams}, DType::f32);
+  scratch.expect({p.B, 11}, DType::f32);
+  vk::Context& ctx = rec.context();
+  rec.dispatch(ctx.kernel("project_bwd_shape"), {pose, gX, gS}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project_bwd/shape");
+  rec.dispatch(ctx.kernel("project_bwd_reduce"), {S, gX, scratch}, p, vk::Groups{11, p.B, 1}, "project_bwd/reduce");
+  rec.dispatch(ctx.kernel("project_bwd_pose"), {pose, scratch, gpose}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.B, 64)), 1, 1}, "project_bwd/pose");
+}
+
+namespace ref {
+
+namespace {
+using M3 = std::array<double, 9>;
+M3 mul(const M3& a, const M3& b) {
+  M3 c{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) c[3 * i + j] += a[3 * i + k] * b[3 * k + j];
+  return c;
+}
+M3 rx(double a) { return {1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a)}; }
+M3 ry(double a) { return {std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a)}; }
+M3 rz(double a) { return {std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1}; }
+M3 drx(double a) { return {0, 0, 0, 0, -std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a)}; }
+M3 dry(double a) { return {-std::sin(a), 0, std::cos(a), 0, 0, 0, -std::cos(a), 0, -std::sin(a)}; }
+M3 drz(double a) { return {-std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a), 0, 0, 0, 0}; }
+double frob(const M3& a, const M3& b) {
+  double s = 0;
+  for (int i = 0; i < 9; ++i) s += a[i] * b[i];
+  return s;
+}
+}  // namespace
+
+std::array<double, 9> rotation(double pitch, double yaw, double roll) { return mul(mul(rz(roll), rx(pitch)), ry(yaw)); }
+
+std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S) {
+  std::vector<double> X(static_cast<size_t>(B * V * 3));
+  for (int64_t b = 0; b < B; ++b) {
+    const double* q = &pose[6 * b];
+    const M3 R = rotation(q[0], q[1], q[2]);
+    for (int64_t v = 0; v < V; ++v) {
+      const double* s = &S[(b * V + v) * 3];
+      double r[3];
+      for (int i = 0; i < 3; ++i) r[i] = R[3 * i] * s[0] + R[3 * i + 1] * s[1] + R[3 * i + 2] * s[2];
+      double* x = &X[(b * V + v) * 3];
+      x[0] = q[3] * r[0] + q[4];
+      x[1] = q[5] - q[3] * r[1];
+      x[2] = q[3] * r[2];
+    }
+  }
+  return X;
+}
+
+void project_backward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
+                      const std::vector<double>& gX, std::vector<double>& gS, std::vector<double>& gpose) {
+  gS.assign(static_cast<size_t>(B * V * 3), 0.0);
+  gpose.assign(static_cast<size_t>(B * 6), 0.0);
+  for (int64_t b = 0; b < B; ++b) {
+    const double* q = &pose[6 * b];
+    const M3 R = rotation(q[0], q[1], q[2]);
+    M3 M{};
+    double su = 0, sv = 0;
+    for (int64_t v = 0; v < V; ++v) {
+      const double* g = &gX[(b * V + v) * 3];
+      const double gp[3] = {g[0], -g[1], g[2]};
+      const double* s = &S[(b * V + v) * 3];
+      for (int j = 0; j < 3; ++j)
+        gS[(b * V + v) * 3 + j] = q[3] * (R[j] * gp[0] + R[3 + j] * gp[1] + R[6 + j] * gp[2]);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) M[3 * i + j] += gp[i] * s[j];
+      su += g[0];
+      sv += g[1];
+    }
+    gpose[6 * b + 0] = q[3] * frob(M, mul(mul(rz(q[2]), drx(q[0])), ry(q[1])));
+    gpose[6 * b + 1] = q[3] * frob(M, mul(mul(rz(q[2]), rx(q[0])), dry(q[1])));
+    gpose[6 * b + 2] = q[3] * frob(M, mul(mul(drz(q[2]), rx(q[0])), ry(q[1])));
+    gpose[6 * b + 3] = frob(M, R);
+    gpose[6 * b + 4] = su;
+    gpose[6 * b + 5] = sv;
+  }
+}
+
+}  // namespace ref
+
+}  // namespace auface::ops

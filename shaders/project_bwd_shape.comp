@@ -1,0 +1,25 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Backward of project.comp, step 1 of 3: gradient to the shape.
+// Derivation: with g = dL/dX = (gu, gv, gz) and g' = (gu, -gv, gz), X = s D R S + (tx, ty, 0)
+// with D = diag(1, -1, 1), so
+//   dL/dS[b,v]  = s R^T g'[b,v]                                         (this kernel)
+//   M[b] = sum_v g'[b,v] S[b,v]^T (3 x 3),  dL/dR = s M,  dL/ds = sum_ij R_ij M_ij,
+//   dL/dtx = sum_v gu,  dL/dty = sum_v gv                               (step 2: reductions)
+//   dL/dangle = sum_ij (dL/dR)_ij (dR/dangle)_ij                        (step 3)
+#include "project.glsl"
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Pose { float pose[]; };  // [B,6]
+layout(std430, binding = 1) readonly buffer GX { float gX[]; };      // [B,V,3]
+layout(std430, binding = 2) writeonly buffer GS { float gS[]; };     // [B,V,3]
+void main() {
+  const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
+  if (v >= p.V) return;
+  const uint q = 6u * b;
+  const mat3 R = rotation(pose[q], pose[q + 1u], pose[q + 2u]);
+  const uint o = (b * p.V + v) * 3u;
+  const vec3 g = pose[q + 3u] * (transpose(R) * vec3(gX[o], -gX[o + 1u], gX[o + 2u]));
+  gS[o] = g.x;
+  gS[o + 1u] = g.y;
+  gS[o + 2u] = g.z;
+}
