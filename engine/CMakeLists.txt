@@ -24,6 +24,7 @@ add_library(auface_engine STATIC
   ops/blas.cpp
   ops/assemble.cpp
   ops/project.cpp
+  ops/losses.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Rigid transform and weak-perspective projection, paper Eq. 11: X = s Pr R S + t,
+// Rigid transform and weak-perspective projection, paper Eq. 11: X = s Pr R (S - c) + t,
 // conventions in project.glsl. One invocation per (vertex, image): x = vertex, y = image.
 #include "project.glsl"
 layout(local_size_x = 256) in;
@@ -14,7 +14,7 @@ void main() {
   const mat3 R = rotation(pose[q], pose[q + 1u], pose[q + 2u]);
   const float s = pose[q + 3u];
   const uint o = (b * p.V + v) * 3u;
-  const vec3 r = R * vec3(S[o], S[o + 1u], S[o + 2u]);
+  const vec3 r = R * (vec3(S[o], S[o + 1u], S[o + 2u]) - vec3(p.cx, p.cy, p.cz));
   X[o] = s * r.x + pose[q + 4u];
   X[o + 1u] = pose[q + 5u] - s * r.y;
   X[o + 2u] = s * r.z;

@@ -3,11 +3,16 @@
 // R = Rz(roll) Rx(pitch) Ry(yaw): yaw turns the head left/right about y, pitch nods about x,
 // roll tilts about z. The only singular pose is pitch = +-90 deg (chin up/down), far outside
 // what faces do; yaw up to +-90 deg (profiles) is regular.
-// Image space: u = s (R S)_x + tx, v = ty - s (R S)_y (pixels, y down), depth z = s (R S)_z
-// (larger is nearer the camera).
+// The head turns about a fixed model point c (the model's centre, e.g. the landmarks'
+// centroid on the mean face), so (tx, ty) is where c lands in the image and a yaw does not
+// drag the face sideways (rotating about a far-away origin couples yaw with tx and makes
+// fitting slow). With P = R (S - c):
+// image space: u = s P_x + tx, v = ty - s P_y (pixels, y down), depth z = s P_z (larger is
+// nearer the camera).
 layout(push_constant) uniform ProjectPush {
   uint B;
   uint V;
+  float cx, cy, cz;
 } p;
 
 mat3 from_rows(vec3 r0, vec3 r1, vec3 r2) { return transpose(mat3(r0, r1, r2)); }

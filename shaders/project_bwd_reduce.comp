@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Backward of project.comp, step 2 of 3 (derivation in project_bwd_shape.comp): one
-// workgroup per (image b, quantity q), q < 9: M[b][q/3][q%3] = sum_v g'_i S_j; q = 9:
+// workgroup per (image b, quantity q), q < 9: M[b][q/3][q%3] = sum_v g'_i (S - c)_j; q = 9:
 // sum_v gu; q = 10: sum_v gv. Fixed order: invocation t adds v = t, t+256, ..., then a fixed
 // shared-memory tree. Output red[b*11 + q].
 #include "project.glsl"
@@ -18,7 +18,8 @@ void main() {
     if (q < 9u) {
       const uint i = q / 3u, j = q % 3u;
       const float gi = i == 1u ? -gX[o + 1u] : gX[o + i];
-      acc += gi * S[o + j];
+      const float c = j == 0u ? p.cx : (j == 1u ? p.cy : p.cz);
+      acc += gi * (S[o + j] - c);
     } else {
       acc += gX[o + (q - 9u)];
     }

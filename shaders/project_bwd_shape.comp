@@ -1,10 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Backward of project.comp, step 1 of 3: gradient to the shape.
-// Derivation: with g = dL/dX = (gu, gv, gz) and g' = (gu, -gv, gz), X = s D R S + (tx, ty, 0)
-// with D = diag(1, -1, 1), so
+// Derivation: with g = dL/dX = (gu, gv, gz) and g' = (gu, -gv, gz),
+// X = s D R (S - c) + (tx, ty, 0) with D = diag(1, -1, 1), so
 //   dL/dS[b,v]  = s R^T g'[b,v]                                         (this kernel)
-//   M[b] = sum_v g'[b,v] S[b,v]^T (3 x 3),  dL/dR = s M,  dL/ds = sum_ij R_ij M_ij,
+//   M[b] = sum_v g'[b,v] (S[b,v] - c)^T (3 x 3),  dL/dR = s M,  dL/ds = sum_ij R_ij M_ij,
 //   dL/dtx = sum_v gu,  dL/dty = sum_v gv                               (step 2: reductions)
 //   dL/dangle = sum_ij (dL/dR)_ij (dR/dangle)_ij                        (step 3)
 #include "project.glsl"

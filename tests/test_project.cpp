@@ -40,6 +40,10 @@ TEST(ProjectRef, ConventionsArePinned) {
   EXPECT_GT(ops::ref::project_forward(1, 1, {0.3, 0, 0, 1, 0, 0}, nose)[1], 1.0);
   // Positive roll: a point on the subject's left (+x) moves up in the image.
   EXPECT_LT(ops::ref::project_forward(1, 1, {0, 0, 0.3, 1, 0, 0}, {5.0, 0.0, 0.0})[1], -1.0);
+  // The head turns about the centre c: c itself lands on (tx, ty) whatever the rotation.
+  const auto at_c = ops::ref::project_forward(1, 1, {0.3, -0.5, 0.2, 7, 100, 90}, {1.0, 2.0, 9.0}, {1.0f, 2.0f, 9.0f});
+  EXPECT_NEAR(at_c[0], 100.0, 1e-12);
+  EXPECT_NEAR(at_c[1], 90.0, 1e-12);
   // R is a rotation.
   const auto R = ops::ref::rotation(0.4, -0.7, 0.2);
   for (int i = 0; i < 3; ++i)
@@ -55,10 +59,11 @@ TEST(ProjectRef, BackwardMatchesCentralDifferences) {
   auto pose = random_pose(B, 3);
   auto S = random_vec(B * V * 3, 4, 5.0);
   const auto w = random_vec(B * V * 3, 5, 1.0);
+  const ops::Center c = {0.5f, -1.0f, 8.0f};
   std::vector<double> gS, gpose;
-  ops::ref::project_backward(B, V, pose, S, w, gS, gpose);
+  ops::ref::project_backward(B, V, pose, S, w, gS, gpose, c);
   auto loss = [&](const std::vector<double>& p, const std::vector<double>& s) {
-    const auto X = ops::ref::project_forward(B, V, p, s);
+    const auto X = ops::ref::project_forward(B, V, p, s, c);
     double l = 0;
     for (size_t i = 0; i < X.size(); ++i) l += w[i] * X[i];
     return l;
@@ -93,15 +98,16 @@ TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
   Tensor tgS = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gS");
   Tensor tgp = Tensor::empty(ctx(), {B, 6}, DType::f32, "gpose");
   Tensor scratch = Tensor::empty(ctx(), {B, 11}, DType::f32, "scratch");
+  const ops::Center c = {0.25f, 1.5f, 9.0f};
   vk::Recorder rec(ctx());
   rec.begin();
-  ops::project_forward(rec, tp, tS, tX);
-  ops::project_backward(rec, tp, tS, tgX, tgS, tgp, scratch);
+  ops::project_forward(rec, tp, tS, c, tX);
+  ops::project_backward(rec, tp, tS, c, tgX, tgS, tgp, scratch);
   rec.end();
   rec.run();
-  const auto X = ops::ref::project_forward(B, V, pose, S);
+  const auto X = ops::ref::project_forward(B, V, pose, S, c);
   std::vector<double> gS, gpose;
-  ops::ref::project_backward(B, V, pose, S, gX, gS, gpose);
+  ops::ref::project_backward(B, V, pose, S, gX, gS, gpose, c);
   auto close = [](const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
     double scale = 0;
     for (double x : want) scale = std::max(scale, std::abs(x));

@@ -1,5 +1,6 @@
 #include "ops/project.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "vk/context.h"
@@ -10,29 +11,38 @@ namespace auface::ops {
 namespace {
 struct ProjectPush {  // shaders/project.glsl
   uint32_t B, V;
+  float cx, cy, cz;
 };
-static_assert(sizeof(ProjectPush) == 8);
+static_assert(sizeof(ProjectPush) == 20);
 
-ProjectPush check_shapes(const Tensor& pose, const Tensor& S, const char* op) {
+ProjectPush check_shapes(const Tensor& pose, const Tensor& S, const Center& c, const char* op) {
   if (S.rank() != 3) throw InputError(std::string(op) + ": shape " + S.describe() + " must be [B, V, 3]");
   const int64_t B = S.dim(0), V = S.dim(1);
   S.expect({B, V, 3}, DType::f32);
   pose.expect({B, kPoseParams}, DType::f32);
   if (B > 65535) throw InputError(std::string(op) + ": batch size above 65535");
-  return ProjectPush{uint32_t(B), uint32_t(V)};
+  return ProjectPush{uint32_t(B), uint32_t(V), c[0], c[1], c[2]};
 }
 }  // namespace
 
-void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Tensor& X) {
-  const ProjectPush p = check_shapes(pose, S, "project");
+Center model_center(const std::vector<float>& mean, const std::vector<uint32_t>& landmarks) {
+  double c[3] = {0, 0, 0};
+  for (uint32_t l : landmarks)
+    for (int k = 0; k < 3; ++k) c[k] += mean.at(3 * size_t(l) + k);
+  const double n = std::max<size_t>(1, landmarks.size());
+  return Center{float(c[0] / n), float(c[1] / n), float(c[2] / n)};
+}
+
+void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& X) {
+  const ProjectPush p = check_shapes(pose, S, c, "project");
   X.expect({p.B, p.V, 3}, DType::f32);
   rec.dispatch(rec.context().kernel("project"), {pose, S, X}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project");
 }
 
-void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Tensor& gX, const Tensor& gS,
-                      const Tensor& gpose, const Tensor& scratch) {
-  const ProjectPush p = check_shapes(pose, S, "project_backward");
+void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& gX,
+                      const Tensor& gS, const Tensor& gpose, const Tensor& scratch) {
+  const ProjectPush p = check_shapes(pose, S, c, "project_backward");
   gX.expect({p.B, p.V, 3}, DType::f32);
   gS.expect({p.B, p.V, 3}, DType::f32);
   gpose.expect({p.B, kPoseParams}, DType::f32);
@@ -71,13 +81,14 @@ double frob(const M3& a, const M3& b) {
 
 std::array<double, 9> rotation(double pitch, double yaw, double roll) { return mul(mul(rz(roll), rx(pitch)), ry(yaw)); }
 
-std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S) {
+std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
+                                    const Center& c) {
   std::vector<double> X(static_cast<size_t>(B * V * 3));
   for (int64_t b = 0; b < B; ++b) {
     const double* q = &pose[6 * b];
     const M3 R = rotation(q[0], q[1], q[2]);
     for (int64_t v = 0; v < V; ++v) {
-      const double* s = &S[(b * V + v) * 3];
+      const double s[3] = {S[(b * V + v) * 3] - c[0], S[(b * V + v) * 3 + 1] - c[1], S[(b * V + v) * 3 + 2] - c[2]};
       double r[3];
       for (int i = 0; i < 3; ++i) r[i] = R[3 * i] * s[0] + R[3 * i + 1] * s[1] + R[3 * i + 2] * s[2];
       double* x = &X[(b * V + v) * 3];
@@ -90,7 +101,8 @@ std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<doub
 }
 
 void project_backward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
-                      const std::vector<double>& gX, std::vector<double>& gS, std::vector<double>& gpose) {
+                      const std::vector<double>& gX, std::vector<double>& gS, std::vector<double>& gpose,
+                      const Center& c) {
   gS.assign(static_cast<size_t>(B * V * 3), 0.0);
   gpose.assign(static_cast<size_t>(B * 6), 0.0);
   for (int64_t b = 0; b < B; ++b) {
@@ -101,7 +113,7 @@ void project_backward(int64_t B, int64_t V, const std::vector<double>& pose, con
     for (int64_t v = 0; v < V; ++v) {
       const double* g = &gX[(b * V + v) * 3];
       const double gp[3] = {g[0], -g[1], g[2]};
-      const double* s = &S[(b * V + v) * 3];
+      const double s[3] = {S[(b * V + v) * 3] - c[0], S[(b * V + v) * 3 + 1] - c[1], S[(b * V + v) * 3 + 2] - c[2]};
       for (int j = 0; j < 3; ++j)
         gS[(b * V + v) * 3 + j] = q[3] * (R[j] * gp[0] + R[3 + j] * gp[1] + R[6 + j] * gp[2]);
       for (int i = 0; i < 3; ++i)

@@ -1,0 +1,111 @@
+#include "ops/losses.h"
+
+#include <cmath>
+
+#include "ops/blas.h"
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+std::vector<float> landmark_weights(const std::string& preset) {
+  std::vector<float> w(68, 1.0f);
+  if (preset == "uniform") return w;
+  if (preset == "deep3d") {  // Deep3DFaceRecon_pytorch's landmark weighting
+    for (int i = 28; i <= 30; ++i) w[i] = 20.0f;
+    for (int i = 60; i <= 67; ++i) w[i] = 20.0f;
+    return w;
+  }
+  throw InputError("landmark weights '" + preset + "' unknown (use uniform or deep3d)");
+}
+
+void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, const Tensor& target,
+                   const Tensor& weights, float lambda, const Tensor& gX, const Tensor& img_loss, const Tensor& loss) {
+  if (X.rank() != 3) throw InputError("landmark_loss: " + X.describe() + " must be [B, V, 3]");
+  const int64_t B = X.dim(0), V = X.dim(1), L = landmarks.numel();
+  X.expect({B, V, 3}, DType::f32);
+  landmarks.expect({L}, DType::u32);
+  target.expect({B, L, 2}, DType::f32);
+  weights.expect({L}, DType::f32);
+  gX.expect({B, V, 3}, DType::f32);
+  img_loss.expect({B}, DType::f32);
+  loss.expect({1}, DType::f32);
+  struct Push {
+    uint32_t B, V, L;
+    float lambda;
+  };
+  static_assert(sizeof(Push) == 16);
+  rec.dispatch(rec.context().kernel("landmark_loss"), {X, landmarks, target, weights, gX, img_loss, loss},
+               Push{uint32_t(B), uint32_t(V), uint32_t(L), lambda}, vk::Groups{1, 1, 1}, "landmark_loss");
+}
+
+// The squares, padded to 64 elements so the sum's scratch view stays aligned, then the sum's scratch.
+int64_t l2_reg_scratch_elements(int64_t numel) { return (numel + 63) / 64 * 64 + sum_scratch_elements(numel); }
+
+void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, const Tensor& loss,
+            const Tensor& scratch) {
+  if (x.rank() < 1 || x.dim(0) < 1) throw InputError("l2_reg: " + x.describe() + " must be [B, ...]");
+  if (g.numel() != x.numel() || g.dtype() != DType::f32 || x.dtype() != DType::f32)
+    throw InputError("l2_reg: gradient " + g.describe() + " does not match " + x.describe());
+  loss.expect({1}, DType::f32);
+  const int64_t n = x.numel();
+  if (scratch.numel() < l2_reg_scratch_elements(n))
+    throw InputError("l2_reg: scratch " + scratch.describe() + " needs " + std::to_string(l2_reg_scratch_elements(n)));
+  const int64_t sq_n = (n + 63) / 64 * 64;
+  const Tensor sq = scratch.view(0, {n});
+  const Tensor rest = scratch.view(sq_n, {sum_scratch_elements(n)});
+  struct Push {
+    uint32_t n;
+    float scale;
+  };
+  const float scale = lambda / static_cast<float>(x.dim(0));
+  rec.dispatch(rec.context().kernel("l2_reg"), {x, g, sq}, Push{uint32_t(n), scale},
+               vk::groups_1d(rec.context(), vk::ceil_div(n, 256)), "l2_reg");
+  sum(rec, sq, loss, rest);
+}
+
+void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,
+               const AdamOptions& o, int t) {
+  for (const Tensor* x : {&grad, &m, &v})
+    if (x->numel() != param.numel() || x->dtype() != DType::f32)
+      throw InputError("adam: " + x->describe() + " does not match parameter " + param.describe());
+  if (param.dtype() != DType::f32) throw InputError("adam: parameter " + param.describe() + " must be f32");
+  if (t < 1) throw InputError("adam: step number starts at 1");
+  if (o.lr_pattern.empty() || o.lr_pattern.size() > 8) throw InputError("adam: lr_pattern needs 1 to 8 values");
+  struct Push {
+    uint32_t n, period;
+    float lr, beta1, beta2, eps, c1, c2, wd;
+    float pattern[8];
+  };
+  static_assert(sizeof(Push) == 68);
+  Push p{uint32_t(param.numel()), uint32_t(o.lr_pattern.size()), o.lr, o.beta1, o.beta2, o.eps,
+         float(1.0 - std::pow(double(o.beta1), t)), float(1.0 - std::pow(double(o.beta2), t)), o.weight_decay, {}};
+  for (size_t i = 0; i < 8; ++i) p.pattern[i] = i < o.lr_pattern.size() ? o.lr_pattern[i] : 0.0f;
+  rec.dispatch(rec.context().kernel("adam_step"), {param, grad, m, v}, p,
+               vk::groups_1d(rec.context(), vk::ceil_div(param.numel(), 256)), "adam/" + param.name());
+}
+
+namespace ref {
+
+double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
+                     const std::vector<double>& target, const std::vector<double>& w, double lambda,
+                     std::vector<double>& gX) {
+  const int64_t L = static_cast<int64_t>(lm.size());
+  double wsum = 0;
+  for (double x : w) wsum += x;
+  gX.assign(static_cast<size_t>(B * V * 3), 0.0);
+  double loss = 0;
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t i = 0; i < L; ++i) {
+      const size_t o = (b * V + lm[i]) * 3, q = (b * L + i) * 2;
+      const double dx = X[o] - target[q], dy = X[o + 1] - target[q + 1];
+      loss += lambda / (B * wsum) * w[i] * (dx * dx + dy * dy);
+      gX[o] += lambda / (B * wsum) * 2 * w[i] * dx;
+      gX[o + 1] += lambda / (B * wsum) * 2 * w[i] * dy;
+    }
+  return loss;
+}
+
+}  // namespace ref
+
+}  // namespace auface::ops

@@ -1,0 +1,43 @@
+#pragma once
+// Loss terms and the optimiser step. Convention for every loss: it writes its value and ADDS
+// its gradient into the gradient tensors it is given (the step zeroes them first), so terms
+// can be combined in any order with deterministic results.
+#include <string>
+#include <vector>
+
+#include "tensor.h"
+#include "vk/recorder.h"
+
+namespace auface::ops {
+
+// Per-landmark weights: "uniform", or "deep3d" (Deep3DFaceRecon's: 20 on the nose 28-30 and
+// the inner lips 60-67, 1 elsewhere); the loss normalises by their sum.
+std::vector<float> landmark_weights(const std::string& preset);  // "uniform" | "deep3d"
+
+// Eq. 14 (squared, weighted, mean over images; shaders/landmark_loss.comp).
+// X f32[B,V,3], landmarks u32[L], target f32[B,L,2], weights f32[L];
+// gX f32[B,V,3] accumulated; img_loss f32[B] (unweighted by lambda); loss f32[1].
+void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, const Tensor& target,
+                   const Tensor& weights, float lambda, const Tensor& gX, const Tensor& img_loss, const Tensor& loss);
+
+// Eq. 16 term lambda / B * |x|^2 for x f32[B, n] (squared, like Deep3DFaceRecon: a gradient
+// at zero); g accumulated; loss f32[1]; scratch f32[l2_reg_scratch_elements(numel)].
+int64_t l2_reg_scratch_elements(int64_t numel);
+void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, const Tensor& loss,
+            const Tensor& scratch);
+
+struct AdamOptions {
+  float lr = 1e-3f, beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f, weight_decay = 0.0f;
+  std::vector<float> lr_pattern = {1.0f};  // per-group multipliers with this period (<= 8)
+};
+// One Adam(W) step at step number t >= 1 (bias correction); m, v same shape as param.
+void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,
+               const AdamOptions& o, int t);
+
+namespace ref {
+double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
+                     const std::vector<double>& target, const std::vector<double>& w, double lambda,
+                     std::vector<double>& gX);
+}
+
+}  // namespace auface::ops
