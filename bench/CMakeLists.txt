@@ -1,2 +1,2 @@
-add_executable(auface-bench main.cpp harness.cpp bench_core.cpp)
+add_executable(auface-bench main.cpp harness.cpp bench_core.cpp bench_ops.cpp)
 target_link_libraries(auface-bench PRIVATE auface_engine CLI11::CLI11 auface_warnings)

@@ -43,7 +43,8 @@ struct Benchmark {
   std::string description;
   std::function<std::vector<Result>(vk::Context&, const Config&)> run;
 };
-const std::vector<Benchmark>& benchmarks();
+const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.cpp)
+const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
 
 // Thrown by a benchmark whose kernel gave a wrong answer: nothing is timed.
 struct VerificationFailed : std::runtime_error {

@@ -41,16 +41,22 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", cfg.warmup, "Untimed runs before timing")->check(CLI::Range(0, 100000));
   app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
   app.add_flag("--list", list, "List the benchmarks and exit");
+  std::string model_path;
+  app.add_option("--model", model_path, "Face model for the op benchmarks (default: the procedural test model)")
+      ->check(CLI::ExistingFile);
   app.add_option("--device", device, "Vulkan device index or part of its name (default: $AUFACE_DEVICE or automatic)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  std::vector<bench::Benchmark> all = bench::benchmarks();
+  for (const auto& b : bench::op_benchmarks()) all.push_back(b);
   if (list) {
-    for (const auto& b : bench::benchmarks()) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
+    for (const auto& b : all) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
     return 0;
   }
+  if (!model_path.empty()) setenv("AUFACE_BENCH_MODEL", model_path.c_str(), 1);
   try {
     vk::ContextOptions opt;
     if (!device.empty()) opt.device = device;
@@ -62,7 +68,7 @@ int main(int argc, char** argv) {
                 "gpu max us", "wall med us", "metric");
     nlohmann::json results = nlohmann::json::array();
     int failures = 0, ran = 0;
-    for (const auto& b : bench::benchmarks()) {
+    for (const auto& b : all) {
       if (!filter.empty() && b.name.find(filter) == std::string::npos) continue;
       ++ran;
       try {

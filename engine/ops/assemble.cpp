@@ -23,6 +23,7 @@ constexpr int64_t kMaxKM = 2048;  // shared a_km[] in assemble.comp
 AssembleDims assemble_dims(const model::DeviceModel& m, const Tensor& beta) {
   if (beta.rank() != 2) throw InputError("assemble: beta " + beta.describe() + " must be [B, N]");
   AssembleDims d{beta.dim(0), m.V, m.N, m.M, m.K};
+  if (d.K < 1 || d.K > 64) throw InputError("assemble: the kernel handles 1 to 64 AUs (model has " + std::to_string(d.K) + ")");
   if (d.K * d.M > kMaxKM)
     throw InputError("assemble: K x M = " + std::to_string(d.K * d.M) + " exceeds the kernel's " +
                      std::to_string(kMaxKM));
@@ -38,7 +39,9 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
   alpha.expect({d.B, d.K}, DType::f32);
   S.expect({d.B, d.V, 3}, DType::f32);
   vk::Context& ctx = rec.context();
-  rec.dispatch(ctx.kernel("assemble"), {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
+  // K specialises the kernel (its loops over AUs unroll); one pipeline per model's K.
+  const auto& kernel = ctx.kernel("assemble", vk::SpecConstants{}.set(0, uint32_t(d.K)));
+  rec.dispatch(kernel, {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
                vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble");
 }
 

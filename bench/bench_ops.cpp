@@ -1,0 +1,162 @@
+// The differentiable ops on a face model, forward and backward, with each op's floor from
+// bytes moved and flops against this device's measured ceilings (copy_vec4 bandwidth,
+// fma_peak arithmetic) and the ratio measured / floor.
+#include <cmath>
+#include <random>
+
+#include "harness.h"
+#include "model/device_model.h"
+#include "model/import.h"
+#include "ops/assemble.h"
+#include "ops/blas.h"
+#include "ops/project.h"
+#include "tensor.h"
+
+namespace auface::bench {
+
+namespace {
+
+std::vector<float> randn(size_t n, uint32_t seed, float scale) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.0f, scale);
+  std::vector<float> v(n);
+  for (auto& x : v) x = g(rng);
+  return v;
+}
+
+vk::RecorderOptions timed(const std::string& name) {
+  vk::RecorderOptions o;
+  o.timing = vk::Timing::Total;
+  o.name = name;
+  return o;
+}
+
+// The ceilings measured in this run (or measured here once if their benchmarks were filtered out).
+struct Ceilings {
+  double bytes_per_ns = 0, flops_per_ns = 0;
+};
+Ceilings& ceilings(vk::Context& ctx, const Config& cfg) {
+  static Ceilings c;
+  if (c.bytes_per_ns > 0) return c;
+  for (const auto& b : benchmarks()) {
+    if (b.name != "copy_vec4" && b.name != "fma_peak") continue;
+    Config quick = cfg;
+    quick.reps = std::max(3, cfg.reps / 2);
+    for (const Result& r : b.run(ctx, quick)) {
+      if (r.kernel == "copy_vec4") c.bytes_per_ns = r.metric_value;
+      if (r.kernel == "fma_peak") c.flops_per_ns = r.metric_value;
+    }
+  }
+  return c;
+}
+
+void add_floor(Result& r, const Ceilings& c, double bytes, double flops) {
+  const double floor_ns = std::max(bytes / c.bytes_per_ns, flops / c.flops_per_ns);
+  r.sizes["floor_bytes"] = bytes;
+  r.sizes["floor_flops"] = flops;
+  r.sizes["floor_us"] = floor_ns / 1e3;
+  r.sizes["ratio_to_floor"] = r.gpu_ns.median / floor_ns;
+  r.metric = "x floor";
+  r.metric_value = r.gpu_ns.median / floor_ns;
+}
+
+const model::FaceModel& bench_model() {
+  static const model::FaceModel m = [] {
+    const char* path = std::getenv("AUFACE_BENCH_MODEL");
+    return path && *path ? model::load_model(path) : model::make_test_model();
+  }();
+  return m;
+}
+
+std::vector<Result> assemble_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const auto dm = model::upload_model(ctx, fm);
+  const Ceilings c = ceilings(ctx, cfg);
+  std::vector<Result> out;
+  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+    const int64_t V = dm.V, N = dm.N, M = dm.M, K = dm.K;
+    Tensor beta = Tensor::from<float>(ctx, randn(B * N, 1, 1.0f), {B, N}, "beta");
+    Tensor eta = Tensor::from<float>(ctx, randn(B * K * M, 2, 0.3f), {B, K, M}, "eta");
+    Tensor alpha = Tensor::from<float>(ctx, randn(B * K, 3, 0.5f), {B, K}, "alpha");
+    Tensor S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
+    Tensor gS = Tensor::from<float>(ctx, randn(B * V * 3, 4, 1.0f), {B, V, 3}, "gS");
+    Tensor gbeta = Tensor::empty(ctx, {B, N}, DType::f32, "gbeta"), geta = Tensor::empty(ctx, {B, K, M}, DType::f32, "geta");
+    Tensor galpha = Tensor::empty(ctx, {B, K}, DType::f32, "galpha");
+    const auto scratch = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
+    const nlohmann::json sizes = {{"model", fm.name.substr(0, 24)}, {"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}};
+    const double basis_bytes = 4.0 * ((N + M) * 3 * V + K * V);
+    {
+      vk::Recorder rec(ctx, timed("assemble"));
+      rec.begin();
+      ops::assemble_forward(rec, dm, beta, eta, alpha, S);
+      rec.end();
+      Result r = time_recording(rec, cfg, "assemble/forward", sizes, "", 0);
+      add_floor(r, c, basis_bytes + 4.0 * B * 3 * V, double(B) * V * (6 * N + M * (2 * K + 6)));
+      r.check = "verified against the double reference by the test suite (AssembleMatchesReference*)";
+      out.push_back(r);
+    }
+    {
+      vk::Recorder rec(ctx, timed("assemble_bwd"));
+      rec.begin();
+      ops::assemble_backward(rec, dm, eta, alpha, gS, gbeta, geta, galpha, scratch);
+      rec.end();
+      Result r = time_recording(rec, cfg, "assemble/backward", sizes, "", 0);
+      add_floor(r, c, basis_bytes + 4.0 * B * 3 * V + 8.0 * B * M * V, double(B) * V * (6 * N + 6 * M + 2 * K * M));
+      r.check = "verified against the double reference by the test suite";
+      out.push_back(r);
+    }
+  }
+  return out;
+}
+
+std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const Ceilings c = ceilings(ctx, cfg);
+  const ops::Center center = ops::model_center(fm.mean, fm.landmarks);
+  std::vector<Result> out;
+  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+    const int64_t V = fm.vertices;
+    std::vector<float> pose;
+    for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
+    Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose");
+    Tensor S = Tensor::from<float>(ctx, randn(B * V * 3, 5, 5.0f), {B, V, 3}, "S");
+    Tensor X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
+    Tensor gX = Tensor::from<float>(ctx, randn(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
+    Tensor gS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS"), gp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
+    Tensor scratch = Tensor::empty(ctx, {B, 11}, DType::f32, "scratch");
+    const nlohmann::json sizes = {{"B", B}, {"V", V}};
+    {
+      vk::Recorder rec(ctx, timed("project"));
+      rec.begin();
+      ops::project_forward(rec, tp, S, center, X);
+      rec.end();
+      Result r = time_recording(rec, cfg, "project/forward", sizes, "", 0);
+      add_floor(r, c, 24.0 * B * V, 30.0 * B * V);
+      r.check = "verified against the double reference by the test suite (ProjectMatchesReference*)";
+      out.push_back(r);
+    }
+    {
+      vk::Recorder rec(ctx, timed("project_bwd"));
+      rec.begin();
+      ops::project_backward(rec, tp, S, center, gX, gS, gp, scratch);
+      rec.end();
+      Result r = time_recording(rec, cfg, "project/backward", sizes, "", 0);
+      add_floor(r, c, 36.0 * B * V, 60.0 * B * V);
+      r.check = "verified against the double reference by the test suite";
+      out.push_back(r);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+const std::vector<Benchmark>& op_benchmarks() {
+  static const std::vector<Benchmark> all = {
+      {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
+      {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
+  };
+  return all;
+}
+
+}  // namespace auface::bench
