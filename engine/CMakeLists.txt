@@ -25,6 +25,7 @@ add_library(auface_engine STATIC
   ops/assemble.cpp
   ops/project.cpp
   ops/losses.cpp
+  ops/normals.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

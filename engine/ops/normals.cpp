@@ -1,0 +1,140 @@
+#include "ops/normals.h"
+
+#include <cmath>
+
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+namespace {
+struct NormalsPush {
+  uint32_t B, V, T;
+};
+static_assert(sizeof(NormalsPush) == 12);
+
+NormalsPush check(const VertexTriangles& topo, const Tensor& P, const char* op) {
+  if (P.rank() != 3) throw InputError(std::string(op) + ": " + P.describe() + " must be [B, V, 3]");
+  P.expect({-1, topo.V, 3}, DType::f32);
+  return NormalsPush{uint32_t(P.dim(0)), uint32_t(topo.V), uint32_t(topo.T)};
+}
+}  // namespace
+
+VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32_t>& tris, int64_t V) {
+  const int64_t T = static_cast<int64_t>(tris.size() / 3);
+  std::vector<uint32_t> offsets(static_cast<size_t>(V + 1), 0), entries(tris.size());
+  for (uint32_t v : tris) {
+    if (v >= V) throw InputError("triangle vertex " + std::to_string(v) + " is not below " + std::to_string(V));
+    ++offsets[v + 1];
+  }
+  for (int64_t v = 0; v < V; ++v) offsets[v + 1] += offsets[v];
+  std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
+  for (size_t e = 0; e < tris.size(); ++e) entries[fill[tris[e]]++] = static_cast<uint32_t>(e);  // 3 t + corner, ascending
+  VertexTriangles topo;
+  topo.V = V;
+  topo.T = T;
+  topo.triangles = Tensor::from<uint32_t>(ctx, tris, {T, 3}, "triangles");
+  topo.offsets = Tensor::from<uint32_t>(ctx, offsets, {V + 1}, "vertex-triangle offsets");
+  topo.entries = Tensor::from<uint32_t>(ctx, entries, {3 * T}, "vertex-triangle entries");
+  return topo;
+}
+
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N) {
+  const NormalsPush p = check(topo, P, "normals");
+  N.expect({p.B, p.V, 3}, DType::f32);
+  rec.dispatch(rec.context().kernel("normals"), {P, topo.triangles, topo.offsets, topo.entries, N}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "normals");
+}
+
+void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
+                      const Tensor& gP, const Tensor& scratch) {
+  const NormalsPush p = check(topo, P, "normals_backward");
+  gN.expect({p.B, p.V, 3}, DType::f32);
+  gP.expect({p.B, p.V, 3}, DType::f32);
+  scratch.expect({p.B, p.V, 3}, DType::f32);
+  vk::Context& ctx = rec.context();
+  const vk::Groups g{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1};
+  rec.dispatch(ctx.kernel("normals_bwd_m"), {P, topo.triangles, topo.offsets, topo.entries, gN, scratch}, p, g,
+               "normals_bwd/m");
+  rec.dispatch(ctx.kernel("normals_bwd"), {P, topo.triangles, topo.offsets, topo.entries, scratch, gP}, p, g,
+               "normals_bwd/gather");
+}
+
+namespace ref {
+
+namespace {
+struct D3 {
+  double x, y, z;
+};
+D3 sub(D3 a, D3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+D3 cross(D3 a, D3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+D3 at(const std::vector<double>& P, size_t i) { return {P[3 * i], P[3 * i + 1], P[3 * i + 2]}; }
+}  // namespace
+
+std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
+  std::vector<double> m(static_cast<size_t>(B * V * 3), 0.0);
+  for (int64_t b = 0; b < B; ++b)
+    for (size_t t = 0; t + 2 < tris.size(); t += 3) {
+      const size_t o = static_cast<size_t>(b * V);
+      const D3 a = at(P, o + tris[t]), bb = at(P, o + tris[t + 1]), c = at(P, o + tris[t + 2]);
+      const D3 n = cross(sub(bb, a), sub(c, a));
+      for (int k = 0; k < 3; ++k) {
+        double* dst = &m[3 * (o + tris[t + k])];
+        dst[0] += n.x;
+        dst[1] += n.y;
+        dst[2] += n.z;
+      }
+    }
+  for (size_t v = 0; v < m.size() / 3; ++v) {
+    const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
+    for (int k = 0; k < 3; ++k) m[3 * v + k] = len > 0 ? m[3 * v + k] / len : 0.0;
+  }
+  return m;
+}
+
+std::vector<double> normals_backward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
+                                     const std::vector<double>& P, const std::vector<double>& gN) {
+  std::vector<double> m(static_cast<size_t>(B * V * 3), 0.0), gm(m.size(), 0.0), gP(m.size(), 0.0);
+  for (int64_t b = 0; b < B; ++b)
+    for (size_t t = 0; t + 2 < tris.size(); t += 3) {
+      const size_t o = static_cast<size_t>(b * V);
+      const D3 n = cross(sub(at(P, o + tris[t + 1]), at(P, o + tris[t])), sub(at(P, o + tris[t + 2]), at(P, o + tris[t])));
+      for (int k = 0; k < 3; ++k) {
+        double* dst = &m[3 * (o + tris[t + k])];
+        dst[0] += n.x;
+        dst[1] += n.y;
+        dst[2] += n.z;
+      }
+    }
+  for (size_t v = 0; v < m.size() / 3; ++v) {
+    const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
+    if (len <= 0) continue;
+    double n[3], g[3], dot = 0;
+    for (int k = 0; k < 3; ++k) {
+      n[k] = m[3 * v + k] / len;
+      g[k] = gN[3 * v + k];
+      dot += n[k] * g[k];
+    }
+    for (int k = 0; k < 3; ++k) gm[3 * v + k] = (g[k] - n[k] * dot) / len;
+  }
+  for (int64_t b = 0; b < B; ++b)
+    for (size_t t = 0; t + 2 < tris.size(); t += 3) {
+      const size_t o = static_cast<size_t>(b * V);
+      const size_t ia = o + tris[t], ib = o + tris[t + 1], ic = o + tris[t + 2];
+      const D3 a = at(P, ia), e1 = sub(at(P, ib), a), e2 = sub(at(P, ic), a);
+      const D3 gt = {gm[3 * ia] + gm[3 * ib] + gm[3 * ic], gm[3 * ia + 1] + gm[3 * ib + 1] + gm[3 * ic + 1],
+                     gm[3 * ia + 2] + gm[3 * ib + 2] + gm[3 * ic + 2]};
+      const D3 gb = cross(e2, gt), gc = cross(gt, e1);
+      const double g_b[3] = {gb.x, gb.y, gb.z}, g_c[3] = {gc.x, gc.y, gc.z};
+      for (int k = 0; k < 3; ++k) {
+        gP[3 * ib + k] += g_b[k];
+        gP[3 * ic + k] += g_c[k];
+        gP[3 * ia + k] -= g_b[k] + g_c[k];
+      }
+    }
+  return gP;
+}
+
+}  // namespace ref
+
+}  // namespace auface::ops

@@ -1,0 +1,31 @@
+#pragma once
+// Area-weighted vertex normals with backward (shaders/normals*.comp; derivation in
+// normals_bwd.comp). Each vertex gathers its triangles through a CSR list in a fixed order,
+// so forward and backward are deterministic without atomics.
+#include <vector>
+
+#include "tensor.h"
+#include "vk/recorder.h"
+
+namespace auface::ops {
+
+// Vertex -> (3 t + corner) lists of a triangle mesh, CSR: offsets u32[V+1], entries u32[3T].
+struct VertexTriangles {
+  Tensor triangles, offsets, entries;
+  int64_t V = 0, T = 0;
+};
+VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32_t>& triangles, int64_t V);
+
+// P f32[B,V,3] -> N f32[B,V,3] (unit; 0 at isolated vertices).
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N);
+// gN f32[B,V,3] -> gP f32[B,V,3] (overwritten); scratch f32[B,V,3].
+void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
+                      const Tensor& gP, const Tensor& scratch);
+
+namespace ref {
+std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P);
+std::vector<double> normals_backward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
+                                     const std::vector<double>& P, const std::vector<double>& gN);
+}  // namespace ref
+
+}  // namespace auface::ops

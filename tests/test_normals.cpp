@@ -1,0 +1,92 @@
+// Vertex normals: finite differences, GPU vs reference, determinism.
+#include <cmath>
+#include <cstring>
+
+#include "model_fixtures.h"
+#include "ops/normals.h"
+#include "vk_test.h"
+
+namespace auface::test {
+namespace {
+
+std::vector<double> jittered_positions(const model::FaceModel& m, int64_t B, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.1);
+  std::vector<double> P;
+  for (int64_t b = 0; b < B; ++b)
+    for (float x : m.mean) P.push_back(float(x + g(rng)));
+  return P;
+}
+
+TEST(NormalsRef, UnitLengthAndFacingTheCamera) {
+  const auto& m = test_model();
+  const auto P = jittered_positions(m, 1, 1);
+  const auto N = ops::ref::normals_forward(m.triangles, 1, m.vertices, P);
+  double z = 0;
+  for (int64_t v = 0; v < m.vertices; ++v) {
+    const double len = std::sqrt(N[3 * v] * N[3 * v] + N[3 * v + 1] * N[3 * v + 1] + N[3 * v + 2] * N[3 * v + 2]);
+    ASSERT_NEAR(len, 1.0, 1e-12);
+    z += N[3 * v + 2];
+  }
+  EXPECT_GT(z / m.vertices, 0.5);
+}
+
+TEST(NormalsRef, BackwardMatchesCentralDifferences) {
+  const auto& m = test_model();
+  const int64_t B = 2;
+  auto P = jittered_positions(m, B, 2);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> w(P.size());
+  for (auto& x : w) x = g(rng);
+  const auto gP = ops::ref::normals_backward(m.triangles, B, m.vertices, P, w);
+  auto loss = [&](const std::vector<double>& X) {
+    const auto N = ops::ref::normals_forward(m.triangles, B, m.vertices, X);
+    double l = 0;
+    for (size_t i = 0; i < N.size(); ++i) l += w[i] * N[i];
+    return l;
+  };
+  for (size_t i = 0; i < P.size(); i += 37) {
+    auto a = P, b = P;
+    a[i] += 1e-6;
+    b[i] -= 1e-6;
+    const double fd = (loss(a) - loss(b)) / 2e-6;
+    ASSERT_NEAR(gP[i], fd, 1e-5 * (1 + std::abs(fd))) << i;
+  }
+}
+
+TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
+  const auto& m = test_model();
+  const int64_t B = 3, V = m.vertices;
+  const auto P = jittered_positions(m, B, 4);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> gN(P.size());
+  for (auto& x : gN) x = float(g(rng));
+  auto f32 = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+  const auto topo = ops::make_vertex_triangles(ctx(), m.triangles, V);
+  Tensor tP = Tensor::from<float>(ctx(), f32(P), {B, V, 3}, "P");
+  Tensor tN = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "N");
+  Tensor tgN = Tensor::from<float>(ctx(), f32(gN), {B, V, 3}, "gN");
+  Tensor tgP = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gP");
+  Tensor scratch = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "scratch");
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::normals_forward(rec, topo, tP, tN);
+  ops::normals_backward(rec, topo, tP, tgN, tgP, scratch);
+  rec.end();
+  rec.run();
+  const auto N_ref = ops::ref::normals_forward(m.triangles, B, V, P);
+  const auto gP_ref = ops::ref::normals_backward(m.triangles, B, V, P, gN);
+  const auto N = tN.download<float>(), gP = tgP.download<float>();
+  double scale = 0;
+  for (double x : gP_ref) scale = std::max(scale, std::abs(x));
+  for (size_t i = 0; i < N.size(); ++i) ASSERT_NEAR(N[i], N_ref[i], 1e-5) << i;
+  for (size_t i = 0; i < gP.size(); ++i) ASSERT_NEAR(gP[i], gP_ref[i], 1e-4 * scale) << i;
+  rec.run();
+  const auto again = tgP.download<float>();
+  EXPECT_EQ(0, std::memcmp(gP.data(), again.data(), gP.size() * 4));
+}
+
+}  // namespace
+}  // namespace auface::test
