@@ -26,6 +26,7 @@ add_library(auface_engine STATIC
   ops/project.cpp
   ops/losses.cpp
   ops/normals.cpp
+  ops/shade.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -1,0 +1,138 @@
+#include "ops/shade.h"
+
+#include <cmath>
+
+#include "vk/context.h"
+#include "vk/kernel.h"
+
+namespace auface::ops {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double Y0 = 0.28209479177387814, Y1 = 0.4886025119029199, Y2A = 1.0925484305920792,
+                 Y20 = 0.31539156525252005, Y22 = 0.5462742152960396;
+constexpr double A0 = kPi, A1 = 2.0 * kPi / 3.0, A2 = kPi / 4.0;
+
+struct ShadePush {  // shaders/sh.glsl
+  uint32_t B, V, A;
+};
+static_assert(sizeof(ShadePush) == 12);
+
+ShadePush check(const Tensor& tmean, const Tensor& tbasis, const Tensor& delta, const Tensor& gamma, const Tensor& N) {
+  if (N.rank() != 3) throw InputError("shade: normals " + N.describe() + " must be [B, V, 3]");
+  const int64_t B = N.dim(0), V = N.dim(1);
+  if (tbasis.rank() != 3) throw InputError("shade: albedo basis " + tbasis.describe() + " must be [A, V, 3]");
+  const int64_t A = tbasis.dim(0);
+  N.expect({B, V, 3}, DType::f32);
+  tmean.expect({V, 3}, DType::f32);
+  tbasis.expect({A, V, 3}, DType::f32);
+  delta.expect({B, A}, DType::f32);
+  gamma.expect({B, 3, kShCoefficients}, DType::f32);
+  return ShadePush{uint32_t(B), uint32_t(V), uint32_t(A)};
+}
+}  // namespace
+
+std::array<float, kShCoefficients> neutral_sh() { return {float(1.0 / (A0 * Y0)), 0, 0, 0, 0, 0, 0, 0, 0}; }
+
+void shade_forward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
+                   const Tensor& gamma, const Tensor& N, const Tensor& C) {
+  const ShadePush p = check(tmean, tbasis, delta, gamma, N);
+  C.expect({p.B, p.V, 3}, DType::f32);
+  rec.dispatch(rec.context().kernel("shade"), {tmean, tbasis, delta, gamma, N, C}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade");
+}
+
+ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V) {
+  return ShadeScratch{Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade gT"),
+                      Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade q")};
+}
+
+void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
+                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta,
+                    const Tensor& ggamma, const Tensor& gN, const ShadeScratch& s) {
+  const ShadePush p = check(tmean, tbasis, delta, gamma, N);
+  for (const Tensor* t : {&gC, &gN, &s.gT, &s.q}) t->expect({p.B, p.V, 3}, DType::f32);
+  gdelta.expect({p.B, p.A}, DType::f32);
+  ggamma.expect({p.B, 3, kShCoefficients}, DType::f32);
+  vk::Context& ctx = rec.context();
+  rec.dispatch(ctx.kernel("shade_bwd_vertex"), {tmean, tbasis, delta, gamma, N, gC, s.gT, s.q, gN}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade_bwd/vertex");
+  rec.dispatch(ctx.kernel("shade_bwd_reduce"), {tbasis, N, s.gT, s.q, gdelta, ggamma}, p,
+               vk::groups_1d(ctx, int64_t(p.B) * (p.A + 27)), "shade_bwd/reduce");
+}
+
+namespace ref {
+
+std::array<double, 9> sh_basis(const double n[3]) {
+  const double x = n[0], y = n[1], z = n[2];
+  return {A0 * Y0,          A1 * Y1 * y,           A1 * Y1 * z,           A1 * Y1 * x,
+          A2 * Y2A * x * y, A2 * Y2A * y * z,      A2 * Y20 * (3 * z * z - 1), A2 * Y2A * x * z,
+          A2 * Y22 * (x * x - y * y)};
+}
+
+namespace {
+std::vector<double> albedo(int64_t B, int64_t V, int64_t A, const std::vector<float>& tmean,
+                           const std::vector<float>& tbasis, const std::vector<double>& delta) {
+  std::vector<double> T(static_cast<size_t>(B * V * 3));
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t i = 0; i < 3 * V; ++i) {
+      double t = tmean[i];
+      for (int64_t j = 0; j < A; ++j) t += delta[b * A + j] * tbasis[j * 3 * V + i];
+      T[b * 3 * V + i] = t;
+    }
+  return T;
+}
+}  // namespace
+
+std::vector<double> shade_forward(int64_t B, int64_t V, int64_t A, const std::vector<float>& tmean,
+                                  const std::vector<float>& tbasis, const std::vector<double>& delta,
+                                  const std::vector<double>& gamma, const std::vector<double>& N) {
+  const auto T = albedo(B, V, A, tmean, tbasis, delta);
+  std::vector<double> C(T.size());
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t v = 0; v < V; ++v) {
+      const auto H = sh_basis(&N[(b * V + v) * 3]);
+      for (int ch = 0; ch < 3; ++ch) {
+        double e = 0;
+        for (int k = 0; k < 9; ++k) e += gamma[(b * 3 + ch) * 9 + k] * H[k];
+        C[(b * V + v) * 3 + ch] = T[(b * V + v) * 3 + ch] * e;
+      }
+    }
+  return C;
+}
+
+void shade_backward(int64_t B, int64_t V, int64_t A, const std::vector<float>& tmean, const std::vector<float>& tbasis,
+                    const std::vector<double>& delta, const std::vector<double>& gamma, const std::vector<double>& N,
+                    const std::vector<double>& gC, std::vector<double>& gdelta, std::vector<double>& ggamma,
+                    std::vector<double>& gN) {
+  const auto T = albedo(B, V, A, tmean, tbasis, delta);
+  gdelta.assign(static_cast<size_t>(B * A), 0.0);
+  ggamma.assign(static_cast<size_t>(B * 27), 0.0);
+  gN.assign(static_cast<size_t>(B * V * 3), 0.0);
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t v = 0; v < V; ++v) {
+      const double* n = &N[(b * V + v) * 3];
+      const auto H = sh_basis(n);
+      for (int ch = 0; ch < 3; ++ch) {
+        const double* g = &gamma[(b * 3 + ch) * 9];
+        double e = 0;
+        for (int k = 0; k < 9; ++k) e += g[k] * H[k];
+        const size_t o = (b * V + v) * 3 + ch;
+        const double gT = gC[o] * e, q = gC[o] * T[o];
+        for (int64_t j = 0; j < A; ++j) gdelta[b * A + j] += gT * tbasis[j * 3 * V + v * 3 + ch];
+        for (int k = 0; k < 9; ++k) ggamma[(b * 3 + ch) * 9 + k] += q * H[k];
+        // dE/dn
+        const double x = n[0], y = n[1], z = n[2];
+        const double dx = A1 * Y1 * g[3] + A2 * Y2A * (g[4] * y + g[7] * z) + A2 * Y22 * g[8] * 2 * x;
+        const double dy = A1 * Y1 * g[1] + A2 * Y2A * (g[4] * x + g[5] * z) - A2 * Y22 * g[8] * 2 * y;
+        const double dz = A1 * Y1 * g[2] + A2 * Y2A * (g[5] * y + g[7] * x) + A2 * Y20 * g[6] * 6 * z;
+        gN[(b * V + v) * 3] += q * dx;
+        gN[(b * V + v) * 3 + 1] += q * dy;
+        gN[(b * V + v) * 3 + 2] += q * dz;
+      }
+    }
+}
+
+}  // namespace ref
+
+}  // namespace auface::ops

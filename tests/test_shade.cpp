@@ -1,0 +1,123 @@
+// Albedo + SH shading: basis constants, finite differences, GPU vs reference, determinism.
+#include <cmath>
+#include <cstring>
+
+#include "model_fixtures.h"
+#include "ops/shade.h"
+#include "vk_test.h"
+
+namespace auface::test {
+namespace {
+
+struct Case {
+  int64_t B, V, A;
+  std::vector<double> delta, gamma, N, gC;
+};
+
+Case make_case(const model::FaceModel& m, int64_t B, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Case c{B, m.vertices, m.albedo_modes(), {}, {}, {}, {}};
+  for (int64_t i = 0; i < B * c.A; ++i) c.delta.push_back(float(g(rng)));
+  for (int64_t b = 0; b < B; ++b)
+    for (int ch = 0; ch < 3; ++ch)
+      for (int k = 0; k < 9; ++k) c.gamma.push_back(float((k == 0 ? 1.1 : 0.0) + 0.2 * g(rng)));
+  for (int64_t i = 0; i < B * c.V; ++i) {
+    double n[3] = {g(rng), g(rng), g(rng) + 2.0};
+    const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (double x : n) c.N.push_back(float(x / l));
+  }
+  for (int64_t i = 0; i < B * c.V * 3; ++i) c.gC.push_back(float(g(rng)));
+  return c;
+}
+
+TEST(ShadeRef, NeutralLightReturnsTheAlbedoAndBasisIsOrthonormal) {
+  const auto sh = ops::neutral_sh();
+  std::vector<double> gamma;
+  for (int ch = 0; ch < 3; ++ch)
+    for (float x : sh) gamma.push_back(x);
+  const std::vector<double> N = {0.3, -0.5, std::sqrt(1 - 0.09 - 0.25)};
+  const auto C = ops::ref::shade_forward(1, 1, 0, {0.6f, 0.45f, 0.37f}, {}, {}, gamma, N);
+  EXPECT_NEAR(C[0], 0.6, 1e-6);
+  EXPECT_NEAR(C[2], 0.37, 1e-6);
+  // Y_k = H_k / A_l integrate to delta_kl over the sphere (Monte Carlo on a Fibonacci lattice).
+  const double A[9] = {M_PI, 2 * M_PI / 3, 2 * M_PI / 3, 2 * M_PI / 3, M_PI / 4, M_PI / 4, M_PI / 4, M_PI / 4, M_PI / 4};
+  double G[9][9] = {};
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - (2.0 * i + 1) / n, r = std::sqrt(1 - z * z), phi = i * M_PI * (3 - std::sqrt(5.0));
+    const double d[3] = {r * std::cos(phi), r * std::sin(phi), z};
+    const auto H = ops::ref::sh_basis(d);
+    for (int a = 0; a < 9; ++a)
+      for (int b = 0; b < 9; ++b) G[a][b] += 4 * M_PI / n * (H[a] / A[a]) * (H[b] / A[b]);
+  }
+  for (int a = 0; a < 9; ++a)
+    for (int b = 0; b < 9; ++b) EXPECT_NEAR(G[a][b], a == b ? 1.0 : 0.0, 2e-3) << a << "," << b;
+}
+
+TEST(ShadeRef, BackwardMatchesCentralDifferences) {
+  const auto& m = test_model();
+  Case c = make_case(m, 2, 1);
+  std::vector<double> gd, gg, gn;
+  ops::ref::shade_backward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N, c.gC, gd, gg, gn);
+  auto loss = [&](const Case& x) {
+    const auto C = ops::ref::shade_forward(x.B, x.V, x.A, m.albedo_mean, m.albedo_basis, x.delta, x.gamma, x.N);
+    double l = 0;
+    for (size_t i = 0; i < C.size(); ++i) l += c.gC[i] * C[i];
+    return l;
+  };
+  auto check = [&](std::vector<double> Case::*field, const std::vector<double>& grad, const char* name, size_t step) {
+    for (size_t i = 0; i < grad.size(); i += step) {
+      Case a = c, b = c;
+      (a.*field)[i] += 1e-6;
+      (b.*field)[i] -= 1e-6;
+      const double fd = (loss(a) - loss(b)) / 2e-6;
+      ASSERT_NEAR(grad[i], fd, 1e-5 * (1 + std::abs(fd))) << name << "[" << i << "]";
+    }
+  };
+  check(&Case::delta, gd, "delta", 1);
+  check(&Case::gamma, gg, "gamma", 1);
+  check(&Case::N, gn, "N", 29);
+}
+
+TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
+  const auto& m = test_model();
+  const Case c = make_case(m, 3, 2);
+  auto f32 = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+  Tensor tm = Tensor::from<float>(ctx(), m.albedo_mean, {c.V, 3}, "albedo mean");
+  Tensor tb = Tensor::from<float>(ctx(), m.albedo_basis, {c.A, c.V, 3}, "albedo basis");
+  Tensor td = Tensor::from<float>(ctx(), f32(c.delta), {c.B, c.A}, "delta");
+  Tensor tg = Tensor::from<float>(ctx(), f32(c.gamma), {c.B, 3, 9}, "gamma");
+  Tensor tN = Tensor::from<float>(ctx(), f32(c.N), {c.B, c.V, 3}, "N");
+  Tensor tC = Tensor::empty(ctx(), {c.B, c.V, 3}, DType::f32, "C");
+  Tensor tgC = Tensor::from<float>(ctx(), f32(c.gC), {c.B, c.V, 3}, "gC");
+  Tensor tgd = Tensor::empty(ctx(), {c.B, c.A}, DType::f32, "gdelta");
+  Tensor tgg = Tensor::empty(ctx(), {c.B, 3, 9}, DType::f32, "ggamma");
+  Tensor tgN = Tensor::empty(ctx(), {c.B, c.V, 3}, DType::f32, "gN");
+  const auto scratch = ops::make_shade_scratch(ctx(), c.B, c.V);
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::shade_forward(rec, tm, tb, td, tg, tN, tC);
+  ops::shade_backward(rec, tm, tb, td, tg, tN, tgC, tgd, tgg, tgN, scratch);
+  rec.end();
+  rec.run();
+  const auto C = ops::ref::shade_forward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N);
+  std::vector<double> gd, gg, gn;
+  ops::ref::shade_backward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N, c.gC, gd, gg, gn);
+  auto close = [](const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
+    double scale = 0;
+    for (double x : want) scale = std::max(scale, std::abs(x));
+    for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want[i], rel * scale) << name << "[" << i << "]";
+  };
+  close(tC.download<float>(), C, 1e-5, "C");
+  close(tgd.download<float>(), gd, 1e-5, "gdelta");
+  close(tgg.download<float>(), gg, 1e-5, "ggamma");
+  close(tgN.download<float>(), gn, 1e-5, "gN");
+  const auto first = tgg.download<float>();
+  rec.run();
+  const auto second = tgg.download<float>();
+  EXPECT_EQ(0, std::memcmp(first.data(), second.data(), first.size() * 4));
+}
+
+}  // namespace
+}  // namespace auface::test
