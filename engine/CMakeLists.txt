@@ -27,6 +27,7 @@ add_library(auface_engine STATIC
   ops/losses.cpp
   ops/normals.cpp
   ops/shade.cpp
+  ops/raster.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

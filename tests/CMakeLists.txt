@@ -15,6 +15,7 @@ add_executable(auface_tests
   test_losses.cpp
   test_normals.cpp
   test_shade.cpp
+  test_raster.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings)
 target_compile_definitions(auface_tests PRIVATE
