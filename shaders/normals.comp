@@ -5,6 +5,10 @@
 // triangles around v of n_t, normal n_v = m_v / |m_v| (0 for an isolated vertex).
 // Deterministic: each vertex gathers its triangles in the fixed order of the CSR list
 // vtx_tri (entries 3 t + corner, built on the host), no atomics.
+// flip = 1 (positions in image space from project.comp: u right, v DOWN, depth): the normal
+// is returned in the camera frame (x right, y up, z toward the camera). Image space mirrors y,
+// which turns cross products into -diag(1,-1,1) times the camera-frame ones, so
+// n_camera = F n_image with F = diag(-1, 1, -1).
 // One invocation per (vertex, image).
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Pos { float P[]; };        // [B,V,3]
@@ -12,7 +16,7 @@ layout(std430, binding = 1) readonly buffer Tri { uint tri[]; };       // [T,3]
 layout(std430, binding = 2) readonly buffer Off { uint off[]; };       // [V+1]
 layout(std430, binding = 3) readonly buffer VT { uint vtx_tri[]; };    // [3T]
 layout(std430, binding = 4) writeonly buffer Nrm { float Nout[]; };    // [B,V,3]
-layout(push_constant) uniform P_ { uint B; uint V; uint T; } p;
+layout(push_constant) uniform P_ { uint B; uint V; uint T; uint flip; } p;
 vec3 pos(uint b, uint v) { const uint o = (b * p.V + v) * 3u; return vec3(P[o], P[o + 1u], P[o + 2u]); }
 void main() {
   const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
@@ -24,7 +28,8 @@ void main() {
     m += cross(bb - a, c - a);
   }
   const float len = length(m);
-  const vec3 n = len > 0.0 ? m / len : vec3(0.0);
+  vec3 n = len > 0.0 ? m / len : vec3(0.0);
+  if (p.flip != 0u) n *= vec3(-1.0, 1.0, -1.0);
   const uint o = (b * p.V + v) * 3u;
   Nout[o] = n.x;
   Nout[o + 1u] = n.y;

@@ -16,7 +16,7 @@ layout(std430, binding = 2) readonly buffer Off { uint off[]; };       // [V+1]
 layout(std430, binding = 3) readonly buffer VT { uint vtx_tri[]; };    // [3T]
 layout(std430, binding = 4) readonly buffer GMb { float GM[]; };       // [B,V,3] from normals_bwd_m
 layout(std430, binding = 5) writeonly buffer GP { float gP[]; };       // [B,V,3]
-layout(push_constant) uniform P_ { uint B; uint V; uint T; } p;
+layout(push_constant) uniform P_ { uint B; uint V; uint T; uint flip; } p;
 vec3 pos(uint b, uint v) { const uint o = (b * p.V + v) * 3u; return vec3(P[o], P[o + 1u], P[o + 2u]); }
 vec3 gm(uint b, uint u) { const uint o = (b * p.V + u) * 3u; return vec3(GM[o], GM[o + 1u], GM[o + 2u]); }
 void main() {

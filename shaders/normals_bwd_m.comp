@@ -9,7 +9,7 @@ layout(std430, binding = 2) readonly buffer Off { uint off[]; };       // [V+1]
 layout(std430, binding = 3) readonly buffer VT { uint vtx_tri[]; };    // [3T]
 layout(std430, binding = 4) readonly buffer GN { float gN[]; };        // [B,V,3]
 layout(std430, binding = 5) writeonly buffer GMb { float GM[]; };      // [B,V,3]
-layout(push_constant) uniform P_ { uint B; uint V; uint T; } p;
+layout(push_constant) uniform P_ { uint B; uint V; uint T; uint flip; } p;
 vec3 pos(uint b, uint v) { const uint o = (b * p.V + v) * 3u; return vec3(P[o], P[o + 1u], P[o + 2u]); }
 void main() {
   const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
@@ -24,7 +24,9 @@ void main() {
   const uint o = (b * p.V + v) * 3u;
   vec3 g = vec3(0.0);
   if (len > 0.0) {
-    const vec3 n = m / len, gn = vec3(gN[o], gN[o + 1u], gN[o + 2u]);
+    // With flip, out = F n, so dL/dn = F^T gN = F gN (F diagonal).
+    const vec3 F = p.flip != 0u ? vec3(-1.0, 1.0, -1.0) : vec3(1.0);
+    const vec3 n = m / len, gn = F * vec3(gN[o], gN[o + 1u], gN[o + 2u]);
     g = (gn - n * dot(n, gn)) / len;
   }
   GM[o] = g.x;

@@ -86,6 +86,46 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   rec.run();
   const auto again = tgP.download<float>();
   EXPECT_EQ(0, std::memcmp(gP.data(), again.data(), gP.size() * 4));
+  // The camera-from-image frame: out = F n, so the backward is the plain one applied to F gN.
+  rec.begin();
+  ops::normals_backward(rec, topo, tP, tgN, tgP, scratch, ops::NormalFrame::CameraFromImage);
+  rec.end();
+  rec.run();
+  std::vector<double> FgN = gN;
+  for (size_t i = 0; i < FgN.size(); i += 3) {
+    FgN[i] = -FgN[i];
+    FgN[i + 2] = -FgN[i + 2];
+  }
+  const auto flipped_ref = ops::ref::normals_backward(m.triangles, B, V, P, FgN);
+  const auto flipped = tgP.download<float>();
+  for (size_t i = 0; i < flipped.size(); ++i) ASSERT_NEAR(flipped[i], flipped_ref[i], 1e-4 * scale) << i;
+}
+
+// Normals computed from image-space positions (y mirrored) come back in the camera frame:
+// the same as the normals of the camera-frame positions. Front faces point at the camera.
+TEST_F(VkTest, NormalsFromImageSpaceAreCameraFrameNormals) {
+  const auto& m = test_model();
+  const int64_t V = m.vertices;
+  std::vector<float> cam(m.mean.begin(), m.mean.end()), img(cam.size());
+  for (int64_t v = 0; v < V; ++v) {  // image space: u = 4 x + 50, v = 60 - 4 y, depth = 4 z
+    img[3 * v] = 4 * cam[3 * v] + 50;
+    img[3 * v + 1] = 60 - 4 * cam[3 * v + 1];
+    img[3 * v + 2] = 4 * cam[3 * v + 2];
+  }
+  const auto topo = ops::make_vertex_triangles(ctx(), m.triangles, V);
+  Tensor tc = Tensor::from<float>(ctx(), cam, {1, V, 3}, "camera"), ti = Tensor::from<float>(ctx(), img, {1, V, 3}, "image");
+  Tensor nc = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "nc"), ni = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "ni");
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::normals_forward(rec, topo, tc, nc);
+  ops::normals_forward(rec, topo, ti, ni, ops::NormalFrame::CameraFromImage);
+  rec.end();
+  rec.run();
+  const auto a = nc.download<float>(), b = ni.download<float>();
+  double z = 0;
+  for (size_t i = 0; i < a.size(); ++i) ASSERT_NEAR(a[i], b[i], 1e-5) << i;
+  for (int64_t v = 0; v < V; ++v) z += b[3 * v + 2];
+  EXPECT_GT(z / V, 0.5);
 }
 
 }  // namespace

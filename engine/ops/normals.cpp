@@ -9,14 +9,15 @@ namespace auface::ops {
 
 namespace {
 struct NormalsPush {
-  uint32_t B, V, T;
+  uint32_t B, V, T, flip;
 };
-static_assert(sizeof(NormalsPush) == 12);
+static_assert(sizeof(NormalsPush) == 16);
 
-NormalsPush check(const VertexTriangles& topo, const Tensor& P, const char* op) {
+NormalsPush check(const VertexTriangles& topo, const Tensor& P, NormalFrame frame, const char* op) {
   if (P.rank() != 3) throw InputError(std::string(op) + ": " + P.describe() + " must be [B, V, 3]");
   P.expect({-1, topo.V, 3}, DType::f32);
-  return NormalsPush{uint32_t(P.dim(0)), uint32_t(topo.V), uint32_t(topo.T)};
+  return NormalsPush{uint32_t(P.dim(0)), uint32_t(topo.V), uint32_t(topo.T),
+                     frame == NormalFrame::CameraFromImage ? 1u : 0u};
 }
 }  // namespace
 
@@ -39,16 +40,17 @@ VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32
   return topo;
 }
 
-void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N) {
-  const NormalsPush p = check(topo, P, "normals");
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N,
+                     NormalFrame frame) {
+  const NormalsPush p = check(topo, P, frame, "normals");
   N.expect({p.B, p.V, 3}, DType::f32);
   rec.dispatch(rec.context().kernel("normals"), {P, topo.triangles, topo.offsets, topo.entries, N}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "normals");
 }
 
 void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const Tensor& scratch) {
-  const NormalsPush p = check(topo, P, "normals_backward");
+                      const Tensor& gP, const Tensor& scratch, NormalFrame frame) {
+  const NormalsPush p = check(topo, P, frame, "normals_backward");
   gN.expect({p.B, p.V, 3}, DType::f32);
   gP.expect({p.B, p.V, 3}, DType::f32);
   scratch.expect({p.B, p.V, 3}, DType::f32);

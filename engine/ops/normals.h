@@ -16,11 +16,16 @@ struct VertexTriangles {
 };
 VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32_t>& triangles, int64_t V);
 
+// Which frame the positions are in. Image: X from project (u right, v down, depth); the
+// normals are then returned in the camera frame (x right, y up, z toward the camera).
+enum class NormalFrame { Same, CameraFromImage };
+
 // P f32[B,V,3] -> N f32[B,V,3] (unit; 0 at isolated vertices).
-void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N);
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N,
+                     NormalFrame frame = NormalFrame::Same);
 // gN f32[B,V,3] -> gP f32[B,V,3] (overwritten); scratch f32[B,V,3].
 void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const Tensor& scratch);
+                      const Tensor& gP, const Tensor& scratch, NormalFrame frame = NormalFrame::Same);
 
 namespace ref {
 std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P);
