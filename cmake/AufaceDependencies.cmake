@@ -43,3 +43,15 @@ find_package(Eigen3 3.3 CONFIG QUIET)
 if(NOT Eigen3_FOUND)
   message(FATAL_ERROR "auface: Eigen not found: install the Debian package 'libeigen3-dev'")
 endif()
+
+# OpenImageIO: Debian's CMake config also demands the command-line tools (another package),
+# so the library and header are found directly.
+find_path(AUFACE_OIIO_INCLUDE OpenImageIO/imageio.h)
+find_library(AUFACE_OIIO_LIB OpenImageIO)
+find_library(AUFACE_OIIO_UTIL_LIB OpenImageIO_Util)
+if(NOT AUFACE_OIIO_INCLUDE OR NOT AUFACE_OIIO_LIB OR NOT AUFACE_OIIO_UTIL_LIB)
+  message(FATAL_ERROR "auface: OpenImageIO not found: install the Debian package 'libopenimageio-dev'")
+endif()
+add_library(auface_oiio INTERFACE)
+target_include_directories(auface_oiio SYSTEM INTERFACE ${AUFACE_OIIO_INCLUDE})
+target_link_libraries(auface_oiio INTERFACE ${AUFACE_OIIO_LIB} ${AUFACE_OIIO_UTIL_LIB})

@@ -28,6 +28,9 @@ add_library(auface_engine STATIC
   ops/normals.cpp
   ops/shade.cpp
   ops/raster.cpp
+  io/image.cpp
+  io/landmarks.cpp
+  render/face_renderer.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp
@@ -41,4 +44,4 @@ add_library(auface_engine STATIC
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
-                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen)
+                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio)

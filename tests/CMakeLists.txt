@@ -16,6 +16,7 @@ add_executable(auface_tests
   test_normals.cpp
   test_shade.cpp
   test_raster.cpp
+  test_io.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings)
 target_compile_definitions(auface_tests PRIVATE

@@ -170,3 +170,65 @@ TEST(CliModel, ImportIctGivesTheCountsOfTheIssue) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string tmp(const std::string& name) { return ::testing::TempDir() + "cli_render_" + name; }
+
+std::string test_model_file() {
+  static const std::string file = [] {
+    const std::string f = tmp("model.h5");
+    run(kAuface + " model make-test -o " + f);
+    return f;
+  }();
+  return file;
+}
+
+TEST(CliRender, WritesImageMeshLandmarksAndParams) {
+  const std::string img = tmp("face.png"), mesh = tmp("face.obj"), pts = tmp("face.pts"), params = tmp("used.json");
+  for (auto& f : {img, mesh, pts, params}) std::remove(f.c_str());
+  std::ofstream(tmp("p.json")) << R"({"pose": {"yaw": 20}, "alpha": {"12": 1.0}})";
+  const Proc r = run(kAuface + " render --model " + test_model_file() + " --params " + tmp("p.json") + " --size 64 -o " +
+                     img + " --mesh-out " + mesh + " --landmarks-out " + pts + " --params-out " + params);
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (auto& f : {img, mesh, pts, params}) EXPECT_TRUE(std::ifstream(f).good()) << f;
+  std::ifstream in(pts);
+  std::string all((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(all.find("n_points: 68"), std::string::npos);
+  const auto j = nlohmann::json::parse(std::ifstream(params));
+  EXPECT_NEAR(j["pose"]["yaw"].get<double>(), 20.0, 1e-4);
+  EXPECT_NEAR(j["alpha"]["12"].get<double>(), 1.0, 1e-6);
+}
+
+TEST(CliRender, BadParametersFailCleanlyWithoutOutput) {
+  const std::string img = tmp("bad.png");
+  std::remove(img.c_str());
+  auto attempt = [&](const std::string& json) {
+    std::ofstream(tmp("bad.json")) << json;
+    return run(kAuface + " render --model " + test_model_file() + " --params " + tmp("bad.json") + " --size 32 -o " + img);
+  };
+  Proc r = attempt(R"({"beta": [1, 2]})");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("'beta'"), std::string::npos) << r.out;
+  r = attempt(R"({"pose": {"yaw": NaN}})");
+  EXPECT_EQ(r.status, 2) << r.out;
+  r = attempt(R"({"alpha": {"99": 1}})");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("AU99"), std::string::npos) << r.out;
+  r = attempt(R"({"colour": 1})");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown key 'colour'"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::ifstream(img).good()) << "no partial output";
+  r = run(kAuface + " render --model /nonexistent.h5 -o " + img);
+  EXPECT_EQ(r.status, 2) << r.out;
+}
+
+TEST(CliRender, RenderMasksWritesOnePngPerAu) {
+  const std::string dir = tmp("masks");
+  const Proc r = run(kAuface + " model render-masks " + test_model_file() + " -o " + dir + " --size 48");
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (int au : {1, 2, 4, 12, 15, 27, 45})
+    EXPECT_TRUE(std::ifstream(dir + "/AU" + std::to_string(au) + ".png").good()) << "AU" << au;
+}
+
+}  // namespace

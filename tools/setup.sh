@@ -24,7 +24,7 @@ packages=(
   libvulkan-dev glslang-tools
   mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libcli11-dev nlohmann-json3-dev libgtest-dev
-  libhdf5-dev libeigen3-dev xz-utils
+  libhdf5-dev libeigen3-dev libopenimageio-dev xz-utils
 )
 
 missing=()

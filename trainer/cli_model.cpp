@@ -50,7 +50,7 @@ void print_summary(const model::FaceModel& m) {
 
 }  // namespace
 
-void register_model(CLI::App& app, Action& action) {
+CLI::App* register_model(CLI::App& app, Action& action) {
   CLI::App* model = app.add_subcommand("model", "Face models: import ICT-FaceKit or BFM, make the test model, inspect");
   model->require_subcommand(1);
 
@@ -140,6 +140,7 @@ void register_model(CLI::App& app, Action& action) {
       };
     });
   }
+  return model;
 }
 
 }  // namespace auface::cli

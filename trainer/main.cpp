@@ -24,7 +24,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auface::cli::Action action;
   auface::cli::register_devices(app, action);
-  auface::cli::register_model(app, action);
+  CLI::App* model_app = auface::cli::register_model(app, action);
+  auface::cli::register_render(app, *model_app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,70 @@
+#include "io/image.h"
+
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+#include <algorithm>
+#include <filesystem>
+
+#include "error.h"
+
+namespace auface::io {
+
+namespace fs = std::filesystem;
+
+Image read_image_rgb(const std::string& path) {
+  if (!fs::exists(path)) throw InputError("cannot open image '" + path + "': no such file");
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) throw InputError("cannot read image '" + path + "': " + OIIO::geterror() + " (not an image, or corrupt)");
+  const OIIO::ImageSpec& spec = in->spec();
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
+    throw InputError("image '" + path + "' has no pixels");
+  std::vector<float> raw(size_t(spec.width) * spec.height * spec.nchannels);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
+    throw InputError("reading image '" + path + "' failed: " + in->geterror() + " (truncated?)");
+  in->close();
+  Image img;
+  img.width = spec.width;
+  img.height = spec.height;
+  img.channels = 3;
+  img.pixels.resize(size_t(img.width) * img.height * 3);
+  for (int64_t i = 0; i < img.width * img.height; ++i)
+    for (int c = 0; c < 3; ++c) {
+      const int src = spec.nchannels >= 3 ? c : 0;
+      img.pixels[3 * i + c] = std::clamp(raw[i * spec.nchannels + src], 0.0f, 1.0f);
+    }
+  return img;
+}
+
+void write_image(const std::string& path, const Image& img) {
+  if (img.pixels.size() != size_t(img.width * img.height * img.channels) || img.width <= 0 || img.height <= 0)
+    throw Error("write_image('" + path + "'): the pixel buffer does not match " + std::to_string(img.width) + "x" +
+                std::to_string(img.height) + "x" + std::to_string(img.channels));
+  const fs::path target(path);
+  const fs::path tmp = target.parent_path() / (".tmp." + std::to_string(::getpid()) + "." + target.filename().string());
+  {
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out) throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
+    OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
+    if (!out->open(tmp.string(), spec))
+      throw Error("cannot write '" + path + "': " + out->geterror() + " (does the folder exist?)");
+    std::vector<float> clamped(img.pixels.size());
+    for (size_t i = 0; i < clamped.size(); ++i) clamped[i] = std::clamp(img.pixels[i], 0.0f, 1.0f);
+    const bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped.data());
+    const std::string err = out->geterror();
+    out->close();
+    if (!ok) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw Error("writing '" + path + "' failed: " + err);
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error("cannot replace '" + path + "': " + ec.message());
+  }
+}
+
+}  // namespace auface::io

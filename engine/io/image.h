@@ -1,0 +1,21 @@
+#pragma once
+// Image files through OpenImageIO (PNG, JPEG, TIFF, EXR, ... by extension). Pixels are
+// float, row-major from the top-left, channel-interleaved, values as stored scaled to [0, 1]
+// (sRGB-encoded for 8-bit formats; auface treats colours in that space throughout).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace auface::io {
+
+struct Image {
+  int64_t width = 0, height = 0, channels = 0;
+  std::vector<float> pixels;  // [height, width, channels]
+};
+
+// Reads an image as RGB (grey is replicated, alpha dropped). InputError naming the file on failure.
+Image read_image_rgb(const std::string& path);
+// Writes through a temporary file in the same folder, renamed into place.
+void write_image(const std::string& path, const Image& img);
+
+}  // namespace auface::io

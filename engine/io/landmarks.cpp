@@ -1,0 +1,72 @@
+#include "io/landmarks.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "error.h"
+
+namespace auface::io {
+
+std::vector<float> read_landmarks(const std::string& path, int expect) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open landmark file '" + path + "'");
+  std::vector<float> xy;
+  std::string line;
+  int lineno = 0;
+  bool in_braces = false, pts = false;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const std::string t = line.substr(first);
+    if (t.rfind("version", 0) == 0 || t.rfind("n_points", 0) == 0) {
+      pts = true;
+      continue;
+    }
+    if (t[0] == '{') {
+      in_braces = true;
+      continue;
+    }
+    if (t[0] == '}') break;
+    if (pts && !in_braces) throw InputError("'" + path + "' line " + std::to_string(lineno) + ": expected '{'");
+    std::istringstream ss(t);
+    double x, y;
+    if (!(ss >> x >> y) || !std::isfinite(x) || !std::isfinite(y))
+      throw InputError("'" + path + "' line " + std::to_string(lineno) + ": expected two numbers 'x y'");
+    xy.push_back(float(x));
+    xy.push_back(float(y));
+  }
+  if (expect > 0 && xy.size() != size_t(2 * expect))
+    throw InputError("'" + path + "' has " + std::to_string(xy.size() / 2) + " landmarks; expected " +
+                     std::to_string(expect) + " (iBUG 68-point order)");
+  return xy;
+}
+
+void write_pts(const std::string& path, const std::vector<float>& xy) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw Error("cannot write '" + path + "': check that the folder exists and is writable");
+    out << "version: 1\nn_points: " << xy.size() / 2 << "\n{\n";
+    char buf[64];
+    for (size_t i = 0; i + 1 < xy.size(); i += 2) {
+      std::snprintf(buf, sizeof buf, "%.4f %.4f\n", xy[i], xy[i + 1]);
+      out << buf;
+    }
+    out << "}\n";
+    if (!out) throw Error("writing '" + path + "' failed (disk full?)");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("cannot replace '" + path + "': " + ec.message());
+  }
+}
+
+}  // namespace auface::io

@@ -1,0 +1,59 @@
+// Image and landmark files.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "error.h"
+#include "io/image.h"
+#include "io/landmarks.h"
+
+namespace auface::test {
+namespace {
+
+std::string tmp(const std::string& n) { return ::testing::TempDir() + "io_" + n; }
+
+TEST(Io, PngRoundTripKeepsPixelsToEightBits) {
+  io::Image img{5, 3, 3, {}};
+  for (int i = 0; i < 45; ++i) img.pixels.push_back(float(i % 7) / 6.0f);
+  io::write_image(tmp("a.png"), img);
+  const auto back = io::read_image_rgb(tmp("a.png"));
+  ASSERT_EQ(back.width, 5);
+  ASSERT_EQ(back.height, 3);
+  for (size_t i = 0; i < img.pixels.size(); ++i) ASSERT_NEAR(back.pixels[i], img.pixels[i], 0.5 / 255 + 1e-6) << i;
+}
+
+TEST(Io, BadImagesGiveClearErrors) {
+  std::ofstream(tmp("junk.png")) << "not a png";
+  try {
+    io::read_image_rgb(tmp("junk.png"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.png"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(io::read_image_rgb(tmp("missing.png")), InputError);
+  EXPECT_THROW(io::write_image(tmp("x.unknownext"), io::Image{1, 1, 3, {0, 0, 0}}), InputError);
+}
+
+TEST(Io, LandmarksReadPtsAndPlainAndCheckTheCount) {
+  std::vector<float> xy;
+  for (int i = 0; i < 68; ++i) xy.insert(xy.end(), {float(i), float(2 * i) + 0.5f});
+  io::write_pts(tmp("a.pts"), xy);
+  EXPECT_EQ(io::read_landmarks(tmp("a.pts")), xy);
+  {
+    std::ofstream plain(tmp("plain.txt"));
+    for (int i = 0; i < 68; ++i) plain << i << " " << 2 * i + 0.5 << "\n";
+  }
+  EXPECT_EQ(io::read_landmarks(tmp("plain.txt")), xy);
+  std::ofstream(tmp("short.txt")) << "1 2\n3 4\n";
+  try {
+    io::read_landmarks(tmp("short.txt"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("expected 68"), std::string::npos) << e.what();
+  }
+  std::ofstream(tmp("bad.txt")) << "1 x\n";
+  EXPECT_THROW(io::read_landmarks(tmp("bad.txt")), InputError);
+}
+
+}  // namespace
+}  // namespace auface::test
