@@ -204,3 +204,51 @@ TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
 
 }  // namespace
 }  // namespace auface::test
+
+namespace auface::test {
+namespace {
+
+TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
+  const int64_t B = 2, H = 9, W = 11, n = B * H * W;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> I, T, mask, rast(4 * n, 0.0);
+  for (int64_t i = 0; i < 3 * n; ++i) {
+    I.push_back(float(u(rng)));
+    T.push_back(float(u(rng)));
+  }
+  for (int64_t i = 0; i < n; ++i) {
+    mask.push_back(float(u(rng) > 0.3 ? 1.0 : 0.5));
+    rast[4 * i + 3] = u(rng) > 0.2 ? 7.0 : 0.0;  // covered or background
+  }
+  I[0] = T[0], I[1] = T[1], I[2] = T[2];  // one pixel with zero error: the eps keeps it finite
+  std::vector<double> g_ref;
+  const double L_ref = ops::ref::photometric_loss(I, T, mask, rast, 2.0, g_ref);
+  std::vector<double> dummy;
+  for (int64_t i = 3; i < 3 * n; i += 5) {
+    auto a = I, b = I;
+    a[i] += 1e-6;
+    b[i] -= 1e-6;
+    const double fd = (ops::ref::photometric_loss(a, T, mask, rast, 2.0, dummy) -
+                       ops::ref::photometric_loss(b, T, mask, rast, 2.0, dummy)) / 2e-6;
+    ASSERT_NEAR(g_ref[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
+  }
+  Tensor tI = Tensor::from<float>(ctx(), f32(I), {B, H, W, 3}, "rendered");
+  Tensor tT = Tensor::from<float>(ctx(), f32(T), {B, H, W, 3}, "target");
+  Tensor tM = Tensor::from<float>(ctx(), f32(mask), {B, H, W}, "mask");
+  Tensor tR = Tensor::from<float>(ctx(), f32(rast), {B, H, W, 4}, "rast");
+  Tensor tg = Tensor::empty(ctx(), {B, H, W, 3}, DType::f32, "grad");
+  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
+  Tensor scratch = Tensor::empty(ctx(), {ops::photo_scratch_elements(n)}, DType::f32, "scratch");
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::photometric_loss(rec, tI, tT, tM, tR, 2.0f, tg, loss, scratch);
+  rec.end();
+  rec.run();
+  EXPECT_NEAR(loss.download<float>()[0], L_ref, 1e-5 * L_ref);
+  const auto g = tg.download<float>();
+  for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(g[i], g_ref[i], 1e-6) << i;
+}
+
+}  // namespace
+}  // namespace auface::test

@@ -117,3 +117,100 @@ TEST_F(VkTest, OffscreenAndDegenerateTrianglesAreHarmless) {
 
 }  // namespace
 }  // namespace auface::test
+
+namespace auface::test {
+namespace {
+
+struct Scene {
+  int64_t B = 2, V = 0, C = 3;
+  ops::RasterOptions o;
+  std::vector<double> X, attr, rast, w;
+};
+
+Scene make_scene() {
+  const auto& m = test_model();
+  Scene s;
+  s.V = m.vertices;
+  s.o.width = 40;
+  s.o.height = 36;
+  const auto X = project_test_face(m, s.B, 0.2, 36);
+  for (double x : X) s.X.push_back(float(x));
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int64_t i = 0; i < s.B * s.V * s.C; ++i) s.attr.push_back(float(g(rng)));
+  s.rast = ops::ref::rasterize(s.B, s.V, s.X, m.triangles, s.o);
+  for (int64_t i = 0; i < s.B * s.o.width * s.o.height * s.C; ++i) s.w.push_back(float(g(rng)));
+  return s;
+}
+
+TEST(InterpolateRef, BackwardMatchesCentralDifferences) {
+  const auto& m = test_model();
+  Scene s = make_scene();
+  std::vector<double> ga, gx;
+  ops::ref::interpolate_backward(s.B, s.V, s.C, s.attr, s.X, s.rast, m.triangles, s.o, s.w, ga, gx);
+  auto loss = [&](const std::vector<double>& attr, const std::vector<double>& X) {
+    const auto out = ops::ref::interpolate_at(s.B, s.V, s.C, attr, X, s.rast, m.triangles, s.o);
+    double l = 0;
+    for (size_t i = 0; i < out.size(); ++i) l += s.w[i] * out[i];
+    return l;
+  };
+  const double h = 1e-5;
+  int checked = 0;
+  for (size_t i = 0; i < s.X.size(); i += 7) {
+    if (i % 3 == 2) continue;  // depth has no gradient here
+    auto a = s.X, b = s.X;
+    a[i] += h;
+    b[i] -= h;
+    const double fd = (loss(s.attr, a) - loss(s.attr, b)) / (2 * h);
+    ASSERT_NEAR(gx[i], fd, 1e-5 * (1 + std::abs(fd))) << "X[" << i << "]";
+    checked += fd != 0;
+  }
+  EXPECT_GT(checked, 20);
+  for (size_t i = 0; i < s.attr.size(); i += 11) {
+    auto a = s.attr, b = s.attr;
+    a[i] += h;
+    b[i] -= h;
+    const double fd = (loss(a, s.X) - loss(b, s.X)) / (2 * h);
+    ASSERT_NEAR(ga[i], fd, 1e-6 * (1 + std::abs(fd))) << "attr[" << i << "]";
+  }
+}
+
+TEST_F(VkTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
+  const auto& m = test_model();
+  Scene s = make_scene();
+  auto f = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+  const int64_t B = s.B, V = s.V, C = s.C, H = s.o.height, W = s.o.width;
+  Tensor tX = Tensor::from<float>(ctx(), f(s.X), {B, V, 3}, "X");
+  Tensor tT = Tensor::from<uint32_t>(ctx(), m.triangles, {m.triangle_count(), 3}, "triangles");
+  Tensor z = Tensor::empty(ctx(), {B, H, W}, DType::u64, "zbuf");
+  Tensor r = Tensor::empty(ctx(), {B, H, W, 4}, DType::f32, "rast");
+  Tensor a = Tensor::from<float>(ctx(), f(s.attr), {B, V, C}, "attr");
+  Tensor g = Tensor::from<float>(ctx(), f(s.w), {B, H, W, C}, "g_out");
+  Tensor ga = Tensor::empty(ctx(), {B, V, C}, DType::f32, "g_attr");
+  Tensor gx = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gX");
+  const auto scratch = ops::make_interpolate_scratch(ctx(), B, V, C);
+  vk::Recorder rec(ctx());
+  rec.begin();
+  rec.fill(gx, 0);
+  ops::rasterize(rec, tX, tT, s.o, z, r);
+  ops::interpolate_backward(rec, a, tX, r, tT, g, ga, gx, scratch);
+  rec.end();
+  rec.run();
+  // Reference on the GPU's own visibility (edge pixels may legitimately differ from double).
+  std::vector<double> rast_gpu;
+  for (float x : r.download<float>()) rast_gpu.push_back(x);
+  std::vector<double> ga_ref, gx_ref;
+  ops::ref::interpolate_backward(B, V, C, s.attr, s.X, rast_gpu, m.triangles, s.o, s.w, ga_ref, gx_ref);
+  const auto ga_gpu = ga.download<float>(), gx_gpu = gx.download<float>();
+  double sa = 0, sx = 0;
+  for (double v : ga_ref) sa = std::max(sa, std::abs(v));
+  for (double v : gx_ref) sx = std::max(sx, std::abs(v));
+  for (size_t i = 0; i < ga_gpu.size(); ++i) ASSERT_NEAR(ga_gpu[i], ga_ref[i], 1e-5 * sa) << "g_attr " << i;
+  for (size_t i = 0; i < gx_gpu.size(); ++i) ASSERT_NEAR(gx_gpu[i], gx_ref[i], 1e-4 * sx) << "gX " << i;
+  rec.run();
+  const auto again = gx.download<float>();
+  EXPECT_EQ(0, std::memcmp(again.data(), gx_gpu.data(), again.size() * 4)) << "bit-identical gradients";
+}
+
+}  // namespace
+}  // namespace auface::test

@@ -1,5 +1,6 @@
 #include "ops/losses.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "ops/blas.h"
@@ -64,6 +65,37 @@ void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, c
   sum(rec, sq, loss, rest);
 }
 
+int64_t photo_scratch_elements(int64_t pixels) {
+  return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels);
+}
+
+void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
+                      const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch) {
+  if (rendered.rank() != 4) throw InputError("photometric_loss: " + rendered.describe() + " must be [B, H, W, 3]");
+  const int64_t B = rendered.dim(0), H = rendered.dim(1), W = rendered.dim(2), n = B * H * W;
+  rendered.expect({B, H, W, 3}, DType::f32);
+  target.expect({B, H, W, 3}, DType::f32);
+  mask.expect({B, H, W}, DType::f32);
+  rast.expect({B, H, W, 4}, DType::f32);
+  grad.expect({B, H, W, 3}, DType::f32);
+  loss.expect({1}, DType::f32);
+  if (scratch.numel() < photo_scratch_elements(n))
+    throw InputError("photometric_loss: scratch " + scratch.describe() + " needs " + std::to_string(photo_scratch_elements(n)));
+  const int64_t tn = (n + 63) / 64 * 64;
+  const Tensor terms = scratch.view(0, {n}), asum = scratch.view(tn, {1}), rest = scratch.view(tn + 64, {sum_scratch_elements(n)});
+  struct Push {
+    uint32_t n, mode;
+    float lambda;
+  };
+  vk::Context& ctx = rec.context();
+  const auto& k = ctx.kernel("photo_loss");
+  const vk::Groups g = vk::groups_1d(ctx, vk::ceil_div(n, 256));
+  rec.dispatch(k, {rendered, target, mask, rast, asum, terms, grad}, Push{uint32_t(n), 0, lambda}, g, "photo/mask");
+  sum(rec, terms, asum, rest);
+  rec.dispatch(k, {rendered, target, mask, rast, asum, terms, grad}, Push{uint32_t(n), 1, lambda}, g, "photo/loss");
+  sum(rec, terms, loss, rest);
+}
+
 void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,
                const AdamOptions& o, int t) {
   for (const Tensor* x : {&grad, &m, &v})
@@ -86,6 +118,29 @@ void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const
 }
 
 namespace ref {
+
+double photometric_loss(const std::vector<double>& rendered, const std::vector<double>& target,
+                        const std::vector<double>& mask, const std::vector<double>& rast, double lambda,
+                        std::vector<double>& grad) {
+  const size_t n = mask.size();
+  double asum = 0;
+  for (size_t i = 0; i < n; ++i) asum += rast[4 * i + 3] > 0 ? mask[i] : 0.0;
+  const double norm = lambda / std::max(asum, 1.0);
+  grad.assign(3 * n, 0.0);
+  double loss = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double A = rast[4 * i + 3] > 0 ? mask[i] : 0.0;
+    double d[3], dd = 0;
+    for (int c = 0; c < 3; ++c) {
+      d[c] = rendered[3 * i + c] - target[3 * i + c];
+      dd += d[c] * d[c];
+    }
+    const double l = std::sqrt(dd + 1e-8);
+    loss += norm * A * l;
+    for (int c = 0; c < 3; ++c) grad[3 * i + c] = norm * A * d[c] / l;
+  }
+  return loss;
+}
 
 double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
                      const std::vector<double>& target, const std::vector<double>& w, double lambda,

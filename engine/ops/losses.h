@@ -26,6 +26,14 @@ int64_t l2_reg_scratch_elements(int64_t numel);
 void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, const Tensor& loss,
             const Tensor& scratch);
 
+// Eq. 13 (shaders/photo_loss.comp): lambda sum_p A_p |I_hat - I|_p / max(sum_p A_p, 1) with
+// A = mask x coverage (rast's triangle id > 0) and Deep3DFaceRecon's per-pixel norm
+// sqrt(|d|^2 + 1e-8). rendered, target f32[B,H,W,3], mask f32[B,H,W], rast f32[B,H,W,4];
+// grad f32[B,H,W,3] overwritten; loss f32[1]; scratch f32[photo_scratch_elements(B*H*W)].
+int64_t photo_scratch_elements(int64_t pixels);
+void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
+                      const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch);
+
 struct AdamOptions {
   float lr = 1e-3f, beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f, weight_decay = 0.0f;
   std::vector<float> lr_pattern = {1.0f};  // per-group multipliers with this period (<= 8)
@@ -35,6 +43,9 @@ void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const
                const AdamOptions& o, int t);
 
 namespace ref {
+double photometric_loss(const std::vector<double>& rendered, const std::vector<double>& target,
+                        const std::vector<double>& mask, const std::vector<double>& rast, double lambda,
+                        std::vector<double>& grad);
 double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
                      const std::vector<double>& target, const std::vector<double>& w, double lambda,
                      std::vector<double>& gX);
