@@ -31,6 +31,7 @@ add_library(auface_engine STATIC
   io/image.cpp
   io/landmarks.cpp
   render/face_renderer.cpp
+  render/fitter.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -17,8 +17,9 @@ add_executable(auface_tests
   test_shade.cpp
   test_raster.cpp
   test_io.cpp
+  test_fit.cpp
 )
-target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings)
+target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings Eigen3::Eigen)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_BENCH_BIN="$<$<TARGET_EXISTS:auface-bench>:$<TARGET_FILE:auface-bench>>")

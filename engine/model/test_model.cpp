@@ -98,12 +98,16 @@ FaceModel make_test_model() {
     m.face_region.push_back(v);
     m.source_vertex.push_back(v);
   }
-  // Identity: wider, taller, longer nose (one "standard deviation" each).
+  // Identity (one "standard deviation" each): a wider jaw, a fuller brow ridge, a longer nose.
+  // Local shape changes, not global scalings, which a camera scale would mimic exactly.
   for (int mode = 0; mode < 3; ++mode) {
     for (int64_t v = 0; v < m.vertices; ++v) {
       const double x = m.mean[3 * v], y = m.mean[3 * v + 1];
       const double nose = std::exp(-(x * x) / (2 * 0.8 * 0.8) - (y * y) / (2 * 2.0 * 2.0));
-      const double d[3] = {mode == 0 ? 0.08 * x : 0.0, mode == 1 ? 0.06 * y : 0.0, mode == 2 ? 0.8 * nose : 0.0};
+      const double jaw = std::exp(-((y + 6.0) * (y + 6.0)) / (2 * 2.0 * 2.0));
+      const double brow = std::exp(-(x * x) / (2 * 3.0 * 3.0) - ((y - 5.0) * (y - 5.0)) / (2 * 1.2 * 1.2));
+      const double d[3] = {mode == 0 ? 0.1 * x * jaw : 0.0, 0.0,
+                           mode == 1 ? 0.6 * brow : (mode == 2 ? 0.8 * nose : 0.0)};
       for (double c : d) m.id_basis.push_back(float(c));
     }
     m.id_sigma.push_back(1.0f);

@@ -1,0 +1,66 @@
+#pragma once
+// Analysis-by-synthesis fitting of the face model to photos with 68 landmarks: the
+// forward chain of FaceRenderer, the landmark (Eq. 14), photometric (Eq. 13) and coefficient
+// (Eq. 16) losses, every op's backward, and Adam, all recorded on the GPU; the host reads
+// back only the loss values. Coarse to fine: landmarks first (pose, beta, alpha), then the
+// photometric term joins (and delta, gamma). Several photos of one person share beta.
+#include <functional>
+#include <vector>
+
+#include "io/image.h"
+#include "ops/assemble.h"
+#include "render/face_renderer.h"
+
+namespace auface::render {
+
+struct FitOptions {
+  int landmark_steps = 150, photo_steps = 150;
+  // Loss weights. The landmark term is the weighted mean squared error in pixels^2 (about
+  // Deep3DFaceRecon's 1.6e-3 at 224 x 224); the photometric term the mean colour distance.
+  float w_landmark = 1e-2f;
+  float w_photo = 1.0f;
+  float w_beta = 1e-3f, w_alpha = 1e-4f, w_delta = 1e-3f;
+  std::string landmark_weights = "deep3d";
+  bool fit_eta = false;
+  bool share_identity = true;  // one beta for all photos (of one person)
+  float lr = 0.01f;
+  std::function<void(int step, int total, double loss)> progress;
+};
+
+struct FitReport {
+  std::vector<FaceParams> params;
+  double landmark_rmse_px = 0, photo_loss = 0, final_loss = 0, seconds = 0;
+  int steps = 0;
+  std::vector<double> loss_history;  // one value per step (total of the active terms)
+};
+
+class FaceFitter {
+ public:
+  FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
+             const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask = {});
+  FitReport fit(const FitOptions& o);
+  FaceRenderer& renderer() { return renderer_; }
+
+ private:
+  void record_step(vk::Recorder& rec, bool photo, int t, const FitOptions& o, float lr_scale);
+  vk::Context& ctx_;
+  const model::FaceModel& m_;
+  int64_t B_, H_, W_;
+  FaceRenderer renderer_;
+  ops::VertexTriangles topo_;
+  ops::Center center_;
+  Tensor target_, mask_, lm_target_, lm_ids_, lm_w_;
+  Tensor gX_, gX2_, gS_, gbeta_, geta_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
+  Tensor lm_loss_, lm_img_, photo_loss_, reg_loss_, photo_scratch_, reg_scratch_, pscratch_;
+  ops::AssembleScratch ascratch_;
+  ops::ShadeScratch sscratch_;
+  ops::InterpolateScratch iscratch_;
+  Tensor nscratch_;
+  struct Moments {
+    Tensor m, v;
+  };
+  Moments mpose_, mbeta_, malpha_, mdelta_, mgamma_, meta_;
+  std::vector<float> pose_lr_pattern_;
+};
+
+}  // namespace auface::render
