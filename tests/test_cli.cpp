@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <filesystem>
 #include <set>
 #include <string>
 
@@ -229,6 +230,39 @@ TEST(CliRender, RenderMasksWritesOnePngPerAu) {
   ASSERT_EQ(r.status, 0) << r.out;
   for (int au : {1, 2, 4, 12, 15, 27, 45})
     EXPECT_TRUE(std::ifstream(dir + "/AU" + std::to_string(au) + ".png").good()) << "AU" << au;
+}
+
+}  // namespace
+
+namespace {
+
+TEST(CliFit, FitsARenderedFaceAndWritesTheResults) {
+  const std::string img = tmp("fit_target.png"), pts = tmp("fit_target.pts"), out = tmp("fit_out");
+  std::ofstream(tmp("fit_p.json")) << R"({"pose": {"yaw": 15}, "alpha": {"12": 0.7}})";
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("fit_p.json") +
+                " --size 64 -o " + img + " --landmarks-out " + pts).status, 0);
+  const Proc r = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
+                     " --landmark-steps 60 --photo-steps 40 --quiet");
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* f : {"params.json", "mesh_0.obj", "overlay_0.png", "report.json"})
+    EXPECT_TRUE(std::ifstream(out + "/" + f).good()) << f;
+  const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  EXPECT_EQ(rep["steps"].get<int>(), 100);
+  EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 2.0);
+  const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));
+  EXPECT_TRUE(params.contains("pose") && params.contains("beta") && params.contains("alpha"));
+}
+
+TEST(CliFit, BadInputsFailWithoutOutputs) {
+  const std::string out = tmp("fit_bad_out");
+  std::ofstream(tmp("few.pts")) << "1 2\n3 4\n";
+  Proc r = run(kAuface + " fit --model " + test_model_file() + " " + tmp("fit_target.png") + " --landmarks " +
+               tmp("few.pts") + " -o " + out + " --quiet");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("expected 68"), std::string::npos) << r.out;
+  r = run(kAuface + " fit --model " + test_model_file() + " /nonexistent.png --landmarks " + tmp("few.pts") + " -o " + out);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out)) << "no output folder for a failed fit";
 }
 
 }  // namespace

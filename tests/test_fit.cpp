@@ -101,5 +101,55 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
               rep.seconds, rep.landmark_rmse_px, psnr, err_mm);
 }
 
+// The quality bars on the real model: random identity within +-2 sigma, a few AUs,
+// yaw within +-30 degrees, 224 x 224, fitted from the mean face.
+TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  const int64_t size = 224;
+  Target t;
+  {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-1, 1);
+    t.gt = render::default_params(m, size);
+    for (size_t i = 0; i < t.gt.beta.size(); ++i) t.gt.beta[i] = (i < 20 ? 1.5f : 0.5f) * u(rng);
+    t.gt.alpha[m.au_index(12)] = 0.8f;
+    t.gt.alpha[m.au_index(1)] = 0.6f;
+    t.gt.alpha[m.au_index(6)] = 0.4f;
+    t.gt.pose[1] = float(25.0 * 3.14159265 / 180);
+    t.gt.pose[0] = 0.08f;
+    ops::RasterOptions o;
+    o.width = o.height = size;
+    render::FaceRenderer r(ctx(), m, 1, o);
+    r.render({t.gt});
+    t.image = r.image(0, {0.2f, 0.3f, 0.4f});
+    t.landmarks = r.landmarks_2d(0);
+    t.coverage = r.coverage(0);
+    t.shape = r.shape(0);
+  }
+  render::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  const render::FitOptions o;  // the defaults of `auface fit`
+  const auto rep = fitter.fit(o);
+  const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
+  double se = 0, n = 0;
+  for (int64_t i = 0; i < size * size; ++i) {
+    if (t.coverage[i] == 0) continue;
+    for (int c = 0; c < 3; ++c) {
+      const double d = fitted.pixels[3 * i + c] - t.image.pixels[3 * i + c];
+      se += d * d;
+      n += 1;
+    }
+  }
+  const double psnr = 10 * std::log10(1.0 / (se / n));
+  const double err_mm = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
+  RecordProperty("landmark_rmse_px", std::to_string(rep.landmark_rmse_px));
+  RecordProperty("psnr_db", std::to_string(psnr));
+  RecordProperty("vertex_error_mm", std::to_string(err_mm));
+  std::printf("ICT fit: %d steps in %.1f s, landmark RMSE %.3f px, PSNR %.1f dB, vertex error %.3f mm (mean face %.3f mm)\n",
+              rep.steps, rep.seconds, rep.landmark_rmse_px, psnr, err_mm, 10.0 * aligned_error(m.mean, t.shape));
+  EXPECT_LT(rep.landmark_rmse_px, 0.5);
+  EXPECT_GT(psnr, 30.0);
+}
+
 }  // namespace
 }  // namespace auface::test

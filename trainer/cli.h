@@ -18,5 +18,6 @@ void add_device_options(CLI::App& app, DeviceOptions& o);
 void register_devices(CLI::App& app, Action& action);
 CLI::App* register_model(CLI::App& app, Action& action);
 void register_render(CLI::App& app, CLI::App& model_app, Action& action);
+void register_fit(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

@@ -14,10 +14,10 @@
 namespace auface::render {
 
 struct FitOptions {
-  int landmark_steps = 150, photo_steps = 150;
+  int landmark_steps = 200, photo_steps = 250;
   // Loss weights. The landmark term is the weighted mean squared error in pixels^2 (about
   // Deep3DFaceRecon's 1.6e-3 at 224 x 224); the photometric term the mean colour distance.
-  float w_landmark = 1e-2f;
+  float w_landmark = 3e-2f;
   float w_photo = 1.0f;
   float w_beta = 1e-3f, w_alpha = 1e-4f, w_delta = 1e-3f;
   std::string landmark_weights = "deep3d";
