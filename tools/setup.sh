@@ -3,7 +3,9 @@
 #   1. installs the build and run-time packages (needs root or sudo, only if some are missing),
 #   2. configures and builds everything into ./build,
 #   3. runs the main job: `auface devices` (the Vulkan devices auface sees and the one it
-#      chooses), then imports ICT-FaceKit into build/models/ict_narrow.h5 (tools/ict.sh).
+#      chooses); imports ICT-FaceKit into build/models/ict_narrow.h5 (tools/ict.sh); renders a
+#      face from assets/demo_params.json and fits it from the mean face (build/demo/fit:
+#      params.json, mesh_0.obj, overlay_0.png, report.json); renders the AU masks.
 # Options: --werror (warnings are errors, as in CI), --no-run (skip step 3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,8 +52,15 @@ if ((run)); then
   ./build/trainer/auface devices
   # The face model: ICT-FaceKit imported with the paper's AU masks and templates.
   if ict=$(bash tools/ict.sh); then
-    mkdir -p build/models
+    mkdir -p build/models build/demo
     ./build/trainer/auface model import-ict "$ict" -o build/models/ict_narrow.h5
+    # A synthetic photo from known parameters (assets/demo_params.json: the ICT narrow model's
+    # 100 identity modes), then the analysis-by-synthesis fit of it from the mean face.
+    ./build/trainer/auface render --model build/models/ict_narrow.h5 --params assets/demo_params.json \
+      -o build/demo/target.png --landmarks-out build/demo/target.pts --mesh-out build/demo/target.obj
+    ./build/trainer/auface fit --model build/models/ict_narrow.h5 build/demo/target.png \
+      --landmarks build/demo/target.pts -o build/demo/fit
+    ./build/trainer/auface model render-masks build/models/ict_narrow.h5 -o build/demo/masks
   else
     echo "setup: no ICT-FaceKit archive found (AUFACE_ICT_ARCHIVE); writing the procedural test model instead"
     mkdir -p build/models
