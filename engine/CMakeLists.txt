@@ -32,6 +32,9 @@ add_library(auface_engine STATIC
   io/landmarks.cpp
   render/face_renderer.cpp
   render/fitter.cpp
+  au/prior.cpp
+  au/detect.cpp
+  ops/au_losses.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -18,10 +18,12 @@ add_executable(auface_tests
   test_raster.cpp
   test_io.cpp
   test_fit.cpp
+  test_au.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings Eigen3::Eigen)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
+  AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
   AUFACE_BENCH_BIN="$<$<TARGET_EXISTS:auface-bench>:$<TARGET_FILE:auface-bench>>")
 add_dependencies(auface_tests auface)
 if(TARGET auface-bench)

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   CLI::App* model_app = auface::cli::register_model(app, action);
   auface::cli::register_render(app, *model_app, action);
   auface::cli::register_fit(app, action);
+  auface::cli::register_prior(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
