@@ -35,6 +35,7 @@ add_library(auface_engine STATIC
   au/prior.cpp
   au/detect.cpp
   ops/au_losses.cpp
+  ops/deformation.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

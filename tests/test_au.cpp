@@ -1,5 +1,6 @@
 // AU-aware terms: the prior, label/correlation/identity losses, detection metrics.
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "au/detect.h"
@@ -180,6 +181,117 @@ TEST(AuDetect, F1OnHandMadeTables) {
   const auto d = au::detect({0.15f, 0.3f, 0.0f}, ops::AuProbability{});
   EXPECT_EQ(d.occurrence, (std::vector<int>{0, 1, 0}));  // p(tau) = 0.5 is not > 0.5
   EXPECT_NEAR(d.probability[0], 0.5, 1e-12);
+}
+
+}  // namespace
+}  // namespace auface::test
+
+#include "model/device_model.h"
+#include "model_fixtures.h"
+#include "ops/deformation.h"
+
+namespace auface::test {
+namespace {
+
+TEST(DeformationRef, GradientsMatchCentralDifferences) {
+  const auto& m = test_model();
+  const int64_t B = 1, N = m.identity_modes(), K = m.au_count(), M = m.expression_shapes();
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g(0.0, 0.5);
+  std::vector<double> beta(B * N), eta(B * K * M);
+  for (auto& x : beta) x = g(rng);
+  for (int64_t i = 0; i < B * K * M; ++i) eta[i] = m.au_template_weights[i % (K * M)] + 0.3 * g(rng);
+  std::vector<double> gb, ge, d1, d2;
+  ops::ref::deformation_loss(m, B, beta, eta, 1.0, gb, ge);
+  auto L = [&](const std::vector<double>& b, const std::vector<double>& e) { return ops::ref::deformation_loss(m, B, b, e, 1.0, d1, d2); };
+  for (size_t i = 0; i < beta.size(); ++i) {
+    auto a = beta, b = beta;
+    a[i] += 1e-6;
+    b[i] -= 1e-6;
+    const double fd = (L(a, eta) - L(b, eta)) / 2e-6;
+    ASSERT_NEAR(gb[i], fd, 1e-5 * (1 + std::abs(fd))) << "beta " << i;
+  }
+  for (size_t i = 0; i < eta.size(); i += 5) {
+    auto a = eta, b = eta;
+    a[i] += 1e-6;
+    b[i] -= 1e-6;
+    const double fd = (L(beta, a) - L(beta, b)) / 2e-6;
+    ASSERT_NEAR(ge[i], fd, 1e-5 * (1 + std::abs(fd))) << "eta " << i;
+  }
+}
+
+TEST(DeformationRef, ZeroForTheTemplatesAndInvariantToRigidMotion) {
+  model::FaceModel m = test_model();
+  std::fill(m.au_masks.begin(), m.au_masks.end(), 1.0f);  // unmasked: the subject's B_au can equal the template
+  const int64_t K = m.au_count(), M = m.expression_shapes();
+  std::vector<double> beta(m.identity_modes(), 0.0), eta(m.au_template_weights.begin(), m.au_template_weights.end());
+  std::vector<double> gb, ge;
+  EXPECT_LT(ops::ref::deformation_loss(m, 1, beta, eta, 1.0, gb, ge), 1e-5) << "subject blendshapes = templates";
+  (void)K, (void)M;
+  // A rigid motion of source and deformed maps G to R G R^T; applied to subject and template
+  // alike, |G - G0|_F is unchanged.
+  const auto& t = test_model();
+  std::vector<double> src(t.mean.begin(), t.mean.end()), dst(src), tdst(src);
+  for (size_t i = 0; i < dst.size(); ++i) {
+    dst[i] += 1.3 * t.exp_basis[i];
+    tdst[i] += t.au_templates[i];
+  }
+  const double c = std::cos(0.7), s = std::sin(0.7);
+  auto move = [&](std::vector<double> P) {
+    for (size_t v = 0; v < P.size() / 3; ++v) {
+      const double x = P[3 * v], z = P[3 * v + 2];
+      P[3 * v] = c * x + s * z + 3.0;
+      P[3 * v + 2] = -s * x + c * z - 1.0;
+      P[3 * v + 1] += 2.0;
+    }
+    return P;
+  };
+  const auto G = ops::ref::deformation_gradients(src, dst, t.triangles), G0 = ops::ref::deformation_gradients(src, tdst, t.triangles);
+  const auto Gm = ops::ref::deformation_gradients(move(src), move(dst), t.triangles),
+             G0m = ops::ref::deformation_gradients(move(src), move(tdst), t.triangles);
+  for (size_t tri = 0; tri < G.size() / 9; ++tri) {
+    double a = 0, b = 0;
+    for (int e = 0; e < 9; ++e) {
+      a += (G[9 * tri + e] - G0[9 * tri + e]) * (G[9 * tri + e] - G0[9 * tri + e]);
+      b += (Gm[9 * tri + e] - G0m[9 * tri + e]) * (Gm[9 * tri + e] - G0m[9 * tri + e]);
+    }
+    ASSERT_NEAR(std::sqrt(a), std::sqrt(b), 1e-9 * (1 + std::sqrt(a))) << tri;
+  }
+}
+
+TEST_F(VkTest, DeformationLossMatchesReferenceAndIsDeterministic) {
+  const auto& m = test_model();
+  const auto dm = model::upload_model(ctx(), m);
+  const int64_t B = 2, N = dm.N, K = dm.K, M = dm.M;
+  std::mt19937 rng(6);
+  std::normal_distribution<double> g(0.0, 0.5);
+  std::vector<double> beta(B * N), eta(B * K * M);
+  for (auto& x : beta) x = float(g(rng));
+  for (int64_t i = 0; i < B * K * M; ++i) eta[i] = float(m.au_template_weights[i % (K * M)] + 0.3 * g(rng));
+  const auto topo = ops::make_vertex_triangles(ctx(), m.triangles, m.vertices);
+  const auto tmpl = ops::make_dg_template(ctx(), m);
+  const auto scratch = ops::make_dg_scratch(ctx(), dm, B);
+  Tensor tb = Tensor::from<float>(ctx(), f32(beta), {B, N}, "beta"), te = Tensor::from<float>(ctx(), f32(eta), {B, K, M}, "eta");
+  Tensor gb = Tensor::empty(ctx(), {B, N}, DType::f32, "gbeta"), ge = Tensor::empty(ctx(), {B, K, M}, DType::f32, "geta");
+  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
+  vk::Recorder rec(ctx());
+  rec.begin();
+  rec.fill(gb, 0);
+  rec.fill(ge, 0);
+  ops::deformation_loss(rec, dm, topo, tmpl, tb, te, 2.0f, gb, ge, loss, scratch);
+  rec.end();
+  rec.run();
+  std::vector<double> rb, re;
+  const double L = ops::ref::deformation_loss(m, B, beta, eta, 2.0, rb, re);
+  EXPECT_NEAR(loss.download<float>()[0], L, 1e-4 * L);
+  const auto gbv = gb.download<float>(), gev = ge.download<float>();
+  double sb = 0, se = 0;
+  for (double x : rb) sb = std::max(sb, std::abs(x));
+  for (double x : re) se = std::max(se, std::abs(x));
+  for (size_t i = 0; i < gbv.size(); ++i) ASSERT_NEAR(gbv[i], rb[i], 1e-3 * sb) << "gbeta " << i;
+  for (size_t i = 0; i < gev.size(); ++i) ASSERT_NEAR(gev[i], re[i], 1e-3 * se) << "geta " << i;
+  rec.run();
+  EXPECT_EQ(0, std::memcmp(ge.download<float>().data(), gev.data(), gev.size() * 4));
 }
 
 }  // namespace
