@@ -101,6 +101,24 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
               rep.seconds, rep.landmark_rmse_px, psnr, err_mm);
 }
 
+// Any subset of the AU-aware terms joins the recorded step by its weight; here L_G keeps the
+// fitted AU blendshapes near the templates while eta is free, and L_au-corr joins in.
+TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
+  const auto& m = test_model();
+  const Target t = make_target(ctx(), m, 64, 8);
+  render::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  render::FitOptions o;
+  o.landmark_steps = 60;
+  o.photo_steps = 60;
+  o.fit_eta = true;
+  o.w_deformation = 1e-2f;
+  o.w_au_corr = 1e-3f;
+  const auto rep = fitter.fit(o);
+  EXPECT_LT(rep.landmark_rmse_px, 1.0);
+  for (double l : rep.loss_history) ASSERT_TRUE(std::isfinite(l));
+  EXPECT_LT(rep.loss_history.back(), rep.loss_history.front());
+}
+
 // The quality bars on the real model: random identity within +-2 sigma, a few AUs,
 // yaw within +-30 degrees, 224 x 224, fitted from the mean face.
 TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {

@@ -55,6 +55,9 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight");
   sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")->check(CLI::IsMember({"uniform", "deep3d"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
+  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)");
+  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)");
+  sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")->check(CLI::ExistingFile);
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] {
     action = [o] {

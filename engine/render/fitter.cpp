@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "ops/assemble.h"
+#include "au/prior.h"
 #include "ops/blas.h"
 #include "ops/losses.h"
 #include "vk/context.h"
@@ -130,6 +131,13 @@ void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOpti
   }
   ops::project_backward(rec, r.pose, r.S, center_, gX_, gS_, gpose_, pscratch_);
   ops::assemble_backward(rec, dm, r.eta, r.alpha, gS_, gbeta_, geta_, galpha_, ascratch_);
+  // The AU-aware terms, before the regularisers; each adds into the coefficient gradients.
+  if (o.w_au_label > 0) ops::au_label_loss(rec, r.alpha, labels_, o.au_probability, o.w_au_label, galpha_, au_loss_);
+  if (o.w_au_corr > 0) ops::au_corr_loss(rec, r.alpha, *corr_, o.au_probability, o.w_au_corr, galpha_, au_loss_);
+  if (o.w_deformation > 0)
+    ops::deformation_loss(rec, dm, topo_, *dg_, r.beta, r.eta, o.w_deformation, gbeta_, geta_, au_loss_, *dg_scratch_);
+  if (o.w_identity > 0 && !o.share_identity)
+    ops::id_consistency_loss(rec, r.beta, o.identity_group > 0 ? o.identity_group : B_, o.w_identity, gbeta_, au_loss_);
   ops::l2_reg(rec, r.beta, o.w_beta, gbeta_, reg_loss_, reg_scratch_);
   ops::l2_reg(rec, r.alpha, o.w_alpha, galpha_, reg_loss_, reg_scratch_);
   if (photo) ops::l2_reg(rec, r.delta, o.w_delta, gdelta_, reg_loss_, reg_scratch_);
@@ -156,9 +164,32 @@ void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOpti
   }
 }
 
+void FaceFitter::prepare_au_terms(const FitOptions& o) {
+  if (!au_loss_.defined()) au_loss_ = Tensor::empty(ctx_, {1}, DType::f32, "AU loss");
+  const int64_t K = m_.au_count();
+  if (o.w_au_label > 0) {
+    if (o.au_labels.size() != size_t(B_ * K))
+      throw InputError("fit: AU labels need " + std::to_string(B_) + " x " + std::to_string(K) + " values (images x AUs)");
+    labels_ = Tensor::from<float>(ctx_, o.au_labels, {B_, K}, "AU labels");
+  }
+  if (o.w_au_corr > 0 && !corr_) {
+    const au::Prior prior = o.prior_file.empty() ? au::build_prior() : au::load_prior(o.prior_file);
+    corr_ = std::make_unique<ops::AuCorrTables>(ops::make_au_corr_tables(ctx_, prior, m_.au_ids));
+  }
+  if (o.w_deformation > 0 && !dg_) {
+    dg_ = std::make_unique<ops::DgTemplate>(ops::make_dg_template(ctx_, m_));
+    dg_scratch_ = std::make_unique<ops::DgScratch>(ops::make_dg_scratch(ctx_, renderer_.device_model(), B_));
+  }
+  if (o.w_identity > 0 && !o.share_identity) {
+    const int64_t F = o.identity_group > 0 ? o.identity_group : B_;
+    if (F < 2 || B_ % F) throw InputError("fit: the identity-consistency term needs groups of >= 2 photos dividing " + std::to_string(B_));
+  }
+}
+
 FitReport FaceFitter::fit(const FitOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   FitReport rep;
+  prepare_au_terms(o);
   lm_w_.upload(ops::landmark_weights(o.landmark_weights));
   vk::Recorder rec(ctx_, vk::RecorderOptions{vk::Timing::None, 4096, "fit", true});
   const int total = o.landmark_steps + o.photo_steps;

@@ -5,10 +5,13 @@
 // back only the loss values. Coarse to fine: landmarks first (pose, beta, alpha), then the
 // photometric term joins (and delta, gamma). Several photos of one person share beta.
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "io/image.h"
 #include "ops/assemble.h"
+#include "ops/au_losses.h"
+#include "ops/deformation.h"
 #include "render/face_renderer.h"
 
 namespace auface::render {
@@ -24,6 +27,12 @@ struct FitOptions {
   bool fit_eta = false;
   bool share_identity = true;  // one beta for all photos (of one person)
   float lr = 0.01f;
+  // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
+  float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
+  ops::AuProbability au_probability;
+  std::string prior_file;               // AU prior for w_au_corr (default: assets' data-free prior)
+  std::vector<float> au_labels;         // [images, K] for w_au_label: 0, 1, or 9 = not coded
+  int64_t identity_group = 0;           // w_identity: images per subject (F); 0 = all photos
   std::function<void(int step, int total, double loss)> progress;
 };
 
@@ -61,6 +70,12 @@ class FaceFitter {
   };
   Moments mpose_, mbeta_, malpha_, mdelta_, mgamma_, meta_;
   std::vector<float> pose_lr_pattern_;
+  // AU terms (made on first use).
+  void prepare_au_terms(const FitOptions& o);
+  std::unique_ptr<ops::AuCorrTables> corr_;
+  std::unique_ptr<ops::DgTemplate> dg_;
+  std::unique_ptr<ops::DgScratch> dg_scratch_;
+  Tensor labels_, au_loss_;
 };
 
 }  // namespace auface::render
