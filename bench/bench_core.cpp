@@ -13,20 +13,6 @@ namespace auface::bench {
 
 namespace {
 
-std::vector<float> randoms(size_t n, uint32_t seed, float lo = -1, float hi = 1) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> d(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = d(rng);
-  return v;
-}
-
-vk::RecorderOptions timed(const std::string& name) {
-  vk::RecorderOptions o;
-  o.timing = vk::Timing::Total;
-  o.name = name;
-  return o;
-}
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw VerificationFailed(what);
@@ -84,7 +70,7 @@ std::vector<Result> dispatch_overhead(vk::Context& ctx, const Config& cfg) {
 
 std::vector<Result> copy_bench(vk::Context& ctx, const Config& cfg) {
   const int64_t n = cfg.quick ? (1 << 20) : (16 << 20);
-  const auto v = randoms(n, 1);
+  const auto v = uniform_floats(n, 1);
   Tensor src = Tensor::from<float>(ctx, v, {n}, "src");
   Tensor dst = Tensor::empty(ctx, {n}, DType::f32, "dst");
   vk::Recorder rec(ctx, timed("copy_vec4"));
@@ -100,7 +86,7 @@ std::vector<Result> copy_bench(vk::Context& ctx, const Config& cfg) {
 
 std::vector<Result> axpy_bench(vk::Context& ctx, const Config& cfg) {
   const int64_t n = cfg.quick ? (1 << 20) : (16 << 20);
-  const auto xv = randoms(n, 2), yv = randoms(n, 3);
+  const auto xv = uniform_floats(n, 2), yv = uniform_floats(n, 3);
   Tensor x = Tensor::from<float>(ctx, xv, {n}, "x");
   Tensor y = Tensor::from<float>(ctx, yv, {n}, "y");
   const float alpha = 0.25f;
@@ -121,7 +107,7 @@ std::vector<Result> axpy_bench(vk::Context& ctx, const Config& cfg) {
 
 std::vector<Result> reduce_bench(vk::Context& ctx, const Config& cfg) {
   const int64_t n = cfg.quick ? (1 << 20) : (16 << 20);
-  const auto v = randoms(n, 4, 0.0f, 1.0f);
+  const auto v = uniform_floats(n, 4, 0.0f, 1.0f);
   Tensor x = Tensor::from<float>(ctx, v, {n}, "x");
   Tensor out = Tensor::empty(ctx, {1}, DType::f32, "sum");
   Tensor scratch = Tensor::empty(ctx, {ops::sum_scratch_elements(n)}, DType::f32, "scratch");
@@ -143,7 +129,7 @@ std::vector<Result> reduce_bench(vk::Context& ctx, const Config& cfg) {
 
 std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg) {
   const int64_t m = cfg.quick ? 256 : 1024, n = m, k = m;
-  const auto av = randoms(m * k, 5), bv = randoms(k * n, 6);
+  const auto av = uniform_floats(m * k, 5), bv = uniform_floats(k * n, 6);
   Tensor A = Tensor::from<float>(ctx, av, {m, k}, "A");
   Tensor B = Tensor::from<float>(ctx, bv, {k, n}, "B");
   Tensor C = Tensor::empty(ctx, {m, n}, DType::f32, "C");

@@ -16,20 +16,6 @@ namespace auface::bench {
 
 namespace {
 
-std::vector<float> randn(size_t n, uint32_t seed, float scale) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> g(0.0f, scale);
-  std::vector<float> v(n);
-  for (auto& x : v) x = g(rng);
-  return v;
-}
-
-vk::RecorderOptions timed(const std::string& name) {
-  vk::RecorderOptions o;
-  o.timing = vk::Timing::Total;
-  o.name = name;
-  return o;
-}
 
 // The ceilings measured in this run (or measured here once if their benchmarks were filtered out).
 struct Ceilings {
@@ -75,11 +61,11 @@ std::vector<Result> assemble_bench(vk::Context& ctx, const Config& cfg) {
   std::vector<Result> out;
   for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
     const int64_t V = dm.V, N = dm.N, M = dm.M, K = dm.K;
-    Tensor beta = Tensor::from<float>(ctx, randn(B * N, 1, 1.0f), {B, N}, "beta");
-    Tensor eta = Tensor::from<float>(ctx, randn(B * K * M, 2, 0.3f), {B, K, M}, "eta");
-    Tensor alpha = Tensor::from<float>(ctx, randn(B * K, 3, 0.5f), {B, K}, "alpha");
+    Tensor beta = Tensor::from<float>(ctx, normal_floats(B * N, 1, 1.0f), {B, N}, "beta");
+    Tensor eta = Tensor::from<float>(ctx, normal_floats(B * K * M, 2, 0.3f), {B, K, M}, "eta");
+    Tensor alpha = Tensor::from<float>(ctx, normal_floats(B * K, 3, 0.5f), {B, K}, "alpha");
     Tensor S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
-    Tensor gS = Tensor::from<float>(ctx, randn(B * V * 3, 4, 1.0f), {B, V, 3}, "gS");
+    Tensor gS = Tensor::from<float>(ctx, normal_floats(B * V * 3, 4, 1.0f), {B, V, 3}, "gS");
     Tensor gbeta = Tensor::empty(ctx, {B, N}, DType::f32, "gbeta"), geta = Tensor::empty(ctx, {B, K, M}, DType::f32, "geta");
     Tensor galpha = Tensor::empty(ctx, {B, K}, DType::f32, "galpha");
     const auto scratch = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
@@ -119,9 +105,9 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
     std::vector<float> pose;
     for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
     Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose");
-    Tensor S = Tensor::from<float>(ctx, randn(B * V * 3, 5, 5.0f), {B, V, 3}, "S");
+    Tensor S = Tensor::from<float>(ctx, normal_floats(B * V * 3, 5, 5.0f), {B, V, 3}, "S");
     Tensor X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
-    Tensor gX = Tensor::from<float>(ctx, randn(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
+    Tensor gX = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
     Tensor gS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS"), gp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
     Tensor scratch = Tensor::empty(ctx, {B, 11}, DType::f32, "scratch");
     const nlohmann::json sizes = {{"B", B}, {"V", V}};

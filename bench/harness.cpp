@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <random>
 
 namespace auface::bench {
 
@@ -11,6 +12,29 @@ Stats stats_of(std::vector<double> v) {
   const size_t n = v.size();
   const double median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
   return Stats{median, v.front(), v.back()};
+}
+
+std::vector<float> uniform_floats(size_t n, uint32_t seed, float lo, float hi) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = d(rng);
+  return v;
+}
+
+std::vector<float> normal_floats(size_t n, uint32_t seed, float scale) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.0f, scale);
+  std::vector<float> v(n);
+  for (auto& x : v) x = g(rng);
+  return v;
+}
+
+vk::RecorderOptions timed(const std::string& name) {
+  vk::RecorderOptions o;
+  o.timing = vk::Timing::Total;
+  o.name = name;
+  return o;
 }
 
 Result time_recording(vk::Recorder& rec, const Config& cfg, std::string kernel, nlohmann::json sizes,

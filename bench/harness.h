@@ -46,6 +46,11 @@ struct Benchmark {
 const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.cpp)
 const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
 
+// Deterministic inputs and the recorder setting every benchmark uses.
+std::vector<float> uniform_floats(size_t n, uint32_t seed, float lo = -1, float hi = 1);
+std::vector<float> normal_floats(size_t n, uint32_t seed, float scale);
+vk::RecorderOptions timed(const std::string& name);  // Timing::Total
+
 // Thrown by a benchmark whose kernel gave a wrong answer: nothing is timed.
 struct VerificationFailed : std::runtime_error {
   using std::runtime_error::runtime_error;

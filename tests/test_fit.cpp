@@ -39,6 +39,20 @@ Target make_target(vk::Context& ctx, const model::FaceModel& m, int64_t size, ui
   return t;
 }
 
+// PSNR in dB over the pixels the target face covers.
+double masked_psnr(const io::Image& a, const io::Image& b, const std::vector<float>& mask) {
+  double se = 0, n = 0;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    if (mask[i] == 0) continue;
+    for (int c = 0; c < 3; ++c) {
+      const double d = a.pixels[3 * i + c] - b.pixels[3 * i + c];
+      se += d * d;
+      n += 1;
+    }
+  }
+  return 10 * std::log10(1.0 / (se / n));
+}
+
 // Mean vertex distance after the best similarity alignment (Umeyama), in model units.
 double aligned_error(const std::vector<float>& a, const std::vector<float>& b) {
   const int64_t n = static_cast<int64_t>(a.size() / 3);
@@ -64,16 +78,7 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
   o.photo_steps = 200;
   const auto rep = fitter.fit(o);
   const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
-  double se = 0, n = 0;
-  for (int64_t i = 0; i < size * size; ++i) {
-    if (t.coverage[i] == 0) continue;
-    for (int c = 0; c < 3; ++c) {
-      const double d = fitted.pixels[3 * i + c] - t.image.pixels[3 * i + c];
-      se += d * d;
-      n += 1;
-    }
-  }
-  const double psnr = 10 * std::log10(1.0 / (se / n));
+  const double psnr = masked_psnr(fitted, t.image, t.coverage);
   const double err_mm = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);  // test model units: cm
   RecordProperty("landmark_rmse_px", std::to_string(rep.landmark_rmse_px));
   RecordProperty("psnr_db", std::to_string(psnr));
@@ -149,16 +154,7 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
   const render::FitOptions o;  // the defaults of `auface fit`
   const auto rep = fitter.fit(o);
   const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
-  double se = 0, n = 0;
-  for (int64_t i = 0; i < size * size; ++i) {
-    if (t.coverage[i] == 0) continue;
-    for (int c = 0; c < 3; ++c) {
-      const double d = fitted.pixels[3 * i + c] - t.image.pixels[3 * i + c];
-      se += d * d;
-      n += 1;
-    }
-  }
-  const double psnr = 10 * std::log10(1.0 / (se / n));
+  const double psnr = masked_psnr(fitted, t.image, t.coverage);
   const double err_mm = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
   RecordProperty("landmark_rmse_px", std::to_string(rep.landmark_rmse_px));
   RecordProperty("psnr_db", std::to_string(psnr));

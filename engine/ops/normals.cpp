@@ -73,7 +73,8 @@ D3 cross(D3 a, D3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x
 D3 at(const std::vector<double>& P, size_t i) { return {P[3 * i], P[3 * i + 1], P[3 * i + 2]}; }
 }  // namespace
 
-std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
+// m_v = sum of the (unnormalised, area-weighted) normals of the triangles around v.
+std::vector<double> summed_normals(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
   std::vector<double> m(static_cast<size_t>(B * V * 3), 0.0);
   for (int64_t b = 0; b < B; ++b)
     for (size_t t = 0; t + 2 < tris.size(); t += 3) {
@@ -87,6 +88,11 @@ std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B
         dst[2] += n.z;
       }
     }
+  return m;
+}
+
+std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
+  std::vector<double> m = summed_normals(tris, B, V, P);
   for (size_t v = 0; v < m.size() / 3; ++v) {
     const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
     for (int k = 0; k < 3; ++k) m[3 * v + k] = len > 0 ? m[3 * v + k] / len : 0.0;
@@ -96,18 +102,8 @@ std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B
 
 std::vector<double> normals_backward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
                                      const std::vector<double>& P, const std::vector<double>& gN) {
-  std::vector<double> m(static_cast<size_t>(B * V * 3), 0.0), gm(m.size(), 0.0), gP(m.size(), 0.0);
-  for (int64_t b = 0; b < B; ++b)
-    for (size_t t = 0; t + 2 < tris.size(); t += 3) {
-      const size_t o = static_cast<size_t>(b * V);
-      const D3 n = cross(sub(at(P, o + tris[t + 1]), at(P, o + tris[t])), sub(at(P, o + tris[t + 2]), at(P, o + tris[t])));
-      for (int k = 0; k < 3; ++k) {
-        double* dst = &m[3 * (o + tris[t + k])];
-        dst[0] += n.x;
-        dst[1] += n.y;
-        dst[2] += n.z;
-      }
-    }
+  const std::vector<double> m = summed_normals(tris, B, V, P);
+  std::vector<double> gm(m.size(), 0.0), gP(m.size(), 0.0);
   for (size_t v = 0; v < m.size() / 3; ++v) {
     const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
     if (len <= 0) continue;
