@@ -2,6 +2,7 @@
 // bytes moved and flops against this device's measured ceilings (copy_vec4 bandwidth,
 // fma_peak arithmetic) and the ratio measured / floor.
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "harness.h"
@@ -9,6 +10,7 @@
 #include "model/import.h"
 #include "ops/assemble.h"
 #include "ops/blas.h"
+#include "ops/losses.h"
 #include "ops/project.h"
 #include "tensor.h"
 
@@ -135,12 +137,80 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
+// The landmark-fitting step's math (assemble -> project -> landmark loss -> project backward ->
+// assemble backward) as one recording, beside the same math in PyTorch on the CPU when
+// --torch is given (bench/torch_ops.py, Debian's python3-torch).
+std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const auto dm = model::upload_model(ctx, fm);
+  const ops::Center center = ops::model_center(fm.mean, fm.landmarks);
+  std::vector<Result> out;
+  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+    const int64_t V = dm.V, N = dm.N, M = dm.M, K = dm.K;
+    auto f32 = [&](Shape sh, const char* n) { return Tensor::empty(ctx, std::move(sh), DType::f32, n); };
+    Tensor beta = Tensor::from<float>(ctx, normal_floats(B * N, 1, 1.0f), {B, N}, "beta");
+    Tensor eta = Tensor::from<float>(ctx, normal_floats(B * K * M, 2, 0.3f), {B, K, M}, "eta");
+    Tensor alpha = Tensor::from<float>(ctx, normal_floats(B * K, 3, 0.5f), {B, K}, "alpha");
+    std::vector<float> pose;
+    for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
+    Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose");
+    Tensor S = f32({B, V, 3}, "S"), X = f32({B, V, 3}, "X"), gX = f32({B, V, 3}, "gX"), gS = f32({B, V, 3}, "gS");
+    Tensor gb = f32({B, N}, "gbeta"), ge = f32({B, K, M}, "geta"), ga = f32({B, K}, "galpha"), gp = f32({B, 6}, "gpose");
+    Tensor target = Tensor::from<float>(ctx, uniform_floats(B * 68 * 2, 4, 60, 160), {B, 68, 2}, "target");
+    Tensor lmi = Tensor::from<uint32_t>(ctx, fm.landmarks, {68}, "landmarks");
+    Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
+    Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = f32({B, 11}, "pscratch");
+    const auto as = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
+    vk::Recorder rec(ctx, timed("chain"));
+    rec.begin();
+    rec.fill(gX, 0);
+    ops::assemble_forward(rec, dm, beta, eta, alpha, S);
+    ops::project_forward(rec, tp, S, center, X);
+    ops::landmark_loss(rec, X, lmi, target, lmw, 1.0f, gX, il, loss);
+    ops::project_backward(rec, tp, S, center, gX, gS, gp, ps);
+    ops::assemble_backward(rec, dm, eta, alpha, gS, gb, ge, ga, as);
+    rec.end();
+    Result r = time_recording(rec, cfg, "chain/landmark step", {{"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}},
+                              "ms", 0);
+    r.metric_value = r.gpu_ns.median / 1e6;
+    r.check = "each op verified against its double reference by the test suite";
+    out.push_back(r);
+    const char* torch = std::getenv("AUFACE_BENCH_TORCH");
+    const char* model_path = std::getenv("AUFACE_BENCH_MODEL");
+    if (torch && *torch && model_path && *model_path) {
+      const std::string cmd = std::string("/usr/bin/python3 ") + AUFACE_SOURCE_DIR + "/bench/torch_ops.py --model '" +
+                              model_path + "' --batch " + std::to_string(B) + " --reps " + std::to_string(cfg.reps);
+      FILE* pipe = popen(cmd.c_str(), "r");
+      std::string text;
+      char buf[4096];
+      size_t n;
+      while (pipe && (n = fread(buf, 1, sizeof buf, pipe)) > 0) text.append(buf, n);
+      if (!pipe || pclose(pipe) != 0 || text.find('{') == std::string::npos)
+        throw Error("--torch: '" + cmd + "' failed (apt-get install python3-torch python3-h5py)");
+      const auto j = nlohmann::json::parse(text.substr(text.find('{')));
+      Result t;
+      t.kernel = "torch/landmark step (CPU)";
+      t.sizes = {{"B", B}, {"torch", j["config"]["torch"]}, {"threads", j["config"]["threads"]}};
+      t.wall_ns = Stats{j["wall_ns"]["median"], j["wall_ns"]["min"], j["wall_ns"]["max"]};
+      t.gpu_ns = t.wall_ns;
+      t.metric = "x auface";
+      t.metric_value = t.wall_ns.median / r.gpu_ns.median;
+      t.verified = true;
+      t.check = "same math in PyTorch autograd (bench/torch_ops.py); ratio = torch wall / auface GPU time";
+      out.push_back(t);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<Benchmark>& op_benchmarks() {
   static const std::vector<Benchmark> all = {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
+      {"chain", "the landmark-fit step (assemble, project, landmark loss, backward); --torch adds PyTorch's time",
+       chain_bench},
   };
   return all;
 }

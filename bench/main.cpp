@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
   app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
   app.add_flag("--list", list, "List the benchmarks and exit");
   std::string model_path;
+  bool torch = false;
+  app.add_flag("--torch", torch, "Also time the same math in PyTorch on the CPU (needs --model, python3-torch)");
   app.add_option("--model", model_path, "Face model for the op benchmarks (default: the procedural test model)")
       ->check(CLI::ExistingFile);
   app.add_option("--device", device, "Vulkan device index or part of its name (default: $AUFACE_DEVICE or automatic)");
@@ -57,6 +59,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!model_path.empty()) setenv("AUFACE_BENCH_MODEL", model_path.c_str(), 1);
+  if (torch) setenv("AUFACE_BENCH_TORCH", "1", 1);
   try {
     vk::ContextOptions opt;
     if (!device.empty()) opt.device = device;
