@@ -11,6 +11,8 @@
 #include "ops/assemble.h"
 #include "ops/blas.h"
 #include "ops/losses.h"
+#include "render/fitter.h"
+#include <map>
 #include "ops/project.h"
 #include "tensor.h"
 
@@ -203,12 +205,75 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
+// One full fitting step (render, landmark + photometric losses, every backward, Adam) at
+// B = 1 and 224 x 224, with per-operation GPU times from timestamps after every operation
+// (on lavapipe those timestamps drain the pipeline, so the per-op sum exceeds the plain step).
+std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const int64_t size = cfg.quick ? 64 : 224;
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer target(ctx, fm, 1, ro);
+  render::FaceParams p = render::default_params(fm, size);
+  p.pose[1] = 0.3f;
+  target.render({p});
+  render::FaceFitter fitter(ctx, fm, {target.image(0)}, {target.landmarks_2d(0)}, target.coverage(0));
+  render::FitOptions o;
+  fitter.prepare(o);
+  std::vector<Result> out;
+  {
+    vk::Recorder rec(ctx, timed("fit step"));
+    rec.begin();
+    fitter.record_step(rec, true, 1, o, 1.0f);
+    rec.end();
+    Result r = time_recording(rec, cfg, "fit step (photometric stage)", {{"B", 1}, {"size", size}, {"V", fm.vertices}},
+                              "ms", 0);
+    r.metric_value = r.gpu_ns.median / 1e6;
+    r.check = "ops verified by the test suite; the fit itself by FitMeetsTheQualityBarsOnIct";
+    out.push_back(r);
+  }
+  vk::RecorderOptions per;
+  per.timing = vk::Timing::PerOp;
+  per.name = "fit step per op";
+  vk::Recorder rec(ctx, per);
+  rec.begin();
+  fitter.record_step(rec, true, 1, o, 1.0f);
+  rec.end();
+  for (int i = 0; i < cfg.warmup; ++i) rec.run();
+  std::map<std::string, std::vector<double>> per_label;
+  std::vector<std::string> order;
+  for (int i = 0; i < cfg.reps; ++i) {
+    rec.run();
+    std::map<std::string, double> sum;
+    for (const auto& t : rec.timings()) {
+      std::string label = t.label.substr(0, t.label.find('/'));
+      if (label.rfind("adam", 0) == 0) label = "adam";
+      if (!sum.count(label) && per_label.find(label) == per_label.end()) order.push_back(label);
+      sum[label] += t.gpu_ns;
+    }
+    for (auto& [k, v] : sum) per_label[k].push_back(v);
+  }
+  for (const auto& label : order) {
+    Result r;
+    r.kernel = "fit step / " + label;
+    r.sizes = {{"B", 1}, {"size", size}};
+    r.gpu_ns = r.wall_ns = stats_of(per_label[label]);
+    r.metric = "ms";
+    r.metric_value = r.gpu_ns.median / 1e6;
+    r.verified = true;
+    r.check = "per-op timestamps (drain the pipeline on lavapipe)";
+    out.push_back(r);
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<Benchmark>& op_benchmarks() {
   static const std::vector<Benchmark> all = {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
+      {"step", "one full fitting step at 224 x 224 (B = 1), and its per-op GPU times", step_bench},
       {"chain", "the landmark-fit step (assemble, project, landmark loss, backward); --torch adds PyTorch's time",
        chain_bench},
   };

@@ -49,9 +49,12 @@ class FaceFitter {
              const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask = {});
   FitReport fit(const FitOptions& o);
   FaceRenderer& renderer() { return renderer_; }
+  // One optimisation step (forward, the active losses, every backward, Adam), as fit() records
+  // it; public for the benchmark. Call prepare(o) once first.
+  void prepare(const FitOptions& o) { prepare_au_terms(o); }
+  void record_step(vk::Recorder& rec, bool photo, int t, const FitOptions& o, float lr_scale);
 
  private:
-  void record_step(vk::Recorder& rec, bool photo, int t, const FitOptions& o, float lr_scale);
   vk::Context& ctx_;
   const model::FaceModel& m_;
   int64_t B_, H_, W_;
