@@ -104,13 +104,6 @@ GpuRun run_gpu(vk::Context& ctx, const model::FaceModel& fm, const model::Device
   return GpuRun{S.download<float>(), gbeta.download<float>(), geta.download<float>(), galpha.download<float>()};
 }
 
-void expect_close(const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
-  ASSERT_EQ(got.size(), want.size());
-  double scale = 0;
-  for (double x : want) scale = std::max(scale, std::abs(x));
-  for (size_t i = 0; i < got.size(); ++i)
-    ASSERT_NEAR(got[i], want[i], rel * (scale + 1e-12)) << name << "[" << i << "]";
-}
 
 void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t B, uint32_t seed) {
   const auto dm = model::upload_model(ctx, fm);

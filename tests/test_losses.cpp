@@ -13,14 +13,8 @@
 namespace auface::test {
 namespace {
 
-std::vector<double> randn(size_t n, uint32_t seed, double scale) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0.0, scale);
-  std::vector<double> v(n);
-  for (auto& x : v) x = float(g(rng));
-  return v;
-}
-std::vector<float> f32(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
+std::vector<double> randn(size_t n, uint32_t seed, double scale) { return randn_f32(n, seed, scale); }
+std::vector<float> f32(const std::vector<double>& v) { return to_f32(v); }
 
 TEST(LandmarkRef, GradientMatchesCentralDifferences) {
   const int64_t B = 2, V = 30;

@@ -9,13 +9,7 @@
 namespace auface::test {
 namespace {
 
-std::vector<double> random_vec(size_t n, uint32_t seed, double scale) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0.0, scale);
-  std::vector<double> v(n);
-  for (auto& x : v) x = float(g(rng));  // f32-representable
-  return v;
-}
+std::vector<double> random_vec(size_t n, uint32_t seed, double scale) { return randn_f32(n, seed, scale); }
 
 std::vector<double> random_pose(int64_t B, uint32_t seed) {
   std::mt19937 rng(seed);
@@ -108,14 +102,9 @@ TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
   const auto X = ops::ref::project_forward(B, V, pose, S, c);
   std::vector<double> gS, gpose;
   ops::ref::project_backward(B, V, pose, S, gX, gS, gpose, c);
-  auto close = [](const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
-    double scale = 0;
-    for (double x : want) scale = std::max(scale, std::abs(x));
-    for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want[i], rel * scale) << name << "[" << i << "]";
-  };
-  close(tX.download<float>(), X, 1e-6, "X");
-  close(tgS.download<float>(), gS, 1e-6, "gS");
-  close(tgp.download<float>(), gpose, 2e-5, "gpose");
+  expect_close(tX.download<float>(), X, 1e-6, "X");
+  expect_close(tgS.download<float>(), gS, 1e-6, "gS");
+  expect_close(tgp.download<float>(), gpose, 2e-5, "gpose");
   const auto first = tgp.download<float>();
   rec.run();
   const auto second = tgp.download<float>();

@@ -104,15 +104,10 @@ TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
   const auto C = ops::ref::shade_forward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N);
   std::vector<double> gd, gg, gn;
   ops::ref::shade_backward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N, c.gC, gd, gg, gn);
-  auto close = [](const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
-    double scale = 0;
-    for (double x : want) scale = std::max(scale, std::abs(x));
-    for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want[i], rel * scale) << name << "[" << i << "]";
-  };
-  close(tC.download<float>(), C, 1e-5, "C");
-  close(tgd.download<float>(), gd, 1e-5, "gdelta");
-  close(tgg.download<float>(), gg, 1e-5, "ggamma");
-  close(tgN.download<float>(), gn, 1e-5, "gN");
+  expect_close(tC.download<float>(), C, 1e-5, "C");
+  expect_close(tgd.download<float>(), gd, 1e-5, "gdelta");
+  expect_close(tgg.download<float>(), gg, 1e-5, "ggamma");
+  expect_close(tgN.download<float>(), gn, 1e-5, "gN");
   const auto first = tgg.download<float>();
   rec.run();
   const auto second = tgg.download<float>();

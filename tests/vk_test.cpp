@@ -1,5 +1,7 @@
 #include "vk_test.h"
 
+#include <cmath>
+
 namespace auface::test {
 
 vk::Context& shared_context() {
@@ -24,6 +26,23 @@ std::vector<float> random_floats(size_t n, uint32_t seed, float lo, float hi) {
   std::vector<float> v(n);
   for (auto& x : v) x = dist(rng);
   return v;
+}
+
+std::vector<double> randn_f32(size_t n, uint32_t seed, double scale) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, scale);
+  std::vector<double> v(n);
+  for (auto& x : v) x = float(g(rng));
+  return v;
+}
+
+std::vector<float> to_f32(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
+
+void expect_close(const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name) {
+  ASSERT_EQ(got.size(), want.size()) << name;
+  double scale = 0;
+  for (double x : want) scale = std::max(scale, std::abs(x));
+  for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want[i], rel * scale) << name << "[" << i << "]";
 }
 
 }  // namespace auface::test

@@ -25,5 +25,10 @@ class VkTest : public ::testing::Test {
 };
 
 std::vector<float> random_floats(size_t n, uint32_t seed, float lo = -1.0f, float hi = 1.0f);
+// Normal samples rounded to f32, so the double reference sees exactly what the GPU gets.
+std::vector<double> randn_f32(size_t n, uint32_t seed, double scale);
+std::vector<float> to_f32(const std::vector<double>& v);
+// Every element within rel x max|want| (a scale-aware tolerance for GPU vs reference).
+void expect_close(const std::vector<float>& got, const std::vector<double>& want, double rel, const char* name);
 
 }  // namespace auface::test
