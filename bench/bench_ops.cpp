@@ -206,7 +206,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
 }
 
 // One full fitting step (render, landmark + photometric losses, every backward, Adam) at
-// B = 1 and 224 x 224, with per-operation GPU times from timestamps after every operation
+// 224 x 224 for B = 1, 8 and 30 images, with per-operation GPU times from timestamps after every operation
 // (on lavapipe those timestamps drain the pipeline, so the per-op sum exceeds the plain step).
 std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   const auto& fm = bench_model();
@@ -217,52 +217,58 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   render::FaceParams p = render::default_params(fm, size);
   p.pose[1] = 0.3f;
   target.render({p});
-  render::FaceFitter fitter(ctx, fm, {target.image(0)}, {target.landmarks_2d(0)}, target.coverage(0));
-  render::FitOptions o;
-  fitter.prepare(o);
+  const io::Image photo = target.image(0);
+  const std::vector<float> lm = target.landmarks_2d(0), cov = target.coverage(0);
   std::vector<Result> out;
-  {
-    vk::Recorder rec(ctx, timed("fit step"));
+  for (int64_t B : cfg.quick ? std::vector<int64_t>{1} : std::vector<int64_t>{1, 8, 30}) {
+    std::vector<float> mask;
+    for (int64_t b = 0; b < B; ++b) mask.insert(mask.end(), cov.begin(), cov.end());
+    render::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo), std::vector<std::vector<float>>(size_t(B), lm), mask);
+    render::FitOptions o;
+    fitter.prepare(o);
+    {
+      vk::Recorder rec(ctx, timed("fit step"));
+      rec.begin();
+      fitter.record_step(rec, true, 1, o, 1.0f);
+      rec.end();
+      Result r = time_recording(rec, cfg, "fit step (photometric stage)", {{"B", B}, {"size", size}, {"V", fm.vertices}},
+                                "ms", 0);
+      r.metric_value = r.gpu_ns.median / 1e6;
+      r.check = "ops verified by the test suite; the fit itself by FitMeetsTheQualityBarsOnIct";
+      out.push_back(r);
+    }
+    vk::RecorderOptions per;
+    per.timing = vk::Timing::PerOp;
+    per.name = "fit step per op";
+    vk::Recorder rec(ctx, per);
     rec.begin();
     fitter.record_step(rec, true, 1, o, 1.0f);
     rec.end();
-    Result r = time_recording(rec, cfg, "fit step (photometric stage)", {{"B", 1}, {"size", size}, {"V", fm.vertices}},
-                              "ms", 0);
-    r.metric_value = r.gpu_ns.median / 1e6;
-    r.check = "ops verified by the test suite; the fit itself by FitMeetsTheQualityBarsOnIct";
-    out.push_back(r);
-  }
-  vk::RecorderOptions per;
-  per.timing = vk::Timing::PerOp;
-  per.name = "fit step per op";
-  vk::Recorder rec(ctx, per);
-  rec.begin();
-  fitter.record_step(rec, true, 1, o, 1.0f);
-  rec.end();
-  for (int i = 0; i < cfg.warmup; ++i) rec.run();
-  std::map<std::string, std::vector<double>> per_label;
-  std::vector<std::string> order;
-  for (int i = 0; i < cfg.reps; ++i) {
-    rec.run();
-    std::map<std::string, double> sum;
-    for (const auto& t : rec.timings()) {
-      std::string label = t.label.substr(0, t.label.find('/'));
-      if (label.rfind("adam", 0) == 0) label = "adam";
-      if (!sum.count(label) && per_label.find(label) == per_label.end()) order.push_back(label);
-      sum[label] += t.gpu_ns;
+    for (int i = 0; i < cfg.warmup; ++i) rec.run();
+    std::map<std::string, std::vector<double>> per_label;
+    std::vector<std::string> order;
+    for (int i = 0; i < cfg.reps; ++i) {
+      rec.run();
+      std::map<std::string, double> sum;
+      for (const auto& t : rec.timings()) {
+        std::string label = t.label.substr(0, t.label.find('/'));
+        if (label.rfind("adam", 0) == 0) label = "adam";
+        if (!sum.count(label) && per_label.find(label) == per_label.end()) order.push_back(label);
+        sum[label] += t.gpu_ns;
+      }
+      for (auto& [k, v] : sum) per_label[k].push_back(v);
     }
-    for (auto& [k, v] : sum) per_label[k].push_back(v);
-  }
-  for (const auto& label : order) {
-    Result r;
-    r.kernel = "fit step / " + label;
-    r.sizes = {{"B", 1}, {"size", size}};
-    r.gpu_ns = r.wall_ns = stats_of(per_label[label]);
-    r.metric = "ms";
-    r.metric_value = r.gpu_ns.median / 1e6;
-    r.verified = true;
-    r.check = "per-op timestamps (drain the pipeline on lavapipe)";
-    out.push_back(r);
+    for (const auto& label : order) {
+      Result r;
+      r.kernel = "fit step / " + label;
+      r.sizes = {{"B", B}, {"size", size}};
+      r.gpu_ns = r.wall_ns = stats_of(per_label[label]);
+      r.metric = "ms";
+      r.metric_value = r.gpu_ns.median / 1e6;
+      r.verified = true;
+      r.check = "per-op timestamps (drain the pipeline on lavapipe)";
+      out.push_back(r);
+    }
   }
   return out;
 }
@@ -273,7 +279,7 @@ const std::vector<Benchmark>& op_benchmarks() {
   static const std::vector<Benchmark> all = {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
-      {"step", "one full fitting step at 224 x 224 (B = 1), and its per-op GPU times", step_bench},
+      {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
       {"chain", "the landmark-fit step (assemble, project, landmark loss, backward); --torch adds PyTorch's time",
        chain_bench},
   };
