@@ -82,7 +82,7 @@ struct GpuRun {
   std::vector<float> S, gbeta, geta, galpha;
 };
 
-GpuRun run_gpu(vk::Context& ctx, const model::FaceModel& fm, const model::DeviceModel& dm, const Inputs& in,
+GpuRun run_gpu(vk::Context& ctx, const model::DeviceModel& dm, const Inputs& in,
                const std::vector<double>& w) {
   const int64_t B = in.B;
   Tensor beta = Tensor::from<float>(ctx, to_f32(in.beta), {B, dm.N}, "beta");
@@ -100,7 +100,6 @@ GpuRun run_gpu(vk::Context& ctx, const model::FaceModel& fm, const model::Device
   ops::assemble_backward(rec, dm, eta, alpha, gS, gbeta, geta, galpha, scratch);
   rec.end();
   rec.run();
-  (void)fm;
   return GpuRun{S.download<float>(), gbeta.download<float>(), geta.download<float>(), galpha.download<float>()};
 }
 
@@ -117,13 +116,13 @@ void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t
   const auto S_ref = ops::ref::assemble_forward(fm, B, in32.beta, in32.eta, in32.alpha);
   std::vector<double> gbeta, geta, galpha;
   ops::ref::assemble_backward(fm, B, in32.eta, in32.alpha, w, gbeta, geta, galpha);
-  const GpuRun r = run_gpu(ctx, fm, dm, in, w);
+  const GpuRun r = run_gpu(ctx, dm, in, w);
   expect_close(r.S, S_ref, 1e-5, "S");
   expect_close(r.gbeta, gbeta, 1e-5, "gbeta");
   expect_close(r.geta, geta, 1e-5, "geta");
   expect_close(r.galpha, galpha, 1e-5, "galpha");
   // Determinism: the same inputs again give the same bits.
-  const GpuRun r2 = run_gpu(ctx, fm, dm, in, w);
+  const GpuRun r2 = run_gpu(ctx, dm, in, w);
   EXPECT_EQ(0, std::memcmp(r.gbeta.data(), r2.gbeta.data(), r.gbeta.size() * 4));
   EXPECT_EQ(0, std::memcmp(r.geta.data(), r2.geta.data(), r.geta.size() * 4));
   EXPECT_EQ(0, std::memcmp(r.galpha.data(), r2.galpha.data(), r.galpha.size() * 4));

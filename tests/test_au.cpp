@@ -223,11 +223,9 @@ TEST(DeformationRef, GradientsMatchCentralDifferences) {
 TEST(DeformationRef, ZeroForTheTemplatesAndInvariantToRigidMotion) {
   model::FaceModel m = test_model();
   std::fill(m.au_masks.begin(), m.au_masks.end(), 1.0f);  // unmasked: the subject's B_au can equal the template
-  const int64_t K = m.au_count(), M = m.expression_shapes();
   std::vector<double> beta(m.identity_modes(), 0.0), eta(m.au_template_weights.begin(), m.au_template_weights.end());
   std::vector<double> gb, ge;
   EXPECT_LT(ops::ref::deformation_loss(m, 1, beta, eta, 1.0, gb, ge), 1e-5) << "subject blendshapes = templates";
-  (void)K, (void)M;
   // A rigid motion of source and deformed maps G to R G R^T; applied to subject and template
   // alike, |G - G0|_F is unchanged.
   const auto& t = test_model();

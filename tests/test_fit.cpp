@@ -92,16 +92,6 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
   EXPECT_LT(err_mm, 0.5 * mean_err_mm) << "mean vertex error after similarity alignment";
   std::printf("fit: the mean face's error is %.3f mm\n", mean_err_mm);
   EXPECT_LT(rep.loss_history.back(), rep.loss_history.front());
-  if (std::getenv("AUFACE_DEBUG_FIT")) {
-    auto show = [](const char* name, const std::vector<float>& a, const std::vector<float>& b) {
-      std::printf("%s:", name);
-      for (size_t i = 0; i < a.size(); ++i) std::printf(" %.3f/%.3f", a[i], b[i]);
-      std::printf("\n");
-    };
-    show("beta fit/gt", rep.params[0].beta, t.gt.beta);
-    show("alpha fit/gt", rep.params[0].alpha, t.gt.alpha);
-    show("pose fit/gt", rep.params[0].pose, t.gt.pose);
-  }
   std::printf("fit: %d steps in %.2f s, landmark RMSE %.3f px, PSNR %.1f dB, vertex error %.3f mm\n", rep.steps,
               rep.seconds, rep.landmark_rmse_px, psnr, err_mm);
 }
