@@ -36,6 +36,7 @@ add_library(auface_engine STATIC
   au/detect.cpp
   ops/au_losses.cpp
   ops/deformation.cpp
+  nn/layers.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -37,4 +37,16 @@ SumPlan sum_plan(const Tensor& x);
 void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f,
           float beta = 0.0f);
 
+// Batched strided GEMM (shaders/sgemm_strided.comp): for z < batches,
+//   C[z](m, n) = alpha sum_k A[z](m, k) B[z](k, n) + beta C[z](m, n) + bias[n]
+// with element strides per operand (any transpose is a stride choice). Offsets and strides
+// count f32 elements from the start of each tensor; bias may be undefined.
+struct GemmStrides {
+  int64_t M, N, K;
+  int64_t a_m, a_k, b_k, b_n, c_m, c_n;
+  int64_t a_z = 0, b_z = 0, c_z = 0, batches = 1;
+};
+void gemm_strided(vk::Recorder& rec, const GemmStrides& g, const Tensor& A, const Tensor& B, const Tensor& C,
+                  const Tensor& bias = {}, float alpha = 1.0f, float beta = 0.0f);
+
 }  // namespace auface::ops

@@ -1,0 +1,26 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// AdamW over one flat parameter buffer (Loshchilov and Hutter), gated by optim_gate:
+//   g = scale grad;  m = b1 m + (1 - b1) g;  v = b2 v + (1 - b2) g^2
+//   p -= lr (m / c1 / (sqrt(v / c2) + eps) + wd p)     (wd only for i < decay_end)
+// Nothing is written when the gate says the gradient was not finite.
+#include "common.glsl"
+#include "optim_params.glsl"
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) buffer Param { float param[]; };
+layout(std430, binding = 1) readonly buffer Grad { float grad[]; };
+layout(std430, binding = 2) buffer M1 { float m1[]; };
+layout(std430, binding = 3) buffer M2 { float m2[]; };
+layout(std430, binding = 4) readonly buffer State { OptimState st; };
+layout(push_constant) uniform P { uint n, decay_end; float beta1, beta2, eps, wd; } p;
+void main() {
+  const uint i = flat_group_id() * 256u + gl_LocalInvocationID.x;
+  if (i >= p.n || st.ok == 0u) return;
+  const float g = grad[i] * st.scale;
+  const float m = p.beta1 * m1[i] + (1.0 - p.beta1) * g;
+  const float v = p.beta2 * m2[i] + (1.0 - p.beta2) * g * g;
+  m1[i] = m;
+  m2[i] = v;
+  const float wd = i < p.decay_end ? p.wd : 0.0;
+  param[i] -= st.lr * ((m / st.c1) / (sqrt(v / st.c2) + p.eps) + wd * param[i]);
+}

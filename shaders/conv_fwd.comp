@@ -1,0 +1,51 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// 2-D convolution (cross-correlation, no bias) as an implicit GEMM, NCHW activations, OIHW
+// weights. Per image n: y_n[Cout, OH*OW] = W[Cout, Cin*KH*KW] col_n[Cin*KH*KW, OH*OW], with
+//   col_n[(ci, kh, kw), (oh, ow)] = x[n, ci, oh*S - P + kh, ow*S - P + kw] (0 outside).
+// The im2col matrix is never stored: B-tile loads gather from x.
+// Dispatch: x = ceil(OH*OW / 64), y = ceil(Cout / 64), z = N.
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer X { float x[]; };
+layout(std430, binding = 1) readonly buffer Wt { float w[]; };
+layout(std430, binding = 2) writeonly buffer Y { float y[]; };
+#include "common.glsl"
+#include "conv_params.glsl"
+
+uint xbase;            // image n's input
+int col_ih0, col_iw0;  // this invocation's output pixel, top-left input tap
+bool col_ok;
+
+float load_a(uint row, uint k) { return row < p.Cout ? w[row * p.CKK + k] : 0.0; }
+float load_b(uint k, uint col) {
+  if (!col_ok) return 0.0;
+  const uint ci = fdiv(k, p.inv_kk), r = k - ci * p.KK;
+  const uint kh = fdiv(r, p.inv_kw), kw = r - kh * p.KW;
+  const int ih = col_ih0 + int(kh), iw = col_iw0 + int(kw);
+  if (ih < 0 || iw < 0 || ih >= int(p.H) || iw >= int(p.W)) return 0.0;
+  return x[xbase + ci * p.H * p.W + uint(ih) * p.W + uint(iw)];
+}
+#include "gemm_core.glsl"
+
+void main() {
+  const uint n = gl_WorkGroupID.z;
+  const uint P = p.OH * p.OW;
+  xbase = n * p.Cin * p.H * p.W;
+  const uint row0 = gl_WorkGroupID.y * GEMM_TM, col0 = gl_WorkGroupID.x * GEMM_TN;
+  const uint col = col0 + gl_LocalInvocationID.x % GEMM_TN;
+  col_ok = col < P;
+  const uint oh = fdiv(col, p.inv_ow), ow = col - oh * p.OW;
+  col_ih0 = int(oh * p.S) - int(p.PAD);
+  col_iw0 = int(ow * p.S) - int(p.PAD);
+  float acc[4][4];
+  gemm_zero(acc);
+  gemm_accumulate(row0, col0, 0u, p.CKK, acc);
+  for (uint i = 0u; i < 4u; ++i) {
+    const uint r = gemm_row(row0, i);
+    if (r >= p.Cout) continue;
+    for (uint j = 0u; j < 4u; ++j) {
+      const uint c = gemm_col(col0, j);
+      if (c < P) y[(n * p.Cout + r) * P + c] = acc[i][j];
+    }
+  }
+}

@@ -1,0 +1,55 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Weight gradient of conv_fwd as an implicit GEMM over images and output pixels:
+//   dW[Cout, Cin*KH*KW] = sum_n dy_n[Cout, OH*OW] col_n[Cin*KH*KW, OH*OW]^T.
+// Split-K over images for parallelism: split z sums images [n_begin + z n_per_split, ...)
+// into partial[z] (the host then sums the splits in fixed order with sum_rows), so the
+// result is deterministic. Dispatch: x = ceil(CKK / 64), y = ceil(Cout / 64), z = splits.
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer DY { float dy[]; };
+layout(std430, binding = 1) readonly buffer X { float x[]; };
+layout(std430, binding = 2) writeonly buffer DW { float dw[]; };
+#include "common.glsl"
+#include "conv_params.glsl"
+
+uint img;
+uint col_ci;            // this invocation's B column (ci, kh, kw)
+int col_kh, col_kw;
+bool col_ok;
+
+float load_a(uint row, uint k) {  // row = co, k = output pixel of image img
+  return row < p.Cout ? dy[(img * p.Cout + row) * p.OH * p.OW + k] : 0.0;
+}
+float load_b(uint k, uint col) {  // B[k = pixel, col = (ci, kh, kw)]
+  if (!col_ok) return 0.0;
+  const uint oh = fdiv(k, p.inv_ow), ow = k - oh * p.OW;
+  const int ih = int(oh * p.S) - int(p.PAD) + col_kh, iw = int(ow * p.S) - int(p.PAD) + col_kw;
+  if (ih < 0 || iw < 0 || ih >= int(p.H) || iw >= int(p.W)) return 0.0;
+  return x[((img * p.Cin + col_ci) * p.H + uint(ih)) * p.W + uint(iw)];
+}
+#include "gemm_core.glsl"
+
+void main() {
+  const uint split = gl_WorkGroupID.z;
+  const uint row0 = gl_WorkGroupID.y * GEMM_TM, col0 = gl_WorkGroupID.x * GEMM_TN;
+  const uint col = col0 + gl_LocalInvocationID.x % GEMM_TN;
+  col_ok = col < p.CKK;
+  col_ci = fdiv(col, p.inv_kk);
+  const uint r = col - col_ci * p.KK;
+  const uint kh = fdiv(r, p.inv_kw);
+  col_kh = int(kh);
+  col_kw = int(r - kh * p.KW);
+  const uint n0 = p.n_begin + split * p.n_per_split;
+  const uint n1 = min(n0 + p.n_per_split, p.N);
+  float acc[4][4];
+  gemm_zero(acc);
+  for (img = n0; img < n1; ++img) gemm_accumulate(row0, col0, 0u, p.OH * p.OW, acc);
+  for (uint i = 0u; i < 4u; ++i) {
+    const uint rr = gemm_row(row0, i);
+    if (rr >= p.Cout) continue;
+    for (uint j = 0u; j < 4u; ++j) {
+      const uint c = gemm_col(col0, j);
+      if (c < p.CKK) dw[(split * p.Cout + rr) * p.CKK + c] = acc[i][j];
+    }
+  }
+}

@@ -1,0 +1,31 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// The regression head's output raw[B, R] -> face parameters, and back. Column j belongs to
+// group g (pose, beta, eta, alpha, delta, gamma ...: engine/nn/head.h) and is decoded as
+//   kind 0: out = base[j] + scale[j] raw          kind 1: out = base[j] exp(scale[j] raw)
+// and written group-major into `out`: group g's tensor [B, width_g] starts at offset_g, so
+// each group is one contiguous tensor the rendering ops read. mode 0 decodes; mode 1 maps
+// the parameters' gradient back to raw (overwrites graw).
+#include "common.glsl"
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Raw { float raw[]; };
+layout(std430, binding = 1) buffer Out { float outp[]; };          // parameters (mode 0) or their gradient (mode 1)
+layout(std430, binding = 2) writeonly buffer GRaw { float graw[]; };  // mode 1 only
+layout(std430, binding = 3) readonly buffer Col { vec4 col[]; };  // (base, scale, kind, group)
+layout(std430, binding = 4) readonly buffer Grp { uvec4 grp[]; };  // (first column, width, offset, -)
+layout(push_constant) uniform P { uint B, R, mode; } p;
+void main() {
+  const uint i = flat_group_id() * 256u + gl_LocalInvocationID.x;
+  if (i >= p.B * p.R) return;
+  const uint b = i / p.R, j = i % p.R;
+  const vec4 cd = col[j];
+  const uvec4 g = grp[uint(cd.w)];
+  const uint o = g.z + b * g.y + (j - g.x);
+  const float r = raw[i];
+  if (p.mode == 0u) {
+    outp[o] = cd.z == 0.0 ? cd.x + cd.y * r : cd.x * exp(cd.y * r);
+  } else {
+    const float d = outp[o];
+    graw[i] = cd.z == 0.0 ? d * cd.y : d * cd.y * cd.x * exp(cd.y * r);
+  }
+}
