@@ -30,6 +30,7 @@ add_library(auface_engine STATIC
   ops/raster.cpp
   io/image.cpp
   io/landmarks.cpp
+  io/safetensors.cpp
   render/face_renderer.cpp
   render/fitter.cpp
   au/prior.cpp
@@ -37,6 +38,11 @@ add_library(auface_engine STATIC
   ops/au_losses.cpp
   ops/deformation.cpp
   nn/layers.cpp
+  nn/optim.cpp
+  nn/resnet.cpp
+  nn/head.cpp
+  nn/checkpoint.cpp
+  nn/train_step.cpp
   model/face_model.cpp
   model/h5.cpp
   model/obj.cpp

@@ -13,6 +13,8 @@ layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
 layout(std430, binding = 2) buffer Y { float y[]; };
 layout(push_constant) uniform P { uint n, mode; } p;
+// NaN stays NaN (GLSL's max(NaN, 0) may return 0), so a bad input reaches the NaN guard.
+float relu(float x) { return x < 0.0 ? 0.0 : x; }
 void main() {
   const uint base = flat_group_id() * 1024u + gl_LocalInvocationID.x;
   for (uint l = 0u; l < 4u; ++l) {
@@ -20,8 +22,8 @@ void main() {
     if (i >= p.n) return;
     float v;
     switch (p.mode) {
-      case 0u: v = max(a[i], 0.0); break;
-      case 1u: v = max(a[i] + b[i], 0.0); break;
+      case 0u: v = relu(a[i]); break;
+      case 1u: v = relu(a[i] + b[i]); break;
       case 2u: v = a[i] + b[i]; break;
       case 3u: v = b[i] > 0.0 ? a[i] : 0.0; break;
       default: v = y[i] + a[i]; break;

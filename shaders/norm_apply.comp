@@ -19,7 +19,7 @@ void main() {
     const uint i = gl_WorkGroupID.x * 1024u + l * 256u + gl_LocalInvocationID.x;
     if (i >= p.HW) break;
     float v = a * x[plane + i] + b;
-    if (p.relu != 0u) v = max(v, 0.0);
+    if (p.relu != 0u && v < 0.0) v = 0.0;  // keeps NaN (max(NaN, 0) may return 0)
     y[plane + i] = v;
   }
 }

@@ -20,6 +20,7 @@ add_executable(auface_tests
   test_fit.cpp
   test_au.cpp
   test_nn_layers.cpp
+  test_nn_net.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings Eigen3::Eigen)
 target_compile_definitions(auface_tests PRIVATE

@@ -168,7 +168,7 @@ void check_norm(const NormShape& s) {
 
 void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& gamma, const Tensor& beta,
                   const Tensor& running_mean, const Tensor& running_var, const Tensor& mean, const Tensor& invstd,
-                  const Tensor& y, bool training, bool relu) {
+                  const Tensor& y, bool training, bool relu, bool update_running) {
   check_norm(s);
   const char* op = s.kind == NormKind::Batch ? "batch norm" : "group norm";
   require(x, s.x_shape(), op, "x");
@@ -184,7 +184,7 @@ void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const 
   }
   vk::Context& ctx = rec.context();
   const bool batch_stats = training || !bn;
-  const NormPush p = norm_push(s, batch_stats, relu, bn && training);
+  const NormPush p = norm_push(s, batch_stats, relu, bn && training && update_running);
   const Tensor& rm = bn ? running_mean : mean;
   const Tensor& rv = bn ? running_var : invstd;
   if (batch_stats)
@@ -195,6 +195,20 @@ void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const 
                  std::string(op) + "/eval_stats");
   rec.dispatch(ctx.kernel("norm_apply"), {x, mean, invstd, gamma, beta, y}, p,
                vk::Groups{u32(ceil_div(s.H * s.W, 1024)), u32(s.C), u32(s.N)}, std::string(op) + "/apply");
+}
+
+void norm_update_running(vk::Recorder& rec, const NormShape& s, const Tensor& mean, const Tensor& invstd,
+                         const Tensor& running_mean, const Tensor& running_var, const Tensor& gate) {
+  if (s.kind != NormKind::Batch) throw Error("norm_update_running: only batch norm has running statistics");
+  for (const Tensor* t : {&mean, &invstd, &running_mean, &running_var}) require(*t, {s.C}, "batch norm", "statistics");
+  if (gate.dtype() != DType::u32 || gate.numel() < 12) throw InputError("batch norm: gate " + gate.describe() + " is not an optimizer state");
+  struct Push {
+    uint32_t C;
+    float count, momentum, eps;
+  };
+  rec.dispatch(rec.context().kernel("norm_running_update"), {mean, invstd, running_mean, running_var, gate},
+               Push{u32(s.C), float(s.N * s.H * s.W), s.momentum, s.eps}, vk::Groups{u32(ceil_div(s.C, 64)), 1, 1},
+               "batch norm/running");
 }
 
 void norm_backward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& dy, const Tensor& gamma,

@@ -52,12 +52,17 @@ struct NormShape {
   Shape x_shape() const { return {N, C, H, W}; }
 };
 void check_norm(const NormShape& s);
-// training: batch statistics (batch norm then updates running_mean/var); otherwise batch
-// norm uses the running statistics. Group norm always uses the batch's (running_* unused:
-// pass any tensor). mean, invstd f32[units] are written for backward.
+// training: batch statistics (batch norm then updates running_mean/var unless
+// update_running is false: see norm_update_running); otherwise batch norm uses the running
+// statistics. Group norm always uses the batch's (running_* unused: pass any tensor).
+// mean, invstd f32[units] are written for backward.
 void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& gamma, const Tensor& beta,
                   const Tensor& running_mean, const Tensor& running_var, const Tensor& mean, const Tensor& invstd,
-                  const Tensor& y, bool training, bool relu);
+                  const Tensor& y, bool training, bool relu, bool update_running = true);
+// Batch norm's running statistics from a training forward's saved mean/invstd, applied only
+// when gate (an AdamW state, nn/optim.h) says the step's gradient was finite.
+void norm_update_running(vk::Recorder& rec, const NormShape& s, const Tensor& mean, const Tensor& invstd,
+                         const Tensor& running_mean, const Tensor& running_var, const Tensor& gate);
 // sums f32[2 * units] scratch. dx, dgamma, dbeta overwritten.
 void norm_backward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& dy, const Tensor& gamma,
                    const Tensor& beta, const Tensor& mean, const Tensor& invstd, const Tensor& sums, const Tensor& dx,
