@@ -127,33 +127,6 @@ std::vector<Result> reduce_bench(vk::Context& ctx, const Config& cfg) {
   return {r};
 }
 
-std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg) {
-  const int64_t m = cfg.quick ? 256 : 1024, n = m, k = m;
-  const auto av = uniform_floats(m * k, 5), bv = uniform_floats(k * n, 6);
-  Tensor A = Tensor::from<float>(ctx, av, {m, k}, "A");
-  Tensor B = Tensor::from<float>(ctx, bv, {k, n}, "B");
-  Tensor C = Tensor::empty(ctx, {m, n}, DType::f32, "C");
-  vk::Recorder rec(ctx, timed("sgemm"));
-  rec.begin();
-  ops::gemm(rec, A, B, C);
-  rec.end();
-  rec.run();
-  const auto c = C.download<float>();
-  std::mt19937 rng(9);
-  for (int s = 0; s < 256; ++s) {
-    const int64_t i = rng() % m, j = rng() % n;
-    double acc = 0, mag = 0;
-    for (int64_t q = 0; q < k; ++q) {
-      acc += double(av[i * k + q]) * bv[q * n + j];
-      mag += std::abs(double(av[i * k + q]) * bv[q * n + j]);
-    }
-    require(std::abs(c[i * n + j] - acc) <= 1e-5 * mag + 1e-6, "sgemm: C[" + std::to_string(i) + "," + std::to_string(j) + "] wrong");
-  }
-  Result r = time_recording(rec, cfg, "sgemm", {{"M", m}, {"N", n}, {"K", k}}, "GFLOP/s", 2.0 * m * n * k);
-  r.check = "256 sampled entries vs double CPU (1e-5 of sum |a b|)";
-  return {r};
-}
-
 std::vector<Result> fma_bench(vk::Context& ctx, const Config& cfg) {
   const uint32_t n = cfg.quick ? 16384 : 262144, iters = cfg.quick ? 256 : 2048;
   Tensor out = Tensor::empty(ctx, {int64_t(n)}, DType::f32, "out");
@@ -184,6 +157,34 @@ std::vector<Result> fma_bench(vk::Context& ctx, const Config& cfg) {
 }
 
 }  // namespace
+
+std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg) {
+  const int64_t m = cfg.quick ? 256 : 1024, n = m, k = m;
+  const auto av = uniform_floats(m * k, 5), bv = uniform_floats(k * n, 6);
+  Tensor A = Tensor::from<float>(ctx, av, {m, k}, "A");
+  Tensor B = Tensor::from<float>(ctx, bv, {k, n}, "B");
+  Tensor C = Tensor::empty(ctx, {m, n}, DType::f32, "C");
+  vk::Recorder rec(ctx, timed("sgemm"));
+  rec.begin();
+  ops::gemm(rec, A, B, C);
+  rec.end();
+  rec.run();
+  const auto c = C.download<float>();
+  std::mt19937 rng(9);
+  for (int s = 0; s < 256; ++s) {
+    const int64_t i = rng() % m, j = rng() % n;
+    double acc = 0, mag = 0;
+    for (int64_t q = 0; q < k; ++q) {
+      acc += double(av[i * k + q]) * bv[q * n + j];
+      mag += std::abs(double(av[i * k + q]) * bv[q * n + j]);
+    }
+    require(std::abs(c[i * n + j] - acc) <= 1e-5 * mag + 1e-6, "sgemm: C[" + std::to_string(i) + "," + std::to_string(j) + "] wrong");
+  }
+  Result r = time_recording(rec, cfg, "sgemm", {{"M", m}, {"N", n}, {"K", k}}, "GFLOP/s", 2.0 * m * n * k);
+  r.check = "256 sampled entries vs double CPU (1e-5 of sum |a b|)";
+  return {r};
+}
+
 
 const std::vector<Benchmark>& benchmarks() {
   static const std::vector<Benchmark> all = {

@@ -177,19 +177,11 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     r.metric_value = r.gpu_ns.median / 1e6;
     r.check = "each op verified against its double reference by the test suite";
     out.push_back(r);
-    const char* torch = std::getenv("AUFACE_BENCH_TORCH");
     const char* model_path = std::getenv("AUFACE_BENCH_MODEL");
-    if (torch && *torch && model_path && *model_path) {
-      const std::string cmd = std::string("/usr/bin/python3 ") + AUFACE_SOURCE_DIR + "/bench/torch_ops.py --model '" +
-                              model_path + "' --batch " + std::to_string(B) + " --reps " + std::to_string(cfg.reps);
-      FILE* pipe = popen(cmd.c_str(), "r");
-      std::string text;
-      char buf[4096];
-      size_t n;
-      while (pipe && (n = fread(buf, 1, sizeof buf, pipe)) > 0) text.append(buf, n);
-      if (!pipe || pclose(pipe) != 0 || text.find('{') == std::string::npos)
-        throw Error("--torch: '" + cmd + "' failed (apt-get install python3-torch python3-h5py)");
-      const auto j = nlohmann::json::parse(text.substr(text.find('{')));
+    if (torch_requested() && model_path && *model_path) {
+      const auto j = run_python_peer("torch_ops.py", "--model '" + std::string(model_path) + "' --batch " +
+                                                         std::to_string(B) + " --reps " + std::to_string(cfg.reps),
+                                     "python3-torch python3-h5py");
       Result t;
       t.kernel = "torch/landmark step (CPU)";
       t.sizes = {{"B", B}, {"torch", j["config"]["torch"]}, {"threads", j["config"]["threads"]}};

@@ -1,6 +1,9 @@
 #include "harness.h"
 
 #include <algorithm>
+#include <cstdio>
+
+#include "error.h"
 #include <chrono>
 #include <random>
 
@@ -56,6 +59,23 @@ Result time_recording(vk::Recorder& rec, const Config& cfg, std::string kernel, 
   r.metric_value = r.gpu_ns.median > 0 ? work_per_run / r.gpu_ns.median : 0;
   r.verified = true;
   return r;
+}
+
+nlohmann::json run_python_peer(const std::string& script, const std::string& args, const std::string& packages) {
+  const std::string cmd = std::string("/usr/bin/python3 ") + AUFACE_SOURCE_DIR + "/bench/" + script + " " + args;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string text;
+  char buf[4096];
+  size_t n;
+  while (pipe && (n = fread(buf, 1, sizeof buf, pipe)) > 0) text.append(buf, n);
+  if (!pipe || pclose(pipe) != 0 || text.find('{') == std::string::npos)
+    throw Error("--torch: '" + cmd + "' failed (apt-get install " + packages + ")");
+  return nlohmann::json::parse(text.substr(text.find('{')));
+}
+
+bool torch_requested() {
+  const char* t = std::getenv("AUFACE_BENCH_TORCH");
+  return t && *t;
 }
 
 }  // namespace auface::bench

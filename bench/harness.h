@@ -45,6 +45,14 @@ struct Benchmark {
 };
 const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.cpp)
 const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
+const std::vector<Benchmark>& nn_benchmarks();  // the network layers (bench_nn.cpp)
+// The SGEMM ceiling benchmark (bench_core.cpp), also run by the network benchmarks.
+std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg);
+
+// Runs `/usr/bin/python3 bench/<script> <args>` and parses the JSON object it prints;
+// throws naming the command and the Debian packages to install when it fails.
+nlohmann::json run_python_peer(const std::string& script, const std::string& args, const std::string& packages);
+bool torch_requested();  // auface-bench --torch
 
 // Deterministic inputs and the recorder setting every benchmark uses.
 std::vector<float> uniform_floats(size_t n, uint32_t seed, float lo = -1, float hi = 1);

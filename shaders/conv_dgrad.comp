@@ -1,11 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Input gradient of conv_fwd as an implicit GEMM. Per image n:
-//   dx_n[Cin, H*W] = Wt[Cin, Cout*KH*KW] dcol_n[Cout*KH*KW, H*W], with
+// Input gradient of conv_fwd as an implicit GEMM, the batch folded into the columns:
+//   dX[Cin, (n, ih, iw)] = Wt[Cin, Cout*KH*KW] dcol[Cout*KH*KW, (n, ih, iw)], with
 //   Wt[ci, (co, kh, kw)] = w[co, ci, kh, kw] and
-//   dcol_n[(co, kh, kw), (ih, iw)] = dy[n, co, oh, ow] where ih = oh*S - P + kh (likewise w),
-//   0 where no such (oh, ow) exists. Overwrites dx. Sums in fixed order: deterministic.
-// Dispatch: x = ceil(H*W / 64), y = ceil(Cin / 64), z = N.
+//   dcol[(co, kh, kw), (n, ih, iw)] = dy[n, co, oh, ow] where ih = oh*S - P + kh (likewise w),
+//   0 where no such (oh, ow) exists. Overwrites dx. Fixed-order sums: deterministic.
+// Dispatch: x = ceil(n_per_z * H*W / 64), y = ceil(Cin / 64), z = image slices.
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
@@ -35,24 +35,27 @@ float load_b(uint k, uint col) {
 #include "gemm_core.glsl"
 
 void main() {
-  const uint n = gl_WorkGroupID.z;
   const uint HW = p.H * p.W;
-  dybase = n * p.Cout * p.OH * p.OW;
+  const uint n0 = gl_WorkGroupID.z * p.n_per_z, n1 = min(n0 + p.n_per_z, p.N);
+  const uint cols = (n1 - n0) * HW;
   const uint row0 = gl_WorkGroupID.y * GEMM_TM, col0 = gl_WorkGroupID.x * GEMM_TN;
   const uint col = col0 + gl_LocalInvocationID.x % GEMM_TN;
-  col_ok = col < HW;
-  const uint ih = fdiv(col, p.inv_w);
+  col_ok = col < cols;
+  const uint n = n0 + fdiv(col, p.inv_hw), q = col - (n - n0) * HW;
+  const uint ih = fdiv(q, p.inv_w);
   col_ih = int(ih);
-  col_iw = int(col - ih * p.W);
+  col_iw = int(q - ih * p.W);
+  dybase = n * p.Cout * p.OH * p.OW;
   float acc[4][4];
   gemm_zero(acc);
   gemm_accumulate(row0, col0, 0u, p.Cout * p.KK, acc);
-  for (uint i = 0u; i < 4u; ++i) {
-    const uint r = gemm_row(row0, i);
-    if (r >= p.Cin) continue;
-    for (uint j = 0u; j < 4u; ++j) {
-      const uint c = gemm_col(col0, j);
-      if (c < HW) dx[(n * p.Cin + r) * HW + c] = acc[i][j];
+  for (uint j = 0u; j < 4u; ++j) {
+    const uint c = gemm_col(col0, j);
+    if (c >= cols) continue;
+    const uint cn = n0 + fdiv(c, p.inv_hw), cq = c - (cn - n0) * HW;
+    for (uint i = 0u; i < 4u; ++i) {
+      const uint r = gemm_row(row0, i);
+      if (r < p.Cin) dx[(cn * p.Cin + r) * HW + cq] = acc[i][j];
     }
   }
 }

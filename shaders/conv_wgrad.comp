@@ -1,10 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Weight gradient of conv_fwd as an implicit GEMM over images and output pixels:
-//   dW[Cout, Cin*KH*KW] = sum_n dy_n[Cout, OH*OW] col_n[Cin*KH*KW, OH*OW]^T.
-// Split-K over images for parallelism: split z sums images [n_begin + z n_per_split, ...)
-// into partial[z] (the host then sums the splits in fixed order with sum_rows), so the
-// result is deterministic. Dispatch: x = ceil(CKK / 64), y = ceil(Cout / 64), z = splits.
+// Weight gradient of conv_fwd as an implicit GEMM whose depth runs over (image, output pixel):
+//   dW[Cout, Cin*KH*KW] = sum_{(n, q)} dy[n, :, q] col[:, (n, q)]^T.
+// Split-K for parallelism: split z sums images [z n_per_z, (z + 1) n_per_z) into partial[z]
+// (the host then sums the splits in fixed order with sum_rows): deterministic.
+// Dispatch: x = ceil(CKK / 64), y = ceil(Cout / 64), z = splits.
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer X { float x[]; };
@@ -12,20 +12,25 @@ layout(std430, binding = 2) writeonly buffer DW { float dw[]; };
 #include "common.glsl"
 #include "conv_params.glsl"
 
-uint img;
-uint col_ci;            // this invocation's B column (ci, kh, kw)
+uint n0;
+uint col_ci;  // this invocation's B column (ci, kh, kw)
 int col_kh, col_kw;
 bool col_ok;
 
-float load_a(uint row, uint k) {  // row = co, k = output pixel of image img
-  return row < p.Cout ? dy[(img * p.Cout + row) * p.OH * p.OW + k] : 0.0;
+float load_a(uint row, uint k) {  // row = co, k = (image, output pixel) of this split
+  if (row >= p.Cout) return 0.0;
+  const uint P = p.OH * p.OW;
+  const uint n = fdiv(k, p.inv_p), q = k - n * P;
+  return dy[((n0 + n) * p.Cout + row) * P + q];
 }
-float load_b(uint k, uint col) {  // B[k = pixel, col = (ci, kh, kw)]
+float load_b(uint k, uint col) {  // B[k = (image, pixel), col = (ci, kh, kw)]
   if (!col_ok) return 0.0;
-  const uint oh = fdiv(k, p.inv_ow), ow = k - oh * p.OW;
+  const uint P = p.OH * p.OW;
+  const uint n = fdiv(k, p.inv_p), q = k - n * P;
+  const uint oh = fdiv(q, p.inv_ow), ow = q - oh * p.OW;
   const int ih = int(oh * p.S) - int(p.PAD) + col_kh, iw = int(ow * p.S) - int(p.PAD) + col_kw;
   if (ih < 0 || iw < 0 || ih >= int(p.H) || iw >= int(p.W)) return 0.0;
-  return x[((img * p.Cin + col_ci) * p.H + uint(ih)) * p.W + uint(iw)];
+  return x[(((n0 + n) * p.Cin + col_ci) * p.H + uint(ih)) * p.W + uint(iw)];
 }
 #include "gemm_core.glsl"
 
@@ -39,11 +44,11 @@ void main() {
   const uint kh = fdiv(r, p.inv_kw);
   col_kh = int(kh);
   col_kw = int(r - kh * p.KW);
-  const uint n0 = p.n_begin + split * p.n_per_split;
-  const uint n1 = min(n0 + p.n_per_split, p.N);
+  n0 = split * p.n_per_z;
+  const uint n1 = min(n0 + p.n_per_z, p.N);
   float acc[4][4];
   gemm_zero(acc);
-  for (img = n0; img < n1; ++img) gemm_accumulate(row0, col0, 0u, p.OH * p.OW, acc);
+  gemm_accumulate(row0, col0, 0u, (n1 - n0) * p.OH * p.OW, acc);
   for (uint i = 0u; i < 4u; ++i) {
     const uint rr = gemm_row(row0, i);
     if (rr >= p.Cout) continue;

@@ -105,6 +105,9 @@ TEST(Bench, QuickRunWritesVerifiedJson) {
   for (const auto& res : j["results"]) {
     kernels.insert(res["kernel"].get<std::string>());
     EXPECT_TRUE(res["verified"].get<bool>()) << res.dump();
+    EXPECT_GT(res["metric"]["value"].get<double>(), 0.0) << res["kernel"];
+    const auto unit = res["metric"]["unit"].get<std::string>();
+    if (unit == "MiB" || unit == "% of sgemm") continue;  // planned memory, ratios: nothing timed
     const auto& g = res["gpu_ns"];
     EXPECT_GT(g["median"].get<double>(), 0.0) << res["kernel"];
     EXPECT_LE(g["min"].get<double>(), g["median"].get<double>());
@@ -112,7 +115,8 @@ TEST(Bench, QuickRunWritesVerifiedJson) {
     EXPECT_GT(res["wall_ns"]["median"].get<double>(), 0.0);
     EXPECT_GT(res["metric"]["value"].get<double>(), 0.0) << res["kernel"];
   }
-  for (const char* k : {"dispatch_overhead/empty", "copy_vec4", "axpy_vec4", "reduce_sum", "sgemm", "fma_peak"})
+  for (const char* k : {"dispatch_overhead/empty", "copy_vec4", "axpy_vec4", "reduce_sum", "sgemm", "fma_peak",
+                        "conv vs sgemm (median fwd)", "tiny training step", "resnet50 step memory: total"})
     EXPECT_TRUE(kernels.count(k)) << "missing " << k;
 }
 
@@ -266,3 +270,35 @@ TEST(CliFit, BadInputsFailWithoutOutputs) {
 }
 
 }  // namespace
+
+TEST(CliNet, InfoReportsTorchvisionSizesAndTheMemoryPlan) {
+  const Proc r = run(kAuface + " net info --arch resnet50 --batch 30 --size 224 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_EQ(j["parameters"].get<int64_t>(), 25557032);
+  EXPECT_GT(j["memory_bytes"]["total"].get<double>(), j["memory_bytes"]["arena"].get<double>());
+  EXPECT_EQ(run(kAuface + " net info --arch resnet51").status, 2);
+}
+
+TEST(CliNet, InitThenForwardGivesTheMeanFaceParameters) {
+  const std::string ck = tmp("net.safetensors"), img = tmp("net_face.png"), out = tmp("net_params.json");
+  for (auto& f : {ck, img, out}) std::remove(f.c_str());
+  std::ofstream(tmp("net_p.json")) << R"({"pose": {"yaw": 10}})";
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("net_p.json") + " --size 64 -o " + img).status, 0);
+  Proc r = run(kAuface + " net init --arch tiny --size 64 --model " + test_model_file() + " -o " + ck);
+  ASSERT_EQ(r.status, 0) << r.out;
+  r = run(kAuface + " net forward --checkpoint " + ck + " " + img + " --model " + test_model_file() + " -o " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(std::ifstream(out));
+  EXPECT_NEAR(j["pose"]["yaw"].get<double>(), 0.0, 1e-9);  // zero head: the mean face, frontal
+  EXPECT_NEAR(j["pose"]["tx"].get<double>(), 32.0, 1e-4);
+  // Bad inputs: clear errors, exit 2, no output written.
+  const std::string none = tmp("net_none.json");
+  std::remove(none.c_str());
+  EXPECT_EQ(run(kAuface + " net forward --checkpoint " + img + " " + img + " -o " + none).status, 2);
+  std::ofstream(tmp("garbage.safetensors")) << "garbage";
+  r = run(kAuface + " net forward --checkpoint " + tmp("garbage.safetensors") + " " + img + " -o " + none);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("not a valid safetensors file"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::ifstream(none).good());
+}

@@ -4,6 +4,8 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 
+#include "vk/context.h"
+
 namespace auface::cli {
 
 using Action = std::function<int()>;
@@ -14,11 +16,13 @@ struct DeviceOptions {
   bool validation = false;
 };
 void add_device_options(CLI::App& app, DeviceOptions& o);
+vk::ContextOptions context_options(const DeviceOptions& o);
 
 void register_devices(CLI::App& app, Action& action);
 CLI::App* register_model(CLI::App& app, Action& action);
 void register_render(CLI::App& app, CLI::App& model_app, Action& action);
 void register_fit(CLI::App& app, Action& action);
 void register_prior(CLI::App& app, Action& action);
+void register_net(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

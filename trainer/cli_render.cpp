@@ -22,13 +22,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-vk::Context open_device(const DeviceOptions& d) {
-  vk::ContextOptions o;
-  if (!d.device.empty()) o.device = d.device;
-  if (d.validation) o.validation = true;
-  return vk::Context(o);
-}
-
 nlohmann::json read_json(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError("cannot open '" + path + "'");
@@ -63,7 +56,7 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
         const model::FaceModel m = model::load_model(o->model);
         const render::FaceParams p = o->params.empty() ? render::default_params(m, o->size)
                                                        : render::params_from_json(read_json(o->params), m, o->size);
-        vk::Context ctx = open_device(o->dev);
+        vk::Context ctx(context_options(o->dev));
         ops::RasterOptions ro;
         ro.width = ro.height = o->size;
         render::FaceRenderer r(ctx, m, 1, ro);
@@ -103,7 +96,7 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
     sub->callback([o, &action] {
       action = [o] {
         const model::FaceModel m = model::load_model(o->model);
-        vk::Context ctx = open_device(o->dev);
+        vk::Context ctx(context_options(o->dev));
         ops::RasterOptions ro;
         ro.width = ro.height = o->size;
         render::FaceRenderer r(ctx, m, 1, ro);

@@ -16,6 +16,13 @@ void add_device_options(CLI::App& app, DeviceOptions& o) {
   app.add_flag("--validation", o.validation, "Enable the Khronos validation layer (also: AUFACE_VALIDATION=1)");
 }
 
+vk::ContextOptions context_options(const DeviceOptions& d) {
+  vk::ContextOptions o;
+  if (!d.device.empty()) o.device = d.device;
+  if (d.validation) o.validation = true;
+  return o;
+}
+
 }  // namespace auface::cli
 
 int main(int argc, char** argv) {
@@ -28,6 +35,7 @@ int main(int argc, char** argv) {
   auface::cli::register_render(app, *model_app, action);
   auface::cli::register_fit(app, action);
   auface::cli::register_prior(app, action);
+  auface::cli::register_net(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -25,17 +25,24 @@ constexpr int64_t kFdivLimit = int64_t(1) << 21;  // fdiv() in common.glsl is ex
 
 struct ConvPush {  // shaders/conv_params.glsl
   uint32_t N, Cin, H, W, Cout, OH, OW, KH, KW, S, PAD, KK, CKK;
-  float inv_kk, inv_kw, inv_ow, inv_w;
-  uint32_t n_begin, n_per_split;
+  float inv_kk, inv_kw, inv_ow, inv_w, inv_p, inv_hw;
+  uint32_t n_per_z;
 };
-static_assert(sizeof(ConvPush) == 76);
+static_assert(sizeof(ConvPush) == 80);
 
-ConvPush conv_push(const ConvShape& s) {
+// Images per z-slice when the batch is folded into a GEMM dimension of `per_image` columns:
+// all of them, unless the folded index would reach fdiv()'s limit.
+int64_t images_per_slice(const ConvShape& s, int64_t per_image) {
+  return std::clamp<int64_t>((kFdivLimit - 1) / per_image, 1, s.N);
+}
+
+ConvPush conv_push(const ConvShape& s, int64_t n_per_z) {
   const int64_t KK = s.KH * s.KW;
-  return ConvPush{u32(s.N),  u32(s.Cin), u32(s.H),  u32(s.W),         u32(s.Cout),       u32(s.OH()),
-                  u32(s.OW()), u32(s.KH), u32(s.KW), u32(s.S),         u32(s.P),          u32(KK),
-                  u32(s.Cin * KK), float(1.0 / double(KK)), float(1.0 / double(s.KW)), float(1.0 / double(s.OW())),
-                  float(1.0 / double(s.W)), 0, u32(s.N)};
+  auto inv = [](int64_t d) { return float(1.0 / double(d)); };
+  return ConvPush{u32(s.N),         u32(s.Cin), u32(s.H),      u32(s.W),      u32(s.Cout),
+                  u32(s.OH()),      u32(s.OW()), u32(s.KH),    u32(s.KW),     u32(s.S),
+                  u32(s.P),         u32(KK),     u32(s.Cin * KK), inv(KK),    inv(s.KW),
+                  inv(s.OW()),      inv(s.W),    inv(s.OH() * s.OW()), inv(s.H * s.W), u32(n_per_z)};
 }
 
 struct NormPush {  // shaders/norm_params.glsl
@@ -100,8 +107,9 @@ void conv_forward(vk::Recorder& rec, const ConvShape& s, const Tensor& x, const 
   require(x, s.x_shape(), "conv", "x");
   require(w, s.w_shape(), "conv", "weight");
   require(y, s.y_shape(), "conv", "y");
-  const vk::Groups g{u32(ceil_div(s.OH() * s.OW(), 64)), u32(ceil_div(s.Cout, 64)), u32(s.N)};
-  rec.dispatch(rec.context().kernel("conv_fwd"), {x, w, y}, conv_push(s), g, "conv_fwd " + s.describe());
+  const int64_t per = images_per_slice(s, s.OH() * s.OW());
+  const vk::Groups g{u32(ceil_div(per * s.OH() * s.OW(), 64)), u32(ceil_div(s.Cout, 64)), u32(ceil_div(s.N, per))};
+  rec.dispatch(rec.context().kernel("conv_fwd"), {x, w, y}, conv_push(s, per), g, "conv_fwd " + s.describe());
 }
 
 void conv_backward_input(vk::Recorder& rec, const ConvShape& s, const Tensor& dy, const Tensor& w, const Tensor& dx) {
@@ -109,14 +117,18 @@ void conv_backward_input(vk::Recorder& rec, const ConvShape& s, const Tensor& dy
   require(dy, s.y_shape(), "conv backward", "dy");
   require(w, s.w_shape(), "conv backward", "weight");
   require(dx, s.x_shape(), "conv backward", "dx");
-  const vk::Groups g{u32(ceil_div(s.H * s.W, 64)), u32(ceil_div(s.Cin, 64)), u32(s.N)};
-  rec.dispatch(rec.context().kernel("conv_dgrad"), {dy, w, dx}, conv_push(s), g, "conv_dgrad " + s.describe());
+  const int64_t per = images_per_slice(s, s.H * s.W);
+  const vk::Groups g{u32(ceil_div(per * s.H * s.W, 64)), u32(ceil_div(s.Cin, 64)), u32(ceil_div(s.N, per))};
+  rec.dispatch(rec.context().kernel("conv_dgrad"), {dy, w, dx}, conv_push(s, per), g, "conv_dgrad " + s.describe());
 }
 
 int64_t conv_wgrad_splits(const ConvShape& s) {
-  // Enough workgroups to fill a large GPU (about 256), never more splits than images.
+  // Enough workgroups to fill a large GPU (about 256), never more splits than images, and
+  // few enough images per split for fdiv().
   const int64_t tiles = ceil_div(s.Cout, 64) * ceil_div(s.Cin * s.KH * s.KW, 64);
-  return std::clamp<int64_t>(ceil_div(256, tiles), 1, s.N);
+  const int64_t want = std::clamp<int64_t>(ceil_div(256, tiles), 1, s.N);
+  const int64_t per = std::min(int64_t(ceil_div(s.N, want)), images_per_slice(s, s.OH() * s.OW()));
+  return ceil_div(s.N, per);
 }
 
 int64_t conv_wgrad_scratch_elements(const ConvShape& s) {
@@ -131,9 +143,8 @@ void conv_backward_weight(vk::Recorder& rec, const ConvShape& s, const Tensor& d
   require(x, s.x_shape(), "conv weight gradient", "x");
   require(dw, s.w_shape(), "conv weight gradient", "dw");
   const int64_t splits = conv_wgrad_splits(s), ckk = s.Cin * s.KH * s.KW;
-  ConvPush p = conv_push(s);
-  p.n_per_split = u32(ceil_div(s.N, splits));
-  const int64_t used = ceil_div(s.N, p.n_per_split);
+  const ConvPush p = conv_push(s, ceil_div(s.N, splits));
+  const int64_t used = ceil_div(s.N, int64_t(p.n_per_z));
   const vk::Groups g{u32(ceil_div(ckk, 64)), u32(ceil_div(s.Cout, 64)), u32(used)};
   const auto& k = rec.context().kernel("conv_wgrad");
   if (used == 1) {
