@@ -1,7 +1,9 @@
 // The network benchmarks: convolution forward / input gradient / weight gradient at ResNet-18's
 // layer shapes, a whole ResNet training step, and the planned memory of a ResNet-50 step;
 // with --torch, the same in PyTorch on the CPU (bench/torch_nn.py) side by side.
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "harness.h"
@@ -207,6 +209,32 @@ std::vector<Result> resnet_step_bench(vk::Context& ctx, const Config& cfg) {
                 double(B) / (r.gpu_ns.median / 1e9), 3 * net.forward_flops() / r.gpu_ns.median);
   r.check = buf;
   std::vector<Result> out{r};
+  {  // Where the time goes: one run with a timestamp after every op, summed by op kind.
+    nn::RegressionStep profiled(ctx, net, opt, vk::Timing::PerOp);
+    profiled.run();
+    std::map<std::string, std::pair<double, int>> by_kind;
+    for (const auto& t : profiled.recorder().timings()) {
+      const bool norm = t.label.rfind("batch norm", 0) == 0 || t.label.rfind("group norm", 0) == 0;
+      const std::string kind = norm ? t.label : t.label.substr(0, t.label.find(' '));
+      by_kind[kind].first += t.gpu_ns;
+      by_kind[kind].second += 1;
+    }
+    std::vector<std::pair<std::string, std::pair<double, int>>> rows(by_kind.begin(), by_kind.end());
+    std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second.first > b.second.first; });
+    double total = 0;
+    for (const auto& row : rows) total += row.second.first;
+    for (const auto& [kind, v] : rows) {
+      Result p;
+      p.kernel = arch + " step/" + kind;
+      p.sizes = {{"ops", v.second}};
+      p.gpu_ns = p.wall_ns = Stats{v.first, v.first, v.first};
+      p.metric = "% of step";
+      p.metric_value = 100 * v.first / total;
+      p.verified = true;
+      p.check = "one run, timestamp after every op (drains lavapipe: the sum exceeds the plain step)";
+      out.push_back(p);
+    }
+  }
   Result mem;
   mem.kernel = arch + " step memory (planned)";
   mem.sizes = r.sizes;

@@ -139,7 +139,8 @@ void register_net(CLI::App& app, Action& action) {
   }
   {
     struct Opt {
-      std::string checkpoint, image, model, out;
+      std::string checkpoint, image, model, out, arch, norm;
+      int64_t outputs = 0;
       DeviceOptions dev;
     };
     auto o = std::make_shared<Opt>();
@@ -149,11 +150,18 @@ void register_net(CLI::App& app, Action& action) {
     c->add_option("--model", o->model, "Face model: decode the output into render parameters (auface render --params)")
         ->check(CLI::ExistingFile);
     c->add_option("-o,--output", o->out, "JSON to write: raw outputs, or face parameters with --model")->required();
+    c->add_option("--arch", o->arch, "Architecture, for weights without auface metadata (e.g. converted torchvision ones)");
+    c->add_option("--outputs", o->outputs, "Outputs of the last layer, likewise");
+    c->add_option("--norm", o->norm, "batch | group, likewise");
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
       action = [o] {
         const io::SafeTensors st = io::read_safetensors(o->checkpoint);
-        auto meta = [&](const char* k) {
+        auto meta = [&](const char* k) -> std::string {
+          if (std::string(k) == "arch" && !o->arch.empty()) return o->arch;
+          if (std::string(k) == "outputs" && o->outputs > 0) return std::to_string(o->outputs);
+          if (std::string(k) == "norm" && !o->norm.empty()) return o->norm;
+          if (std::string(k) == "norm" && !st.metadata.count("norm")) return "batch";
           auto it = st.metadata.find(k);
           if (it == st.metadata.end()) throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
           return it->second;

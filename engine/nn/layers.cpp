@@ -97,7 +97,7 @@ void check_conv(const ConvShape& s) {
   if (s.N < 1 || s.Cin < 1 || s.H < 1 || s.W < 1 || s.Cout < 1 || s.KH < 1 || s.KW < 1 || s.S < 1 || s.P < 0 ||
       s.OH() < 1 || s.OW() < 1)
     throw InputError("conv: invalid shape " + s.describe());
-  if (s.N > 65535 || s.H * s.W >= kFdivLimit || s.OH() * s.OW() >= kFdivLimit ||
+  if (s.S > 8 || s.N * s.S * s.S > 65535 || s.H * s.W >= kFdivLimit || s.OH() * s.OW() >= kFdivLimit ||
       std::max(s.Cin, s.Cout) * s.KH * s.KW >= kFdivLimit)
     throw InputError("conv: shape " + s.describe() + " is beyond the kernels' index range (2^21 per image)");
 }
@@ -117,8 +117,11 @@ void conv_backward_input(vk::Recorder& rec, const ConvShape& s, const Tensor& dy
   require(dy, s.y_shape(), "conv backward", "dy");
   require(w, s.w_shape(), "conv backward", "weight");
   require(dx, s.x_shape(), "conv backward", "dx");
-  const int64_t per = images_per_slice(s, s.H * s.W);
-  const vk::Groups g{u32(ceil_div(per * s.H * s.W, 64)), u32(ceil_div(s.Cin, 64)), u32(ceil_div(s.N, per))};
+  // S x S sub-pixel phases (shaders/conv_dgrad.comp); the grid covers the largest, phase 0.
+  const int64_t phase_pixels = int64_t(ceil_div(s.H, s.S) * ceil_div(s.W, s.S));
+  const int64_t per = images_per_slice(s, phase_pixels);
+  const vk::Groups g{u32(ceil_div(per * phase_pixels, 64)), u32(ceil_div(s.Cin, 64)),
+                     u32(ceil_div(s.N, per) * s.S * s.S)};
   rec.dispatch(rec.context().kernel("conv_dgrad"), {dy, w, dx}, conv_push(s, per), g, "conv_dgrad " + s.describe());
 }
 
