@@ -13,7 +13,9 @@
 #include "ops/losses.h"
 #include "render/fitter.h"
 #include <map>
+#include "ops/normals.h"
 #include "ops/project.h"
+#include "ops/shade.h"
 #include "tensor.h"
 
 namespace auface::bench {
@@ -139,9 +141,10 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
-// The landmark-fitting step's math (assemble -> project -> landmark loss -> project backward ->
-// assemble backward) as one recording, beside the same math in PyTorch on the CPU when
-// --torch is given (bench/torch_ops.py, Debian's python3-torch).
+// The per-vertex part of a fitting step (assemble -> project -> landmark loss, and normals ->
+// albedo + SH shading with a fixed upstream colour gradient, then every backward) as one
+// recording, beside the same math in PyTorch on the CPU when --torch is given
+// (bench/torch_ops.py, Debian's python3-torch).
 std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
   const auto& fm = bench_model();
   const auto dm = model::upload_model(ctx, fm);
@@ -163,16 +166,33 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
     Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = f32({B, 11}, "pscratch");
     const auto as = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
+    const int64_t A = dm.albedo_basis.dim(0);
+    const auto topo = ops::make_vertex_triangles(ctx, fm.triangles, V);
+    Tensor delta = Tensor::from<float>(ctx, normal_floats(B * A, 5, 0.5f), {B, A}, "delta");
+    std::vector<float> light;
+    for (int64_t i = 0; i < B * 3; ++i)
+      for (int k = 0; k < 9; ++k) light.push_back(k == 0 ? 1.0f : 0.1f * float((k * 7 + i) % 5) - 0.2f);
+    Tensor gamma = Tensor::from<float>(ctx, light, {B, 3, 9}, "gamma");
+    Tensor Nrm = f32({B, V, 3}, "normals"), C = f32({B, V, 3}, "colors"), gN = f32({B, V, 3}, "gN");
+    Tensor gXs = f32({B, V, 3}, "gX shading"), nsc = f32({B, V, 3}, "normals scratch");
+    Tensor gdelta = f32({B, A}, "gdelta"), ggamma = f32({B, 3, 9}, "ggamma");
+    Tensor gC = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1e-3f), {B, V, 3}, "gC");
+    const auto ss = ops::make_shade_scratch(ctx, B, V);
     vk::Recorder rec(ctx, timed("chain"));
     rec.begin();
     rec.fill(gX, 0);
     ops::assemble_forward(rec, dm, beta, eta, alpha, S);
     ops::project_forward(rec, tp, S, center, X);
     ops::landmark_loss(rec, X, lmi, target, lmw, 1.0f, gX, il, loss);
+    ops::normals_forward(rec, topo, X, Nrm, ops::NormalFrame::CameraFromImage);
+    ops::shade_forward(rec, dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm, C);
+    ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm, gC, gdelta, ggamma, gN, ss);
+    ops::normals_backward(rec, topo, X, gN, gXs, nsc, ops::NormalFrame::CameraFromImage);
+    ops::axpy(rec, 1.0f, gXs, gX);
     ops::project_backward(rec, tp, S, center, gX, gS, gp, ps);
     ops::assemble_backward(rec, dm, eta, alpha, gS, gb, ge, ga, as);
     rec.end();
-    Result r = time_recording(rec, cfg, "chain/landmark step", {{"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}},
+    Result r = time_recording(rec, cfg, "chain/landmark+shading step", {{"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}, {"A", A}},
                               "ms", 0);
     r.metric_value = r.gpu_ns.median / 1e6;
     r.check = "each op verified against its double reference by the test suite";
@@ -183,7 +203,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
                                                          std::to_string(B) + " --reps " + std::to_string(cfg.reps),
                                      "python3-torch python3-h5py");
       Result t;
-      t.kernel = "torch/landmark step (CPU)";
+      t.kernel = "torch/landmark+shading step (CPU)";
       t.sizes = {{"B", B}, {"torch", j["config"]["torch"]}, {"threads", j["config"]["threads"]}};
       t.wall_ns = Stats{j["wall_ns"]["median"], j["wall_ns"]["min"], j["wall_ns"]["max"]};
       t.gpu_ns = t.wall_ns;
@@ -272,7 +292,7 @@ const std::vector<Benchmark>& op_benchmarks() {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
       {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
-      {"chain", "the landmark-fit step (assemble, project, landmark loss, backward); --torch adds PyTorch's time",
+      {"chain", "per-vertex fit step (assemble, project, landmark loss, normals, shading, backward); --torch: PyTorch",
        chain_bench},
   };
   return all;
