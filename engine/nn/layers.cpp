@@ -72,6 +72,9 @@ NormPush norm_push(const NormShape& s, bool training, bool relu, bool update_run
 struct PoolPush {  // shaders/pool_params.glsl
   uint32_t planes, H, W, OH, OW, K, S, PAD;
 };
+PoolPush pool_push(const PoolShape& s) {
+  return PoolPush{u32(s.N * s.C), u32(s.H), u32(s.W), u32(s.OH()), u32(s.OW()), u32(s.K), u32(s.S), u32(s.P)};
+}
 
 void eltwise(vk::Recorder& rec, uint32_t mode, const Tensor& a, const Tensor& b, const Tensor& y, const char* label) {
   for (const Tensor* t : {&a, &b, &y})
@@ -270,8 +273,7 @@ void maxpool_forward(vk::Recorder& rec, const PoolShape& s, const Tensor& x, con
   require(x, {s.N, s.C, s.H, s.W}, "max pool", "x");
   require(y, s.y_shape(), "max pool", "y");
   arg.expect({s.N, s.C, s.OH(), s.OW()}, DType::i32);
-  const PoolPush p{u32(s.N * s.C), u32(s.H), u32(s.W), u32(s.OH()), u32(s.OW()), u32(s.K), u32(s.S), u32(s.P)};
-  rec.dispatch(rec.context().kernel("maxpool_fwd"), {x, y, arg}, p,
+  rec.dispatch(rec.context().kernel("maxpool_fwd"), {x, y, arg}, pool_push(s),
                vk::Groups{u32(ceil_div(s.OH() * s.OW(), 256)), u32(s.N * s.C), 1}, "maxpool_fwd");
 }
 
@@ -280,31 +282,26 @@ void maxpool_backward(vk::Recorder& rec, const PoolShape& s, const Tensor& dy, c
   require(dy, s.y_shape(), "max pool backward", "dy");
   require(dx, {s.N, s.C, s.H, s.W}, "max pool backward", "dx");
   arg.expect({s.N, s.C, s.OH(), s.OW()}, DType::i32);
-  const PoolPush p{u32(s.N * s.C), u32(s.H), u32(s.W), u32(s.OH()), u32(s.OW()), u32(s.K), u32(s.S), u32(s.P)};
-  rec.dispatch(rec.context().kernel("maxpool_bwd"), {dy, arg, dx}, p,
+  rec.dispatch(rec.context().kernel("maxpool_bwd"), {dy, arg, dx}, pool_push(s),
                vk::Groups{u32(ceil_div(s.H * s.W, 256)), u32(s.N * s.C), 1}, "maxpool_bwd");
 }
 
-void avgpool_forward(vk::Recorder& rec, const Tensor& x, const Tensor& y) {
-  if (x.rank() != 4) throw InputError("average pool: x " + x.describe() + " must be [N, C, H, W]");
-  require(y, {x.dim(0), x.dim(1)}, "average pool", "y");
+// mode 0: y[plane] = mean of x[plane]; mode 1: dx[plane, i] = dy[plane] / HW.
+static void avgpool(vk::Recorder& rec, const Tensor& a, const Tensor& b, const Tensor& full, uint32_t mode,
+                    const char* label) {
+  if (full.rank() != 4) throw InputError(std::string(label) + ": " + full.describe() + " must be [N, C, H, W]");
+  require(mode == 0 ? b : a, {full.dim(0), full.dim(1)}, label, "pooled");
   struct Push {
     uint32_t planes, HW, mode;
   };
-  const int64_t planes = x.dim(0) * x.dim(1);
-  rec.dispatch(rec.context().kernel("avgpool"), {x, y}, Push{u32(planes), u32(x.dim(2) * x.dim(3)), 0},
-               vk::groups_1d(rec.context(), ceil_div(planes, 256)), "avgpool_fwd");
+  const int64_t planes = full.dim(0) * full.dim(1);
+  rec.dispatch(rec.context().kernel("avgpool"), {a, b}, Push{u32(planes), u32(full.dim(2) * full.dim(3)), mode},
+               vk::groups_1d(rec.context(), ceil_div(mode == 0 ? planes : full.numel(), 256)), label);
 }
 
+void avgpool_forward(vk::Recorder& rec, const Tensor& x, const Tensor& y) { avgpool(rec, x, y, x, 0, "avgpool_fwd"); }
 void avgpool_backward(vk::Recorder& rec, const Tensor& dy, const Tensor& dx) {
-  if (dx.rank() != 4) throw InputError("average pool backward: dx " + dx.describe() + " must be [N, C, H, W]");
-  require(dy, {dx.dim(0), dx.dim(1)}, "average pool backward", "dy");
-  struct Push {
-    uint32_t planes, HW, mode;
-  };
-  const int64_t planes = dx.dim(0) * dx.dim(1);
-  rec.dispatch(rec.context().kernel("avgpool"), {dy, dx}, Push{u32(planes), u32(dx.dim(2) * dx.dim(3)), 1},
-               vk::groups_1d(rec.context(), ceil_div(dx.numel(), 256)), "avgpool_bwd");
+  avgpool(rec, dy, dx, dx, 1, "avgpool_bwd");
 }
 
 void linear_forward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& b, const Tensor& y) {
