@@ -3,6 +3,7 @@
 // fma_peak arithmetic) and the ratio measured / floor.
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <random>
 
 #include "harness.h"
@@ -217,6 +218,37 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
+// Bytes moved and flops of each operation of the fitting step (its floor against the device's
+// measured copy bandwidth and fma rate), from the sizes: B images, V vertices, T triangles,
+// N/M/K/A identity/expression/AU/albedo modes, P pixels per image, 68 landmarks. Counted: every
+// tensor the op must read or write once; flops of the arithmetic per element. Ops whose
+// sizes the step does not expose here (fill, sum, axpy: a few small buffers) have none.
+std::optional<std::pair<double, double>> step_op_floor(const std::string& op, const model::FaceModel& m, int64_t B,
+                                                       int64_t P) {
+  const double b = double(B), V = double(m.vertices), T = double(m.triangle_count()), N = double(m.identity_modes()),
+               M = double(m.expression_shapes()), K = double(m.au_count()), A = double(m.albedo_modes()),
+               px = double(P), L = 68;
+  const double basis = 4 * ((N + M) * 3 * V + K * V), vert = 12 * b * V, topo = 4 * (3 * T + V + 1 + 3 * T);
+  const double params = b * (6 + N + K + K * M + A + 27);
+  if (op == "assemble") return std::pair{basis + 4 * b * (N + K * M + K) + vert, b * V * (6 * N + M * (2 * K + 6))};
+  if (op == "assemble_bwd")
+    return std::pair{basis + vert + 8 * b * M * V + 4 * b * (N + K * M + K), b * V * (6 * N + 6 * M + 2 * K * M)};
+  if (op == "project") return std::pair{2 * vert, b * V * 30};
+  if (op == "project_bwd") return std::pair{3 * vert, b * V * 60};
+  if (op == "normals") return std::pair{2 * vert + topo, b * (45 * T + 10 * V)};
+  if (op == "normals_bwd") return std::pair{4 * vert + topo, b * (90 * T + 20 * V)};
+  if (op == "shade") return std::pair{4 * 3 * A * V + 12 * V + 2 * vert, b * V * (6 * A + 90)};
+  if (op == "shade_bwd") return std::pair{4 * 3 * A * V + 12 * V + 4 * vert, b * V * (12 * A + 180)};
+  if (op == "raster") return std::pair{vert + 12 * T + 24 * b * px, b * (50 * T + 10 * px)};
+  if (op == "interpolate") return std::pair{16 * b * px + vert + 12 * b * px, b * px * 20};
+  if (op == "interpolate_bwd") return std::pair{28 * b * px + 2 * vert + 48 * b * V, b * px * 60};
+  if (op == "photo") return std::pair{56 * b * px, b * px * 15};
+  if (op == "landmark_loss") return std::pair{4 * b * L * 5 + 12 * b * L, b * L * 10};
+  if (op == "l2_reg") return std::pair{8 * params, 3 * params};
+  if (op == "adam") return std::pair{4 * 5 * params, 15 * params};
+  return std::nullopt;
+}
+
 // One full fitting step (render, landmark + photometric losses, every backward, Adam) at
 // 224 x 224 for B = 1, 8 and 30 images, with per-operation GPU times from timestamps after every operation
 // (on lavapipe those timestamps drain the pipeline, so the per-op sum exceeds the plain step).
@@ -270,6 +302,7 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
       }
       for (auto& [k, v] : sum) per_label[k].push_back(v);
     }
+    const Ceilings& ceil = ceilings(ctx, cfg);
     for (const auto& label : order) {
       Result r;
       r.kernel = "fit step / " + label;
@@ -279,6 +312,12 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
       r.metric_value = r.gpu_ns.median / 1e6;
       r.verified = true;
       r.check = "per-op timestamps (drain the pipeline on lavapipe)";
+      if (const auto f = step_op_floor(label, fm, B, size * size)) {
+        add_floor(r, ceil, f->first, f->second);
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "; %.3f ms", r.gpu_ns.median / 1e6);
+        r.check += buf;
+      }
       out.push_back(r);
     }
   }
