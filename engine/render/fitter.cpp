@@ -47,6 +47,28 @@ std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c,
   return {0, 0, 0, float(s), float(tx - s * sx), float(ty - s * sy)};
 }
 
+// The model restricted to its landmark vertices, in the layout the assembly kernels read
+// (only mean, bases and masks are set: enough for assemble_forward/backward).
+model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceModel& m) {
+  const int64_t L = model::kLandmarks, V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(),
+                K = m.au_count();
+  auto rows = [&](const std::vector<float>& src, int64_t modes, int64_t width) {
+    std::vector<float> out;
+    out.reserve(size_t(modes * L * width));
+    for (int64_t q = 0; q < modes; ++q)
+      for (uint32_t v : m.landmarks)
+        for (int64_t c = 0; c < width; ++c) out.push_back(src[size_t((q * V + v) * width + c)]);
+    return out;
+  };
+  model::DeviceModel d;
+  d.V = L, d.N = N, d.M = M, d.K = K;
+  d.mean = Tensor::from<float>(ctx, rows(m.mean, 1, 3), {L, 3}, "landmark mean");
+  d.id_basis = Tensor::from<float>(ctx, rows(m.id_basis, N, 3), {N, L, 3}, "landmark identity basis");
+  d.exp_basis = Tensor::from<float>(ctx, rows(m.exp_basis, M, 3), {M, L, 3}, "landmark expression basis");
+  d.au_masks = Tensor::from<float>(ctx, rows(m.au_masks, K, 1), {K, L}, "landmark AU masks");
+  return d;
+}
+
 }  // namespace
 
 FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
@@ -113,24 +135,46 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   // 0.2 % of the image size per unit learning rate.
   const float s0 = initial_pose(m, center_, landmarks[0])[3];
   pose_lr_pattern_ = {1, 1, 1, 0.5f * s0, 0.2f * float(W_), 0.2f * float(H_)};
+  lm_model_ = landmark_device_model(ctx, m);
+  std::vector<uint32_t> seq(L);
+  for (int64_t i = 0; i < L; ++i) seq[size_t(i)] = uint32_t(i);
+  lm_seq_ = Tensor::from<uint32_t>(ctx, seq, {L}, "landmark rows");
+  S_lm_ = f32({B, L, 3}, "S (landmarks)");
+  X_lm_ = f32({B, L, 3}, "X (landmarks)");
+  gX_lm_ = f32({B, L, 3}, "gX (landmarks)");
+  gS_lm_ = f32({B, L, 3}, "gS (landmarks)");
+  ascratch_lm_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(lm_model_, renderer_.beta));
+}
+
+// Landmark stage: the same Eq. 3/5/6/11/14 chain as the full render, on the landmark rows.
+void FaceFitter::record_landmark_chain(vk::Recorder& rec, const FitOptions& o) {
+  FaceRenderer& r = renderer_;
+  ops::assemble_forward(rec, lm_model_, r.beta, r.eta, r.alpha, S_lm_);
+  ops::project_forward(rec, r.pose, S_lm_, center_, X_lm_);
+  rec.fill(gX_lm_, 0);
+  ops::landmark_loss(rec, X_lm_, lm_seq_, lm_target_, lm_w_, o.w_landmark, gX_lm_, lm_img_, lm_loss_);
+  ops::project_backward(rec, r.pose, S_lm_, center_, gX_lm_, gS_lm_, gpose_, pscratch_);
+  ops::assemble_backward(rec, lm_model_, r.eta, r.alpha, gS_lm_, gbeta_, geta_, galpha_, ascratch_lm_);
 }
 
 void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOptions& o, float lr_scale) {
   FaceRenderer& r = renderer_;
   const auto& dm = r.device_model();
-  r.record(rec);  // forward: S, X, normals, colours, rast, rgb
-  rec.fill(gX_, 0);
-  ops::landmark_loss(rec, r.X, lm_ids_, lm_target_, lm_w_, o.w_landmark, gX_, lm_img_, lm_loss_);
-  if (photo) {
+  if (!photo) {
+    record_landmark_chain(rec, o);
+  } else {
+    r.record(rec);  // forward: S, X, normals, colours, rast, rgb
+    rec.fill(gX_, 0);
+    ops::landmark_loss(rec, r.X, lm_ids_, lm_target_, lm_w_, o.w_landmark, gX_, lm_img_, lm_loss_);
     ops::photometric_loss(rec, r.rgb, target_, mask_, r.rast, o.w_photo, grgb_, photo_loss_, photo_scratch_);
     ops::interpolate_backward(rec, r.colors, r.X, r.rast, dm.triangles, grgb_, gcolors_, gX_, iscratch_);
     ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, r.delta, r.gamma, r.normals, gcolors_, gdelta_, ggamma_,
                         gN_, sscratch_);
     ops::normals_backward(rec, topo_, r.X, gN_, gX2_, nscratch_, ops::NormalFrame::CameraFromImage);
     ops::axpy(rec, 1.0f, gX2_, gX_);
+    ops::project_backward(rec, r.pose, r.S, center_, gX_, gS_, gpose_, pscratch_);
+    ops::assemble_backward(rec, dm, r.eta, r.alpha, gS_, gbeta_, geta_, galpha_, ascratch_);
   }
-  ops::project_backward(rec, r.pose, r.S, center_, gX_, gS_, gpose_, pscratch_);
-  ops::assemble_backward(rec, dm, r.eta, r.alpha, gS_, gbeta_, geta_, galpha_, ascratch_);
   // The AU-aware terms, before the regularisers; each adds into the coefficient gradients.
   if (o.w_au_label > 0) ops::au_label_loss(rec, r.alpha, labels_, o.au_probability, o.w_au_label, galpha_, au_loss_);
   if (o.w_au_corr > 0) ops::au_corr_loss(rec, r.alpha, *corr_, o.au_probability, o.w_au_corr, galpha_, au_loss_);

@@ -2,8 +2,9 @@
 // Analysis-by-synthesis fitting of the face model to photos with 68 landmarks: the
 // forward chain of FaceRenderer, the landmark (Eq. 14), photometric (Eq. 13) and coefficient
 // (Eq. 16) losses, every op's backward, and Adam, all recorded on the GPU; the host reads
-// back only the loss values. Coarse to fine: landmarks first (pose, beta, alpha), then the
-// photometric term joins (and delta, gamma). Several photos of one person share beta.
+// back only the loss values. Coarse to fine: landmarks first (pose, beta, alpha; assembled
+// and projected on the 68 landmark vertices only), then the photometric term joins (and
+// delta, gamma). Several photos of one person share beta.
 #include <functional>
 #include <memory>
 #include <vector>
@@ -65,6 +66,12 @@ class FaceFitter {
   Tensor gX_, gX2_, gS_, gbeta_, geta_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
   Tensor lm_loss_, lm_img_, photo_loss_, reg_loss_, photo_scratch_, reg_scratch_, pscratch_;
   ops::AssembleScratch ascratch_;
+  // The landmark stage needs only the 68 landmark vertices: a device model of just those
+  // rows (mean, bases, masks) and its own small S, X and gradients.
+  model::DeviceModel lm_model_;
+  Tensor lm_seq_, S_lm_, X_lm_, gX_lm_, gS_lm_;
+  ops::AssembleScratch ascratch_lm_;
+  void record_landmark_chain(vk::Recorder& rec, const FitOptions& o);
   ops::ShadeScratch sscratch_;
   ops::InterpolateScratch iscratch_;
   Tensor nscratch_;
