@@ -1,5 +1,7 @@
 #include "ops/assemble.h"
 
+#include <algorithm>
+
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -46,8 +48,14 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
 }
 
 AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d) {
+  // Vertex chunks of the backward's partial sums: about 1024 vertices each, so a face has a
+  // handful and the partials stay small.
+  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(d.V, 1024)), 1, 64);
+  const int64_t chunk = int64_t(vk::ceil_div(d.V, chunks));
   return AssembleScratch{Tensor::empty(ctx, {d.B, d.M, d.V}, DType::f32, "assemble e"),
-                         Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G")};
+                         Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G"),
+                         Tensor::empty(ctx, {chunks, d.B * d.N}, DType::f32, "assemble partial gbeta"),
+                         Tensor::empty(ctx, {chunks, d.B * d.K * d.M}, DType::f32, "assemble partial G"), chunk};
 }
 
 void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Tensor& eta, const Tensor& alpha,
@@ -66,8 +74,23 @@ void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Ten
   const AssemblePush p = push_of(d);
   rec.dispatch(ctx.kernel("assemble_bwd_project"), {m.exp_basis, gS, s.e}, p,
                vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble_bwd/project");
-  rec.dispatch(ctx.kernel("assemble_bwd_reduce"), {m.id_basis, m.au_masks, gS, s.e, gbeta, s.G}, p,
-               vk::groups_1d(ctx, d.B * (d.N + d.K * d.M)), "assemble_bwd/reduce");
+  // Partial sums per vertex chunk, then the chunks added in order (deterministic).
+  struct PartialPush {
+    uint32_t B, V, N, M, K, chunk;
+  };
+  static_assert(sizeof(PartialPush) == 24);
+  const int64_t chunks = s.part_beta.dim(0), outputs = d.B * (d.N + d.K * d.M);
+  rec.dispatch(ctx.kernel("assemble_bwd_partial"), {m.id_basis, m.au_masks, gS, s.e, s.part_beta, s.part_G},
+               PartialPush{p.B, p.V, p.N, p.M, p.K, uint32_t(s.chunk)},
+               vk::Groups{uint32_t(vk::ceil_div(outputs, 64)), uint32_t(chunks), 1}, "assemble_bwd/partial");
+  struct Sum {
+    uint32_t rows, n, accumulate;
+    float scale;
+  };
+  rec.dispatch(ctx.kernel("sum_rows"), {s.part_beta, gbeta}, Sum{uint32_t(chunks), uint32_t(d.B * d.N), 0, 1.0f},
+               vk::groups_1d(ctx, vk::ceil_div(d.B * d.N, 256)), "assemble_bwd/sum_beta");
+  rec.dispatch(ctx.kernel("sum_rows"), {s.part_G, s.G}, Sum{uint32_t(chunks), uint32_t(d.B * d.K * d.M), 0, 1.0f},
+               vk::groups_1d(ctx, vk::ceil_div(d.B * d.K * d.M, 256)), "assemble_bwd/sum_G");
   rec.dispatch(ctx.kernel("assemble_bwd_coef"), {eta, alpha, s.G, geta, galpha}, p,
                vk::Groups{uint32_t(vk::ceil_div(d.B * d.K, 64)), 1, 1}, "assemble_bwd/coef");
 }

@@ -24,6 +24,8 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
 // Scratch for the backward: e f32[B,M,V], G f32[B,K,M].
 struct AssembleScratch {
   Tensor e, G;
+  Tensor part_beta, part_G;  // per-chunk partial sums (assemble_bwd_partial.comp)
+  int64_t chunk = 0;         // vertices per chunk
 };
 AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d);
 
