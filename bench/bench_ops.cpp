@@ -178,7 +178,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor gXs = f32({B, V, 3}, "gX shading"), nsc = f32({B, V, 3}, "normals scratch");
     Tensor gdelta = f32({B, A}, "gdelta"), ggamma = f32({B, 3, 9}, "ggamma");
     Tensor gC = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1e-3f), {B, V, 3}, "gC");
-    const auto ss = ops::make_shade_scratch(ctx, B, V);
+    const auto ss = ops::make_shade_scratch(ctx, B, V, A);
     vk::Recorder rec(ctx, timed("chain"));
     rec.begin();
     rec.fill(gX, 0);

@@ -94,7 +94,7 @@ TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
   Tensor tgd = Tensor::empty(ctx(), {c.B, c.A}, DType::f32, "gdelta");
   Tensor tgg = Tensor::empty(ctx(), {c.B, 3, 9}, DType::f32, "ggamma");
   Tensor tgN = Tensor::empty(ctx(), {c.B, c.V, 3}, DType::f32, "gN");
-  const auto scratch = ops::make_shade_scratch(ctx(), c.B, c.V);
+  const auto scratch = ops::make_shade_scratch(ctx(), c.B, c.V, c.A);
   vk::Recorder rec(ctx());
   rec.begin();
   ops::shade_forward(rec, tm, tb, td, tg, tN, tC);

@@ -1,5 +1,7 @@
 #include "ops/shade.h"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "vk/context.h"
@@ -42,9 +44,13 @@ void shade_forward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade");
 }
 
-ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V) {
+ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t A) {
+  // Vertex chunks for the backward's partial sums: about 1024 vertices each.
+  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(V, 1024)), 1, 64);
   return ShadeScratch{Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade gT"),
-                      Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade q")};
+                      Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade q"),
+                      Tensor::empty(ctx, {chunks, std::max<int64_t>(B * A, 1)}, DType::f32, "shade partial gdelta"),
+                      Tensor::empty(ctx, {chunks, B * 27}, DType::f32, "shade partial ggamma")};
 }
 
 void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
@@ -57,8 +63,20 @@ void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis
   vk::Context& ctx = rec.context();
   rec.dispatch(ctx.kernel("shade_bwd_vertex"), {tmean, tbasis, delta, gamma, N, gC, s.gT, s.q, gN}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade_bwd/vertex");
-  rec.dispatch(ctx.kernel("shade_bwd_reduce"), {tbasis, N, s.gT, s.q, gdelta, ggamma}, p,
-               vk::groups_1d(ctx, int64_t(p.B) * (p.A + 27)), "shade_bwd/reduce");
+  const int64_t chunks = s.part_gamma.dim(0), BA = int64_t(p.B) * p.A, BG = int64_t(p.B) * 27;
+  if (s.part_delta.numel() < chunks * BA || s.part_gamma.numel() != chunks * BG)
+    throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");
+  rec.dispatch(ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
+               vk::Groups{uint32_t(vk::ceil_div(BA + BG, 64)), uint32_t(chunks), 1}, "shade_bwd/partial");
+  struct Sum {
+    uint32_t rows, n, accumulate;
+    float scale;
+  };
+  if (BA > 0)
+    rec.dispatch(ctx.kernel("sum_rows"), {s.part_delta, gdelta}, Sum{uint32_t(chunks), uint32_t(BA), 0, 1.0f},
+                 vk::groups_1d(ctx, vk::ceil_div(BA, 256)), "shade_bwd/sum_delta");
+  rec.dispatch(ctx.kernel("sum_rows"), {s.part_gamma, ggamma}, Sum{uint32_t(chunks), uint32_t(BG), 0, 1.0f},
+               vk::groups_1d(ctx, vk::ceil_div(BG, 256)), "shade_bwd/sum_gamma");
 }
 
 namespace ref {

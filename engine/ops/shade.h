@@ -21,9 +21,11 @@ void shade_forward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& a
                    const Tensor& gamma, const Tensor& N, const Tensor& C);
 
 struct ShadeScratch {
-  Tensor gT, q;  // f32[B,V,3] each
+  Tensor gT, q;               // f32[B,V,3] each
+  Tensor part_delta, part_gamma;  // per-vertex-chunk partial sums [chunks, B*A], [chunks, B*27]
 };
-ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V);
+// A: albedo modes.
+ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t A);
 // gC f32[B,V,3] -> gdelta f32[B,A], ggamma f32[B,3,9], gN f32[B,V,3] (all overwritten).
 void shade_backward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& albedo_basis, const Tensor& delta,
                     const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta,

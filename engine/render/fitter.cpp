@@ -116,7 +116,7 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   pscratch_ = f32({B, 11}, "project scratch");
   nscratch_ = f32({B, V, 3}, "normals scratch");
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
-  sscratch_ = ops::make_shade_scratch(ctx, B, V);
+  sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);
   iscratch_ = ops::make_interpolate_scratch(ctx, B, V, 3);
   auto moments = [&](const Tensor& t) {
     Moments mo{f32(t.shape(), t.name() + ".m"), f32(t.shape(), t.name() + ".v")};
