@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of shade.comp, pass 1 of 2. Derivation, with gC = dL/dC and
+// Backward of shade.comp, pass 1 of 3 (2: shade_bwd_partial.comp, 3: sum_rows over its chunks). Derivation, with gC = dL/dC and
 // E[b,v,ch] = sum_k gamma[b,ch,k] H_k(n):
 //   dL/dT[b,v,ch]       = gC E                          -> gT (scratch, for delta)
 //   dL/dgamma[b,ch,k]   = sum_v gC T H_k(n)             (pass 2 reduces q = gC T with H)
