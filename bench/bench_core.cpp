@@ -13,11 +13,6 @@ namespace auface::bench {
 
 namespace {
 
-
-void require(bool ok, const std::string& what) {
-  if (!ok) throw VerificationFailed(what);
-}
-
 std::vector<Result> dispatch_overhead(vk::Context& ctx, const Config& cfg) {
   const int n = cfg.quick ? 100 : 1000;
   std::vector<Result> out;

@@ -15,10 +15,6 @@ namespace auface::bench {
 
 namespace {
 
-void require(bool ok, const std::string& what) {
-  if (!ok) throw VerificationFailed(what);
-}
-
 // ResNet-18's distinct convolutions for an input of size x size at batch n.
 std::vector<nn::ConvShape> resnet18_convs(int64_t n, int64_t size) {
   std::vector<nn::ConvShape> v;

@@ -63,5 +63,8 @@ vk::RecorderOptions timed(const std::string& name);  // Timing::Total
 struct VerificationFailed : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+inline void require(bool ok, const std::string& what) {
+  if (!ok) throw VerificationFailed(what);
+}
 
 }  // namespace auface::bench

@@ -1,33 +1,15 @@
 // auface-bench: named kernels, verified first, then timed with GPU timestamps.
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
+#include <cstdlib>
 #include <iostream>
 
 #include "harness.h"
+#include "io/atomic_file.h"
 #include "version.h"
 #include "vk/result.h"
 
 using namespace auface;
-
-static void write_json_atomically(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw Error("cannot write '" + tmp + "': check that the folder exists and is writable");
-    out << j.dump(2) << "\n";
-    if (!out) throw Error("writing '" + tmp + "' failed (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error("cannot replace '" + path + "': " + ec.message());
-  }
-}
 
 int main(int argc, char** argv) {
   CLI::App app{"auface-bench: verified GPU timings of auface kernels on the chosen Vulkan device"};
@@ -104,7 +86,7 @@ int main(int argc, char** argv) {
                      {"vendor_id", caps.vendor_id}, {"device_id", caps.device_id}};
       j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}};
       j["results"] = results;
-      write_json_atomically(json_path, j);
+      io::write_atomically(json_path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
       std::printf("wrote %s\n", json_path.c_str());
     }
     return failures ? 1 : 0;

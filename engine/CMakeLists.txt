@@ -31,6 +31,7 @@ add_library(auface_engine STATIC
   io/image.cpp
   io/landmarks.cpp
   io/safetensors.cpp
+  io/atomic_file.cpp
   render/face_renderer.cpp
   render/fitter.cpp
   au/prior.cpp

@@ -89,6 +89,12 @@ Batch random_batch(const nn::ResNet& net, uint32_t seed) {
   return Batch{to_f32(randn_f32(size_t(net.input().numel()), seed, 1.0)),
                to_f32(randn_f32(size_t(net.output().numel()), seed + 1, 1.0))};
 }
+// Uploads the batch's images into the network's input and its targets into the step's.
+void upload_batch(const nn::ResNet& net, const nn::RegressionStep& step, const Batch& b) {
+  Tensor input = net.input(), targets = step.targets();
+  input.upload(b.images);
+  targets.upload(b.targets);
+}
 
 // The GPU's training-mode forward, loss and backward of a whole (tiny) network against the
 // double-precision reference composed from the per-layer references (each of which has its
@@ -131,10 +137,7 @@ TEST_F(VkTest, TinyResNetOverfitsFourImages) {
   net.init(1);
   nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), nn::AdamWOptions{3e-3f, 0.9f, 0.999f, 1e-8f, 1e-4f, 10.0f});
   nn::RegressionStep step(ctx(), net, opt);
-  const Batch b = random_batch(net, 2);
-  Tensor input = net.input(), targets = step.targets();
-  input.upload(b.images);
-  targets.upload(b.targets);
+  upload_batch(net, step, random_batch(net, 2));
   const auto t0 = std::chrono::steady_clock::now();
   const float first = step.run();
   float last = first;
@@ -150,12 +153,6 @@ TEST_F(VkTest, TinyResNetOverfitsFourImages) {
 TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
   const fs::path dir = temp_dir("ckpt");
   const std::string ck = (dir / "step5.safetensors").string();
-  auto make = [&](nn::ResNet& net, nn::AdamW& opt, nn::RegressionStep& step, const Batch& b) {
-    (void)opt, (void)net;
-    Tensor input = net.input(), targets = step.targets();
-    input.upload(b.images);
-    targets.upload(b.targets);
-  };
   const nn::AdamWOptions o{1e-3f, 0.9f, 0.999f, 1e-8f, 1e-2f, 1.0f};
   std::vector<float> reference;
   {
@@ -163,8 +160,7 @@ TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
     net.init(3);
     nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), o);
     nn::RegressionStep step(ctx(), net, opt);
-    const Batch b = random_batch(net, 4);
-    make(net, opt, step, b);
+    upload_batch(net, step, random_batch(net, 4));
     for (int i = 0; i < 5; ++i) step.run();
     nn::save_checkpoint(ck, net, &opt);
     for (int i = 0; i < 5; ++i) step.run();
@@ -175,7 +171,7 @@ TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
     net.init(3);
     nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), o);
     nn::RegressionStep step(ctx(), net, opt);
-    make(net, opt, step, random_batch(net, 4));
+    upload_batch(net, step, random_batch(net, 4));
     for (int i = 0; i < 10; ++i) step.run();
     const auto again = net.weights().download<float>();
     EXPECT_EQ(std::memcmp(again.data(), reference.data(), again.size() * 4), 0) << "two runs differ";
@@ -195,7 +191,7 @@ TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
       EXPECT_EQ(back.tensors.at(name).data, t.data) << name;
     }
     nn::RegressionStep step(ctx(), net, opt);
-    make(net, opt, step, random_batch(net, 4));
+    upload_batch(net, step, random_batch(net, 4));
     for (int i = 0; i < 5; ++i) step.run();
     const auto resumed = net.weights().download<float>();
     EXPECT_EQ(std::memcmp(resumed.data(), reference.data(), resumed.size() * 4), 0) << "resumed training differs";
@@ -208,10 +204,9 @@ TEST_F(VkTest, NonFiniteGradientSkipsTheStepAndTouchesNothing) {
   net.init(5);
   nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), nn::AdamWOptions{});
   nn::RegressionStep step(ctx(), net, opt);
-  Batch b = random_batch(net, 6);
-  Tensor input = net.input(), targets = step.targets();
-  targets.upload(b.targets);
-  input.upload(b.images);
+  const Batch b = random_batch(net, 6);
+  upload_batch(net, step, b);
+  Tensor input = net.input();
   step.run();
   const auto w = net.weights().download<float>(), m = opt.m().download<float>();
   const auto stats = net.state_dict();

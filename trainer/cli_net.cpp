@@ -1,11 +1,11 @@
 // auface net ...: the CNN regressor: inspect its memory plan, create a checkpoint (optionally
 // from torchvision ImageNet weights), run it on an image.
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
 #include "error.h"
+#include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/safetensors.h"
 #include "model/face_model.h"
@@ -34,17 +34,6 @@ std::vector<float> image_tensor(const io::Image& img) {
   return t;
 }
 
-void write_json_file(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw InputError("cannot write '" + tmp + "': check that the folder exists and is writable");
-    f << j.dump(2) << "\n";
-    if (!f) throw InputError("writing '" + tmp + "' failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw InputError("cannot move '" + tmp + "' to '" + path + "'");
-}
-
 }  // namespace
 
 void register_net(CLI::App& app, Action& action) {
@@ -69,12 +58,9 @@ void register_net(CLI::App& app, Action& action) {
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
       action = [o] {
-        int64_t outputs = o->outputs ? o->outputs : 1000;
-        if (!o->model.empty()) {
-          vk::Context ctx(context_options(o->dev));
-          outputs = nn::FaceHead(ctx, model::load_model(o->model), o->size, 1).outputs();
-        }
         vk::Context ctx(context_options(o->dev));
+        int64_t outputs = o->outputs ? o->outputs : 1000;
+        if (!o->model.empty()) outputs = nn::FaceHead(ctx, model::load_model(o->model), o->size, 1).outputs();
         const nn::ResNet r(ctx, nn::resnet_config(o->arch, outputs, norm_kind(o->norm)), o->batch, o->size, o->size, true);
         int64_t params = 0;
         for (const auto& p : r.params()) params += shape_numel(p.shape);
@@ -202,7 +188,7 @@ void register_net(CLI::App& app, Action& action) {
         } else {
           j = {{"outputs", raw}};
         }
-        write_json_file(o->out, j);
+        io::write_atomically(o->out, [&](std::ostream& f) { f << j.dump(2) << "\n"; }, io::AtomicWrite{false, true});
         std::printf("wrote %s\n", o->out.c_str());
         return 0;
       };

@@ -1,16 +1,14 @@
 #include "au/prior.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::au {
 
@@ -265,14 +263,7 @@ Prior prior_from_json(const nlohmann::json& j, const std::string& what) {
 }
 
 void save_prior(const Prior& p, const std::string& path) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw Error("cannot write '" + path + "'");
-    out << prior_to_json(p).dump(2) << "\n";
-    if (!out) throw Error("writing '" + path + "' failed");
-  }
-  std::filesystem::rename(tmp, path);
+  io::write_atomically(path, [&](std::ostream& out) { out << prior_to_json(p).dump(2) << "\n"; });
 }
 
 Prior load_prior(const std::string& path) {

@@ -1,12 +1,11 @@
 #include "io/image.h"
 
-#include <unistd.h>
-
 #include <OpenImageIO/imageio.h>
 #include <algorithm>
 #include <filesystem>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -40,13 +39,12 @@ void write_image(const std::string& path, const Image& img) {
   if (img.pixels.size() != size_t(img.width * img.height * img.channels) || img.width <= 0 || img.height <= 0)
     throw Error("write_image('" + path + "'): the pixel buffer does not match " + std::to_string(img.width) + "x" +
                 std::to_string(img.height) + "x" + std::to_string(img.channels));
-  const fs::path target(path);
-  const fs::path tmp = target.parent_path() / (".tmp." + std::to_string(::getpid()) + "." + target.filename().string());
+  const std::string tmp = temp_path_for(path);
   {
     auto out = OIIO::ImageOutput::create(path);
     if (!out) throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
     OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
-    if (!out->open(tmp.string(), spec))
+    if (!out->open(tmp, spec))
       throw Error("cannot write '" + path + "': " + out->geterror() + " (does the folder exist?)");
     std::vector<float> clamped(img.pixels.size());
     for (size_t i = 0; i < clamped.size(); ++i) clamped[i] = std::clamp(img.pixels[i], 0.0f, 1.0f);
@@ -59,12 +57,7 @@ void write_image(const std::string& path, const Image& img) {
       throw Error("writing '" + path + "' failed: " + err);
     }
   }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error("cannot replace '" + path + "': " + ec.message());
-  }
+  replace_file(tmp, path);
 }
 
 }  // namespace auface::io

@@ -1,14 +1,12 @@
 #include "io/landmarks.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -48,10 +46,7 @@ std::vector<float> read_landmarks(const std::string& path, int expect) {
 }
 
 void write_pts(const std::string& path, const std::vector<float>& xy) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw Error("cannot write '" + path + "': check that the folder exists and is writable");
+  write_atomically(path, [&](std::ostream& out) {
     out << "version: 1\nn_points: " << xy.size() / 2 << "\n{\n";
     char buf[64];
     for (size_t i = 0; i + 1 < xy.size(); i += 2) {
@@ -59,14 +54,7 @@ void write_pts(const std::string& path, const std::vector<float>& xy) {
       out << buf;
     }
     out << "}\n";
-    if (!out) throw Error("writing '" + path + "' failed (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error("cannot replace '" + path + "': " + ec.message());
-  }
+  });
 }
 
 }  // namespace auface::io

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -59,29 +60,18 @@ void write_safetensors(const std::string& path, const SafeTensors& st) {
   }
   std::string h = header.dump();
   h.resize((h.size() + 7) / 8 * 8, ' ');  // the data starts 8-byte aligned
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw InputError("cannot write '" + tmp + "': check that the folder exists and is writable");
-    const uint64_t n = h.size();
-    uint8_t le[8];
-    for (int i = 0; i < 8; ++i) le[i] = uint8_t(n >> (8 * i));
-    f.write(reinterpret_cast<const char*>(le), 8);
-    f.write(h.data(), std::streamsize(h.size()));
-    for (const auto& [name, t] : st.tensors) f.write(reinterpret_cast<const char*>(t.data.data()), std::streamsize(t.data.size()));
-    f.flush();
-    if (!f) {
-      f.close();
-      std::filesystem::remove(tmp);
-      throw InputError("writing '" + tmp + "' failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw InputError("cannot move '" + tmp + "' to '" + path + "': " + ec.message());
-  }
+  write_atomically(
+      path,
+      [&](std::ostream& f) {
+        const uint64_t n = h.size();
+        uint8_t le[8];
+        for (int i = 0; i < 8; ++i) le[i] = uint8_t(n >> (8 * i));
+        f.write(reinterpret_cast<const char*>(le), 8);
+        f.write(h.data(), std::streamsize(h.size()));
+        for (const auto& [name, t] : st.tensors)
+          f.write(reinterpret_cast<const char*>(t.data.data()), std::streamsize(t.data.size()));
+      },
+      AtomicWrite{true, true});
 }
 
 SafeTensors read_safetensors(const std::string& path) {

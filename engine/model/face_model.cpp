@@ -1,12 +1,11 @@
 #include "model/face_model.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "error.h"
+#include "io/atomic_file.h"
 #include "model/h5.h"
 
 namespace auface::model {
@@ -105,7 +104,7 @@ nlohmann::json model_info(const FaceModel& m) {
 void save_model(const FaceModel& m, const std::string& path) {
   m.validate("model to save as '" + path + "'");
   namespace fs = std::filesystem;
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = io::temp_path_for(path);
   try {
     h5::File f = h5::File::create(tmp);
     const uint64_t V = static_cast<uint64_t>(m.vertices), N = m.id_sigma.size(), M = m.exp_names.size(),
@@ -146,12 +145,7 @@ void save_model(const FaceModel& m, const std::string& path) {
     fs::remove(tmp, ec);
     throw;
   }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error("cannot write '" + path + "': " + ec.message());
-  }
+  io::replace_file(tmp, path);
 }
 
 FaceModel load_model(const std::string& path) {

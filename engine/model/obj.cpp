@@ -1,15 +1,13 @@
 #include "model/obj.h"
 
-#include <unistd.h>
-
 #include <charconv>
 #include <cstring>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::model {
 
@@ -80,26 +78,18 @@ ObjMesh read_obj(const std::string& path, bool read_faces) {
 }
 
 void write_obj(const std::string& path, const std::vector<float>& pos, const std::vector<uint32_t>& tris) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "w");
-    if (!f) throw Error("cannot write '" + path + "': check that the folder exists and is writable");
-    std::fprintf(f, "# written by auface\n");
-    for (size_t i = 0; i + 2 < pos.size(); i += 3) std::fprintf(f, "v %.6f %.6f %.6f\n", pos[i], pos[i + 1], pos[i + 2]);
-    for (size_t t = 0; t + 2 < tris.size(); t += 3)
-      std::fprintf(f, "f %u %u %u\n", tris[t] + 1, tris[t + 1] + 1, tris[t + 2] + 1);
-    const bool ok = std::ferror(f) == 0;
-    if (std::fclose(f) != 0 || !ok) {
-      std::remove(tmp.c_str());
-      throw Error("writing '" + path + "' failed (disk full?)");
+  io::write_atomically(path, [&](std::ostream& out) {
+    char buf[96];
+    out << "# written by auface\n";
+    for (size_t i = 0; i + 2 < pos.size(); i += 3) {
+      std::snprintf(buf, sizeof buf, "v %.6f %.6f %.6f\n", pos[i], pos[i + 1], pos[i + 2]);
+      out << buf;
     }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw Error("cannot replace '" + path + "': " + ec.message());
-  }
+    for (size_t t = 0; t + 2 < tris.size(); t += 3) {
+      std::snprintf(buf, sizeof buf, "f %u %u %u\n", tris[t] + 1, tris[t + 1] + 1, tris[t + 2] + 1);
+      out << buf;
+    }
+  });
 }
 
 }  // namespace auface::model

@@ -53,8 +53,7 @@ void load_checkpoint(const std::string& path, ResNet& net, AdamW* opt) {
       throw InputError(path + ": optimizer counters in the metadata are not numbers");
     }
   }
-  for (const auto& p : net.params()) st.f32(p.name, p.shape);  // presence and shapes
-  net.load_state_dict(st);
+  net.load_state_dict(st);  // checks every network tensor before it changes any
   if (opt) {
     Tensor tm = opt->m(), tv = opt->v();  // handles sharing the optimizer's storage
     tm.upload(m);

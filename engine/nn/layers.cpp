@@ -162,13 +162,7 @@ void conv_backward_weight(vk::Recorder& rec, const ConvShape& s, const Tensor& d
                      std::to_string(conv_wgrad_scratch_elements(s)) + " floats");
   const Tensor part = scratch.view(0, {used, s.Cout * ckk});
   rec.dispatch(k, {dy, x, part}, p, g, "conv_wgrad " + s.describe());
-  struct Sum {
-    uint32_t rows, n, accumulate;
-    float scale;
-  };
-  const int64_t n = s.Cout * ckk;
-  rec.dispatch(rec.context().kernel("sum_rows"), {part, dw}, Sum{u32(used), u32(n), 0, 1.0f},
-               vk::groups_1d(rec.context(), ceil_div(n, 256)), "conv_wgrad/sum_splits");
+  ops::sum_rows(rec, part, used, dw, "conv_wgrad/sum_splits");
 }
 
 void check_norm(const NormShape& s) {
@@ -327,12 +321,7 @@ void linear_backward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const 
   ops::gemm_strided(rec, ops::GemmStrides{out, in, B, 1, out, in, 1, in, 1}, dy, x, dw);
   if (db.defined()) {
     require(db, {out}, "linear backward", "bias gradient");
-    struct Sum {
-      uint32_t rows, n, accumulate;
-      float scale;
-    };
-    rec.dispatch(rec.context().kernel("sum_rows"), {dy, db}, Sum{u32(B), u32(out), 0, 1.0f},
-                 vk::groups_1d(rec.context(), ceil_div(out, 256)), "linear/bias_grad");
+    ops::sum_rows(rec, dy, B, db, "linear/bias_grad");
   }
 }
 

@@ -217,7 +217,6 @@ void ResNet::plan_memory(bool plan_only) {
   // backward order (the last consumer in forward order) overwrites; later ones go through a
   // temporary and accumulate.
   std::vector<int> grad_of(slots_.size(), -1);
-  const size_t activations = slots_.size();
   for (int i = L - 1; i >= 0; --i) {
     Node& n = nodes_[i];
     for (int k = 0; k < 2; ++k) {
@@ -243,7 +242,6 @@ void ResNet::plan_memory(bool plan_only) {
       if (e > 0) n.scratch = slot({e}, n.name + " wgrad splits");
     }
   }
-  (void)activations;
   // Lifetimes over the schedule: forward node i at i, backward node i at 2L - 1 - i.
   use(input_, 0), use(input_, end);
   use(output_, 0), use(output_, end);
@@ -335,17 +333,19 @@ const Tensor& ResNet::input() const { return slots_[input_].t; }
 const Tensor& ResNet::output() const { return slots_[output_].t; }
 const Tensor& ResNet::output_grad() const { return slots_[output_grad_].t; }
 
-Tensor ResNet::param(const std::string& name) const {
-  for (const auto& p : params_)
-    if (p.name == name) return weights_.view(p.offset, p.shape, name);
+int ResNet::param_index(const std::string& name) const {
+  for (size_t i = 0; i < params_.size(); ++i)
+    if (params_[i].name == name) return int(i);
   throw InputError("resnet: no parameter named '" + name + "'");
 }
 
-Tensor ResNet::grad(const std::string& name) const {
-  for (const auto& p : params_)
-    if (p.name == name) return grads_.view(p.offset, p.shape, "d " + name);
-  throw InputError("resnet: no parameter named '" + name + "'");
+Tensor ResNet::weight_view(int i) const { return weights_.view(params_[i].offset, params_[i].shape, params_[i].name); }
+Tensor ResNet::grad_view(int i) const { return grads_.view(params_[i].offset, params_[i].shape, "d " + params_[i].name); }
+Tensor ResNet::buffer_view(int i) const {
+  return buffer_store_.view(buffers_[i].offset, buffers_[i].shape, buffers_[i].name);
 }
+Tensor ResNet::param(const std::string& name) const { return weight_view(param_index(name)); }
+Tensor ResNet::grad(const std::string& name) const { return grad_view(param_index(name)); }
 
 double ResNet::forward_flops() const {
   double f = 0;
@@ -384,60 +384,57 @@ Tensor ResNet::target(const Node& n, int which) const {
 
 void ResNet::record_forward(vk::Recorder& rec, bool training) const {
   if (!weights_.defined()) throw Error("resnet: cannot run a plan-only network");
-  auto T = [&](int s) -> const Tensor& { return slots_[s].t; };
-  auto P = [&](int i) { return weights_.view(params_[i].offset, params_[i].shape, params_[i].name); };
-  auto Bf = [&](int i) { return buffer_store_.view(buffers_[i].offset, buffers_[i].shape, buffers_[i].name); };
   for (const Node& n : nodes_) switch (n.op) {
-      case Op::Conv: conv_forward(rec, n.conv, T(n.in), P(n.weight), T(n.out)); break;
+      case Op::Conv: conv_forward(rec, n.conv, act(n.in), weight_view(n.weight), act(n.out)); break;
       case Op::Norm: {
-        const Tensor rm = n.running_mean >= 0 ? Bf(n.running_mean) : T(n.saved);
-        const Tensor rv = n.running_var >= 0 ? Bf(n.running_var) : T(n.saved2);
-        norm_forward(rec, n.norm, T(n.in), P(n.weight), P(n.bias), rm, rv, T(n.saved), T(n.saved2), T(n.out), training,
-                     n.relu, false);
+        const Tensor rm = n.running_mean >= 0 ? buffer_view(n.running_mean) : act(n.saved);
+        const Tensor rv = n.running_var >= 0 ? buffer_view(n.running_var) : act(n.saved2);
+        norm_forward(rec, n.norm, act(n.in), weight_view(n.weight), weight_view(n.bias), rm, rv, act(n.saved),
+                     act(n.saved2), act(n.out), training, n.relu, false);
         break;
       }
-      case Op::MaxPool: maxpool_forward(rec, n.pool, T(n.in), T(n.out), T(n.saved)); break;
-      case Op::AddRelu: add_relu(rec, T(n.in), T(n.in2), T(n.out)); break;
-      case Op::AvgPool: avgpool_forward(rec, T(n.in), T(n.out)); break;
-      case Op::Linear: linear_forward(rec, T(n.in), P(n.weight), P(n.bias), T(n.out)); break;
+      case Op::MaxPool: maxpool_forward(rec, n.pool, act(n.in), act(n.out), act(n.saved)); break;
+      case Op::AddRelu: add_relu(rec, act(n.in), act(n.in2), act(n.out)); break;
+      case Op::AvgPool: avgpool_forward(rec, act(n.in), act(n.out)); break;
+      case Op::Linear: linear_forward(rec, act(n.in), weight_view(n.weight), weight_view(n.bias), act(n.out)); break;
     }
 }
 
 void ResNet::record_update_running_stats(vk::Recorder& rec, const Tensor& gate) const {
-  auto Bf = [&](int i) { return buffer_store_.view(buffers_[i].offset, buffers_[i].shape, buffers_[i].name); };
   for (const Node& n : nodes_)
     if (n.op == Op::Norm && n.running_mean >= 0)
-      norm_update_running(rec, n.norm, slots_[n.saved].t, slots_[n.saved2].t, Bf(n.running_mean), Bf(n.running_var),
-                          gate.defined() ? gate : always_ok_);
+      norm_update_running(rec, n.norm, act(n.saved), act(n.saved2), buffer_view(n.running_mean),
+                          buffer_view(n.running_var), gate.defined() ? gate : always_ok_);
 }
 
 void ResNet::record_backward(vk::Recorder& rec) const {
   if (!weights_.defined()) throw Error("resnet: cannot run a plan-only network");
-  auto T = [&](int s) -> const Tensor& { return slots_[s].t; };
-  auto P = [&](int i) { return weights_.view(params_[i].offset, params_[i].shape, params_[i].name); };
-  auto G = [&](int i) { return grads_.view(params_[i].offset, params_[i].shape, "d " + params_[i].name); };
   for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it) {
     const Node& n = *it;
     const bool want_in = n.gin >= 0, want_in2 = n.gin2 >= 0;
     switch (n.op) {
       case Op::Conv:
-        conv_backward_weight(rec, n.conv, T(n.gout), T(n.in), G(n.weight), n.scratch >= 0 ? T(n.scratch) : Tensor());
-        if (want_in) conv_backward_input(rec, n.conv, T(n.gout), P(n.weight), target(n, 0));
+        conv_backward_weight(rec, n.conv, act(n.gout), act(n.in), grad_view(n.weight),
+                             n.scratch >= 0 ? act(n.scratch) : Tensor());
+        if (want_in) conv_backward_input(rec, n.conv, act(n.gout), weight_view(n.weight), target(n, 0));
         break;
       case Op::Norm:
-        norm_backward(rec, n.norm, T(n.in), T(n.gout), P(n.weight), P(n.bias), T(n.saved), T(n.saved2), T(n.scratch),
-                      target(n, 0), G(n.weight), G(n.bias), true, n.relu);
+        norm_backward(rec, n.norm, act(n.in), act(n.gout), weight_view(n.weight), weight_view(n.bias), act(n.saved),
+                      act(n.saved2), act(n.scratch), target(n, 0), grad_view(n.weight), grad_view(n.bias), true, n.relu);
         break;
-      case Op::MaxPool: maxpool_backward(rec, n.pool, T(n.gout), T(n.saved), target(n, 0)); break;
+      case Op::MaxPool: maxpool_backward(rec, n.pool, act(n.gout), act(n.saved), target(n, 0)); break;
       case Op::AddRelu:
-        relu_backward(rec, T(n.gout), T(n.out), target(n, 0));
-        if (want_in2) relu_backward(rec, T(n.gout), T(n.out), target(n, 1));
+        relu_backward(rec, act(n.gout), act(n.out), target(n, 0));
+        if (want_in2) relu_backward(rec, act(n.gout), act(n.out), target(n, 1));
         break;
-      case Op::AvgPool: avgpool_backward(rec, T(n.gout), target(n, 0)); break;
-      case Op::Linear: linear_backward(rec, T(n.in), P(n.weight), T(n.gout), target(n, 0), G(n.weight), G(n.bias)); break;
+      case Op::AvgPool: avgpool_backward(rec, act(n.gout), target(n, 0)); break;
+      case Op::Linear:
+        linear_backward(rec, act(n.in), weight_view(n.weight), act(n.gout), target(n, 0), grad_view(n.weight),
+                        grad_view(n.bias));
+        break;
     }
-    if (n.tmp >= 0) accumulate(rec, T(n.tmp), T(n.gin));
-    if (n.tmp2 >= 0) accumulate(rec, T(n.tmp2), T(n.gin2));
+    if (n.tmp >= 0) accumulate(rec, act(n.tmp), act(n.gin));
+    if (n.tmp2 >= 0) accumulate(rec, act(n.tmp2), act(n.gin2));
   }
 }
 
@@ -445,38 +442,38 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
   using V = std::vector<double>;
   const auto wf = weights_.download<float>();
   auto P = [&](int i) { return V(wf.begin() + params_[i].offset, wf.begin() + params_[i].offset + shape_numel(params_[i].shape)); };
-  std::vector<V> act(slots_.size()), grad(slots_.size());
+  std::vector<V> value(slots_.size()), grad(slots_.size());
   std::vector<std::vector<int32_t>> args(slots_.size());
-  act[input_] = input;
+  value[input_] = input;
   for (const Node& n : nodes_) switch (n.op) {
-      case Op::Conv: act[n.out] = ref::conv_forward(n.conv, act[n.in], P(n.weight)); break;
+      case Op::Conv: value[n.out] = ref::conv_forward(n.conv, value[n.in], P(n.weight)); break;
       case Op::Norm: {
         const V one(size_t(n.norm.C), 1.0);
-        auto o = ref::norm_forward(n.norm, act[n.in], P(n.weight), P(n.bias), one, one, true, n.relu);
-        act[n.out] = o.y;
-        act[n.saved] = o.mean;
-        act[n.saved2] = o.invstd;
+        auto o = ref::norm_forward(n.norm, value[n.in], P(n.weight), P(n.bias), one, one, true, n.relu);
+        value[n.out] = o.y;
+        value[n.saved] = o.mean;
+        value[n.saved2] = o.invstd;
         break;
       }
-      case Op::MaxPool: act[n.out] = ref::maxpool_forward(n.pool, act[n.in], args[n.out]); break;
+      case Op::MaxPool: value[n.out] = ref::maxpool_forward(n.pool, value[n.in], args[n.out]); break;
       case Op::AddRelu: {
-        act[n.out].resize(act[n.in].size());
-        for (size_t i = 0; i < act[n.in].size(); ++i) act[n.out][i] = std::max(act[n.in][i] + act[n.in2][i], 0.0);
+        value[n.out].resize(value[n.in].size());
+        for (size_t i = 0; i < value[n.in].size(); ++i) value[n.out][i] = std::max(value[n.in][i] + value[n.in2][i], 0.0);
         break;
       }
       case Op::AvgPool: {
         const Shape& s = slots_[n.in].shape;
-        act[n.out] = ref::avgpool_forward(s[0] * s[1], s[2] * s[3], act[n.in]);
+        value[n.out] = ref::avgpool_forward(s[0] * s[1], s[2] * s[3], value[n.in]);
         break;
       }
       case Op::Linear: {
         const Shape& w = params_[n.weight].shape;
-        act[n.out] = ref::linear_forward(B_, w[1], w[0], act[n.in], P(n.weight), P(n.bias));
+        value[n.out] = ref::linear_forward(B_, w[1], w[0], value[n.in], P(n.weight), P(n.bias));
         break;
       }
     }
   Reference r;
-  r.output = act[output_];
+  r.output = value[output_];
   const double count = double(r.output.size());
   V dout(r.output.size());
   for (size_t i = 0; i < dout.size(); ++i) {
@@ -498,14 +495,14 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
     switch (n.op) {
       case Op::Conv: {
         V dx, dw;
-        ref::conv_backward(n.conv, act[n.in], P(n.weight), gy, dx, dw);
+        ref::conv_backward(n.conv, value[n.in], P(n.weight), gy, dx, dw);
         put(n.weight, dw);
         add_to(n.in, dx);
         break;
       }
       case Op::Norm: {
         V dx, dg, db;
-        ref::norm_backward(n.norm, act[n.in], gy, P(n.weight), P(n.bias), act[n.saved], act[n.saved2], true, n.relu, dx, dg, db);
+        ref::norm_backward(n.norm, value[n.in], gy, P(n.weight), P(n.bias), value[n.saved], value[n.saved2], true, n.relu, dx, dg, db);
         put(n.weight, dg);
         put(n.bias, db);
         add_to(n.in, dx);
@@ -514,7 +511,7 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
       case Op::MaxPool: add_to(n.in, ref::maxpool_backward(n.pool, gy, args[n.out])); break;
       case Op::AddRelu: {
         V g(gy.size());
-        for (size_t i = 0; i < g.size(); ++i) g[i] = act[n.out][i] > 0 ? gy[i] : 0.0;
+        for (size_t i = 0; i < g.size(); ++i) g[i] = value[n.out][i] > 0 ? gy[i] : 0.0;
         add_to(n.in, g);
         add_to(n.in2, g);
         break;
@@ -530,7 +527,7 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
       case Op::Linear: {
         const Shape& w = params_[n.weight].shape;
         V dx, dw, db;
-        ref::linear_backward(B_, w[1], w[0], act[n.in], P(n.weight), gy, dx, dw, db);
+        ref::linear_backward(B_, w[1], w[0], value[n.in], P(n.weight), gy, dx, dw, db);
         put(n.weight, dw);
         put(n.bias, db);
         add_to(n.in, dx);

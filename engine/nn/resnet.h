@@ -137,6 +137,11 @@ class ResNet {
   void plan_memory(bool plan_only);
   void use(int s, int at);
   Tensor target(const Node& n, int which) const;
+  const Tensor& act(int slot) const { return slots_[slot].t; }
+  int param_index(const std::string& name) const;
+  Tensor weight_view(int i) const;  // params_[i] in weights_
+  Tensor grad_view(int i) const;    // params_[i] in grads_
+  Tensor buffer_view(int i) const;  // buffers_[i] in buffer_store_
 
   vk::Context& ctx_;
   ResNetConfig cfg_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "ops/blas.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -83,14 +84,8 @@ void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Ten
   rec.dispatch(ctx.kernel("assemble_bwd_partial"), {m.id_basis, m.au_masks, gS, s.e, s.part_beta, s.part_G},
                PartialPush{p.B, p.V, p.N, p.M, p.K, uint32_t(s.chunk)},
                vk::Groups{uint32_t(vk::ceil_div(outputs, 64)), uint32_t(chunks), 1}, "assemble_bwd/partial");
-  struct Sum {
-    uint32_t rows, n, accumulate;
-    float scale;
-  };
-  rec.dispatch(ctx.kernel("sum_rows"), {s.part_beta, gbeta}, Sum{uint32_t(chunks), uint32_t(d.B * d.N), 0, 1.0f},
-               vk::groups_1d(ctx, vk::ceil_div(d.B * d.N, 256)), "assemble_bwd/sum_beta");
-  rec.dispatch(ctx.kernel("sum_rows"), {s.part_G, s.G}, Sum{uint32_t(chunks), uint32_t(d.B * d.K * d.M), 0, 1.0f},
-               vk::groups_1d(ctx, vk::ceil_div(d.B * d.K * d.M, 256)), "assemble_bwd/sum_G");
+  sum_rows(rec, s.part_beta, chunks, gbeta, "assemble_bwd/sum_beta");
+  sum_rows(rec, s.part_G, chunks, s.G, "assemble_bwd/sum_G");
   rec.dispatch(ctx.kernel("assemble_bwd_coef"), {eta, alpha, s.G, geta, galpha}, p,
                vk::Groups{uint32_t(vk::ceil_div(d.B * d.K, 64)), 1, 1}, "assemble_bwd/coef");
 }

@@ -123,6 +123,20 @@ void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, 
   rec.dispatch(ctx.kernel("sgemm"), {A, B, C}, p, g, "sgemm");
 }
 
+void sum_rows(vk::Recorder& rec, const Tensor& x, int64_t rows, const Tensor& out, const std::string& label) {
+  require_f32(x, "sum_rows");
+  require_f32(out, "sum_rows");
+  const int64_t n = out.numel();
+  if (rows < 1 || x.numel() < rows * n)
+    throw InputError("sum_rows: " + x.describe() + " does not hold " + std::to_string(rows) + " rows of " +
+                     std::to_string(n));
+  struct Push {
+    uint32_t rows, n;
+  };
+  rec.dispatch(rec.context().kernel("sum_rows"), {x, out}, Push{uint32_t(rows), uint32_t(n)},
+               vk::groups_1d(rec.context(), ceil_div(n, 256)), label);
+}
+
 void gemm_strided(vk::Recorder& rec, const GemmStrides& g, const Tensor& A, const Tensor& B, const Tensor& C,
                   const Tensor& bias, float alpha, float beta) {
   for (const Tensor* t : {&A, &B, &C}) require_f32(*t, "gemm_strided");

@@ -37,6 +37,10 @@ SumPlan sum_plan(const Tensor& x);
 void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f,
           float beta = 0.0f);
 
+// out[j] = sum over r < rows, ascending, of x[r * n + j] with n = out.numel(): the column
+// sums of x viewed as [rows, n] (shaders/sum_rows.comp). Deterministic.
+void sum_rows(vk::Recorder& rec, const Tensor& x, int64_t rows, const Tensor& out, const std::string& label);
+
 // Batched strided GEMM (shaders/sgemm_strided.comp): for z < batches,
 //   C[z](m, n) = alpha sum_k A[z](m, k) B[z](k, n) + beta C[z](m, n) + bias[n]
 // with element strides per operand (any transpose is a stride choice). Offsets and strides

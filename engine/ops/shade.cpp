@@ -1,9 +1,9 @@
 #include "ops/shade.h"
 
 #include <algorithm>
-
 #include <cmath>
 
+#include "ops/blas.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -68,15 +68,8 @@ void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis
     throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");
   rec.dispatch(ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
                vk::Groups{uint32_t(vk::ceil_div(BA + BG, 64)), uint32_t(chunks), 1}, "shade_bwd/partial");
-  struct Sum {
-    uint32_t rows, n, accumulate;
-    float scale;
-  };
-  if (BA > 0)
-    rec.dispatch(ctx.kernel("sum_rows"), {s.part_delta, gdelta}, Sum{uint32_t(chunks), uint32_t(BA), 0, 1.0f},
-                 vk::groups_1d(ctx, vk::ceil_div(BA, 256)), "shade_bwd/sum_delta");
-  rec.dispatch(ctx.kernel("sum_rows"), {s.part_gamma, ggamma}, Sum{uint32_t(chunks), uint32_t(BG), 0, 1.0f},
-               vk::groups_1d(ctx, vk::ceil_div(BG, 256)), "shade_bwd/sum_gamma");
+  if (BA > 0) sum_rows(rec, s.part_delta, chunks, gdelta, "shade_bwd/sum_delta");
+  sum_rows(rec, s.part_gamma, chunks, ggamma, "shade_bwd/sum_gamma");
 }
 
 namespace ref {

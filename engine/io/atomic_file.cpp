@@ -1,0 +1,56 @@
+#include "io/atomic_file.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "error.h"
+
+namespace auface::io {
+
+namespace fs = std::filesystem;
+
+std::string temp_path_for(const std::string& path) {
+  const fs::path target(path);
+  return (target.parent_path() / (".tmp." + std::to_string(::getpid()) + "." + target.filename().string())).string();
+}
+
+void replace_file(const std::string& tmp, const std::string& path) {
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error("cannot replace '" + path + "': " + ec.message());
+  }
+}
+
+void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how) {
+  auto fail = [&](const std::string& what) {
+    if (how.input_error) throw InputError(what);
+    throw Error(what);
+  };
+  const std::string tmp = temp_path_for(path);
+  {
+    std::ofstream out(tmp, how.binary ? std::ios::binary | std::ios::trunc : std::ios::trunc);
+    if (!out) fail("cannot write '" + path + "': check that the folder exists and is writable");
+    try {
+      body(out);
+      out.flush();
+    } catch (...) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw;
+    }
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      fail("writing '" + path + "' failed (disk full?)");
+    }
+  }
+  replace_file(tmp, path);
+}
+
+}  // namespace auface::io

@@ -1,0 +1,25 @@
+#pragma once
+// Writing an output file without ever leaving a partial one: write a temporary file beside
+// it (same folder, same extension), then rename it into place. Every writer of user-visible
+// files (images, meshes, landmarks, models, checkpoints, JSON) goes through these.
+#include <functional>
+#include <ostream>
+#include <string>
+
+namespace auface::io {
+
+// ".tmp.<pid>.<name>" in the folder of `path` (the extension is kept for format sniffers).
+std::string temp_path_for(const std::string& path);
+// Renames `tmp` over `path`; on failure removes `tmp` and throws Error naming `path`.
+void replace_file(const std::string& tmp, const std::string& path);
+
+struct AtomicWrite {
+  bool binary = false;
+  bool input_error = false;  // throw InputError (a bad destination the user gave) instead of Error
+};
+// Runs `body` on a stream to the temporary file, then replace_file(). If the file cannot be
+// opened, the stream fails or `body` throws, the temporary file is removed and `path` is
+// left as it was.
+void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how = {});
+
+}  // namespace auface::io
