@@ -5,53 +5,63 @@
 //   B_au[b,k][v] = sum_m eta[b,k,m] W[k,v] B_exp[m,v]
 // W[k,v] is a scalar per vertex, so the AU part factors per vertex as
 //   sum_m c[b,m,v] B_exp[m,v],  c[b,m,v] = sum_k (alpha[b,k] eta[b,k,m]) W[k,v],
-// and B_au is never materialised. One invocation per (vertex, image): x = vertex, y = image.
-// a[k,m] = alpha[b,k] eta[b,k,m] is staged in shared memory (K*M <= 2048), laid out [m][k];
-// the vertex's K mask values are loaded once into registers. K is a specialisation constant
-// (constant_id 0, = the push constant K) so the k loops unroll and w[] stays in registers:
-// reloading the masks for every m made this kernel 80x slower than its floor on lavapipe,
-// a dynamic K still 45x.
-// Bases are mode-major [mode][vertex][xyz] (model/face_model.h).
+// and B_au is never materialised. One invocation per (block of 4 vertices, image):
+// x = block, y = image. The bases are read as vec4 in the padded layout (assemble.glsl):
+// on lavapipe every load instruction is a per-lane gather, so 3 vec4 for 4 vertices instead
+// of 12 floats made this kernel 2.6x faster at B = 8 (93 -> 36 ms).
+// a[m,k] = alpha[b,k] eta[b,k,m] is staged in shared memory as vec4 over k ([m][k/4]); the
+// block's masks sit in registers as one vec4 (over its 4 vertices) per AU. K is a
+// specialisation constant (constant_id 0, = the push constant K) so the k loops unroll.
 #include "assemble.glsl"
-layout(local_size_x = 256) in;
+layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Mean { float mean_[]; };   // [V,3]
-layout(std430, binding = 1) readonly buffer Bid { float bid[]; };      // [N,V,3]
-layout(std430, binding = 2) readonly buffer Bexp { float bexp[]; };    // [M,V,3]
-layout(std430, binding = 3) readonly buffer Mask { float mask[]; };    // [K,V]
+layout(std430, binding = 1) readonly buffer Bid { vec4 bid[]; };       // [N,Vp,3]
+layout(std430, binding = 2) readonly buffer Bexp { vec4 bexp[]; };     // [M,Vp,3]
+layout(std430, binding = 3) readonly buffer Mask { vec4 mask[]; };     // [K,Vp]
 layout(std430, binding = 4) readonly buffer Beta { float beta[]; };    // [B,N]
 layout(std430, binding = 5) readonly buffer Eta { float eta[]; };      // [B,K,M]
 layout(std430, binding = 6) readonly buffer Alpha { float alpha[]; };  // [B,K]
 layout(std430, binding = 7) writeonly buffer Shape { float S[]; };     // [B,V,3]
 
 layout(constant_id = 0) const uint KS = 1u;
-shared float a_mk[2048];
+const uint K4 = (KS + 3u) / 4u;
+shared vec4 a_mk[512];  // [M][K4]; the host checks M K4 <= 512
 
 void main() {
-  const uint b = gl_WorkGroupID.y;
-  const uint v = gl_GlobalInvocationID.x;
-  const uint KM = p.K * p.M;
-  for (uint i = gl_LocalInvocationID.x; i < KM; i += 256u) {
-    const uint k = i / p.M, m = i % p.M;
-    a_mk[m * KS + k] = alpha[b * p.K + k] * eta[b * KM + i];
+  const uint b = gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;
+  for (uint i = gl_LocalInvocationID.x; i < p.M * K4 * 4u; i += 64u) {
+    const uint m = i / (K4 * 4u), k = i % (K4 * 4u);
+    a_mk[i / 4u][i % 4u] = k < KS ? alpha[b * KS + k] * eta[(b * KS + k) * p.M + m] : 0.0;
   }
   barrier();
-  if (v >= p.V) return;
-  const uint VV = p.V * 3u;
-  vec3 s = vec3(mean_[3u * v], mean_[3u * v + 1u], mean_[3u * v + 2u]);
+  if (v0 >= p.V) return;
+  const uint nf = 3u * min(4u, p.V - v0);  // floats of this block inside the mesh
+  const uint Vp = padded_vertices(p.V), Q = 3u * Vp / 4u, VV = 3u * p.V;
+  float m12[12];
+  for (uint j = 0u; j < 12u; ++j) m12[j] = j < nf ? mean_[3u * v0 + j] : 0.0;
+  vec4 s0 = vec4(m12[0], m12[1], m12[2], m12[3]), s1 = vec4(m12[4], m12[5], m12[6], m12[7]),
+       s2 = vec4(m12[8], m12[9], m12[10], m12[11]);
   for (uint n = 0u; n < p.N; ++n) {
-    const uint o = n * VV + 3u * v;
-    s += beta[b * p.N + n] * vec3(bid[o], bid[o + 1u], bid[o + 2u]);
+    const float bn = beta[b * p.N + n];
+    const uint o = n * Q + 3u * blk;
+    s0 += bn * bid[o];
+    s1 += bn * bid[o + 1u];
+    s2 += bn * bid[o + 2u];
   }
-  float w[KS];
-  for (uint k = 0u; k < KS; ++k) w[k] = mask[k * p.V + v];
+  vec4 w[K4 * 4u];
+  for (uint k = 0u; k < K4 * 4u; ++k) w[k] = k < KS ? mask[k * (Vp / 4u) + blk] : vec4(0.0);
   for (uint m = 0u; m < p.M; ++m) {
-    float c = 0.0;
-    for (uint k = 0u; k < KS; ++k) c += a_mk[m * KS + k] * w[k];
-    const uint o = m * VV + 3u * v;
-    s += c * vec3(bexp[o], bexp[o + 1u], bexp[o + 2u]);
+    vec4 c = vec4(0.0);  // c[b,m,v] for the block's 4 vertices
+    for (uint q = 0u; q < K4; ++q) {
+      const vec4 a = a_mk[m * K4 + q];
+      c += a.x * w[4u * q] + a.y * w[4u * q + 1u] + a.z * w[4u * q + 2u] + a.w * w[4u * q + 3u];
+    }
+    const uint o = m * Q + 3u * blk;
+    s0 += spread0(c) * bexp[o];
+    s1 += spread1(c) * bexp[o + 1u];
+    s2 += spread2(c) * bexp[o + 2u];
   }
-  const uint out_o = b * VV + 3u * v;
-  S[out_o] = s.x;
-  S[out_o + 1u] = s.y;
-  S[out_o + 2u] = s.z;
+  const float s12[12] = float[12](s0.x, s0.y, s0.z, s0.w, s1.x, s1.y, s1.z, s1.w, s2.x, s2.y, s2.z, s2.w);
+  const uint out_o = b * VV + 3u * v0;
+  for (uint j = 0u; j < nf; ++j) S[out_o + j] = s12[j];
 }

@@ -6,9 +6,9 @@
 #include "dg.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Mean { float mean_[]; };  // [V,3]
-layout(std430, binding = 1) readonly buffer Bid { float bid[]; };     // [N,V,3]
-layout(std430, binding = 2) readonly buffer Bexp { float bexp[]; };   // [M,V,3]
-layout(std430, binding = 3) readonly buffer Mask { float mask[]; };   // [K,V]
+layout(std430, binding = 1) readonly buffer Bid { float bid[]; };     // [N,Vp,3]
+layout(std430, binding = 2) readonly buffer Bexp { float bexp[]; };   // [M,Vp,3]
+layout(std430, binding = 3) readonly buffer Mask { float mask[]; };   // [K,Vp]
 layout(std430, binding = 4) readonly buffer Beta { float beta[]; };   // [B,N]
 layout(std430, binding = 5) readonly buffer Eta { float eta[]; };     // [B,K,M]
 layout(std430, binding = 6) writeonly buffer Sn { float Sneu[]; };    // [B,V,3]
@@ -16,9 +16,9 @@ layout(std430, binding = 7) writeonly buffer Ba { float Bau[]; };     // [B,K,V,
 void main() {
   const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
   if (v >= p.V) return;
-  const uint VV = 3u * p.V;
+  const uint VV = 3u * p.V, Vp = dg_padded_vertices(p.V), VB = 3u * Vp;  // VB: the bases' mode stride
   vec3 s = vec3(mean_[3u * v], mean_[3u * v + 1u], mean_[3u * v + 2u]);
-  for (uint n = 0u; n < p.N; ++n) s += beta[b * p.N + n] * vec3(bid[n * VV + 3u * v], bid[n * VV + 3u * v + 1u], bid[n * VV + 3u * v + 2u]);
+  for (uint n = 0u; n < p.N; ++n) s += beta[b * p.N + n] * vec3(bid[n * VB + 3u * v], bid[n * VB + 3u * v + 1u], bid[n * VB + 3u * v + 2u]);
   const uint o = b * VV + 3u * v;
   Sneu[o] = s.x;
   Sneu[o + 1u] = s.y;
@@ -26,8 +26,8 @@ void main() {
   for (uint k = 0u; k < p.K; ++k) {
     vec3 d = vec3(0.0);
     for (uint m = 0u; m < p.M; ++m)
-      d += eta[(b * p.K + k) * p.M + m] * vec3(bexp[m * VV + 3u * v], bexp[m * VV + 3u * v + 1u], bexp[m * VV + 3u * v + 2u]);
-    d *= mask[k * p.V + v];
+      d += eta[(b * p.K + k) * p.M + m] * vec3(bexp[m * VB + 3u * v], bexp[m * VB + 3u * v + 1u], bexp[m * VB + 3u * v + 2u]);
+    d *= mask[k * Vp + v];
     const uint q = ((b * p.K + k) * p.V + v) * 3u;
     Bau[q] = d.x;
     Bau[q + 1u] = d.y;

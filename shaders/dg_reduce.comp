@@ -8,9 +8,9 @@
 #include "dg.glsl"
 #include "common.glsl"
 layout(local_size_x = 256) in;
-layout(std430, binding = 0) readonly buffer Bid { float bid[]; };     // [N,V,3]
-layout(std430, binding = 1) readonly buffer Bexp { float bexp[]; };   // [M,V,3]
-layout(std430, binding = 2) readonly buffer Mask { float mask[]; };   // [K,V]
+layout(std430, binding = 0) readonly buffer Bid { float bid[]; };     // [N,Vp,3]
+layout(std430, binding = 1) readonly buffer Bexp { float bexp[]; };   // [M,Vp,3]
+layout(std430, binding = 2) readonly buffer Mask { float mask[]; };   // [K,Vp]
 layout(std430, binding = 3) readonly buffer GS { float gSneu[]; };    // [B,V,3]
 layout(std430, binding = 4) readonly buffer GB { float gBau[]; };     // [B,K,V,3]
 layout(std430, binding = 5) buffer GBe { float gbeta[]; };            // [B,N]
@@ -21,15 +21,16 @@ void main() {
   const uint j = flat_group_id();
   if (j >= p.B * rows) return;
   const uint b = j / rows, r = j % rows, t = gl_LocalInvocationID.x, VV = 3u * p.V;
+  const uint Vp = dg_padded_vertices(p.V), VB = 3u * Vp;  // the bases' mode stride
   float acc = 0.0;
   if (r < p.N) {
-    for (uint i = t; i < VV; i += 256u) acc += bid[r * VV + i] * gSneu[b * VV + i];
+    for (uint i = t; i < VV; i += 256u) acc += bid[r * VB + i] * gSneu[b * VV + i];
   } else {
     const uint k = (r - p.N) / p.M, m = (r - p.N) % p.M;
     for (uint v = t; v < p.V; v += 256u) {
       const uint q = ((b * p.K + k) * p.V + v) * 3u;
-      acc += mask[k * p.V + v] * (bexp[m * VV + 3u * v] * gBau[q] + bexp[m * VV + 3u * v + 1u] * gBau[q + 1u] +
-                                  bexp[m * VV + 3u * v + 2u] * gBau[q + 2u]);
+      acc += mask[k * Vp + v] * (bexp[m * VB + 3u * v] * gBau[q] + bexp[m * VB + 3u * v + 1u] * gBau[q + 1u] +
+                                 bexp[m * VB + 3u * v + 2u] * gBau[q + 2u]);
     }
   }
   part[t] = acc;

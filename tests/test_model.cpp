@@ -375,11 +375,19 @@ TEST_F(VkTest, ModelUploadsInOneAllocationWithItsLayout) {
   const auto before = ctx().allocation_stats().allocations;
   const auto d = model::upload_model(ctx(), test_model());
   EXPECT_EQ(ctx().allocation_stats().allocations, before + 1);
-  EXPECT_EQ(d.id_basis.shape(), (Shape{3, 525, 3}));
-  EXPECT_EQ(d.au_masks.shape(), (Shape{7, 525}));
+  // The bases and masks use the padded vertex stride (525 -> 528, zero rows).
+  EXPECT_EQ(d.Vp, 528);
+  EXPECT_EQ(d.id_basis.shape(), (Shape{3, 528, 3}));
+  EXPECT_EQ(d.au_masks.shape(), (Shape{7, 528}));
+  EXPECT_EQ(d.au_masks.download<float>(), model::pad_vertex_rows(test_model().au_masks, 7, 525, 1));
   EXPECT_EQ(d.triangles.dtype(), DType::u32);
   EXPECT_EQ(d.mean.download<float>(), test_model().mean);
-  EXPECT_EQ(d.exp_basis.download<float>(), test_model().exp_basis);
+  const auto exp = d.exp_basis.download<float>();
+  const int64_t M = test_model().expression_shapes();
+  for (int64_t e = 0; e < M; ++e)
+    for (int64_t i = 0; i < 528 * 3; ++i)
+      ASSERT_EQ(exp[size_t(e * 528 * 3 + i)], i < 525 * 3 ? test_model().exp_basis[size_t(e * 525 * 3 + i)] : 0.0f)
+          << "mode " << e << " element " << i;
   EXPECT_EQ(d.triangles.download<uint32_t>(), test_model().triangles);
   EXPECT_EQ(d.au_templates.download<float>(), test_model().au_templates);
 }

@@ -13,17 +13,32 @@ uint64_t padded_bytes(const std::vector<T>& v) {
 
 }  // namespace
 
+std::vector<float> pad_vertex_rows(const std::vector<float>& src, int64_t modes, int64_t V, int64_t width,
+                                   const std::vector<uint32_t>& rows) {
+  const int64_t n = rows.empty() ? V : int64_t(rows.size()), np = padded_vertices(n);
+  std::vector<float> out(size_t(modes * np * width), 0.0f);
+  for (int64_t q = 0; q < modes; ++q)
+    for (int64_t i = 0; i < n; ++i) {
+      const int64_t v = rows.empty() ? i : int64_t(rows[size_t(i)]);
+      for (int64_t c = 0; c < width; ++c) out[size_t((q * np + i) * width + c)] = src[size_t((q * V + v) * width + c)];
+    }
+  return out;
+}
+
 DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   m.validate("model '" + m.name + "' for upload");
   DeviceModel d;
   d.V = m.vertices;
+  d.Vp = padded_vertices(d.V);
   d.N = m.identity_modes();
   d.M = m.expression_shapes();
   d.K = m.au_count();
   d.T = m.triangle_count();
   d.A = m.albedo_modes();
-  const uint64_t bytes = padded_bytes(m.mean) + padded_bytes(m.id_basis) + padded_bytes(m.id_sigma) +
-                         padded_bytes(m.exp_basis) + padded_bytes(m.au_masks) + padded_bytes(m.au_templates) +
+  const auto id_basis = pad_vertex_rows(m.id_basis, d.N, d.V, 3), exp_basis = pad_vertex_rows(m.exp_basis, d.M, d.V, 3),
+             au_masks = pad_vertex_rows(m.au_masks, d.K, d.V, 1);
+  const uint64_t bytes = padded_bytes(m.mean) + padded_bytes(id_basis) + padded_bytes(m.id_sigma) +
+                         padded_bytes(exp_basis) + padded_bytes(au_masks) + padded_bytes(m.au_templates) +
                          padded_bytes(m.au_template_weights) + padded_bytes(m.template_neutral) +
                          padded_bytes(m.triangles) + padded_bytes(m.landmarks) + padded_bytes(m.face_region) +
                          padded_bytes(m.albedo_mean) + padded_bytes(m.albedo_basis);
@@ -35,10 +50,10 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
     return t;
   };
   d.mean = put(m.mean, {d.V, 3}, "mean");
-  d.id_basis = put(m.id_basis, {d.N, d.V, 3}, "identity basis");
+  d.id_basis = put(id_basis, {d.N, d.Vp, 3}, "identity basis");
   d.id_sigma = put(m.id_sigma, {d.N}, "identity sigma");
-  d.exp_basis = put(m.exp_basis, {d.M, d.V, 3}, "expression basis");
-  d.au_masks = put(m.au_masks, {d.K, d.V}, "AU masks");
+  d.exp_basis = put(exp_basis, {d.M, d.Vp, 3}, "expression basis");
+  d.au_masks = put(au_masks, {d.K, d.Vp}, "AU masks");
   d.au_templates = put(m.au_templates, {d.K, d.V, 3}, "AU templates");
   d.au_template_weights = put(m.au_template_weights, {d.K, d.M}, "AU template weights");
   d.template_neutral = put(m.template_neutral, {d.K ? d.V : 0, 3}, "template neutral");

@@ -1,6 +1,10 @@
 #pragma once
-// The face model on the device, in the layout the assembly kernels read (face_model.h):
-// bases mode-major [modes, V, 3], masks [K, V], all f32; topology and indices u32. One
+// The face model on the device, in the layout the assembly kernels read: the shape bases
+// mode-major [modes, Vp, 3] and the AU masks [K, Vp], where Vp = V rounded up to a multiple
+// of 4 and the extra vertices are zero, so every mode's row starts 16-byte aligned and the
+// kernels read 4 vertices (12 floats) as 3 vec4 (on lavapipe a load instruction costs about
+// the same for a float and a vec4). Everything else keeps face_model.h's layout (mean [V,3],
+// templates [K,V,3], albedo [A,V,3]), all f32; topology and indices u32. One
 // arena holds every tensor (one allocation, 16-byte aligned views); each tensor must fit
 // one storage-buffer binding (maxStorageBufferRange, 128 MiB on lavapipe).
 #include "model/face_model.h"
@@ -10,7 +14,7 @@ namespace auface::model {
 
 struct DeviceModel {
   std::unique_ptr<vk::Arena> arena;
-  int64_t V = 0, N = 0, M = 0, K = 0, T = 0, A = 0;
+  int64_t V = 0, Vp = 0, N = 0, M = 0, K = 0, T = 0, A = 0;  // Vp = padded_vertices(V)
   Tensor mean, id_basis, id_sigma, exp_basis;
   Tensor au_masks, au_templates, au_template_weights, template_neutral;
   Tensor triangles, landmarks, face_region;
@@ -18,5 +22,12 @@ struct DeviceModel {
 };
 
 DeviceModel upload_model(vk::Context& ctx, const FaceModel& m);
+
+// V rounded up to a multiple of 4 (the bases' vertex stride on the device).
+constexpr int64_t padded_vertices(int64_t V) { return (V + 3) & ~int64_t(3); }
+// [modes, V, width] -> [modes, padded_vertices(V), width], zero-filled; with `rows` given,
+// only those vertices (in that order) are kept first (a sub-model, e.g. the landmarks).
+std::vector<float> pad_vertex_rows(const std::vector<float>& src, int64_t modes, int64_t V, int64_t width,
+                                   const std::vector<uint32_t>& rows = {});
 
 }  // namespace auface::model

@@ -19,16 +19,22 @@ AssemblePush push_of(const AssembleDims& d) {
   return AssemblePush{uint32_t(d.B), uint32_t(d.V), uint32_t(d.N), uint32_t(d.M), uint32_t(d.K)};
 }
 
-constexpr int64_t kMaxKM = 2048;  // shared a_km[] in assemble.comp
+constexpr int64_t kMaxKM = 2048;  // shared a_mk[] in assemble.comp: M x K rounded up to 4, in floats
+
+int64_t blocks_of(const AssembleDims& d) { return model::padded_vertices(d.V) / 4; }  // 4-vertex blocks
 
 }  // namespace
 
 AssembleDims assemble_dims(const model::DeviceModel& m, const Tensor& beta) {
   if (beta.rank() != 2) throw InputError("assemble: beta " + beta.describe() + " must be [B, N]");
   AssembleDims d{beta.dim(0), m.V, m.N, m.M, m.K};
+  if (m.Vp != model::padded_vertices(m.V)) throw Error("assemble: the device model's vertex stride is not padded_vertices(V)");
+  m.id_basis.expect({m.N, m.Vp, 3}, DType::f32);
+  m.exp_basis.expect({m.M, m.Vp, 3}, DType::f32);
+  m.au_masks.expect({m.K, m.Vp}, DType::f32);
   if (d.K < 1 || d.K > 64) throw InputError("assemble: the kernel handles 1 to 64 AUs (model has " + std::to_string(d.K) + ")");
-  if (d.K * d.M > kMaxKM)
-    throw InputError("assemble: K x M = " + std::to_string(d.K * d.M) + " exceeds the kernel's " +
+  if ((d.K + 3) / 4 * 4 * d.M > kMaxKM)
+    throw InputError("assemble: K x M = " + std::to_string(d.K * d.M) + " (K rounded up to 4) exceeds the kernel's " +
                      std::to_string(kMaxKM));
   if (d.B < 1 || d.B > 65535) throw InputError("assemble: batch size must be 1..65535");
   return d;
@@ -45,15 +51,17 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
   // K specialises the kernel (its loops over AUs unroll); one pipeline per model's K.
   const auto& kernel = ctx.kernel("assemble", vk::SpecConstants{}.set(0, uint32_t(d.K)));
   rec.dispatch(kernel, {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
-               vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble");
+               vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(d.B), 1}, "assemble");
 }
 
 AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d) {
-  // Vertex chunks of the backward's partial sums: about 1024 vertices each, so a face has a
-  // handful and the partials stay small.
-  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(d.V, 1024)), 1, 64);
-  const int64_t chunk = int64_t(vk::ceil_div(d.V, chunks));
-  return AssembleScratch{Tensor::empty(ctx, {d.B, d.M, d.V}, DType::f32, "assemble e"),
+  // Chunks of the backward's partial sums: about 1024 vertices (256 blocks) each, so a face has
+  // a handful and the partials stay small.
+  const int64_t blocks = blocks_of(d), Vp = 4 * blocks;
+  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(blocks, 256)), 1, 64);
+  const int64_t chunk = int64_t(vk::ceil_div(blocks, chunks));
+  return AssembleScratch{Tensor::empty(ctx, {d.B, d.M, Vp}, DType::f32, "assemble e"),
+                         Tensor::empty(ctx, {d.B, Vp, 3}, DType::f32, "assemble padded gS"),
                          Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G"),
                          Tensor::empty(ctx, {chunks, d.B * d.N}, DType::f32, "assemble partial gbeta"),
                          Tensor::empty(ctx, {chunks, d.B * d.K * d.M}, DType::f32, "assemble partial G"), chunk};
@@ -69,19 +77,20 @@ void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Ten
   gS.expect({d.B, d.V, 3}, DType::f32);
   geta.expect({d.B, d.K, d.M}, DType::f32);
   galpha.expect({d.B, d.K}, DType::f32);
-  s.e.expect({d.B, d.M, d.V}, DType::f32);
+  s.e.expect({d.B, d.M, 4 * blocks_of(d)}, DType::f32);
+  s.gSp.expect({d.B, 4 * blocks_of(d), 3}, DType::f32);
   s.G.expect({d.B, d.K, d.M}, DType::f32);
   vk::Context& ctx = rec.context();
   const AssemblePush p = push_of(d);
-  rec.dispatch(ctx.kernel("assemble_bwd_project"), {m.exp_basis, gS, s.e}, p,
-               vk::Groups{uint32_t(vk::ceil_div(d.V, 256)), uint32_t(d.B), 1}, "assemble_bwd/project");
+  rec.dispatch(ctx.kernel("assemble_bwd_project"), {m.exp_basis, gS, s.e, s.gSp}, p,
+               vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(d.B), 1}, "assemble_bwd/project");
   // Partial sums per vertex chunk, then the chunks added in order (deterministic).
   struct PartialPush {
     uint32_t B, V, N, M, K, chunk;
   };
   static_assert(sizeof(PartialPush) == 24);
   const int64_t chunks = s.part_beta.dim(0), outputs = d.B * (d.N + d.K * d.M);
-  rec.dispatch(ctx.kernel("assemble_bwd_partial"), {m.id_basis, m.au_masks, gS, s.e, s.part_beta, s.part_G},
+  rec.dispatch(ctx.kernel("assemble_bwd_partial"), {m.id_basis, m.au_masks, s.gSp, s.e, s.part_beta, s.part_G},
                PartialPush{p.B, p.V, p.N, p.M, p.K, uint32_t(s.chunk)},
                vk::Groups{uint32_t(vk::ceil_div(outputs, 64)), uint32_t(chunks), 1}, "assemble_bwd/partial");
   sum_rows(rec, s.part_beta, chunks, gbeta, "assemble_bwd/sum_beta");

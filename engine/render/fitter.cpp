@@ -51,21 +51,14 @@ std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c,
 // (only mean, bases and masks are set: enough for assemble_forward/backward).
 model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceModel& m) {
   const int64_t L = model::kLandmarks, V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(),
-                K = m.au_count();
-  auto rows = [&](const std::vector<float>& src, int64_t modes, int64_t width) {
-    std::vector<float> out;
-    out.reserve(size_t(modes * L * width));
-    for (int64_t q = 0; q < modes; ++q)
-      for (uint32_t v : m.landmarks)
-        for (int64_t c = 0; c < width; ++c) out.push_back(src[size_t((q * V + v) * width + c)]);
-    return out;
-  };
+                K = m.au_count(), Lp = model::padded_vertices(L);
   model::DeviceModel d;
-  d.V = L, d.N = N, d.M = M, d.K = K;
-  d.mean = Tensor::from<float>(ctx, rows(m.mean, 1, 3), {L, 3}, "landmark mean");
-  d.id_basis = Tensor::from<float>(ctx, rows(m.id_basis, N, 3), {N, L, 3}, "landmark identity basis");
-  d.exp_basis = Tensor::from<float>(ctx, rows(m.exp_basis, M, 3), {M, L, 3}, "landmark expression basis");
-  d.au_masks = Tensor::from<float>(ctx, rows(m.au_masks, K, 1), {K, L}, "landmark AU masks");
+  d.V = L, d.Vp = Lp, d.N = N, d.M = M, d.K = K;
+  const std::vector<uint32_t>& lm = m.landmarks;
+  d.mean = Tensor::from<float>(ctx, model::pad_vertex_rows(m.mean, 1, V, 3, lm), {Lp, 3}, "landmark mean").slice(0, L);
+  d.id_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.id_basis, N, V, 3, lm), {N, Lp, 3}, "landmark identity basis");
+  d.exp_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.exp_basis, M, V, 3, lm), {M, Lp, 3}, "landmark expression basis");
+  d.au_masks = Tensor::from<float>(ctx, model::pad_vertex_rows(m.au_masks, K, V, 1, lm), {K, Lp}, "landmark AU masks");
   return d;
 }
 
