@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "model/device_model.h"
 #include "model_fixtures.h"
 #include "ops/shade.h"
 #include "vk_test.h"
@@ -85,7 +86,8 @@ TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
   const Case c = make_case(m, 3, 2);
   auto f32 = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
   Tensor tm = Tensor::from<float>(ctx(), m.albedo_mean, {c.V, 3}, "albedo mean");
-  Tensor tb = Tensor::from<float>(ctx(), m.albedo_basis, {c.A, c.V, 3}, "albedo basis");
+  Tensor tb = Tensor::from<float>(ctx(), model::pad_vertex_rows(m.albedo_basis, c.A, c.V, 3),
+                                  {c.A, model::padded_vertices(c.V), 3}, "albedo basis");
   Tensor td = Tensor::from<float>(ctx(), f32(c.delta), {c.B, c.A}, "delta");
   Tensor tg = Tensor::from<float>(ctx(), f32(c.gamma), {c.B, 3, 9}, "gamma");
   Tensor tN = Tensor::from<float>(ctx(), f32(c.N), {c.B, c.V, 3}, "N");

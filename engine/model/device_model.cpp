@@ -36,12 +36,13 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   d.T = m.triangle_count();
   d.A = m.albedo_modes();
   const auto id_basis = pad_vertex_rows(m.id_basis, d.N, d.V, 3), exp_basis = pad_vertex_rows(m.exp_basis, d.M, d.V, 3),
-             au_masks = pad_vertex_rows(m.au_masks, d.K, d.V, 1);
+             au_masks = pad_vertex_rows(m.au_masks, d.K, d.V, 1),
+             albedo_basis = pad_vertex_rows(m.albedo_basis, d.A, d.V, 3);
   const uint64_t bytes = padded_bytes(m.mean) + padded_bytes(id_basis) + padded_bytes(m.id_sigma) +
                          padded_bytes(exp_basis) + padded_bytes(au_masks) + padded_bytes(m.au_templates) +
                          padded_bytes(m.au_template_weights) + padded_bytes(m.template_neutral) +
                          padded_bytes(m.triangles) + padded_bytes(m.landmarks) + padded_bytes(m.face_region) +
-                         padded_bytes(m.albedo_mean) + padded_bytes(m.albedo_basis);
+                         padded_bytes(m.albedo_mean) + padded_bytes(albedo_basis);
   d.arena = std::make_unique<vk::Arena>(ctx, bytes, "face model '" + m.name + "'");
   auto put = [&](const auto& data, Shape shape, const std::string& name) {
     using T = typename std::decay_t<decltype(data)>::value_type;
@@ -61,7 +62,7 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   d.landmarks = put(m.landmarks, {int64_t(m.landmarks.size())}, "landmarks");
   d.face_region = put(m.face_region, {int64_t(m.face_region.size())}, "face region");
   d.albedo_mean = put(m.albedo_mean, {d.V, 3}, "albedo mean");
-  d.albedo_basis = put(m.albedo_basis, {d.A, d.V, 3}, "albedo basis");
+  d.albedo_basis = put(albedo_basis, {d.A, d.Vp, 3}, "albedo basis");
   return d;
 }
 

@@ -1,10 +1,10 @@
 #pragma once
-// The face model on the device, in the layout the assembly kernels read: the shape bases
-// mode-major [modes, Vp, 3] and the AU masks [K, Vp], where Vp = V rounded up to a multiple
+// The face model on the device, in the layout the assembly and shading kernels read: the
+// shape and albedo bases mode-major [modes, Vp, 3] and the AU masks [K, Vp], where Vp = V rounded up to a multiple
 // of 4 and the extra vertices are zero, so every mode's row starts 16-byte aligned and the
 // kernels read 4 vertices (12 floats) as 3 vec4 (on lavapipe a load instruction costs about
-// the same for a float and a vec4). Everything else keeps face_model.h's layout (mean [V,3],
-// templates [K,V,3], albedo [A,V,3]), all f32; topology and indices u32. One
+// the same for a float and a vec4). Everything else keeps face_model.h's layout (means [V,3],
+// templates [K,V,3]), all f32; topology and indices u32. One
 // arena holds every tensor (one allocation, 16-byte aligned views); each tensor must fit
 // one storage-buffer binding (maxStorageBufferRange, 128 MiB on lavapipe).
 #include "model/face_model.h"

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "model/device_model.h"
 #include "ops/blas.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
@@ -23,11 +24,11 @@ static_assert(sizeof(ShadePush) == 12);
 ShadePush check(const Tensor& tmean, const Tensor& tbasis, const Tensor& delta, const Tensor& gamma, const Tensor& N) {
   if (N.rank() != 3) throw InputError("shade: normals " + N.describe() + " must be [B, V, 3]");
   const int64_t B = N.dim(0), V = N.dim(1);
-  if (tbasis.rank() != 3) throw InputError("shade: albedo basis " + tbasis.describe() + " must be [A, V, 3]");
+  if (tbasis.rank() != 3) throw InputError("shade: albedo basis " + tbasis.describe() + " must be [A, Vp, 3]");
   const int64_t A = tbasis.dim(0);
   N.expect({B, V, 3}, DType::f32);
   tmean.expect({V, 3}, DType::f32);
-  tbasis.expect({A, V, 3}, DType::f32);
+  tbasis.expect({A, model::padded_vertices(V), 3}, DType::f32);
   delta.expect({B, A}, DType::f32);
   gamma.expect({B, 3, kShCoefficients}, DType::f32);
   return ShadePush{uint32_t(B), uint32_t(V), uint32_t(A)};
@@ -41,13 +42,13 @@ void shade_forward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis,
   const ShadePush p = check(tmean, tbasis, delta, gamma, N);
   C.expect({p.B, p.V, 3}, DType::f32);
   rec.dispatch(rec.context().kernel("shade"), {tmean, tbasis, delta, gamma, N, C}, p,
-               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade");
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade");  // 64 blocks of 4 per group
 }
 
 ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t A) {
   // Vertex chunks for the backward's partial sums: about 1024 vertices each.
   const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(V, 1024)), 1, 64);
-  return ShadeScratch{Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade gT"),
+  return ShadeScratch{Tensor::empty(ctx, {B, model::padded_vertices(V), 3}, DType::f32, "shade gT"),
                       Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade q"),
                       Tensor::empty(ctx, {chunks, std::max<int64_t>(B * A, 1)}, DType::f32, "shade partial gdelta"),
                       Tensor::empty(ctx, {chunks, B * 27}, DType::f32, "shade partial ggamma")};
@@ -57,12 +58,13 @@ void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis
                     const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta,
                     const Tensor& ggamma, const Tensor& gN, const ShadeScratch& s) {
   const ShadePush p = check(tmean, tbasis, delta, gamma, N);
-  for (const Tensor* t : {&gC, &gN, &s.gT, &s.q}) t->expect({p.B, p.V, 3}, DType::f32);
+  for (const Tensor* t : {&gC, &gN, &s.q}) t->expect({p.B, p.V, 3}, DType::f32);
+  s.gT.expect({p.B, model::padded_vertices(p.V), 3}, DType::f32);
   gdelta.expect({p.B, p.A}, DType::f32);
   ggamma.expect({p.B, 3, kShCoefficients}, DType::f32);
   vk::Context& ctx = rec.context();
   rec.dispatch(ctx.kernel("shade_bwd_vertex"), {tmean, tbasis, delta, gamma, N, gC, s.gT, s.q, gN}, p,
-               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade_bwd/vertex");
+               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade_bwd/vertex");  // 64 blocks per group
   const int64_t chunks = s.part_gamma.dim(0), BA = int64_t(p.B) * p.A, BG = int64_t(p.B) * 27;
   if (s.part_delta.numel() < chunks * BA || s.part_gamma.numel() != chunks * BG)
     throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");

@@ -15,13 +15,14 @@ inline constexpr int kShCoefficients = 9;
 // gamma giving uniform white light of irradiance 1 (diffuse colour = albedo).
 std::array<float, kShCoefficients> neutral_sh();
 
-// albedo_mean f32[V,3], albedo_basis f32[A,V,3], delta f32[B,A], gamma f32[B,3,9],
+// albedo_mean f32[V,3], albedo_basis f32[A,Vp,3] (the device model's padded vertex stride,
+// model::padded_vertices(V), zero rows past V), delta f32[B,A], gamma f32[B,3,9],
 // N f32[B,V,3] -> C f32[B,V,3].
 void shade_forward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& albedo_basis, const Tensor& delta,
                    const Tensor& gamma, const Tensor& N, const Tensor& C);
 
 struct ShadeScratch {
-  Tensor gT, q;               // f32[B,V,3] each
+  Tensor gT, q;               // f32[B,Vp,3] (padded), f32[B,V,3]
   Tensor part_delta, part_gamma;  // per-vertex-chunk partial sums [chunks, B*A], [chunks, B*27]
 };
 // A: albedo modes.
