@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of assemble.comp, step 3 of 3 (derivation in assemble_bwd_project.comp):
+// Backward of assemble.comp, step 2 of 2 (derivation in assemble_bwd_partial.comp):
 // one invocation per (image, AU):
 //   geta[b,k,m] = alpha[b,k] G[b,k,m];  galpha[b,k] = sum_m eta[b,k,m] G[b,k,m] (m in order).
 #include "assemble.glsl"

@@ -1,41 +1,72 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of assemble.comp, step 2 of 3 (derivation in assemble_bwd_project.comp), as
-// partial sums over chunks of vertex blocks: invocation (o, c) streams chunk c's blocks in
-// order for output o and writes one partial; sum_rows then adds the chunks in order, so the
-// result is deterministic.
-//   o <  B*N:        o = b*N + n          -> part_beta[c][o] = sum_{v in c} B_id[n,v] . gS[b,v]
-//   o >= B*N:        o - B*N = (b*K + k)*M + m -> part_G[c][..] = sum_{v in c} W[k,v] e[b,m,v]
-// Everything is read as vec4 in the padded block layout (assemble.glsl; gSp and e from step
-// 1, zeros past V). (One workgroup per output with a shared-memory tree was 4x slower on
-// lavapipe: the per-output rows were each read by 256 invocations in strides, the trees
-// cost barriers.) Dispatch: x = ceil(B*(N + K*M) / 64), y = chunks.
+// Backward of assemble.comp, step 1 of 2: partial sums over chunks of vertex blocks. With
+// gS = dL/dS [B,V,3] and e[b,m,v] = B_exp[m,v] . gS[b,v] (never stored):
+//   dL/dbeta[b,n]    = sum_v B_id[n,v] . gS[b,v]
+//   G[b,k,m]         = sum_v W[k,v] e[b,m,v]
+//   dL/deta[b,k,m]   = alpha[b,k] G[b,k,m]                          (step 2: coef)
+//   dL/dalpha[b,k]   = sum_m eta[b,k,m] G[b,k,m]                    (step 2: coef)
+// since S[b,v] depends on eta[b,k,m] through alpha[b,k] W[k,v] B_exp[m,v].
+// Invocation (x, c, b) streams chunk c's 4-vertex blocks in order for RB = 4 basis rows of
+// image b: identity rows n (-> part_beta[c][b N + n]) or expression rows m (-> the K partials
+// part_G[c][(b K + k) M + m] at once), so each block's gS and masks are loaded once for
+// 4 rows and each B_exp[m] block once for all AUs (on lavapipe every load, uniform or not,
+// is a gather: what counts is the floats each invocation loads). Bases as vec4 in the padded
+// layout (assemble.glsl). sum_rows then adds the chunks in
+// order: deterministic. (Earlier forms, measured on lavapipe: one workgroup per output with
+// a shared-memory tree, 4x slower; one invocation per (b, k, m) output re-reading e and the
+// masks K and M times, 5-7x slower.) Dispatch: x = ceil((ceil(N/4) + ceil(M/4)) / 64), y = chunks, z = B.
 #define ASSEMBLE_OWN_PUSH
 #include "assemble.glsl"
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Bid { vec4 bid[]; };    // [N,Vp,3]
-layout(std430, binding = 1) readonly buffer Mask { vec4 mask[]; };  // [K,Vp]
-layout(std430, binding = 2) readonly buffer GSp { vec4 gSp[]; };    // [B,Vp,3]
-layout(std430, binding = 3) readonly buffer E { vec4 e[]; };        // [B,M,Vp]
+layout(std430, binding = 1) readonly buffer Bexp { vec4 bexp[]; };  // [M,Vp,3]
+layout(std430, binding = 2) readonly buffer Mask { vec4 mask[]; };  // [K,Vp]
+layout(std430, binding = 3) readonly buffer GS { float gS[]; };     // [B,V,3]
 layout(std430, binding = 4) writeonly buffer PB { float part_beta[]; };  // [chunks, B*N]
 layout(std430, binding = 5) writeonly buffer PG { float part_G[]; };     // [chunks, B*K*M]
 // AssemblePush (assemble.glsl) plus the chunk length in blocks of 4 vertices.
 layout(push_constant) uniform Chunks { uint B, V, N, M, K, chunk; } q;
+layout(constant_id = 0) const uint KS = 1u;  // = q.K
+
+const uint RB = 4u;  // basis rows per invocation (register blocking: gS and the masks are reused RB times)
+
 void main() {
-  const uint o = gl_GlobalInvocationID.x, c = gl_WorkGroupID.y;
-  const uint BN = q.B * q.N, BKM = q.B * q.K * q.M;
-  if (o >= BN + BKM) return;
-  const uint Vp = padded_vertices(q.V), Q = 3u * Vp / 4u;
-  const uint i0 = c * q.chunk, i1 = min(i0 + q.chunk, Vp / 4u);
-  float acc = 0.0;
-  if (o < BN) {
-    const uint b = o / q.N, n = o % q.N;
-    for (uint i = 3u * i0; i < 3u * i1; ++i) acc += dot(bid[n * Q + i], gSp[b * Q + i]);
-    part_beta[c * BN + o] = acc;
-  } else {
-    const uint g = o - BN;
-    const uint m = g % q.M, bk = g / q.M, k = bk % q.K, b = bk / q.K;
-    for (uint i = i0; i < i1; ++i) acc += dot(mask[k * (Vp / 4u) + i], e[(b * q.M + m) * (Vp / 4u) + i]);
-    part_G[c * BKM + g] = acc;
+  const uint x = gl_GlobalInvocationID.x, c = gl_WorkGroupID.y, b = gl_WorkGroupID.z;
+  const uint nid = (q.N + RB - 1u) / RB, nexp = (q.M + RB - 1u) / RB;
+  if (x >= nid + nexp) return;
+  const uint Vp = padded_vertices(q.V), Q = 3u * Vp / 4u, blocks = Vp / 4u;
+  const uint i0 = c * q.chunk, i1 = min(i0 + q.chunk, blocks), gs0 = b * 3u * q.V;
+  const bool id_rows = x < nid;
+  const uint r0 = id_rows ? RB * x : RB * (x - nid), nrows = id_rows ? q.N : q.M;
+  uint row[RB];  // vec4 offsets of the rows (rows past the end re-read the last one, unstored)
+  for (uint j = 0u; j < RB; ++j) row[j] = min(r0 + j, nrows - 1u) * Q;
+  float acc[RB * KS];
+  for (uint j = 0u; j < RB * KS; ++j) acc[j] = 0.0;
+  for (uint i = i0; i < i1; ++i) {
+    // The block's gS (zeros past V).
+    const uint nf = 3u * min(4u, q.V - 4u * i);
+    float g[12];
+    for (uint j = 0u; j < 12u; ++j) g[j] = j < nf ? gS[gs0 + 12u * i + j] : 0.0;
+    const vec4 g0 = vec4(g[0], g[1], g[2], g[3]), g1 = vec4(g[4], g[5], g[6], g[7]), g2 = vec4(g[8], g[9], g[10], g[11]);
+    if (id_rows) {
+      for (uint j = 0u; j < RB; ++j)
+        acc[j] += dot(bid[row[j] + 3u * i], g0) + dot(bid[row[j] + 3u * i + 1u], g1) + dot(bid[row[j] + 3u * i + 2u], g2);
+    } else {
+      vec4 e[RB];
+      for (uint j = 0u; j < RB; ++j)
+        e[j] = gather_xyz(bexp[row[j] + 3u * i] * g0, bexp[row[j] + 3u * i + 1u] * g1, bexp[row[j] + 3u * i + 2u] * g2);
+      for (uint k = 0u; k < KS; ++k) {
+        const vec4 w = mask[k * blocks + i];
+        for (uint j = 0u; j < RB; ++j) acc[j * KS + k] += dot(w, e[j]);
+      }
+    }
+  }
+  for (uint j = 0u; j < RB && r0 + j < nrows; ++j) {
+    if (id_rows) {
+      part_beta[c * q.B * q.N + b * q.N + r0 + j] = acc[j];
+    } else {
+      for (uint k = 0u; k < KS; ++k) part_G[c * q.B * KS * q.M + (b * KS + k) * q.M + r0 + j] = acc[j * KS + k];
+    }
   }
 }

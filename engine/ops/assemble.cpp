@@ -55,14 +55,12 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
 }
 
 AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d) {
-  // Chunks of the backward's partial sums: about 1024 vertices (256 blocks) each, so a face has
-  // a handful and the partials stay small.
-  const int64_t blocks = blocks_of(d), Vp = 4 * blocks;
-  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(blocks, 256)), 1, 64);
+  // Chunks of the backward's partial sums: about 512 vertices (128 blocks) each, so a face
+  // has a dozen (enough workgroups at B = 1) and the partials stay small.
+  const int64_t blocks = blocks_of(d);
+  const int64_t chunks = std::clamp<int64_t>(int64_t(vk::ceil_div(blocks, 128)), 1, 64);
   const int64_t chunk = int64_t(vk::ceil_div(blocks, chunks));
-  return AssembleScratch{Tensor::empty(ctx, {d.B, d.M, Vp}, DType::f32, "assemble e"),
-                         Tensor::empty(ctx, {d.B, Vp, 3}, DType::f32, "assemble padded gS"),
-                         Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G"),
+  return AssembleScratch{Tensor::empty(ctx, {d.B, d.K, d.M}, DType::f32, "assemble G"),
                          Tensor::empty(ctx, {chunks, d.B * d.N}, DType::f32, "assemble partial gbeta"),
                          Tensor::empty(ctx, {chunks, d.B * d.K * d.M}, DType::f32, "assemble partial G"), chunk};
 }
@@ -77,22 +75,22 @@ void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Ten
   gS.expect({d.B, d.V, 3}, DType::f32);
   geta.expect({d.B, d.K, d.M}, DType::f32);
   galpha.expect({d.B, d.K}, DType::f32);
-  s.e.expect({d.B, d.M, 4 * blocks_of(d)}, DType::f32);
-  s.gSp.expect({d.B, 4 * blocks_of(d), 3}, DType::f32);
   s.G.expect({d.B, d.K, d.M}, DType::f32);
+  const int64_t chunks = s.part_beta.dim(0);
+  s.part_beta.expect({chunks, d.B * d.N}, DType::f32);
+  s.part_G.expect({chunks, d.B * d.K * d.M}, DType::f32);
+  if (chunks * s.chunk < blocks_of(d)) throw InputError("assemble_backward: scratch was made for another model");
   vk::Context& ctx = rec.context();
   const AssemblePush p = push_of(d);
-  rec.dispatch(ctx.kernel("assemble_bwd_project"), {m.exp_basis, gS, s.e, s.gSp}, p,
-               vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(d.B), 1}, "assemble_bwd/project");
-  // Partial sums per vertex chunk, then the chunks added in order (deterministic).
+  // Partial sums per vertex chunk (K specialises the kernel), then the chunks added in order.
   struct PartialPush {
     uint32_t B, V, N, M, K, chunk;
   };
   static_assert(sizeof(PartialPush) == 24);
-  const int64_t chunks = s.part_beta.dim(0), outputs = d.B * (d.N + d.K * d.M);
-  rec.dispatch(ctx.kernel("assemble_bwd_partial"), {m.id_basis, m.au_masks, s.gSp, s.e, s.part_beta, s.part_G},
+  rec.dispatch(ctx.kernel("assemble_bwd_partial", vk::SpecConstants{}.set(0, uint32_t(d.K))),
+               {m.id_basis, m.exp_basis, m.au_masks, gS, s.part_beta, s.part_G},
                PartialPush{p.B, p.V, p.N, p.M, p.K, uint32_t(s.chunk)},
-               vk::Groups{uint32_t(vk::ceil_div(outputs, 64)), uint32_t(chunks), 1}, "assemble_bwd/partial");
+               vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(d.N, 4) + vk::ceil_div(d.M, 4), 64)), uint32_t(chunks), uint32_t(d.B)}, "assemble_bwd/partial");
   sum_rows(rec, s.part_beta, chunks, gbeta, "assemble_bwd/sum_beta");
   sum_rows(rec, s.part_G, chunks, s.G, "assemble_bwd/sum_G");
   rec.dispatch(ctx.kernel("assemble_bwd_coef"), {eta, alpha, s.G, geta, galpha}, p,

@@ -21,10 +21,9 @@ AssembleDims assemble_dims(const model::DeviceModel& m, const Tensor& beta);
 void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tensor& beta, const Tensor& eta,
                       const Tensor& alpha, const Tensor& S);
 
-// Scratch for the backward: e f32[B,M,Vp], gS in the padded layout f32[B,Vp,3], G f32[B,K,M]
-// (Vp = model::padded_vertices(V)).
+// Scratch for the backward: G f32[B,K,M] and the per-chunk partial sums.
 struct AssembleScratch {
-  Tensor e, gSp, G;
+  Tensor G;
   Tensor part_beta, part_G;  // per-chunk partial sums (assemble_bwd_partial.comp)
   int64_t chunk = 0;         // 4-vertex blocks per chunk
 };
