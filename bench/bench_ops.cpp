@@ -66,7 +66,7 @@ std::vector<Result> assemble_bench(vk::Context& ctx, const Config& cfg) {
   const auto dm = model::upload_model(ctx, fm);
   const Ceilings c = ceilings(ctx, cfg);
   std::vector<Result> out;
-  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+  for (int64_t B : cfg.batches_or({2}, {8, 30})) {
     const int64_t V = dm.V, N = dm.N, M = dm.M, K = dm.K;
     Tensor beta = Tensor::from<float>(ctx, normal_floats(B * N, 1, 1.0f), {B, N}, "beta");
     Tensor eta = Tensor::from<float>(ctx, normal_floats(B * K * M, 2, 0.3f), {B, K, M}, "eta");
@@ -107,7 +107,7 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
   const Ceilings c = ceilings(ctx, cfg);
   const ops::Center center = ops::model_center(fm.mean, fm.landmarks);
   std::vector<Result> out;
-  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+  for (int64_t B : cfg.batches_or({2}, {8, 30})) {
     const int64_t V = fm.vertices;
     std::vector<float> pose;
     for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
@@ -151,7 +151,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
   const auto dm = model::upload_model(ctx, fm);
   const ops::Center center = ops::model_center(fm.mean, fm.landmarks);
   std::vector<Result> out;
-  for (int64_t B : cfg.quick ? std::vector<int64_t>{2} : std::vector<int64_t>{8, 30}) {
+  for (int64_t B : cfg.batches_or({2}, {8, 30})) {
     const int64_t V = dm.V, N = dm.N, M = dm.M, K = dm.K;
     auto f32 = [&](Shape sh, const char* n) { return Tensor::empty(ctx, std::move(sh), DType::f32, n); };
     Tensor beta = Tensor::from<float>(ctx, normal_floats(B * N, 1, 1.0f), {B, N}, "beta");
@@ -264,7 +264,7 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   const io::Image photo = target.image(0);
   const std::vector<float> lm = target.landmarks_2d(0), cov = target.coverage(0);
   std::vector<Result> out;
-  for (int64_t B : cfg.quick ? std::vector<int64_t>{1} : std::vector<int64_t>{1, 8, 30}) {
+  for (int64_t B : cfg.batches_or({1}, {1, 8, 30})) {
     std::vector<float> mask;
     for (int64_t b = 0; b < B; ++b) mask.insert(mask.end(), cov.begin(), cov.end());
     render::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo), std::vector<std::vector<float>>(size_t(B), lm), mask);

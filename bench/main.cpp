@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   app.add_option("--reps", cfg.reps, "Timed repetitions per kernel (median reported)")->check(CLI::Range(1, 100000));
   app.add_option("--warmup", cfg.warmup, "Untimed runs before timing")->check(CLI::Range(0, 100000));
   app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
+  app.add_option("--batch", cfg.batches, "Batch sizes of the face-op benchmarks (assemble, project, chain, step), e.g. --batch 1 8")
+      ->check(CLI::Range(int64_t(1), int64_t(65535)));
   app.add_flag("--list", list, "List the benchmarks and exit");
   std::string model_path;
   bool torch = false;
@@ -84,7 +86,7 @@ int main(int argc, char** argv) {
       j["device"] = {{"name", caps.name}, {"type", caps.type}, {"driver", caps.driver_name},
                      {"driver_info", caps.driver_info}, {"api_version", caps.api_version_string()},
                      {"vendor_id", caps.vendor_id}, {"device_id", caps.device_id}};
-      j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}};
+      j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}, {"batches", cfg.batches}};
       j["results"] = results;
       io::write_atomically(json_path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
       std::printf("wrote %s\n", json_path.c_str());

@@ -69,7 +69,8 @@ void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis
   if (s.part_delta.numel() < chunks * BA || s.part_gamma.numel() != chunks * BG)
     throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");
   rec.dispatch(ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
-               vk::Groups{uint32_t(vk::ceil_div(BA + BG, 64)), uint32_t(chunks), 1}, "shade_bwd/partial");
+               vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(p.A, 4) + 3, 64)), uint32_t(chunks), p.B},
+               "shade_bwd/partial");
   if (BA > 0) sum_rows(rec, s.part_delta, chunks, gdelta, "shade_bwd/sum_delta");
   sum_rows(rec, s.part_gamma, chunks, ggamma, "shade_bwd/sum_gamma");
 }
