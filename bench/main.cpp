@@ -1,5 +1,6 @@
 // auface-bench: named kernels, verified first, then timed with GPU timestamps.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
   std::string json_path, filter, device;
   bool list = false;
   app.add_option("--json", json_path, "Also write the results as JSON to this file");
-  app.add_option("--filter", filter, "Run only benchmarks whose name contains this text");
+  app.add_option("--filter", filter, "Run only the benchmark of this name, or if none has it, those whose name contains it");
   app.add_option("--reps", cfg.reps, "Timed repetitions per kernel (median reported)")->check(CLI::Range(1, 100000));
   app.add_option("--warmup", cfg.warmup, "Untimed runs before timing")->check(CLI::Range(0, 100000));
   app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
@@ -56,8 +57,9 @@ int main(int argc, char** argv) {
                 "gpu max us", "wall med us", "metric");
     nlohmann::json results = nlohmann::json::array();
     int failures = 0, ran = 0;
+    const bool exact = std::any_of(all.begin(), all.end(), [&](const auto& b) { return b.name == filter; });
     for (const auto& b : all) {
-      if (!filter.empty() && b.name.find(filter) == std::string::npos) continue;
+      if (!filter.empty() && (exact ? b.name != filter : b.name.find(filter) == std::string::npos)) continue;
       ++ran;
       try {
         for (const auto& r : b.run(ctx, cfg)) {

@@ -5,8 +5,8 @@
 //   B_au[b,k][v] = sum_m eta[b,k,m] W[k,v] B_exp[m,v]
 // W[k,v] is a scalar per vertex, so the AU part factors per vertex as
 //   sum_m c[b,m,v] B_exp[m,v],  c[b,m,v] = sum_k (alpha[b,k] eta[b,k,m]) W[k,v],
-// and B_au is never materialised. One invocation per (block of 4 vertices, image):
-// x = block, y = image. The bases are read as vec4 in the padded layout (assemble.glsl):
+// and B_au is never materialised. One invocation per (block of 4 vertices, IB images):
+// x = block, y = image group. The bases are read as vec4 in the padded layout (assemble.glsl):
 // on lavapipe every load instruction is a per-lane gather, so 3 vec4 for 4 vertices instead
 // of 12 floats made this kernel 2.6x faster at B = 8 (93 -> 36 ms).
 // a[m,k] = alpha[b,k] eta[b,k,m] is staged in shared memory as vec4 over k ([m][k/4]); the
@@ -24,44 +24,64 @@ layout(std430, binding = 6) readonly buffer Alpha { float alpha[]; };  // [B,K]
 layout(std430, binding = 7) writeonly buffer Shape { float S[]; };     // [B,V,3]
 
 layout(constant_id = 0) const uint KS = 1u;
+// Images per invocation (constant_id 1): with IB > 1 each basis load serves IB images (the
+// host picks 4 for batches of 4 or more, 1 otherwise: images past B would be wasted work).
+layout(constant_id = 1) const uint IB = 1u;
 const uint K4 = (KS + 3u) / 4u;
-shared vec4 a_mk[512];  // [M][K4]; the host checks M K4 <= 512
+const uint AMK = 256u * IB + 256u;  // vec4 per image: 512 at IB = 1, 320 at IB = 4 (host checks M K4)
+shared vec4 a_mk[AMK];              // [IB][M][K4]
 
 void main() {
-  const uint b = gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;
-  for (uint i = gl_LocalInvocationID.x; i < p.M * K4 * 4u; i += 64u) {
-    const uint m = i / (K4 * 4u), k = i % (K4 * 4u);
+  const uint b0 = IB * gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;
+  const uint per = p.M * K4 * 4u;  // floats of a_mk per image
+  for (uint i = gl_LocalInvocationID.x; i < IB * per; i += 64u) {
+    const uint ib = i / per, m = (i % per) / (K4 * 4u), k = i % (K4 * 4u), b = min(b0 + ib, p.B - 1u);
     a_mk[i / 4u][i % 4u] = k < KS ? alpha[b * KS + k] * eta[(b * KS + k) * p.M + m] : 0.0;
   }
   barrier();
   if (v0 >= p.V) return;
   const uint nf = 3u * min(4u, p.V - v0);  // floats of this block inside the mesh
   const uint Vp = padded_vertices(p.V), Q = 3u * Vp / 4u, VV = 3u * p.V;
+  uint bb[IB];  // images past B redo the last one and are not stored
+  for (uint ib = 0u; ib < IB; ++ib) bb[ib] = min(b0 + ib, p.B - 1u);
   float m12[12];
   for (uint j = 0u; j < 12u; ++j) m12[j] = j < nf ? mean_[3u * v0 + j] : 0.0;
-  vec4 s0 = vec4(m12[0], m12[1], m12[2], m12[3]), s1 = vec4(m12[4], m12[5], m12[6], m12[7]),
-       s2 = vec4(m12[8], m12[9], m12[10], m12[11]);
+  vec4 s[3u * IB];
+  for (uint ib = 0u; ib < IB; ++ib) {
+    s[3u * ib] = vec4(m12[0], m12[1], m12[2], m12[3]);
+    s[3u * ib + 1u] = vec4(m12[4], m12[5], m12[6], m12[7]);
+    s[3u * ib + 2u] = vec4(m12[8], m12[9], m12[10], m12[11]);
+  }
   for (uint n = 0u; n < p.N; ++n) {
-    const float bn = beta[b * p.N + n];
     const uint o = n * Q + 3u * blk;
-    s0 += bn * bid[o];
-    s1 += bn * bid[o + 1u];
-    s2 += bn * bid[o + 2u];
+    const vec4 q0 = bid[o], q1 = bid[o + 1u], q2 = bid[o + 2u];
+    for (uint ib = 0u; ib < IB; ++ib) {
+      const float bn = beta[bb[ib] * p.N + n];
+      s[3u * ib] += bn * q0;
+      s[3u * ib + 1u] += bn * q1;
+      s[3u * ib + 2u] += bn * q2;
+    }
   }
   vec4 w[K4 * 4u];
   for (uint k = 0u; k < K4 * 4u; ++k) w[k] = k < KS ? mask[k * (Vp / 4u) + blk] : vec4(0.0);
   for (uint m = 0u; m < p.M; ++m) {
-    vec4 c = vec4(0.0);  // c[b,m,v] for the block's 4 vertices
-    for (uint q = 0u; q < K4; ++q) {
-      const vec4 a = a_mk[m * K4 + q];
-      c += a.x * w[4u * q] + a.y * w[4u * q + 1u] + a.z * w[4u * q + 2u] + a.w * w[4u * q + 3u];
-    }
     const uint o = m * Q + 3u * blk;
-    s0 += spread0(c) * bexp[o];
-    s1 += spread1(c) * bexp[o + 1u];
-    s2 += spread2(c) * bexp[o + 2u];
+    const vec4 q0 = bexp[o], q1 = bexp[o + 1u], q2 = bexp[o + 2u];
+    for (uint ib = 0u; ib < IB; ++ib) {
+      vec4 c = vec4(0.0);  // c[b,m,v] for the block's 4 vertices
+      for (uint q = 0u; q < K4; ++q) {
+        const vec4 a = a_mk[(ib * p.M + m) * K4 + q];
+        c += a.x * w[4u * q] + a.y * w[4u * q + 1u] + a.z * w[4u * q + 2u] + a.w * w[4u * q + 3u];
+      }
+      s[3u * ib] += spread0(c) * q0;
+      s[3u * ib + 1u] += spread1(c) * q1;
+      s[3u * ib + 2u] += spread2(c) * q2;
+    }
   }
-  const float s12[12] = float[12](s0.x, s0.y, s0.z, s0.w, s1.x, s1.y, s1.z, s1.w, s2.x, s2.y, s2.z, s2.w);
-  const uint out_o = b * VV + 3u * v0;
-  for (uint j = 0u; j < nf; ++j) S[out_o + j] = s12[j];
+  for (uint ib = 0u; ib < IB && b0 + ib < p.B; ++ib) {
+    const vec4 s0 = s[3u * ib], s1 = s[3u * ib + 1u], s2 = s[3u * ib + 2u];
+    const float s12[12] = float[12](s0.x, s0.y, s0.z, s0.w, s1.x, s1.y, s1.z, s1.w, s2.x, s2.y, s2.z, s2.w);
+    const uint out_o = (b0 + ib) * VV + 3u * v0;
+    for (uint j = 0u; j < nf; ++j) S[out_o + j] = s12[j];
+  }
 }

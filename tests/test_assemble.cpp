@@ -129,7 +129,10 @@ void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t
   EXPECT_EQ(0, std::memcmp(r.S.data(), r2.S.data(), r.S.size() * 4));
 }
 
-TEST_F(VkTest, AssembleMatchesReferenceOnTestModel) { gpu_matches_reference(ctx(), test_model(), 3, 11); }
+TEST_F(VkTest, AssembleMatchesReferenceOnTestModel) {
+  gpu_matches_reference(ctx(), test_model(), 3, 11);  // one image per invocation
+  gpu_matches_reference(ctx(), test_model(), 5, 12);  // 4 images per invocation, and a group of 1
+}
 
 TEST_F(VkTest, AssembleMatchesReferenceOnIct) {
   AUFACE_REQUIRE_ICT();

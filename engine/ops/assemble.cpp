@@ -49,9 +49,13 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
   S.expect({d.B, d.V, 3}, DType::f32);
   vk::Context& ctx = rec.context();
   // K specialises the kernel (its loops over AUs unroll); one pipeline per model's K.
-  const auto& kernel = ctx.kernel("assemble", vk::SpecConstants{}.set(0, uint32_t(d.K)));
+  // Images per invocation: 4 (each basis load serves 4 images) when the batch has them and
+  // their a_mk tables fit the kernel's shared memory (320 vec4 each), else 1.
+  const int64_t amk = d.M * ((d.K + 3) / 4);
+  const uint32_t ib = d.B >= 4 && amk <= 320 ? 4 : 1;
+  const auto& kernel = ctx.kernel("assemble", vk::SpecConstants{}.set(0, uint32_t(d.K)).set(1, ib));
   rec.dispatch(kernel, {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
-               vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(d.B), 1}, "assemble");
+               vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(vk::ceil_div(d.B, ib)), 1}, "assemble");
 }
 
 AssembleScratch make_assemble_scratch(vk::Context& ctx, const AssembleDims& d) {
