@@ -175,7 +175,8 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
       for (int k = 0; k < 9; ++k) light.push_back(k == 0 ? 1.0f : 0.1f * float((k * 7 + i) % 5) - 0.2f);
     Tensor gamma = Tensor::from<float>(ctx, light, {B, 3, 9}, "gamma");
     Tensor Nrm = f32({B, V, 3}, "normals"), C = f32({B, V, 3}, "colors"), gN = f32({B, V, 3}, "gN");
-    Tensor gXs = f32({B, V, 3}, "gX shading"), nsc = f32({B, V, 3}, "normals scratch");
+    Tensor gXs = f32({B, V, 3}, "gX shading");
+    const auto nsc = ops::make_normals_scratch(ctx, B, topo);
     Tensor gdelta = f32({B, A}, "gdelta"), ggamma = f32({B, 3, 9}, "ggamma");
     Tensor gC = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1e-3f), {B, V, 3}, "gC");
     const auto ss = ops::make_shade_scratch(ctx, B, V, A);

@@ -1,24 +1,23 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of normals.comp, pass 1 of 2 (derivation in normals_bwd.comp):
-//   gm_v = (gn_v - n_v (n_v . gn_v)) / |m_v|, m_v recomputed exactly as the forward does.
+// Backward of normals.comp, pass 2 of 4 (derivation in normals_bwd.comp):
+//   gm_v = (gn_v - n_v (n_v . gn_v)) / |m_v|, m_v = the sum of pass 1's face normals in the
+// forward's CSR order (so m_v is bit-identical to the forward's).
+// One invocation per (vertex, image).
 layout(local_size_x = 256) in;
-layout(std430, binding = 0) readonly buffer Pos { float P[]; };        // [B,V,3]
-layout(std430, binding = 1) readonly buffer Tri { uint tri[]; };       // [T,3]
-layout(std430, binding = 2) readonly buffer Off { uint off[]; };       // [V+1]
-layout(std430, binding = 3) readonly buffer VT { uint vtx_tri[]; };    // [3T]
-layout(std430, binding = 4) readonly buffer GN { float gN[]; };        // [B,V,3]
-layout(std430, binding = 5) writeonly buffer GMb { float GM[]; };      // [B,V,3]
+layout(std430, binding = 0) readonly buffer FN { float fn[]; };        // [B,T,3]
+layout(std430, binding = 1) readonly buffer Off { uint off[]; };       // [V+1]
+layout(std430, binding = 2) readonly buffer VT { uint vtx_tri[]; };    // [3T]
+layout(std430, binding = 3) readonly buffer GN { float gN[]; };        // [B,V,3]
+layout(std430, binding = 4) writeonly buffer GMb { float GM[]; };      // [B,V,3]
 layout(push_constant) uniform P_ { uint B; uint V; uint T; uint flip; } p;
-vec3 pos(uint b, uint v) { const uint o = (b * p.V + v) * 3u; return vec3(P[o], P[o + 1u], P[o + 2u]); }
 void main() {
   const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
   if (v >= p.V) return;
   vec3 m = vec3(0.0);
   for (uint e = off[v]; e < off[v + 1u]; ++e) {
-    const uint t = vtx_tri[e] / 3u;
-    const vec3 a = pos(b, tri[3u * t]), bb = pos(b, tri[3u * t + 1u]), c = pos(b, tri[3u * t + 2u]);
-    m += cross(bb - a, c - a);
+    const uint o = (b * p.T + vtx_tri[e] / 3u) * 3u;
+    m += vec3(fn[o], fn[o + 1u], fn[o + 2u]);
   }
   const float len = length(m);
   const uint o = (b * p.V + v) * 3u;

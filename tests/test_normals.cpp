@@ -69,7 +69,7 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   Tensor tN = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "N");
   Tensor tgN = Tensor::from<float>(ctx(), f32(gN), {B, V, 3}, "gN");
   Tensor tgP = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gP");
-  Tensor scratch = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "scratch");
+  const auto scratch = ops::make_normals_scratch(ctx(), B, topo);
   vk::Recorder rec(ctx());
   rec.begin();
   ops::normals_forward(rec, topo, tP, tN);

@@ -48,18 +48,26 @@ void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tenso
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "normals");
 }
 
+NormalsScratch make_normals_scratch(vk::Context& ctx, int64_t B, const VertexTriangles& topo) {
+  return NormalsScratch{Tensor::empty(ctx, {B, topo.T, 3}, DType::f32, "normals face normals"),
+                        Tensor::empty(ctx, {B, topo.V, 3}, DType::f32, "normals gm"),
+                        Tensor::empty(ctx, {B, topo.T, 9}, DType::f32, "normals corner terms")};
+}
+
 void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const Tensor& scratch, NormalFrame frame) {
+                      const Tensor& gP, const NormalsScratch& s, NormalFrame frame) {
   const NormalsPush p = check(topo, P, frame, "normals_backward");
   gN.expect({p.B, p.V, 3}, DType::f32);
   gP.expect({p.B, p.V, 3}, DType::f32);
-  scratch.expect({p.B, p.V, 3}, DType::f32);
+  s.face.expect({p.B, p.T, 3}, DType::f32);
+  s.gm.expect({p.B, p.V, 3}, DType::f32);
+  s.corner.expect({p.B, p.T, 9}, DType::f32);
   vk::Context& ctx = rec.context();
-  const vk::Groups g{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1};
-  rec.dispatch(ctx.kernel("normals_bwd_m"), {P, topo.triangles, topo.offsets, topo.entries, gN, scratch}, p, g,
-               "normals_bwd/m");
-  rec.dispatch(ctx.kernel("normals_bwd"), {P, topo.triangles, topo.offsets, topo.entries, scratch, gP}, p, g,
-               "normals_bwd/gather");
+  const vk::Groups per_vertex{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, per_tri{uint32_t(vk::ceil_div(p.T, 256)), p.B, 1};
+  rec.dispatch(ctx.kernel("normals_face"), {P, topo.triangles, s.face}, p, per_tri, "normals_bwd/face");
+  rec.dispatch(ctx.kernel("normals_bwd_m"), {s.face, topo.offsets, topo.entries, gN, s.gm}, p, per_vertex, "normals_bwd/m");
+  rec.dispatch(ctx.kernel("normals_bwd_tri"), {P, topo.triangles, s.gm, s.corner}, p, per_tri, "normals_bwd/tri");
+  rec.dispatch(ctx.kernel("normals_bwd"), {topo.offsets, topo.entries, s.corner, gP}, p, per_vertex, "normals_bwd/gather");
 }
 
 namespace ref {

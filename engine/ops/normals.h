@@ -23,9 +23,14 @@ enum class NormalFrame { Same, CameraFromImage };
 // P f32[B,V,3] -> N f32[B,V,3] (unit; 0 at isolated vertices).
 void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N,
                      NormalFrame frame = NormalFrame::Same);
-// gN f32[B,V,3] -> gP f32[B,V,3] (overwritten); scratch f32[B,V,3].
+// Scratch of the backward: face normals f32[B,T,3], gm f32[B,V,3], corner terms f32[B,T,9].
+struct NormalsScratch {
+  Tensor face, gm, corner;
+};
+NormalsScratch make_normals_scratch(vk::Context& ctx, int64_t B, const VertexTriangles& topo);
+// gN f32[B,V,3] -> gP f32[B,V,3] (overwritten).
 void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const Tensor& scratch, NormalFrame frame = NormalFrame::Same);
+                      const Tensor& gP, const NormalsScratch& scratch, NormalFrame frame = NormalFrame::Same);
 
 namespace ref {
 std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P);

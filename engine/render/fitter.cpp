@@ -107,7 +107,7 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   photo_scratch_ = f32({ops::photo_scratch_elements(B * H_ * W_)}, "photo scratch");
   reg_scratch_ = f32({ops::l2_reg_scratch_elements(B * std::max({dm.N, dm.K, dm.A, int64_t(1)}))}, "reg scratch");
   pscratch_ = f32({B, 11}, "project scratch");
-  nscratch_ = f32({B, V, 3}, "normals scratch");
+  nscratch_ = ops::make_normals_scratch(ctx, B, topo_);
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
   sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);
   iscratch_ = ops::make_interpolate_scratch(ctx, B, V, 3);

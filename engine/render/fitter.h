@@ -13,6 +13,7 @@
 #include "ops/assemble.h"
 #include "ops/au_losses.h"
 #include "ops/deformation.h"
+#include "ops/normals.h"
 #include "render/face_renderer.h"
 
 namespace auface::render {
@@ -74,7 +75,7 @@ class FaceFitter {
   void record_landmark_chain(vk::Recorder& rec, const FitOptions& o);
   ops::ShadeScratch sscratch_;
   ops::InterpolateScratch iscratch_;
-  Tensor nscratch_;
+  ops::NormalsScratch nscratch_;
   struct Moments {
     Tensor m, v;
   };
