@@ -78,10 +78,14 @@ void main() {
       s[3u * ib + 2u] += spread2(c) * q2;
     }
   }
-  for (uint ib = 0u; ib < IB && b0 + ib < p.B; ++ib) {
+  // Loops with constant bounds and guards inside, so every array index is a constant (a
+  // dynamic index would put the arrays in scratch memory: slower code, slower compiles).
+  for (uint ib = 0u; ib < IB; ++ib) {
+    if (b0 + ib >= p.B) continue;
     const vec4 s0 = s[3u * ib], s1 = s[3u * ib + 1u], s2 = s[3u * ib + 2u];
     const float s12[12] = float[12](s0.x, s0.y, s0.z, s0.w, s1.x, s1.y, s1.z, s1.w, s2.x, s2.y, s2.z, s2.w);
     const uint out_o = (b0 + ib) * VV + 3u * v0;
-    for (uint j = 0u; j < nf; ++j) S[out_o + j] = s12[j];
+    for (uint j = 0u; j < 12u; ++j)
+      if (j < nf) S[out_o + j] = s12[j];
   }
 }

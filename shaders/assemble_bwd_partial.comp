@@ -38,35 +38,40 @@ void main() {
   const uint Vp = padded_vertices(q.V), Q = 3u * Vp / 4u, blocks = Vp / 4u;
   const uint i0 = c * q.chunk, i1 = min(i0 + q.chunk, blocks), gs0 = b * 3u * q.V;
   const bool id_rows = x < nid;
-  const uint r0 = id_rows ? RB * x : RB * (x - nid), nrows = id_rows ? q.N : q.M;
-  uint row[RB];  // vec4 offsets of the rows (rows past the end re-read the last one, unstored)
+  const uint r0 = RB * x - (id_rows ? 0u : RB * nid), nrows = id_rows ? q.N : q.M;
+  uvec4 row;  // vec4 offsets of the RB = 4 rows (rows past the end re-read the last one, unstored)
   for (uint j = 0u; j < RB; ++j) row[j] = min(r0 + j, nrows - 1u) * Q;
-  float acc[RB * KS];
-  for (uint j = 0u; j < RB * KS; ++j) acc[j] = 0.0;
+  // Accumulators as vec4 over the 4 rows: acc[0] for identity rows, acc[k] for AU k.
+  vec4 acc[KS];
+  for (uint k = 0u; k < KS; ++k) acc[k] = vec4(0.0);
   for (uint i = i0; i < i1; ++i) {
     // The block's gS (zeros past V).
     const uint nf = 3u * min(4u, q.V - 4u * i);
     float g[12];
     for (uint j = 0u; j < 12u; ++j) g[j] = j < nf ? gS[gs0 + 12u * i + j] : 0.0;
     const vec4 g0 = vec4(g[0], g[1], g[2], g[3]), g1 = vec4(g[4], g[5], g[6], g[7]), g2 = vec4(g[8], g[9], g[10], g[11]);
-    if (id_rows) {
-      for (uint j = 0u; j < RB; ++j)
-        acc[j] += dot(bid[row[j] + 3u * i], g0) + dot(bid[row[j] + 3u * i + 1u], g1) + dot(bid[row[j] + 3u * i + 2u], g2);
-    } else {
-      vec4 e[RB];
-      for (uint j = 0u; j < RB; ++j)
-        e[j] = gather_xyz(bexp[row[j] + 3u * i] * g0, bexp[row[j] + 3u * i + 1u] * g1, bexp[row[j] + 3u * i + 2u] * g2);
-      for (uint k = 0u; k < KS; ++k) {
-        const vec4 w = mask[k * blocks + i];
-        for (uint j = 0u; j < RB; ++j) acc[j * KS + k] += dot(w, e[j]);
+    vec4 d;  // per row: id rows B_id . gS summed over the block; expression rows: per vertex e
+    mat4 e;  // column j: row j's e[b,m,v] for the block's 4 vertices
+    for (uint j = 0u; j < RB; ++j) {
+      const uint o = row[j] + 3u * i;
+      if (id_rows) {
+        d[j] = dot(bid[o], g0) + dot(bid[o + 1u], g1) + dot(bid[o + 2u], g2);
+      } else {
+        e[j] = gather_xyz(bexp[o] * g0, bexp[o + 1u] * g1, bexp[o + 2u] * g2);
       }
     }
-  }
-  for (uint j = 0u; j < RB && r0 + j < nrows; ++j) {
     if (id_rows) {
-      part_beta[c * q.B * q.N + b * q.N + r0 + j] = acc[j];
+      acc[0] += d;
     } else {
-      for (uint k = 0u; k < KS; ++k) part_G[c * q.B * KS * q.M + (b * KS + k) * q.M + r0 + j] = acc[j * KS + k];
+      for (uint k = 0u; k < KS; ++k) acc[k] += mask[k * blocks + i] * e;  // row vector w^T e: 4 dots
+    }
+  }
+  for (uint j = 0u; j < RB; ++j) {  // constant bounds: every array index stays a constant
+    if (r0 + j >= nrows) continue;
+    if (id_rows) {
+      part_beta[c * q.B * q.N + b * q.N + r0 + j] = acc[0][j];
+    } else {
+      for (uint k = 0u; k < KS; ++k) part_G[c * q.B * KS * q.M + (b * KS + k) * q.M + r0 + j] = acc[k][j];
     }
   }
 }

@@ -31,7 +31,8 @@ void main() {
   const float T[12] = float[12](t0.x, t0.y, t0.z, t0.w, t1.x, t1.y, t1.z, t1.w, t2.x, t2.y, t2.z, t2.w);
   float g[27];
   for (uint k = 0u; k < 27u; ++k) g[k] = gamma_[b * 27u + k];
-  for (uint r = 0u; 3u * r < nf; ++r) {
+  for (uint r = 0u; r < 4u; ++r) {  // constant bound: T[] indices stay constants
+    if (3u * r >= nf) continue;
     const uint o = (b * p.V + v0 + r) * 3u;
     float H[9];
     sh_basis(vec3(nrm[o], nrm[o + 1u], nrm[o + 2u]), H);

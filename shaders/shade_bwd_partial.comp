@@ -39,7 +39,8 @@ void main() {
         acc[j] += dot(tbasis[row[j] + 3u * i], g0) + dot(tbasis[row[j] + 3u * i + 1u], g1) +
                   dot(tbasis[row[j] + 3u * i + 2u], g2);
     }
-    for (uint j = 0u; j < RB && r0 + j < p.A; ++j) part_d[c * p.B * p.A + b * p.A + r0 + j] = acc[j];
+    for (uint j = 0u; j < RB; ++j)  // constant bound: acc[] indices stay constants
+      if (r0 + j < p.A) part_d[c * p.B * p.A + b * p.A + r0 + j] = acc[j];
   } else {
     const uint ch = x - nalb;
     for (uint v = 4u * i0; v < min(4u * i1, p.V); ++v) {

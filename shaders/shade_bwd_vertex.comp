@@ -38,7 +38,8 @@ void main() {
   const float T[12] = float[12](t0.x, t0.y, t0.z, t0.w, t1.x, t1.y, t1.z, t1.w, t2.x, t2.y, t2.z, t2.w);
   float gt[12];
   for (uint j = 0u; j < 12u; ++j) gt[j] = 0.0;
-  for (uint r = 0u; 3u * r < nf; ++r) {
+  for (uint r = 0u; r < 4u; ++r) {  // constant bound: T[] and gt[] indices stay constants
+    if (3u * r >= nf) continue;
     const uint o = (b * p.V + v0 + r) * 3u;
     const vec3 n = vec3(nrm[o], nrm[o + 1u], nrm[o + 2u]);
     float H[9];
