@@ -16,16 +16,19 @@ layout(std430, binding = 2) readonly buffer Dl { float delta[]; };   // [B,A]
 layout(std430, binding = 3) readonly buffer Gm { float gamma_[]; };  // [B,3,9]
 layout(std430, binding = 4) readonly buffer Nr { float nrm[]; };     // [B,V,3]
 layout(std430, binding = 5) readonly buffer GC { float gC[]; };      // [B,V,3]
-layout(std430, binding = 6) writeonly buffer GT { vec4 gT[]; };      // [B,Vp,3]
+layout(std430, binding = 6) writeonly buffer GT { float gT[]; };     // [B,Vp,3]
 layout(std430, binding = 7) writeonly buffer Qo { float q[]; };      // [B,V,3]
 layout(std430, binding = 8) writeonly buffer GN { float gN[]; };     // [B,V,3]
+// Vertex r (0..3) of a block whose 12 floats are the vec4 a, b, c.
+vec3 vertex_of(vec4 a, vec4 b, vec4 c, uint r) {
+  return r == 0u ? a.xyz : (r == 1u ? vec3(a.w, b.xy) : (r == 2u ? vec3(b.zw, c.x) : c.yzw));
+}
 void main() {
   const uint b = gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;
-  const uint Q = 3u * padded_vertices(p.V) / 4u;
   if (v0 >= p.V) return;
-  const uint nf = 3u * min(4u, p.V - v0);
+  const uint nv = min(4u, p.V - v0), Vp = padded_vertices(p.V), Q = 3u * Vp / 4u;
   float m12[12];
-  for (uint j = 0u; j < 12u; ++j) m12[j] = j < nf ? tmean[3u * v0 + j] : 0.0;
+  for (uint j = 0u; j < 12u; ++j) m12[j] = j < 3u * nv ? tmean[3u * v0 + j] : 0.0;
   vec4 t0 = vec4(m12[0], m12[1], m12[2], m12[3]), t1 = vec4(m12[4], m12[5], m12[6], m12[7]),
        t2 = vec4(m12[8], m12[9], m12[10], m12[11]);
   for (uint j = 0u; j < p.A; ++j) {
@@ -35,33 +38,32 @@ void main() {
     t1 += d * tbasis[s + 1u];
     t2 += d * tbasis[s + 2u];
   }
-  const float T[12] = float[12](t0.x, t0.y, t0.z, t0.w, t1.x, t1.y, t1.z, t1.w, t2.x, t2.y, t2.z, t2.w);
-  float gt[12];
-  for (uint j = 0u; j < 12u; ++j) gt[j] = 0.0;
-  for (uint r = 0u; r < 4u; ++r) {  // constant bound: T[] and gt[] indices stay constants
-    if (3u * r >= nf) continue;
-    const uint o = (b * p.V + v0 + r) * 3u;
-    const vec3 n = vec3(nrm[o], nrm[o + 1u], nrm[o + 2u]);
+  float g[27];
+  for (uint k = 0u; k < 27u; ++k) g[k] = gamma_[b * 27u + k];
+  // The vertex loop has a runtime trip count on purpose: its body (SH basis and gradient for
+  // 3 channels) is compiled once instead of unrolled 4 times (a third of the compile time).
+  for (uint r = 0u; r < nv; ++r) {
+    const uint o = (b * p.V + v0 + r) * 3u, ot = b * 3u * Vp + 3u * (v0 + r);
+    const vec3 n = vec3(nrm[o], nrm[o + 1u], nrm[o + 2u]), T = vertex_of(t0, t1, t2, r);
     float H[9];
     sh_basis(n, H);
     vec3 gn = vec3(0.0);
     for (uint ch = 0u; ch < 3u; ++ch) {
-      float g[9];
+      float gc9[9];
       float e = 0.0;
       for (uint k = 0u; k < 9u; ++k) {
-        g[k] = gamma_[(b * 3u + ch) * 9u + k];
-        e += g[k] * H[k];
+        gc9[k] = g[9u * ch + k];
+        e += gc9[k] * H[k];
       }
       const float gc = gC[o + ch];
-      gt[3u * r + ch] = gc * e;
-      q[o + ch] = gc * T[3u * r + ch];
-      gn += (gc * T[3u * r + ch]) * sh_grad(n, g);
+      gT[ot + ch] = gc * e;
+      q[o + ch] = gc * T[ch];
+      gn += (gc * T[ch]) * sh_grad(n, gc9);
     }
     gN[o] = gn.x;
     gN[o + 1u] = gn.y;
     gN[o + 2u] = gn.z;
   }
-  gT[b * Q + 3u * blk] = vec4(gt[0], gt[1], gt[2], gt[3]);
-  gT[b * Q + 3u * blk + 1u] = vec4(gt[4], gt[5], gt[6], gt[7]);
-  gT[b * Q + 3u * blk + 2u] = vec4(gt[8], gt[9], gt[10], gt[11]);
+  for (uint r = nv; r < 4u; ++r)  // the padding vertices of the last block
+    for (uint ch = 0u; ch < 3u; ++ch) gT[b * 3u * Vp + 3u * (v0 + r) + ch] = 0.0;
 }
