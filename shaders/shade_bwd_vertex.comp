@@ -9,35 +9,20 @@
 // One invocation per (block of 4 vertices, image), as shade.comp. Outputs gT in the padded
 // block layout [B,Vp,3] (zeros past V, for pass 2's vec4 loads), q and gN [B,V,3] (overwritten).
 #include "sh.glsl"
+#include "albedo.glsl"
 layout(local_size_x = 64) in;
-layout(std430, binding = 0) readonly buffer Tm { float tmean[]; };   // [V,3]
-layout(std430, binding = 1) readonly buffer Tb { vec4 tbasis[]; };   // [A,Vp,3]
-layout(std430, binding = 2) readonly buffer Dl { float delta[]; };   // [B,A]
 layout(std430, binding = 3) readonly buffer Gm { float gamma_[]; };  // [B,3,9]
 layout(std430, binding = 4) readonly buffer Nr { float nrm[]; };     // [B,V,3]
 layout(std430, binding = 5) readonly buffer GC { float gC[]; };      // [B,V,3]
 layout(std430, binding = 6) writeonly buffer GT { float gT[]; };     // [B,Vp,3]
 layout(std430, binding = 7) writeonly buffer Qo { float q[]; };      // [B,V,3]
 layout(std430, binding = 8) writeonly buffer GN { float gN[]; };     // [B,V,3]
-// Vertex r (0..3) of a block whose 12 floats are the vec4 a, b, c.
-vec3 vertex_of(vec4 a, vec4 b, vec4 c, uint r) {
-  return r == 0u ? a.xyz : (r == 1u ? vec3(a.w, b.xy) : (r == 2u ? vec3(b.zw, c.x) : c.yzw));
-}
 void main() {
   const uint b = gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;
   if (v0 >= p.V) return;
-  const uint nv = min(4u, p.V - v0), Vp = padded_vertices(p.V), Q = 3u * Vp / 4u;
-  float m12[12];
-  for (uint j = 0u; j < 12u; ++j) m12[j] = j < 3u * nv ? tmean[3u * v0 + j] : 0.0;
-  vec4 t0 = vec4(m12[0], m12[1], m12[2], m12[3]), t1 = vec4(m12[4], m12[5], m12[6], m12[7]),
-       t2 = vec4(m12[8], m12[9], m12[10], m12[11]);
-  for (uint j = 0u; j < p.A; ++j) {
-    const float d = delta[b * p.A + j];
-    const uint s = j * Q + 3u * blk;
-    t0 += d * tbasis[s];
-    t1 += d * tbasis[s + 1u];
-    t2 += d * tbasis[s + 2u];
-  }
+  const uint nv = min(4u, p.V - v0), Vp = padded_vertices(p.V);
+  vec4 t0, t1, t2;
+  albedo_block(b, blk, t0, t1, t2);
   float g[27];
   for (uint k = 0u; k < 27u; ++k) g[k] = gamma_[b * 27u + k];
   // The vertex loop has a runtime trip count on purpose: its body (SH basis and gradient for
