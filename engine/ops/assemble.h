@@ -2,7 +2,7 @@
 // Shape assembly (paper Eq. 3, 5, 6), batched over B images:
 //   S[b] = mean + B_id beta[b] + sum_k alpha[b,k] sum_m eta[b,k,m] W_k (.) B_exp[m]
 // Forward: shaders/assemble.comp. Backward (to beta, eta, alpha): assemble_bwd_*.comp, with
-// the derivation in assemble_bwd_project.comp. All reductions in a fixed order: two runs
+// the derivation in assemble_bwd_partial.comp. All reductions in a fixed order: two runs
 // give bit-identical gradients.
 #include <vector>
 
