@@ -127,6 +127,28 @@ TEST(Bench, FilterThatMatchesNothingIsAUsageError) {
   EXPECT_NE(r.out.find("--list"), std::string::npos) << r.out;
 }
 
+TEST(Bench, ExactFilterAndBatchSelectTheRuns) {
+  if (kBench.empty()) GTEST_SKIP();
+  const std::string json = ::testing::TempDir() + "auface_bench_batch.json";
+  std::remove(json.c_str());
+  // "step" names one benchmark exactly, so resnet_step (which contains it) does not run.
+  const Proc r = run(kBench + " --quick --reps 1 --warmup 0 --filter step --batch 2 --json " + json);
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(json);
+  ASSERT_TRUE(in) << "no JSON written";
+  const auto j = nlohmann::json::parse(in);
+  int steps = 0;
+  for (const auto& res : j["results"]) {
+    const auto kernel = res["kernel"].get<std::string>();
+    EXPECT_EQ(kernel.rfind("fit step", 0), 0u) << kernel;
+    EXPECT_EQ(res["sizes"]["B"].get<int64_t>(), 2) << res.dump();
+    steps += kernel == "fit step (photometric stage)";
+  }
+  EXPECT_EQ(steps, 1);
+  const Proc bad = run(kBench + " --batch 0");
+  EXPECT_EQ(bad.status, 2) << bad.out;
+}
+
 TEST(Bench, JsonToAnUnwritablePlaceFailsCleanly) {
   if (kBench.empty()) GTEST_SKIP();
   const Proc r = run(kBench + " --quick --reps 1 --warmup 0 --filter copy --json /nonexistent-dir/out.json");

@@ -17,14 +17,17 @@ struct Target {
   std::vector<float> landmarks, coverage, shape;
 };
 
-Target make_target(vk::Context& ctx, const model::FaceModel& m, int64_t size, uint32_t seed) {
+// A face rendered from random parameters; `beta` (if given) fixes the identity, `yaw` the head turn.
+Target make_target(vk::Context& ctx, const model::FaceModel& m, int64_t size, uint32_t seed,
+                   const std::vector<float>* beta = nullptr, float yaw = 0.35f) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1, 1);
   Target t;
   t.gt = render::default_params(m, size);
   for (auto& b : t.gt.beta) b = 1.5f * u(rng);  // within +-2 sigma
+  if (beta) t.gt.beta = *beta;
   for (int k : {0, 3}) t.gt.alpha[k] = 0.6f + 0.3f * u(rng);  // a few AUs active
-  t.gt.pose[1] = 0.35f;                                        // yaw 20 degrees
+  t.gt.pose[1] = yaw;                                          // 20 degrees by default
   t.gt.pose[0] = 0.05f;
   t.gt.pose[4] += 2.0f;
   for (auto& d : t.gt.delta) d = 0.5f * u(rng);
@@ -94,6 +97,29 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
   EXPECT_LT(rep.loss_history.back(), rep.loss_history.front());
   std::printf("fit: %d steps in %.2f s, landmark RMSE %.3f px, PSNR %.1f dB, vertex error %.3f mm\n", rep.steps,
               rep.seconds, rep.landmark_rmse_px, psnr, err_mm);
+}
+
+// Two photos of one person (same identity, other pose, expression and albedo): one beta is
+// fitted for both (the default), so the rows stay identical and both shapes are recovered.
+TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
+  const auto& m = test_model();
+  const Target a = make_target(ctx(), m, 64, 21);
+  const Target b = make_target(ctx(), m, 64, 22, &a.gt.beta, -0.3f);
+  std::vector<float> mask = a.coverage;
+  mask.insert(mask.end(), b.coverage.begin(), b.coverage.end());
+  render::FaceFitter fitter(ctx(), m, {a.image, b.image}, {a.landmarks, b.landmarks}, mask);
+  render::FitOptions o;
+  o.landmark_steps = 120;
+  o.photo_steps = 120;
+  const auto rep = fitter.fit(o);
+  ASSERT_EQ(rep.params.size(), 2u);
+  EXPECT_EQ(rep.params[0].beta, rep.params[1].beta);
+  EXPECT_LT(rep.landmark_rmse_px, 0.5);
+  int i = 0;
+  for (const Target* t : {&a, &b}) {
+    const double err = aligned_error(fitter.renderer().shape(i++), t->shape), mean_err = aligned_error(m.mean, t->shape);
+    EXPECT_LT(err, 0.5 * mean_err) << "photo " << i;
+  }
 }
 
 // Any subset of the AU-aware terms joins the recorded step by its weight; here L_G keeps the

@@ -92,6 +92,7 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   gX2_ = f32({B, V, 3}, "gX (normals)");
   gS_ = f32({B, V, 3}, "gS");
   gbeta_ = f32({B, dm.N}, "gbeta");
+  gbeta_shared_ = f32({1, dm.N}, "gbeta (shared identity)");
   geta_ = f32({B, dm.K, dm.M}, "geta");
   galpha_ = f32({B, dm.K}, "galpha");
   gpose_ = f32({B, 6}, "gpose");
@@ -185,10 +186,11 @@ void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOpti
   pose.lr_pattern = pose_lr_pattern_;  // radians, pixels per model unit, pixels
   ops::adam_step(rec, r.pose, gpose_, mpose_.m, mpose_.v, pose, t);
   if (o.share_identity && B_ > 1) {
-    // One beta for all photos: sum the gradients into row 0, step it, copy it to every row.
-    const Tensor g0 = gbeta_.slice(0, 1);
-    for (int64_t b = 1; b < B_; ++b) ops::axpy(rec, 1.0f, gbeta_.slice(b, b + 1), g0);
-    ops::adam_step(rec, r.beta.slice(0, 1), g0, mbeta_.m.slice(0, 1), mbeta_.v.slice(0, 1), a, t);
+    // One beta for all photos: the photos' gradients summed in order (sum_rows, into a tensor of
+    // its own: row views of gbeta need not be 16-byte aligned), row 0 stepped and copied to
+    // every row.
+    ops::sum_rows(rec, gbeta_, B_, gbeta_shared_, "fit/shared beta gradient");
+    ops::adam_step(rec, r.beta.slice(0, 1), gbeta_shared_, mbeta_.m.slice(0, 1), mbeta_.v.slice(0, 1), a, t);
     for (int64_t b = 1; b < B_; ++b) rec.copy(r.beta.slice(0, 1), r.beta.slice(b, b + 1));
   } else {
     ops::adam_step(rec, r.beta, gbeta_, mbeta_.m, mbeta_.v, a, t);

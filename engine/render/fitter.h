@@ -64,7 +64,7 @@ class FaceFitter {
   ops::VertexTriangles topo_;
   ops::Center center_;
   Tensor target_, mask_, lm_target_, lm_ids_, lm_w_;
-  Tensor gX_, gX2_, gS_, gbeta_, geta_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
+  Tensor gX_, gX2_, gS_, gbeta_, gbeta_shared_, geta_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
   Tensor lm_loss_, lm_img_, photo_loss_, reg_loss_, photo_scratch_, reg_scratch_, pscratch_;
   ops::AssembleScratch ascratch_;
   // The landmark stage needs only the 68 landmark vertices: a device model of just those
