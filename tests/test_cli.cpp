@@ -90,15 +90,21 @@ namespace {
 
 const std::string kBench = AUFACE_BENCH_BIN;
 
-TEST(Bench, QuickRunWritesVerifiedJson) {
-  if (kBench.empty()) GTEST_SKIP() << "auface-bench not built (AUFACE_BUILD_BENCH=OFF)";
-  const std::string json = ::testing::TempDir() + "auface_bench_quick.json";
+// Runs auface-bench with `args` plus --json to a fresh file in the test's temp dir and parses it.
+void run_bench_json(const std::string& args, const std::string& name, nlohmann::json& j) {
+  const std::string json = ::testing::TempDir() + name;
   std::remove(json.c_str());
-  const Proc r = run(kBench + " --quick --reps 2 --warmup 1 --json " + json);
+  const Proc r = run(kBench + " " + args + " --json " + json);
   ASSERT_EQ(r.status, 0) << r.out;
   std::ifstream in(json);
   ASSERT_TRUE(in) << "no JSON written";
-  const auto j = nlohmann::json::parse(in);
+  j = nlohmann::json::parse(in);
+}
+
+TEST(Bench, QuickRunWritesVerifiedJson) {
+  if (kBench.empty()) GTEST_SKIP() << "auface-bench not built (AUFACE_BUILD_BENCH=OFF)";
+  nlohmann::json j;
+  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --reps 2 --warmup 1", "auface_bench_quick.json", j));
   EXPECT_FALSE(j["device"]["name"].get<std::string>().empty());
   EXPECT_FALSE(j["device"]["driver_info"].get<std::string>().empty());
   std::set<std::string> kernels;
@@ -129,14 +135,9 @@ TEST(Bench, FilterThatMatchesNothingIsAUsageError) {
 
 TEST(Bench, ExactFilterAndBatchSelectTheRuns) {
   if (kBench.empty()) GTEST_SKIP();
-  const std::string json = ::testing::TempDir() + "auface_bench_batch.json";
-  std::remove(json.c_str());
   // "step" names one benchmark exactly, so resnet_step (which contains it) does not run.
-  const Proc r = run(kBench + " --quick --reps 1 --warmup 0 --filter step --batch 2 --json " + json);
-  ASSERT_EQ(r.status, 0) << r.out;
-  std::ifstream in(json);
-  ASSERT_TRUE(in) << "no JSON written";
-  const auto j = nlohmann::json::parse(in);
+  nlohmann::json j;
+  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --reps 1 --warmup 0 --filter step --batch 2", "auface_bench_batch.json", j));
   int steps = 0;
   for (const auto& res : j["results"]) {
     const auto kernel = res["kernel"].get<std::string>();
