@@ -94,7 +94,7 @@ std::vector<Result> assemble_bench(vk::Context& ctx, const Config& cfg) {
       ops::assemble_backward(rec, dm, eta, alpha, gS, gbeta, geta, galpha, scratch);
       rec.end();
       Result r = time_recording(rec, cfg, "assemble/backward", sizes, "", 0);
-      add_floor(r, c, basis_bytes + 4.0 * B * 3 * V + 8.0 * B * M * V, double(B) * V * (6 * N + 6 * M + 2 * K * M));
+      add_floor(r, c, basis_bytes + 4.0 * B * 3 * V, double(B) * V * (6 * N + 6 * M + 2 * K * M));
       r.check = "verified against the double reference by the test suite";
       out.push_back(r);
     }
@@ -233,7 +233,7 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
   const double params = b * (6 + N + K + K * M + A + 27);
   if (op == "assemble") return std::pair{basis + 4 * b * (N + K * M + K) + vert, b * V * (6 * N + M * (2 * K + 6))};
   if (op == "assemble_bwd")
-    return std::pair{basis + vert + 8 * b * M * V + 4 * b * (N + K * M + K), b * V * (6 * N + 6 * M + 2 * K * M)};
+    return std::pair{basis + vert + 4 * b * (N + K * M + K), b * V * (6 * N + 6 * M + 2 * K * M)};
   if (op == "project") return std::pair{2 * vert, b * V * 30};
   if (op == "project_bwd") return std::pair{3 * vert, b * V * 60};
   if (op == "normals") return std::pair{2 * vert + topo, b * (45 * T + 10 * V)};

@@ -1,7 +1,7 @@
 // Albedo of a block of 4 vertices (paper Eq. 2), shared by shade.comp and shade_bwd_vertex.comp:
 //   T[b,v] = Tbar[v] + sum_j delta[b,j] B_tex[j,v]
 // as the block's 12 floats in 3 vec4 (vertex r owns floats 3r .. 3r+2; zeros past V). The
-// basis is [A,Vp,3] in the padded layout (sh.glsl). Include after sh.glsl (push constants);
+// basis is [A,Vp,3] in the padded layout (vertex_block.glsl). Include after sh.glsl (push constants);
 // the including kernel binds the mean, basis and delta at 0, 1, 2.
 layout(std430, binding = 0) readonly buffer Tm { float tmean[]; };   // [V,3]
 layout(std430, binding = 1) readonly buffer Tb { vec4 tbasis[]; };   // [A,Vp,3]
@@ -11,9 +11,7 @@ void albedo_block(uint b, uint blk, out vec4 t0, out vec4 t1, out vec4 t2) {
   const uint v0 = 4u * blk, nf = 3u * min(4u, p.V - v0), Q = 3u * padded_vertices(p.V) / 4u;
   float m12[12];
   for (uint j = 0u; j < 12u; ++j) m12[j] = j < nf ? tmean[3u * v0 + j] : 0.0;
-  t0 = vec4(m12[0], m12[1], m12[2], m12[3]);
-  t1 = vec4(m12[4], m12[5], m12[6], m12[7]);
-  t2 = vec4(m12[8], m12[9], m12[10], m12[11]);
+  block_vec4(m12, t0, t1, t2);
   for (uint j = 0u; j < p.A; ++j) {
     const float d = delta[b * p.A + j];
     const uint o = j * Q + 3u * blk;
@@ -23,8 +21,3 @@ void albedo_block(uint b, uint blk, out vec4 t0, out vec4 t1, out vec4 t2) {
   }
 }
 
-// Vertex r (0..3) of a block whose 12 floats are the vec4 a, b, c (selects, so r may vary at
-// run time without dynamic array indexing).
-vec3 vertex_of(vec4 a, vec4 b, vec4 c, uint r) {
-  return r == 0u ? a.xyz : (r == 1u ? vec3(a.w, b.xy) : (r == 2u ? vec3(b.zw, c.x) : c.yzw));
-}

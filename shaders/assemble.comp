@@ -47,10 +47,11 @@ void main() {
   float m12[12];
   for (uint j = 0u; j < 12u; ++j) m12[j] = j < nf ? mean_[3u * v0 + j] : 0.0;
   vec4 s[3u * IB];
-  for (uint ib = 0u; ib < IB; ++ib) {
-    s[3u * ib] = vec4(m12[0], m12[1], m12[2], m12[3]);
-    s[3u * ib + 1u] = vec4(m12[4], m12[5], m12[6], m12[7]);
-    s[3u * ib + 2u] = vec4(m12[8], m12[9], m12[10], m12[11]);
+  block_vec4(m12, s[0], s[1], s[2]);
+  for (uint ib = 1u; ib < IB; ++ib) {
+    s[3u * ib] = s[0];
+    s[3u * ib + 1u] = s[1];
+    s[3u * ib + 2u] = s[2];
   }
   for (uint n = 0u; n < p.N; ++n) {
     const uint o = n * Q + 3u * blk;

@@ -49,7 +49,8 @@ void main() {
     const uint nf = 3u * min(4u, q.V - 4u * i);
     float g[12];
     for (uint j = 0u; j < 12u; ++j) g[j] = j < nf ? gS[gs0 + 12u * i + j] : 0.0;
-    const vec4 g0 = vec4(g[0], g[1], g[2], g[3]), g1 = vec4(g[4], g[5], g[6], g[7]), g2 = vec4(g[8], g[9], g[10], g[11]);
+    vec4 g0, g1, g2;
+    block_vec4(g, g0, g1, g2);
     vec4 d;  // per row: id rows B_id . gS summed over the block; expression rows: per vertex e
     mat4 e;  // column j: row j's e[b,m,v] for the block's 4 vertices
     for (uint j = 0u; j < RB; ++j) {

@@ -6,8 +6,7 @@ layout(push_constant) uniform DgPush {
   float lambda;
 } p;
 
-// The device model's vertex stride of the bases and masks (model/device_model.h).
-uint dg_padded_vertices(uint V) { return (V + 3u) & ~3u; }
+#include "vertex_block.glsl"  // padded_vertices: the bases' and masks' vertex stride
 
 mat3 dg_frame(vec3 a, vec3 b, vec3 c) {
   const vec3 e1 = b - a, e2 = c - a, n = cross(e1, e2);

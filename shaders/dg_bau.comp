@@ -16,7 +16,7 @@ layout(std430, binding = 7) writeonly buffer Ba { float Bau[]; };     // [B,K,V,
 void main() {
   const uint b = gl_WorkGroupID.y, v = gl_GlobalInvocationID.x;
   if (v >= p.V) return;
-  const uint VV = 3u * p.V, Vp = dg_padded_vertices(p.V), VB = 3u * Vp;  // VB: the bases' mode stride
+  const uint VV = 3u * p.V, Vp = padded_vertices(p.V), VB = 3u * Vp;  // VB: the bases' mode stride
   vec3 s = vec3(mean_[3u * v], mean_[3u * v + 1u], mean_[3u * v + 2u]);
   for (uint n = 0u; n < p.N; ++n) s += beta[b * p.N + n] * vec3(bid[n * VB + 3u * v], bid[n * VB + 3u * v + 1u], bid[n * VB + 3u * v + 2u]);
   const uint o = b * VV + 3u * v;

@@ -21,7 +21,7 @@ void main() {
   const uint j = flat_group_id();
   if (j >= p.B * rows) return;
   const uint b = j / rows, r = j % rows, t = gl_LocalInvocationID.x, VV = 3u * p.V;
-  const uint Vp = dg_padded_vertices(p.V), VB = 3u * Vp;  // the bases' mode stride
+  const uint Vp = padded_vertices(p.V), VB = 3u * Vp;  // the bases' mode stride
   float acc = 0.0;
   if (r < p.N) {
     for (uint i = t; i < VV; i += 256u) acc += bid[r * VB + i] * gSneu[b * VV + i];

@@ -41,6 +41,5 @@ layout(push_constant) uniform ShadePush {
   uint A;  // albedo modes
 } p;
 
-// The albedo basis on the device is [A, Vp, 3] with Vp = V rounded up to 4 (zero rows past
-// V; model/device_model.h): four vertices (a block) are 3 vec4, Q = 3 Vp / 4 vec4 per mode.
-uint padded_vertices(uint V) { return (V + 3u) & ~3u; }
+// The albedo basis on the device is [A, Vp, 3] in the padded layout (vertex_block.glsl).
+#include "vertex_block.glsl"
