@@ -55,3 +55,17 @@ endif()
 add_library(auface_oiio INTERFACE)
 target_include_directories(auface_oiio SYSTEM INTERFACE ${AUFACE_OIIO_INCLUDE})
 target_link_libraries(auface_oiio INTERFACE ${AUFACE_OIIO_LIB} ${AUFACE_OIIO_UTIL_LIB})
+
+# dlib: face detection (HOG) and the 68-point shape predictor of the photo front end. The
+# predictor's trained model comes from libdlib-data at run time (frontend/detect.h).
+find_path(AUFACE_DLIB_INCLUDE dlib/image_processing/frontal_face_detector.h)
+find_library(AUFACE_DLIB_LIB dlib)
+# Debian's dlib is built with BLAS and LAPACK, which its header templates call directly.
+find_library(AUFACE_BLAS_LIB blas)
+find_library(AUFACE_LAPACK_LIB lapack)
+if(NOT AUFACE_DLIB_INCLUDE OR NOT AUFACE_DLIB_LIB OR NOT AUFACE_BLAS_LIB OR NOT AUFACE_LAPACK_LIB)
+  message(FATAL_ERROR "auface: dlib not found: install the Debian packages 'libdlib-dev' and 'libdlib-data'")
+endif()
+add_library(auface_dlib INTERFACE)
+target_include_directories(auface_dlib SYSTEM INTERFACE ${AUFACE_DLIB_INCLUDE})
+target_link_libraries(auface_dlib INTERFACE ${AUFACE_DLIB_LIB} ${AUFACE_LAPACK_LIB} ${AUFACE_BLAS_LIB})

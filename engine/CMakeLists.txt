@@ -36,6 +36,11 @@ add_library(auface_engine STATIC
   render/fitter.cpp
   au/prior.cpp
   au/detect.cpp
+  frontend/detect.cpp
+  frontend/align.cpp
+  frontend/skin.cpp
+  frontend/draw.cpp
+  frontend/prepare.cpp
   ops/au_losses.cpp
   ops/deformation.cpp
   nn/layers.cpp
@@ -57,4 +62,4 @@ add_library(auface_engine STATIC
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
-                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio)
+                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio auface_dlib)

@@ -5,7 +5,8 @@
 //   m = b1 m + (1 - b1) g;  v = b2 v + (1 - b2) g^2
 //   p -= lr_i (m / c1 / (sqrt(v / c2) + eps) + wd p),   c1 = 1 - b1^t, c2 = 1 - b2^t
 // lr_i = lr * pattern[i % period]: one learning rate per parameter group laid out with a
-// period (e.g. pose = pitch, yaw, roll, s, tx, ty per image). Elementwise: deterministic.
+// period (e.g. pose = pitch, yaw, roll, s, tx, ty per image). The result is clamped to
+// [lower, upper] (projected Adam; +-FLT_MAX = unbounded). Elementwise: deterministic.
 #include "common.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) buffer Param { float param[]; };
@@ -14,7 +15,7 @@ layout(std430, binding = 2) buffer M1 { float m1[]; };
 layout(std430, binding = 3) buffer M2 { float m2[]; };
 layout(push_constant) uniform P {
   uint n, period;
-  float lr, beta1, beta2, eps, c1, c2, wd;
+  float lr, beta1, beta2, eps, c1, c2, wd, lower, upper;
   float pattern[8];
 } p;
 void main() {
@@ -26,5 +27,5 @@ void main() {
   m1[i] = m;
   m2[i] = v;
   const float lr = p.lr * p.pattern[i % p.period];
-  param[i] -= lr * ((m / p.c1) / (sqrt(v / p.c2) + p.eps) + p.wd * param[i]);
+  param[i] = clamp(param[i] - lr * ((m / p.c1) / (sqrt(v / p.c2) + p.eps) + p.wd * param[i]), p.lower, p.upper);
 }

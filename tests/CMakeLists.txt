@@ -19,6 +19,7 @@ add_executable(auface_tests
   test_io.cpp
   test_fit.cpp
   test_au.cpp
+  test_frontend.cpp
   test_nn_layers.cpp
   test_nn_net.cpp
 )

@@ -179,6 +179,7 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
               rep.steps, rep.seconds, rep.landmark_rmse_px, psnr, err_mm, 10.0 * aligned_error(m.mean, t.shape));
   EXPECT_LT(rep.landmark_rmse_px, 0.5);
   EXPECT_GT(psnr, 30.0);
+  EXPECT_LT(err_mm, 0.75);  // measured 0.53 mm with non-negative alpha and w_beta 1e-4 (0.95 before)
 }
 
 }  // namespace

@@ -101,6 +101,40 @@ TEST_F(VkTest, L2RegularizerAndAdamMatchTheirFormulas) {
   for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], p[i], 1e-5) << i;
 }
 
+// Projected Adam: the step, then a clamp to [lower, upper] (the fit's non-negative alpha).
+TEST_F(VkTest, AdamBoundsClampTheStep) {
+  const int64_t n = 64;
+  const auto x = randn(n, 11, 0.5), g0 = randn(n, 12, 1.0);
+  Tensor tx = Tensor::from<float>(ctx(), f32(x), {n}, "alpha");
+  Tensor tg = Tensor::from<float>(ctx(), f32(g0), {n}, "galpha");
+  Tensor m = Tensor::empty(ctx(), {n}, DType::f32, "m"), v = Tensor::empty(ctx(), {n}, DType::f32, "v");
+  m.fill(0.0f);
+  v.fill(0.0f);
+  ops::AdamOptions opt;
+  opt.lr = 0.1f;
+  opt.lower = 0.0f;
+  opt.upper = 0.6f;
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::adam_step(rec, tx, tg, m, v, opt, 1);
+  rec.end();
+  rec.run();
+  const auto got = tx.download<float>();
+  int clamped_low = 0, clamped_high = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    const double g = g0[i], step = 0.1 * (0.1 * g / 0.1) / (std::sqrt(0.001 * g * g / 0.001) + 1e-8);
+    const double want = std::clamp(x[i] - step, 0.0, 0.6);
+    clamped_low += want == 0.0;
+    clamped_high += want == 0.6;
+    ASSERT_NEAR(got[i], want, 1e-6) << i;
+  }
+  EXPECT_GT(clamped_low, 5);  // the random start covers both bounds
+  EXPECT_GT(clamped_high, 2);
+  opt.lower = 1.0f;
+  rec.begin();
+  EXPECT_THROW(ops::adam_step(rec, tx, tg, m, v, opt, 1), InputError);
+}
+
 // Landmarks of a face with known identity, AUs and pose; fit pose, beta and alpha from the
 // mean face with Adam: forward, loss, backward and the update are one recording,
 // resubmitted every step; the host reads back nothing until the end.

@@ -28,4 +28,15 @@ if [ -z "${AUFACE_ICT_DIR:-}" ]; then
     echo "test: ICT-FaceKit not found: its tests will be skipped (set AUFACE_ICT_DIR or AUFACE_ICT_ARCHIVE)" >&2
   fi
 fi
+# The two Debian portraits for the front-end tests (they skip without them; CI must have them).
+if [ -z "${AUFACE_PORTRAITS_DIR:-}" ]; then
+  if dir=$(bash tools/portraits.sh); then
+    export AUFACE_PORTRAITS_DIR="$dir"
+  elif [ -n "${CI:-}" ]; then
+    echo "test: CI needs the portraits (tools/portraits.sh: apt-get download python3-skimage python-matplotlib-data)" >&2
+    exit 1
+  else
+    echo "test: portraits not found: the front-end tests on real photos will be skipped" >&2
+  fi
+fi
 ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   CLI::App* model_app = auface::cli::register_model(app, action);
   auface::cli::register_render(app, *model_app, action);
   auface::cli::register_fit(app, action);
+  auface::cli::register_landmarks(app, action);
   auface::cli::register_prior(app, action);
   auface::cli::register_net(app, action);
   try {

@@ -1,5 +1,7 @@
 #include "au/detect.h"
 
+#include <cstdio>
+
 #include "error.h"
 
 namespace auface::au {
@@ -13,6 +15,40 @@ Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f) {
     d.intensity.push_back(a);
   }
   return d;
+}
+
+std::string csv_header(const std::vector<int32_t>& au_ids) {
+  std::string h = "name,face_id,success";
+  for (const char* kind : {"_r", "_c", "_p"})
+    for (int32_t id : au_ids) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, ",AU%02d%s", int(id), kind);
+      h += buf;
+    }
+  return h + "\n";
+}
+
+std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus) {
+  std::string q = name;
+  if (name.find_first_of(",\"\n") != std::string::npos) {
+    q = "\"";
+    for (char ch : name) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    q += "\"";
+  }
+  std::string row = q + "," + std::to_string(face_id) + "," + (d ? "1" : "0");
+  char buf[32];
+  for (int kind = 0; kind < 3; ++kind)
+    for (size_t k = 0; k < aus; ++k) {
+      if (!d) {
+        row += ",";
+        continue;
+      }
+      if (kind == 0) std::snprintf(buf, sizeof buf, ",%.4f", d->intensity.at(k));
+      if (kind == 1) std::snprintf(buf, sizeof buf, ",%d", d->occurrence.at(k));
+      if (kind == 2) std::snprintf(buf, sizeof buf, ",%.4f", d->probability.at(k));
+      row += buf;
+    }
+  return row + "\n";
 }
 
 double AuScore::precision() const { return tp + fp ? double(tp) / (tp + fp) : 0.0; }

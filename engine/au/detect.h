@@ -15,6 +15,13 @@ struct Detection {
 };
 Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f);
 
+// aus.csv, in OpenFace's column style: one row per image or frame,
+//   name,face_id,success,AU01_r,...,AU01_c,...,AU01_p,...
+// (_r intensity = alpha, _c occurrence = p > 0.5, _p probability from Eq. 7). A row with
+// success 0 (no face) leaves the AU columns empty. Names with a comma or quote are quoted.
+std::string csv_header(const std::vector<int32_t>& au_ids);
+std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus);
+
 struct AuScore {
   int tp = 0, fp = 0, fn = 0, tn = 0;
   double precision() const;

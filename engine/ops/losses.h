@@ -2,6 +2,7 @@
 // Loss terms and the optimiser step. Convention for every loss: it writes its value and ADDS
 // its gradient into the gradient tensors it is given (the step zeroes them first), so terms
 // can be combined in any order with deterministic results.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,9 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
 struct AdamOptions {
   float lr = 1e-3f, beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f, weight_decay = 0.0f;
   std::vector<float> lr_pattern = {1.0f};  // per-group multipliers with this period (<= 8)
+  // Box constraint: after the step every element is clamped to [lower, upper] (projected
+  // Adam; the fit keeps the AU coefficients alpha non-negative this way).
+  float lower = -std::numeric_limits<float>::max(), upper = std::numeric_limits<float>::max();
 };
 // One Adam(W) step at step number t >= 1 (bias correction); m, v same shape as param.
 void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,

@@ -195,7 +195,10 @@ void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOpti
   } else {
     ops::adam_step(rec, r.beta, gbeta_, mbeta_.m, mbeta_.v, a, t);
   }
-  ops::adam_step(rec, r.alpha, galpha_, malpha_.m, malpha_.v, a, t);
+  ops::AdamOptions au = a;
+  au.lower = o.alpha_lower;
+  au.upper = o.alpha_upper;
+  ops::adam_step(rec, r.alpha, galpha_, malpha_.m, malpha_.v, au, t);
   if (o.fit_eta) ops::adam_step(rec, r.eta, geta_, meta_.m, meta_.v, a, t);
   if (photo) {
     ops::adam_step(rec, r.delta, gdelta_, mdelta_.m, mdelta_.v, a, t);

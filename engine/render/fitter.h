@@ -6,6 +6,7 @@
 // and projected on the 68 landmark vertices only), then the photometric term joins (and
 // delta, gamma). Several photos of one person share beta.
 #include <functional>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -24,11 +25,15 @@ struct FitOptions {
   // Deep3DFaceRecon's 1.6e-3 at 224 x 224); the photometric term the mean colour distance.
   float w_landmark = 3e-2f;
   float w_photo = 1.0f;
-  float w_beta = 1e-3f, w_alpha = 1e-4f, w_delta = 1e-3f;
+  float w_beta = 1e-4f, w_alpha = 1e-4f, w_delta = 1e-3f;
   std::string landmark_weights = "deep3d";
   bool fit_eta = false;
   bool share_identity = true;  // one beta for all photos (of one person)
   float lr = 0.01f;
+  // Bounds on the AU coefficients alpha (projected Adam). alpha_k is the intensity of AU k in
+  // units of its template motion, so it is kept non-negative: a negative value would be the
+  // opposite motion, which no AU describes (docs/au.md has the measurements).
+  float alpha_lower = 0.0f, alpha_upper = std::numeric_limits<float>::max();
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
   ops::AuProbability au_probability;

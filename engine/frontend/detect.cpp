@@ -1,0 +1,145 @@
+#include "frontend/detect.h"
+
+#include <dlib/image_processing.h>
+#include <dlib/image_processing/frontal_face_detector.h>
+#include <dlib/image_transforms.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "error.h"
+
+namespace auface::frontend {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kDebianModel = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+constexpr int64_t kMaxSearchSide = 1600;   // larger photos are searched downscaled
+constexpr int64_t kUpsampleBelow = 1000;   // smaller photos with no face are searched at 2x
+
+// Rec. 601 luma of the stored (sRGB-encoded) values, 8 bits: what dlib's HOG and trees see.
+dlib::array2d<unsigned char> grey(const io::Image& img) {
+  dlib::array2d<unsigned char> g(long(img.height), long(img.width));
+  for (int64_t y = 0; y < img.height; ++y)
+    for (int64_t x = 0; x < img.width; ++x) {
+      const float* p = &img.pixels[size_t(3 * (y * img.width + x))];
+      const float l = 0.299f * p[0] + 0.587f * p[1] + 0.114f * p[2];
+      g[long(y)][long(x)] = static_cast<unsigned char>(std::clamp(std::lround(255.0f * l), 0L, 255L));
+    }
+  return g;
+}
+
+}  // namespace
+
+float DetectedFace::eye_distance() const {
+  if (landmarks.size() < 92) return 0;
+  return std::hypot(landmarks[90] - landmarks[72], landmarks[91] - landmarks[73]);
+}
+
+std::string default_landmark_model() {
+  const char* env = std::getenv("AUFACE_LANDMARK_MODEL");
+  return env && *env ? env : kDebianModel;
+}
+
+struct FaceDetector::Impl {
+  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+  dlib::shape_predictor predictor;
+};
+
+FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  const std::string fix = " (install the Debian package libdlib-data, or give --landmark-model FILE / "
+                          "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
+  if (!fs::is_regular_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
+  try {
+    dlib::deserialize(path) >> impl_->predictor;
+  } catch (const std::exception& e) {
+    throw InputError("landmark model '" + path + "' is not a dlib shape predictor: " + e.what() + fix);
+  }
+  if (impl_->predictor.num_parts() != 68)
+    throw InputError("landmark model '" + path + "' places " + std::to_string(impl_->predictor.num_parts()) +
+                     " points; auface needs the 68-point iBUG model" + fix);
+}
+
+FaceDetector::~FaceDetector() = default;
+
+std::vector<float> FaceDetector::landmarks(const io::Image& img, float x0, float y0, float x1, float y1) {
+  const auto g = grey(img);
+  const dlib::rectangle r(std::lround(x0), std::lround(y0), std::lround(x1) - 1, std::lround(y1) - 1);
+  const dlib::full_object_detection shape = impl_->predictor(g, r);
+  std::vector<float> xy(2 * shape.num_parts());
+  for (unsigned long i = 0; i < shape.num_parts(); ++i) {
+    xy[2 * i] = float(shape.part(i).x()) + 0.5f;
+    xy[2 * i + 1] = float(shape.part(i).y()) + 0.5f;
+  }
+  return xy;
+}
+
+std::vector<DetectedFace> FaceDetector::detect(const io::Image& img) {
+  if (img.width <= 0 || img.height <= 0 || img.channels != 3) throw InputError("detect: an RGB image is needed");
+  const auto full = grey(img);
+  // The search image: downscaled for big photos, upsampled when a small one shows nothing.
+  const int64_t side = std::max(img.width, img.height);
+  double scale = side > kMaxSearchSide ? double(kMaxSearchSide) / double(side) : 1.0;
+  std::vector<dlib::rect_detection> found;
+  {
+    dlib::array2d<unsigned char> search;
+    if (scale < 1.0) {
+      search.set_size(std::lround(double(img.height) * scale), std::lround(double(img.width) * scale));
+      dlib::resize_image(full, search, dlib::interpolate_bilinear());
+    } else {
+      dlib::assign_image(search, full);
+    }
+    impl_->detector(search, found);
+    if (found.empty() && side < kUpsampleBelow) {
+      dlib::pyramid_up(search);
+      scale *= 2.0;
+      impl_->detector(search, found);
+    }
+  }
+  std::vector<DetectedFace> faces;
+  for (const auto& d : found) {
+    DetectedFace f;
+    f.score = d.detection_confidence;
+    // dlib's rectangle is inclusive on integer pixel indices; as continuous edges: [l, r + 1).
+    f.x0 = float(double(d.rect.left()) / scale);
+    f.y0 = float(double(d.rect.top()) / scale);
+    f.x1 = float(double(d.rect.right() + 1) / scale);
+    f.y1 = float(double(d.rect.bottom() + 1) / scale);
+    const dlib::rectangle r(std::lround(f.x0), std::lround(f.y0), std::lround(f.x1) - 1, std::lround(f.y1) - 1);
+    const dlib::full_object_detection shape = impl_->predictor(full, r);
+    f.landmarks.resize(2 * shape.num_parts());
+    for (unsigned long i = 0; i < shape.num_parts(); ++i) {
+      f.landmarks[2 * i] = float(shape.part(i).x()) + 0.5f;
+      f.landmarks[2 * i + 1] = float(shape.part(i).y()) + 0.5f;
+    }
+    faces.push_back(std::move(f));
+  }
+  std::stable_sort(faces.begin(), faces.end(), [](const DetectedFace& a, const DetectedFace& b) {
+    return (a.x1 - a.x0) * (a.y1 - a.y0) > (b.x1 - b.x0) * (b.y1 - b.y0);
+  });
+  return faces;
+}
+
+std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image) {
+  if (found == 0)
+    throw InputError("no face found in '" + image + "' (dlib's detector needs a roughly frontal face of at least "
+                     "about 40 px; or give --landmarks FILE for this image)");
+  if (which == "largest") return {0};
+  std::vector<size_t> all(found);
+  for (size_t i = 0; i < found; ++i) all[i] = i;
+  if (which == "all") return all;
+  char* end = nullptr;
+  const long n = std::strtol(which.c_str(), &end, 10);
+  if (which.empty() || *end != '\0' || n < 0)
+    throw InputError("--face '" + which + "': use largest, all, or a face number (0 = the largest)");
+  if (size_t(n) >= found)
+    throw InputError("--face " + which + ": '" + image + "' has " + std::to_string(found) + " face(s) (numbered from 0, largest first)");
+  return {size_t(n)};
+}
+
+}  // namespace auface::frontend

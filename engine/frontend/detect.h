@@ -1,0 +1,52 @@
+#pragma once
+// Face detection and 68 landmarks on photos, through dlib (Debian's libdlib-dev): the HOG
+// frontal face detector finds faces, the ensemble-of-regression-trees shape predictor
+// (libdlib-data's shape_predictor_68_face_landmarks.dat) places the 68 iBUG points.
+//
+// Coordinates: dlib puts pixel centres on integers; auface's image space puts them at +0.5
+// (docs/render.md), so every dlib point and box corner is returned shifted by +0.5.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "io/image.h"
+
+namespace auface::frontend {
+
+struct DetectedFace {
+  float x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // detection box, continuous pixels
+  double score = 0;                      // the HOG detector's confidence (> 0: a face)
+  std::vector<float> landmarks;          // [68, 2], continuous pixels, iBUG order
+  float eye_distance() const;            // outer eye corners (36, 45), pixels
+};
+
+// The landmark model auface uses: $AUFACE_LANDMARK_MODEL, else Debian's libdlib-data path.
+std::string default_landmark_model();
+
+class FaceDetector {
+ public:
+  // Loads the shape predictor; InputError naming the file and the fix when it is missing
+  // or not a dlib shape predictor.
+  explicit FaceDetector(const std::string& landmark_model = default_landmark_model());
+  ~FaceDetector();
+  FaceDetector(const FaceDetector&) = delete;
+  FaceDetector& operator=(const FaceDetector&) = delete;
+
+  // Every face found, largest box first. Images whose longer side exceeds 1600 px are
+  // searched at a reduced size (the landmarks are placed at full size); if nothing is found
+  // in an image under 1000 px, it is searched again at twice its size (faces down to about
+  // 40 px). Empty when there is no face.
+  std::vector<DetectedFace> detect(const io::Image& img);
+  // 68 landmarks for a given box (continuous pixels), e.g. a box from another detector.
+  std::vector<float> landmarks(const io::Image& img, float x0, float y0, float x1, float y1);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Which detected faces to use: "largest" (the first), "all", or a 0-based index into the
+// largest-first list. InputError for anything else or an index past the faces found.
+std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image);
+
+}  // namespace auface::frontend
