@@ -7,8 +7,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <filesystem>
+#include <map>
 #include <set>
+#include <sstream>
 #include <string>
+
+#include "io/image.h"
+#include "io/landmarks.h"
 
 namespace {
 
@@ -271,13 +276,129 @@ TEST(CliFit, FitsARenderedFaceAndWritesTheResults) {
   const Proc r = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
                      " --landmark-steps 60 --photo-steps 40 --quiet");
   ASSERT_EQ(r.status, 0) << r.out;
-  for (const char* f : {"params.json", "mesh_0.obj", "overlay_0.png", "report.json"})
+  for (const char* f : {"params.json", "mesh_0.obj", "overlay_0.png", "shape_0.png", "mask_0.png", "landmarks_0.pts",
+                        "aus.csv", "report.json"})
     EXPECT_TRUE(std::ifstream(out + "/" + f).good()) << f;
   const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
   EXPECT_EQ(rep["steps"].get<int>(), 100);
   EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 2.0);
+  EXPECT_EQ(rep["faces"][0]["landmarks"], "file");
   const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));
   EXPECT_TRUE(params.contains("pose") && params.contains("beta") && params.contains("alpha"));
+  // The pose is reported in the photo's frame: the face's centre stays near the render's (32, 32).
+  EXPECT_NEAR(params["pose"]["tx"].get<double>(), 32.0, 3.0);
+  EXPECT_NEAR(params["pose"]["yaw"].get<double>(), 15.0, 6.0);
+  // --no-align fits the photo as it is (the behaviour before the front end).
+  const Proc r2 = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
+                      "_noalign --landmark-steps 60 --photo-steps 40 --quiet --no-align --no-skin-mask");
+  ASSERT_EQ(r2.status, 0) << r2.out;
+  const auto rep2 = nlohmann::json::parse(std::ifstream(out + "_noalign/report.json"));
+  EXPECT_EQ(rep2["faces"][0]["crop"]["size"].get<int>(), 64);
+  EXPECT_LT(rep2["landmark_rmse_px"].get<double>(), 2.0);
+}
+
+std::string ict_model_file() {
+  static const std::string file = [] {
+    const std::string f = tmp("ict.h5");
+    const char* dir = std::getenv("AUFACE_ICT_DIR");
+    if (!dir || run(kAuface + " model import-ict " + std::string(dir) + " -o " + f).status != 0) return std::string();
+    return f;
+  }();
+  return file;
+}
+
+std::string portrait(const char* name) {
+  const char* d = std::getenv("AUFACE_PORTRAITS_DIR");
+  return d ? std::string(d) + "/" + name : std::string();
+}
+
+// Column values of the aus.csv row for `name` (header -> value).
+std::map<std::string, std::string> csv_row(const std::string& file, const std::string& name) {
+  std::ifstream in(file);
+  std::string header, line;
+  std::getline(in, header);
+  auto split = [](const std::string& s) {
+    std::vector<std::string> v;
+    std::stringstream ss(s);
+    std::string x;
+    while (std::getline(ss, x, ',')) v.push_back(x);
+    if (!s.empty() && s.back() == ',') v.push_back("");
+    return v;
+  };
+  const auto h = split(header);
+  while (std::getline(in, line)) {
+    const auto v = split(line);
+    if (!v.empty() && v[0].find(name) != std::string::npos) {
+      std::map<std::string, std::string> m;
+      for (size_t i = 0; i < h.size() && i < v.size(); ++i) m[h[i]] = v[i];
+      return m;
+    }
+  }
+  return {};
+}
+
+// The raw astronaut photo (512 x 512) end to end: dlib finds the face, the fit runs on the
+// aligned crop, every output lands in the photo's frame, and the smile reads as AU6 + AU12.
+// A face-less image in the same batch fails on its own: exit 2, listed, the rest written.
+TEST(CliFit, FitsTheAstronautFromTheRawPhoto) {
+  if (ict_model_file().empty() || portrait("astronaut.png").empty() || !std::filesystem::exists("/usr/share/dlib"))
+    GTEST_SKIP() << "needs AUFACE_ICT_DIR, AUFACE_PORTRAITS_DIR and libdlib-data";
+  const std::string out = tmp("fit_astronaut"), blank = tmp("blank.png");
+  std::filesystem::remove_all(out);
+  std::filesystem::copy_file(portrait("astronaut.png"), tmp("astronaut.png"), std::filesystem::copy_options::overwrite_existing);
+  std::ofstream(tmp("blank.json")) << R"({"pose": {"scale": 0.001, "tx": -50}})";  // the face far off the image
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("blank.json") + " --size 96 -o " + blank).status, 0);
+  const Proc r = run(kAuface + " fit --model " + ict_model_file() + " " + tmp("astronaut.png") + " " + blank + " -o " + out + " --quiet");
+  EXPECT_EQ(r.status, 2) << r.out;  // one image had no face
+  EXPECT_NE(r.out.find("no face found in '" + blank + "'"), std::string::npos) << r.out;
+  for (const char* f : {"params.json", "mesh_0.obj", "overlay_0.png", "shape_0.png", "mask_0.png", "landmarks_0.pts",
+                        "aus.csv", "report.json"})
+    EXPECT_TRUE(std::ifstream(out + "/" + f).good()) << f;
+  EXPECT_FALSE(std::filesystem::exists(out + "/mesh_1.obj"));
+  const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  ASSERT_EQ(rep["faces"].size(), 1u);
+  ASSERT_EQ(rep["failures"].size(), 1u);
+  EXPECT_EQ(rep["faces"][0]["landmarks"], "detected");
+  EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 3.0);  // against dlib's points, in the 512 px photo
+  const auface::io::Image overlay = auface::io::read_image_rgb(out + "/overlay_0.png");
+  EXPECT_EQ(overlay.width, 512);
+  const auto row = csv_row(out + "/aus.csv", "astronaut.png");
+  ASSERT_FALSE(row.empty());
+  EXPECT_EQ(row.at("success"), "1");
+  EXPECT_EQ(row.at("AU06_c"), "1");
+  EXPECT_EQ(row.at("AU12_c"), "1");
+  EXPECT_EQ(row.at("AU04_c"), "0");
+  EXPECT_EQ(row.at("AU15_c"), "0");
+  const auto none = csv_row(out + "/aus.csv", "blank.png");
+  ASSERT_FALSE(none.empty());
+  EXPECT_EQ(none.at("success"), "0");
+}
+
+TEST(CliLandmarks, WritesPointsAndPicturesAndRefusesBadInput) {
+  if (portrait("grace_hopper.jpg").empty() || !std::filesystem::exists("/usr/share/dlib"))
+    GTEST_SKIP() << "needs AUFACE_PORTRAITS_DIR and libdlib-data";
+  const std::string out = tmp("landmarks_out");
+  std::filesystem::remove_all(out);
+  Proc r = run(kAuface + " landmarks " + portrait("grace_hopper.jpg") + " -o " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(auface::io::read_landmarks(out + "/grace_hopper.pts").size(), 136u);
+  EXPECT_TRUE(std::ifstream(out + "/grace_hopper_landmarks.png").good());
+  const auto det = nlohmann::json::parse(std::ifstream(out + "/detections.json"));
+  EXPECT_EQ(det["images"][0]["faces"].size(), 1u);
+  // Not an image, a missing landmark model, an unknown --face rule: exit 2, nothing written.
+  const std::string bad = tmp("landmarks_bad");
+  std::filesystem::remove_all(bad);
+  std::ofstream(tmp("not_an_image.png")) << "hello";
+  r = run(kAuface + " landmarks " + tmp("not_an_image.png") + " -o " + bad);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("not_an_image.png"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(bad + "/not_an_image.pts"));
+  r = run(kAuface + " landmarks " + portrait("grace_hopper.jpg") + " -o " + bad + " --landmark-model /nonexistent.dat");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("libdlib-data"), std::string::npos) << r.out;
+  r = run(kAuface + " landmarks " + portrait("grace_hopper.jpg") + " -o " + bad + " --face biggest");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(bad + "/grace_hopper.pts"));
 }
 
 TEST(CliFit, BadInputsFailWithoutOutputs) {

@@ -5,7 +5,9 @@
 #   3. runs the main job: `auface devices` (the Vulkan devices auface sees and the one it
 #      chooses); imports ICT-FaceKit into build/models/ict_narrow.h5 (tools/ict.sh); renders a
 #      face from assets/demo_params.json and fits it from the mean face (build/demo/fit:
-#      params.json, mesh_0.obj, overlay_0.png, report.json); renders the AU masks.
+#      params.json, mesh_0.obj, overlay_0.png, report.json); renders the AU masks; fits the
+#      raw astronaut.png portrait (Debian python3-skimage) from detection to AUs
+#      (build/demo/astronaut: overlay_0.png, shape_0.png, mask_0.png, aus.csv, ...).
 # Options: --werror (warnings are errors, as in CI), --no-run (skip step 3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -62,6 +64,13 @@ if ((run)); then
     ./build/trainer/auface fit --model build/models/ict_narrow.h5 build/demo/target.png \
       --landmarks build/demo/target.pts -o build/demo/fit
     ./build/trainer/auface model render-masks build/models/ict_narrow.h5 -o build/demo/masks
+    # A real photo, raw: dlib finds the face, the fit runs on the aligned crop, the results
+    # come back in the photo's frame (overlay, shape picture, skin mask, aus.csv).
+    if portraits=$(bash tools/portraits.sh); then
+      ./build/trainer/auface fit --model build/models/ict_narrow.h5 "$portraits/astronaut.png" -o build/demo/astronaut
+    else
+      echo "setup: the Debian portraits could not be fetched; skipping the photo fit"
+    fi
   else
     echo "setup: no ICT-FaceKit archive found (AUFACE_ICT_ARCHIVE); writing the procedural test model instead"
     mkdir -p build/models

@@ -16,7 +16,7 @@ std::vector<PhotoFaces> find_faces(const std::vector<std::string>& images, const
   if (!o.landmark_files.empty() && o.landmark_files.size() != images.size())
     throw InputError(std::to_string(images.size()) + " images but " + std::to_string(o.landmark_files.size()) +
                      " landmark files; give one per image, in order (or none, to detect the faces)");
-  if (o.face != "largest" && o.face != "all") frontend::select_faces(1u << 30, o.face, "");  // validates N
+  frontend::check_face_rule(o.face);
   std::unique_ptr<frontend::FaceDetector> detector;
   if (o.landmark_files.empty())
     detector = std::make_unique<frontend::FaceDetector>(o.landmark_model.empty() ? frontend::default_landmark_model()

@@ -125,21 +125,29 @@ std::vector<DetectedFace> FaceDetector::detect(const io::Image& img) {
   return faces;
 }
 
-std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image) {
-  if (found == 0)
-    throw InputError("no face found in '" + image + "' (dlib's detector needs a roughly frontal face of at least "
-                     "about 40 px; or give --landmarks FILE for this image)");
-  if (which == "largest") return {0};
-  std::vector<size_t> all(found);
-  for (size_t i = 0; i < found; ++i) all[i] = i;
-  if (which == "all") return all;
+void check_face_rule(const std::string& which) {
+  if (which == "largest" || which == "all") return;
   char* end = nullptr;
   const long n = std::strtol(which.c_str(), &end, 10);
   if (which.empty() || *end != '\0' || n < 0)
     throw InputError("--face '" + which + "': use largest, all, or a face number (0 = the largest)");
-  if (size_t(n) >= found)
+}
+
+std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image) {
+  check_face_rule(which);
+  if (found == 0)
+    throw InputError("no face found in '" + image + "' (dlib's detector needs a roughly frontal face of at least "
+                     "about 40 px; or give --landmarks FILE for this image)");
+  if (which == "largest") return {0};
+  if (which == "all") {
+    std::vector<size_t> all(found);
+    for (size_t i = 0; i < found; ++i) all[i] = i;
+    return all;
+  }
+  const size_t n = size_t(std::strtol(which.c_str(), nullptr, 10));
+  if (n >= found)
     throw InputError("--face " + which + ": '" + image + "' has " + std::to_string(found) + " face(s) (numbered from 0, largest first)");
-  return {size_t(n)};
+  return {n};
 }
 
 }  // namespace auface::frontend

@@ -48,5 +48,7 @@ class FaceDetector {
 // Which detected faces to use: "largest" (the first), "all", or a 0-based index into the
 // largest-first list. InputError for anything else or an index past the faces found.
 std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image);
+// InputError unless `which` is a rule select_faces() understands.
+void check_face_rule(const std::string& which);
 
 }  // namespace auface::frontend
