@@ -17,26 +17,23 @@ if [ -z "${AUFACE_TEST_ON_GPU:-}" ]; then
   [ -f "$icd" ] || { echo "test: lavapipe not found ($icd): apt-get install mesa-vulkan-drivers" >&2; exit 1; }
   export VK_DRIVER_FILES="$icd" VK_ICD_FILENAMES="$icd"
 fi
-# ICT-FaceKit for the face-model tests (they skip without it; CI must have it).
-if [ -z "${AUFACE_ICT_DIR:-}" ]; then
-  if dir=$(bash tools/ict.sh); then
-    export AUFACE_ICT_DIR="$dir"
+# Test data that cannot be committed: exported when its script finds it; the tests that need
+# it skip without it, except in CI, which must have it.
+#   need_data VARIABLE SCRIPT WHAT-IT-IS HOW-TO-GET-IT
+need_data() {
+  local var=$1 script=$2 what=$3 how=$4 dir
+  [ -n "${!var:-}" ] && return 0
+  if dir=$(bash "$script"); then
+    export "$var=$dir"
   elif [ -n "${CI:-}" ]; then
-    echo "test: CI needs the ICT-FaceKit archive (../shared/ict-facekit/ICT-FaceKit.tar.xz or \$AUFACE_ICT_ARCHIVE)" >&2
+    echo "test: CI needs $what ($how)" >&2
     exit 1
   else
-    echo "test: ICT-FaceKit not found: its tests will be skipped (set AUFACE_ICT_DIR or AUFACE_ICT_ARCHIVE)" >&2
+    echo "test: $what not found: the tests that need it will be skipped ($how)" >&2
   fi
-fi
-# The two Debian portraits for the front-end tests (they skip without them; CI must have them).
-if [ -z "${AUFACE_PORTRAITS_DIR:-}" ]; then
-  if dir=$(bash tools/portraits.sh); then
-    export AUFACE_PORTRAITS_DIR="$dir"
-  elif [ -n "${CI:-}" ]; then
-    echo "test: CI needs the portraits (tools/portraits.sh: apt-get download python3-skimage python-matplotlib-data)" >&2
-    exit 1
-  else
-    echo "test: portraits not found: the front-end tests on real photos will be skipped" >&2
-  fi
-fi
+}
+need_data AUFACE_ICT_DIR tools/ict.sh "the ICT-FaceKit archive" \
+  "../shared/ict-facekit/ICT-FaceKit.tar.xz, or set AUFACE_ICT_DIR or AUFACE_ICT_ARCHIVE"
+need_data AUFACE_PORTRAITS_DIR tools/portraits.sh "the two Debian portraits" \
+  "tools/portraits.sh: apt-get download python3-skimage python-matplotlib-data"
 ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"
