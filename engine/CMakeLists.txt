@@ -29,6 +29,7 @@ add_library(auface_engine STATIC
   ops/shade.cpp
   ops/raster.cpp
   io/image.cpp
+  io/video.cpp
   io/landmarks.cpp
   io/safetensors.cpp
   io/atomic_file.cpp

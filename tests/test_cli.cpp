@@ -374,6 +374,55 @@ TEST(CliFit, FitsTheAstronautFromTheRawPhoto) {
   EXPECT_EQ(none.at("success"), "0");
 }
 
+// A short video (three renders of the test model, encoded by Debian's ffmpeg at test time)
+// and the same frames as a folder: one fit with a shared identity, a CSV row per frame,
+// identity.json; an unreadable video and a folder without images fail with exit 2.
+TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
+  const std::string frames = tmp("frames"), out = tmp("fit_video"), video = tmp("clip.mp4");
+  std::filesystem::remove_all(frames);
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(frames);
+  for (int f = 0; f < 3; ++f) {
+    std::ofstream(tmp("seq.json")) << R"({"pose": {"yaw": )" << 10 * f - 10 << R"(}, "alpha": {"12": )" << 0.3 * f << "}}";
+    const std::string name = frames + "/f" + std::to_string(f) + ".png";
+    ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("seq.json") + " --size 96 -o " +
+                  name + " --landmarks-out " + frames + "/f" + std::to_string(f) + ".pts").status, 0);
+  }
+  const std::string lm = " --landmarks " + frames + "/f0.pts " + frames + "/f1.pts " + frames + "/f2.pts";
+  Proc r = run(kAuface + " fit --model " + test_model_file() + " " + frames + lm + " -o " + out +
+               " --landmark-steps 40 --photo-steps 20 --size 96 --quiet");
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream csv(out + "/aus.csv");
+  int rows = 0;
+  for (std::string line; std::getline(csv, line);) rows += line.find(",1,") != std::string::npos;
+  EXPECT_EQ(rows, 3);
+  const auto id = nlohmann::json::parse(std::ifstream(out + "/identity.json"));
+  EXPECT_EQ(id["frames"].get<int>(), 3);
+  const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));
+  ASSERT_EQ(params.size(), 3u);
+  EXPECT_EQ(params[0]["beta"], params[2]["beta"]);  // one identity
+  if (run("command -v ffmpeg").status == 0) {
+    ASSERT_EQ(run("ffmpeg -y -loglevel error -framerate 5 -i " + frames + "/f%d.png -c:v libx264 -pix_fmt yuv444p -crf 0 " +
+                  video).status, 0);
+    r = run(kAuface + " fit --model " + test_model_file() + " " + video + lm + " -o " + out + "_video" +
+            " --landmark-steps 40 --photo-steps 20 --size 96 --quiet");
+    ASSERT_EQ(r.status, 0) << r.out;
+    const auto rep = nlohmann::json::parse(std::ifstream(out + "_video/report.json"));
+    ASSERT_EQ(rep["faces"].size(), 3u);
+    EXPECT_EQ(rep["faces"][2]["image"], video + "#2");
+    EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 3.0);
+  }
+  std::ofstream(tmp("broken.mp4")) << "not a video";
+  r = run(kAuface + " fit --model " + test_model_file() + " " + tmp("broken.mp4") + " -o " + out + "_bad --quiet");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("broken.mp4"), std::string::npos) << r.out;
+  std::filesystem::create_directories(tmp("empty_frames"));
+  r = run(kAuface + " fit --model " + test_model_file() + " " + tmp("empty_frames") + " -o " + out + "_bad --quiet");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("no image files"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out + "_bad"));
+}
+
 TEST(CliLandmarks, WritesPointsAndPicturesAndRefusesBadInput) {
   if (portrait("grace_hopper.jpg").empty() || !std::filesystem::exists("/usr/share/dlib"))
     GTEST_SKIP() << "needs AUFACE_PORTRAITS_DIR and libdlib-data";

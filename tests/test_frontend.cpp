@@ -342,3 +342,52 @@ TEST_F(VkTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
 
 }  // namespace
 }  // namespace auface::test
+
+namespace auface::test {
+namespace {
+
+// Four frames of one subject (one identity; different AUs, poses and light): fitted as a
+// sequence with one shared beta, the meshes are closer to the truth than fitted one by one.
+TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<float> beta(size_t(m.identity_modes()));
+  for (size_t i = 0; i < beta.size(); ++i) beta[i] = (i < 20 ? 1.5f : 0.4f) * u(rng);
+  std::vector<io::Image> frames;
+  std::vector<std::vector<float>> lms, shapes;
+  std::vector<float> masks;
+  ops::RasterOptions ro;
+  ro.width = ro.height = 224;
+  render::FaceRenderer r(ctx(), m, 1, ro);
+  const int aus[4][2] = {{12, 6}, {1, 2}, {4, 7}, {15, 17}};
+  for (int f = 0; f < 4; ++f) {
+    render::FaceParams p = render::default_params(m, 224);
+    p.beta = beta;
+    for (int k : aus[f]) p.alpha[size_t(m.au_index(k))] = 0.5f + 0.3f * u(rng);
+    p.pose[1] = 0.45f * u(rng);
+    p.pose[0] = 0.1f * u(rng);
+    r.render({p});
+    frames.push_back(r.image(0, {0.3f, 0.3f, 0.35f}));
+    lms.push_back(r.landmarks_2d(0));
+    shapes.push_back(r.shape(0));
+    const auto cov = r.coverage(0);
+    masks.insert(masks.end(), cov.begin(), cov.end());
+  }
+  double mm[2];
+  for (int shared = 0; shared < 2; ++shared) {
+    render::FaceFitter fitter(ctx(), m, frames, lms, masks);
+    render::FitOptions o;
+    o.share_identity = shared == 1;
+    fitter.fit(o);
+    double e = 0;
+    for (int f = 0; f < 4; ++f) e += aligned_error_mm(fitter.renderer().shape(f), shapes[size_t(f)]) / 4;
+    mm[shared] = e;
+  }
+  std::printf("4-frame sequence: mean vertex error %.3f mm per frame alone, %.3f mm with the shared identity\n", mm[0], mm[1]);
+  EXPECT_LT(mm[1], mm[0]);
+}
+
+}  // namespace
+}  // namespace auface::test

@@ -94,6 +94,7 @@ void register_fit(CLI::App& app, Action& action) {
     std::string model, out;
     std::vector<std::string> images;
     FaceFinding find;
+    io::FrameSelection frames{1, 100};
     frontend::PrepareOptions prep;
     bool no_align = false, no_skin = false;
     render::FitOptions fit;
@@ -105,7 +106,13 @@ void register_fit(CLI::App& app, Action& action) {
       "fit", "Fit pose, identity, AUs, albedo and light to photos (faces found by dlib, or --landmarks)");
   add_device_options(*sub, o->dev);
   sub->add_option("--model", o->model, "Face model file (default: $AUFACE_MODEL)");
-  sub->add_option("IMAGE", o->images, "Photos of one person, any size; they share the identity")->required();
+  sub->add_option("IMAGE", o->images,
+                  "Photos of one person (any size), folders of frames or video files; all share the identity")
+      ->required();
+  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
+  sub->add_option("--max-frames", o->frames.max_frames,
+                  "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--landmarks", o->find.landmark_files,
                   "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
   sub->add_option("-o,--output", o->out,
@@ -152,7 +159,8 @@ void register_fit(CLI::App& app, Action& action) {
 
       // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
       const auto t0 = std::chrono::steady_clock::now();
-      std::vector<PhotoFaces> photos = find_faces(o->images, o->find);
+      std::vector<PhotoFaces> photos = load_photos(o->images, o->frames);
+      find_faces(photos, o->find);
       std::vector<Job> jobs;
       bool several_in_one = false;
       for (size_t i = 0; i < photos.size(); ++i) {
@@ -288,6 +296,16 @@ void register_fit(CLI::App& app, Action& action) {
       }
       io::write_atomically((dir / "aus.csv").string(), [&](std::ostream& s) { s << csv; });
       write_json(dir / "params.json", jobs.size() == 1 ? params[0] : params);
+      if (o->fit.share_identity && jobs.size() > 1) {
+        // The subject's shared parameters: beta, and eta (fitted with --fit-eta, else the template).
+        const auto& p0 = rep.params[0];
+        nlohmann::json eta = nlohmann::json::array();
+        const size_t M = size_t(m.expression_shapes());
+        for (size_t k = 0; k < m.au_ids.size(); ++k)
+          eta.push_back(std::vector<float>(p0.eta.begin() + long(k * M), p0.eta.begin() + long((k + 1) * M)));
+        write_json(dir / "identity.json", {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta},
+                                           {"eta_fitted", o->fit.fit_eta}, {"au_ids", m.au_ids}});
+      }
       const double rmse = std::sqrt(se_photo / double(jobs.size() * model::kLandmarks));
       const nlohmann::json report = {{"images", o->images},
                                      {"faces", faces},

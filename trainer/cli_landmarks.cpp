@@ -21,11 +21,15 @@ void register_landmarks(CLI::App& app, Action& action) {
     std::vector<std::string> images;
     std::string out;
     FaceFinding find;
+    io::FrameSelection frames;
   };
   auto o = std::make_shared<Opt>();
   CLI::App* sub = app.add_subcommand(
       "landmarks", "Detect faces and their 68 landmarks (dlib): <stem>.pts and <stem>_landmarks.png per photo");
-  sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...)")->required();
+  sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...), folders of frames or video files")->required();
+  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
+  sub->add_option("--max-frames", o->frames.max_frames, "Stop a folder or video after this many kept frames (0: all)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("-o,--output", o->out, "Folder for the .pts files, the pictures and detections.json")->required();
   sub->add_option("--face", o->find.face, "Faces to write: largest, all, or a number (0 = the largest)");
   sub->add_option("--landmark-model", o->find.landmark_model,
@@ -33,9 +37,12 @@ void register_landmarks(CLI::App& app, Action& action) {
   sub->callback([o, &action] {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
-      const std::vector<PhotoFaces> found = find_faces(o->images, o->find);
+      std::vector<PhotoFaces> found = load_photos(o->images, o->frames);
+      find_faces(found, o->find);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const auto stems = unique_stems(o->images);
+      std::vector<std::string> names;
+      for (const auto& p : found) names.push_back(p.path);
+      const auto stems = unique_stems(names);
       fs::create_directories(o->out);
       const fs::path dir(o->out);
       nlohmann::json report = {{"images", nlohmann::json::array()}, {"failures", nlohmann::json::array()},

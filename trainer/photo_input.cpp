@@ -12,21 +12,48 @@ namespace auface::cli {
 
 namespace fs = std::filesystem;
 
-std::vector<PhotoFaces> find_faces(const std::vector<std::string>& images, const FaceFinding& o) {
-  if (!o.landmark_files.empty() && o.landmark_files.size() != images.size())
-    throw InputError(std::to_string(images.size()) + " images but " + std::to_string(o.landmark_files.size()) +
+std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const io::FrameSelection& frames) {
+  std::vector<PhotoFaces> out;
+  auto add = [&](const std::string& name, const auto& read) {
+    PhotoFaces p;
+    p.path = name;
+    try {
+      p.photo = read();
+    } catch (const InputError& e) {
+      p.error = e.what();
+    }
+    out.push_back(std::move(p));
+  };
+  for (const std::string& in : inputs) {
+    if (fs::is_directory(in)) {
+      for (const std::string& f : io::frame_files(in, frames)) add(f, [&] { return io::read_image_rgb(f); });
+    } else if (io::is_video_file(in)) {
+      try {
+        for (io::Frame& f : io::read_video_frames(in, frames))
+          add(in + "#" + std::to_string(f.index), [&] { return std::move(f.image); });
+      } catch (const InputError& e) {
+        add(in, [&]() -> io::Image { throw e; });
+      }
+    } else {
+      add(in, [&] { return io::read_image_rgb(in); });
+    }
+  }
+  return out;
+}
+
+void find_faces(std::vector<PhotoFaces>& photos, const FaceFinding& o) {
+  if (!o.landmark_files.empty() && o.landmark_files.size() != photos.size())
+    throw InputError(std::to_string(photos.size()) + " images but " + std::to_string(o.landmark_files.size()) +
                      " landmark files; give one per image, in order (or none, to detect the faces)");
   frontend::check_face_rule(o.face);
   std::unique_ptr<frontend::FaceDetector> detector;
   if (o.landmark_files.empty())
     detector = std::make_unique<frontend::FaceDetector>(o.landmark_model.empty() ? frontend::default_landmark_model()
                                                                                  : o.landmark_model);
-  std::vector<PhotoFaces> out(images.size());
-  for (size_t i = 0; i < images.size(); ++i) {
-    PhotoFaces& p = out[i];
-    p.path = images[i];
+  for (size_t i = 0; i < photos.size(); ++i) {
+    PhotoFaces& p = photos[i];
+    if (!p.error.empty()) continue;
     try {
-      p.photo = io::read_image_rgb(images[i]);
       if (!detector) {
         frontend::DetectedFace f;
         f.landmarks = io::read_landmarks(o.landmark_files[i], model::kLandmarks);
@@ -35,7 +62,7 @@ std::vector<PhotoFaces> find_faces(const std::vector<std::string>& images, const
         p.from_file = true;
       } else {
         p.faces = detector->detect(p.photo);
-        p.selected = frontend::select_faces(p.faces.size(), o.face, images[i]);
+        p.selected = frontend::select_faces(p.faces.size(), o.face, p.path);
       }
     } catch (const InputError& e) {
       p.error = e.what();
@@ -43,7 +70,6 @@ std::vector<PhotoFaces> find_faces(const std::vector<std::string>& images, const
       p.selected.clear();
     }
   }
-  return out;
 }
 
 std::vector<std::string> unique_stems(const std::vector<std::string>& paths) {

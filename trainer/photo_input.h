@@ -8,6 +8,7 @@
 
 #include "frontend/detect.h"
 #include "io/image.h"
+#include "io/video.h"
 
 namespace auface::cli {
 
@@ -26,10 +27,14 @@ struct FaceFinding {
   std::string landmark_model;               // empty: frontend::default_landmark_model()
 };
 
-// One entry per image, in order. Bad options (a landmark-file count that does not match, an
-// unknown --face rule, a missing landmark model) throw InputError; a bad image or one with
-// no face is recorded in its entry's `error` and the others still run.
-std::vector<PhotoFaces> find_faces(const std::vector<std::string>& images, const FaceFinding& o);
+// The inputs as photos, in order: an image file is one photo, a folder of frames or a video
+// file (io/video.h) one photo per kept frame (named "<video>#<frame>" for videos). A photo
+// that cannot be read keeps its error; the others still run.
+std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const io::FrameSelection& frames);
+// Each loaded photo's faces and 68 landmarks. Bad options (a landmark-file count that does
+// not match the photos, an unknown --face rule, a missing landmark model) throw InputError;
+// a photo with no face is recorded in its entry's `error` and the others still run.
+void find_faces(std::vector<PhotoFaces>& photos, const FaceFinding& o);
 
 // "file name stem", made unique within a batch by appending "_<index>" where stems repeat.
 std::vector<std::string> unique_stems(const std::vector<std::string>& paths);

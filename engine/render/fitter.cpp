@@ -93,6 +93,7 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   gS_ = f32({B, V, 3}, "gS");
   gbeta_ = f32({B, dm.N}, "gbeta");
   gbeta_shared_ = f32({1, dm.N}, "gbeta (shared identity)");
+  geta_shared_ = f32({1, dm.K, dm.M}, "geta (shared identity)");
   geta_ = f32({B, dm.K, dm.M}, "geta");
   galpha_ = f32({B, dm.K}, "galpha");
   gpose_ = f32({B, 6}, "gpose");
@@ -185,21 +186,29 @@ void FaceFitter::record_step(vk::Recorder& rec, bool photo, int t, const FitOpti
   ops::AdamOptions pose = a;
   pose.lr_pattern = pose_lr_pattern_;  // radians, pixels per model unit, pixels
   ops::adam_step(rec, r.pose, gpose_, mpose_.m, mpose_.v, pose, t);
-  if (o.share_identity && B_ > 1) {
-    // One beta for all photos: the photos' gradients summed in order (sum_rows, into a tensor of
-    // its own: row views of gbeta need not be 16-byte aligned), row 0 stepped and copied to
-    // every row.
-    ops::sum_rows(rec, gbeta_, B_, gbeta_shared_, "fit/shared beta gradient");
-    ops::adam_step(rec, r.beta.slice(0, 1), gbeta_shared_, mbeta_.m.slice(0, 1), mbeta_.v.slice(0, 1), a, t);
-    for (int64_t b = 1; b < B_; ++b) rec.copy(r.beta.slice(0, 1), r.beta.slice(b, b + 1));
-  } else {
+  // The subject's parameters (beta; eta with fit_eta) shared by all photos: the photos'
+  // gradients summed in order (sum_rows, into a tensor of its own: row views need not be
+  // 16-byte aligned), row 0 stepped and copied to every row.
+  const auto step_shared = [&](const Tensor& param, const Tensor& grad, const Tensor& shared, Moments& mo) {
+    ops::sum_rows(rec, grad, B_, shared, "fit/shared " + param.name() + " gradient");
+    ops::adam_step(rec, param.slice(0, 1), shared, mo.m.slice(0, 1), mo.v.slice(0, 1), a, t);
+    for (int64_t b = 1; b < B_; ++b) rec.copy(param.slice(0, 1), param.slice(b, b + 1));
+  };
+  const bool shared = o.share_identity && B_ > 1;
+  if (shared)
+    step_shared(r.beta, gbeta_, gbeta_shared_, mbeta_);
+  else
     ops::adam_step(rec, r.beta, gbeta_, mbeta_.m, mbeta_.v, a, t);
-  }
   ops::AdamOptions au = a;
   au.lower = o.alpha_lower;
   au.upper = o.alpha_upper;
   ops::adam_step(rec, r.alpha, galpha_, malpha_.m, malpha_.v, au, t);
-  if (o.fit_eta) ops::adam_step(rec, r.eta, geta_, meta_.m, meta_.v, a, t);
+  if (o.fit_eta) {
+    if (shared)
+      step_shared(r.eta, geta_, geta_shared_, meta_);
+    else
+      ops::adam_step(rec, r.eta, geta_, meta_.m, meta_.v, a, t);
+  }
   if (photo) {
     ops::adam_step(rec, r.delta, gdelta_, mdelta_.m, mdelta_.v, a, t);
     ops::adam_step(rec, r.gamma, ggamma_, mgamma_.m, mgamma_.v, a, t);

@@ -28,7 +28,7 @@ struct FitOptions {
   float w_beta = 1e-4f, w_alpha = 1e-4f, w_delta = 1e-3f;
   std::string landmark_weights = "deep3d";
   bool fit_eta = false;
-  bool share_identity = true;  // one beta for all photos (of one person)
+  bool share_identity = true;  // one beta (and eta, with fit_eta) for all photos (of one person)
   float lr = 0.01f;
   // Bounds on the AU coefficients alpha (projected Adam). alpha_k is the intensity of AU k in
   // units of its template motion, so it is kept non-negative: a negative value would be the
@@ -69,7 +69,7 @@ class FaceFitter {
   ops::VertexTriangles topo_;
   ops::Center center_;
   Tensor target_, mask_, lm_target_, lm_ids_, lm_w_;
-  Tensor gX_, gX2_, gS_, gbeta_, gbeta_shared_, geta_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
+  Tensor gX_, gX2_, gS_, gbeta_, gbeta_shared_, geta_, geta_shared_, galpha_, gpose_, gdelta_, ggamma_, gN_, gcolors_, grgb_;
   Tensor lm_loss_, lm_img_, photo_loss_, reg_loss_, photo_scratch_, reg_scratch_, pscratch_;
   ops::AssembleScratch ascratch_;
   // The landmark stage needs only the 68 landmark vertices: a device model of just those

@@ -1,0 +1,88 @@
+#include "io/video.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "error.h"
+
+namespace auface::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+std::string lower_extension(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return e;
+}
+
+void check(const FrameSelection& s) {
+  if (s.every < 1) throw InputError("--every must be 1 or more");
+  if (s.max_frames < 0) throw InputError("--max-frames must be 0 (no limit) or more");
+}
+
+Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
+  Image img;
+  img.width = w, img.height = h, img.channels = 3;
+  img.pixels.resize(size_t(w) * size_t(h) * 3);
+  for (size_t i = 0; i < size_t(w) * size_t(h); ++i)
+    for (int c = 0; c < 3; ++c) img.pixels[3 * i + size_t(c)] = std::clamp(raw[i * size_t(nch) + size_t(nch >= 3 ? c : 0)], 0.0f, 1.0f);
+  return img;
+}
+}  // namespace
+
+bool is_video_file(const std::string& path) {
+  static const char* kinds[] = {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"};
+  const std::string e = lower_extension(path);
+  return std::any_of(std::begin(kinds), std::end(kinds), [&](const char* k) { return e == k; });
+}
+
+std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s) {
+  check(s);
+  static const char* kinds[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".exr", ".webp"};
+  std::vector<std::string> all;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(folder, ec)) {
+    if (!e.is_regular_file()) continue;
+    const std::string x = lower_extension(e.path().string());
+    if (std::any_of(std::begin(kinds), std::end(kinds), [&](const char* k) { return x == k; }))
+      all.push_back(e.path().string());
+  }
+  if (ec) throw InputError("cannot list the frame folder '" + folder + "': " + ec.message());
+  std::sort(all.begin(), all.end());
+  std::vector<std::string> kept;
+  for (size_t i = 0; i < all.size(); i += size_t(s.every)) {
+    if (s.max_frames > 0 && kept.size() >= size_t(s.max_frames)) break;
+    kept.push_back(all[i]);
+  }
+  if (kept.empty()) throw InputError("the frame folder '" + folder + "' holds no image files (.png, .jpg, .tif, ...)");
+  return kept;
+}
+
+std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s) {
+  check(s);
+  if (!fs::is_regular_file(path)) throw InputError("cannot open video '" + path + "': no such file");
+  auto in = OIIO::ImageInput::open(path);
+  if (!in)
+    throw InputError("cannot read video '" + path + "': " + OIIO::geterror() +
+                     " (not a video, corrupt, or a codec FFmpeg lacks; or extract frames into a folder)");
+  std::vector<Frame> frames;
+  for (int i = 0;; i += s.every) {
+    if (s.max_frames > 0 && frames.size() >= size_t(s.max_frames)) break;
+    if (!in->seek_subimage(i, 0)) break;
+    const OIIO::ImageSpec spec = in->spec();
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) break;
+    std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
+    if (!in->read_image(i, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
+      throw InputError("decoding frame " + std::to_string(i) + " of video '" + path + "' failed: " + in->geterror());
+    frames.push_back(Frame{i, to_rgb(raw, spec.width, spec.height, spec.nchannels)});
+  }
+  in->close();
+  if (frames.empty()) throw InputError("video '" + path + "' holds no frame that could be decoded");
+  return frames;
+}
+
+}  // namespace auface::io

@@ -1,0 +1,29 @@
+#pragma once
+// Frame sequences: a video file (OpenImageIO's FFmpeg reader: every frame is a subimage) or a
+// folder of frames (image files sorted by name). `every` keeps one frame in K, `max_frames`
+// stops after that many kept frames (0: no limit).
+#include <string>
+#include <vector>
+
+#include "io/image.h"
+
+namespace auface::io {
+
+struct FrameSelection {
+  int every = 1;
+  int max_frames = 0;
+};
+
+// By extension: .mp4 .mov .avi .mkv .webm .m4v .mpg .mpeg (case-insensitive).
+bool is_video_file(const std::string& path);
+// The image files of a folder, sorted by name (extensions OpenImageIO reads as stills).
+std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s);
+
+struct Frame {
+  int index = 0;  // in the video, 0-based
+  Image image;    // RGB, as read_image_rgb
+};
+// InputError naming the file when it cannot be opened or decoded, or holds no frame.
+std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s);
+
+}  // namespace auface::io
