@@ -1,6 +1,8 @@
 // Image and landmark files.
 #include <gtest/gtest.h>
 
+#include <OpenImageIO/imageio.h>
+
 #include <fstream>
 
 #include "error.h"
@@ -20,6 +22,34 @@ TEST(Io, PngRoundTripKeepsPixelsToEightBits) {
   ASSERT_EQ(back.width, 5);
   ASSERT_EQ(back.height, 3);
   for (size_t i = 0; i < img.pixels.size(); ++i) ASSERT_NEAR(back.pixels[i], img.pixels[i], 0.5 / 255 + 1e-6) << i;
+}
+
+// A 16-bit grey + alpha TIFF whose EXIF orientation says "rotate 90 degrees clockwise to
+// view": read upright, as RGB in [0, 1].
+TEST(Io, ReadsSixteenBitGreyAlphaAndAppliesTheExifOrientation) {
+  const std::string f = tmp("rotated.tif");
+  {
+    OIIO::ImageSpec spec(4, 2, 2, OIIO::TypeDesc::UINT16);
+    spec.attribute("Orientation", 6);
+    std::vector<uint16_t> px(4 * 2 * 2, 0);
+    px[0] = 65535;           // stored top-left: grey 1
+    px[2 * (1 * 4 + 3)] = 32768;  // stored bottom-right: grey 0.5
+    for (size_t i = 1; i < px.size(); i += 2) px[i] = 65535;  // opaque
+    auto out = OIIO::ImageOutput::create(f);
+    ASSERT_TRUE(out && out->open(f, spec));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT16, px.data()));
+    out->close();
+  }
+  const io::Image img = io::read_image_rgb(f);
+  ASSERT_EQ(img.width, 2);
+  ASSERT_EQ(img.height, 4);
+  ASSERT_EQ(img.channels, 3);
+  auto at = [&](int x, int y, int c) { return img.pixels[size_t(3 * (y * 2 + x) + c)]; };
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(at(1, 0, c), 1.0f, 1e-4) << "stored top-left is viewed top-right";
+    EXPECT_NEAR(at(0, 3, c), 0.5f, 1e-4) << "stored bottom-right is viewed bottom-left";
+    EXPECT_NEAR(at(0, 0, c), 0.0f, 1e-4);
+  }
 }
 
 TEST(Io, BadImagesGiveClearErrors) {

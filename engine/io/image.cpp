@@ -1,5 +1,7 @@
 #include "io/image.h"
 
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 #include <algorithm>
 #include <filesystem>
@@ -22,9 +24,24 @@ Image read_image_rgb(const std::string& path) {
   if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
     throw InputError("reading image '" + path + "' failed: " + in->geterror() + " (truncated?)");
   in->close();
+  // EXIF orientation (cameras store portrait photos sideways and say so): turn the pixels
+  // upright, so detection and every output see the photo as a viewer shows it.
+  int width = spec.width, height = spec.height;
+  const int orientation = spec.get_int_attribute("Orientation", 1);
+  if (orientation > 1 && orientation <= 8) {
+    OIIO::ImageBuf src(OIIO::ImageSpec(spec.width, spec.height, spec.nchannels, OIIO::TypeDesc::FLOAT), raw.data());
+    src.specmod().attribute("Orientation", orientation);
+    const OIIO::ImageBuf up = OIIO::ImageBufAlgo::reorient(src);
+    if (up.has_error()) throw InputError("image '" + path + "': cannot apply its EXIF orientation: " + up.geterror());
+    width = up.spec().width;
+    height = up.spec().height;
+    std::vector<float> turned(raw.size());
+    up.get_pixels(up.roi(), OIIO::TypeDesc::FLOAT, turned.data());
+    raw.swap(turned);
+  }
   Image img;
-  img.width = spec.width;
-  img.height = spec.height;
+  img.width = width;
+  img.height = height;
   img.channels = 3;
   img.pixels.resize(size_t(img.width) * img.height * 3);
   for (int64_t i = 0; i < img.width * img.height; ++i)

@@ -13,7 +13,8 @@ struct Image {
   std::vector<float> pixels;  // [height, width, channels]
 };
 
-// Reads an image as RGB (grey is replicated, alpha dropped). InputError naming the file on failure.
+// Reads an image as RGB (grey is replicated, alpha dropped, 16-bit and float scaled to [0, 1]),
+// turned upright by its EXIF orientation. InputError naming the file on failure.
 Image read_image_rgb(const std::string& path);
 // Writes through a temporary file in the same folder, renamed into place.
 void write_image(const std::string& path, const Image& img);
