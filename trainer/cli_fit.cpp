@@ -82,10 +82,6 @@ std::vector<float> times(const std::vector<float>& a, const std::vector<float>& 
   return r;
 }
 
-void write_json(const fs::path& path, const nlohmann::json& j) {
-  io::write_atomically(path.string(), [&](std::ostream& s) { s << j.dump(2) << "\n"; });
-}
-
 }  // namespace
 
 void register_fit(CLI::App& app, Action& action) {
@@ -98,7 +94,6 @@ void register_fit(CLI::App& app, Action& action) {
     frontend::PrepareOptions prep;
     bool no_align = false, no_skin = false;
     render::FitOptions fit;
-    float alpha_max = 0;
     bool quiet = false;
   };
   auto o = std::make_shared<Opt>();
@@ -133,7 +128,7 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)");
   sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)");
   sub->add_option("--alpha-min", o->fit.alpha_lower, "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
-  sub->add_option("--alpha-max", o->alpha_max, "Upper bound of the AU intensities alpha (default: none)")
+  sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")->check(CLI::IsMember({"uniform", "deep3d"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
@@ -152,7 +147,6 @@ void register_fit(CLI::App& app, Action& action) {
                            "build/models/ict_narrow.h5)");
         o->model = env;
       }
-      if (o->alpha_max > 0) o->fit.alpha_upper = o->alpha_max;
       o->prep.align = !o->no_align;
       o->prep.skin_mask = !o->no_skin;
       const model::FaceModel m = model::load_model(o->model);
@@ -295,7 +289,7 @@ void register_fit(CLI::App& app, Action& action) {
         failures.push_back({{"image", photos[i].path}, {"error", photos[i].error}});
       }
       io::write_atomically((dir / "aus.csv").string(), [&](std::ostream& s) { s << csv; });
-      write_json(dir / "params.json", jobs.size() == 1 ? params[0] : params);
+      io::write_json((dir / "params.json").string(), jobs.size() == 1 ? params[0] : params);
       if (o->fit.share_identity && jobs.size() > 1) {
         // The subject's shared parameters: beta, and eta (fitted with --fit-eta, else the template).
         const auto& p0 = rep.params[0];
@@ -303,7 +297,7 @@ void register_fit(CLI::App& app, Action& action) {
         const size_t M = size_t(m.expression_shapes());
         for (size_t k = 0; k < m.au_ids.size(); ++k)
           eta.push_back(std::vector<float>(p0.eta.begin() + long(k * M), p0.eta.begin() + long((k + 1) * M)));
-        write_json(dir / "identity.json", {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta},
+        io::write_json((dir / "identity.json").string(), {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta},
                                            {"eta_fitted", o->fit.fit_eta}, {"au_ids", m.au_ids}});
       }
       const double rmse = std::sqrt(se_photo / double(jobs.size() * model::kLandmarks));
@@ -323,7 +317,7 @@ void register_fit(CLI::App& app, Action& action) {
                                      {"seconds", rep.seconds},
                                      {"device", ctx.caps().name},
                                      {"loss_history", rep.loss_history}};
-      write_json(dir / "report.json", report);
+      io::write_json((dir / "report.json").string(), report);
       std::printf("fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
                   jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), prepare_s, rmse, o->out.c_str());
       return failed.empty() ? 0 : 2;

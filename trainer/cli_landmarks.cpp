@@ -78,7 +78,7 @@ void register_landmarks(CLI::App& app, Action& action) {
         report["images"].push_back({{"image", p.path}, {"width", p.photo.width}, {"height", p.photo.height}, {"faces", faces}});
         std::printf("%s: %zu face(s)\n", p.path.c_str(), p.faces.size());
       }
-      io::write_atomically((dir / "detections.json").string(), [&](std::ostream& s) { s << report.dump(2) << "\n"; });
+      io::write_json((dir / "detections.json").string(), report);
       return report["failures"].empty() ? 0 : 2;
     };
   });

@@ -188,7 +188,7 @@ void register_net(CLI::App& app, Action& action) {
         } else {
           j = {{"outputs", raw}};
         }
-        io::write_atomically(o->out, [&](std::ostream& f) { f << j.dump(2) << "\n"; }, io::AtomicWrite{false, true});
+        io::write_json(o->out, j, io::AtomicWrite{false, true});
         std::printf("wrote %s\n", o->out.c_str());
         return 0;
       };

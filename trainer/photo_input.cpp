@@ -14,28 +14,31 @@ namespace fs = std::filesystem;
 
 std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const io::FrameSelection& frames) {
   std::vector<PhotoFaces> out;
-  auto add = [&](const std::string& name, const auto& read) {
+  auto failed = [&](const std::string& name, const InputError& e) {
     PhotoFaces p;
     p.path = name;
-    try {
-      p.photo = read();
-    } catch (const InputError& e) {
-      p.error = e.what();
-    }
+    p.error = e.what();
+    out.push_back(std::move(p));
+  };
+  auto add = [&](const std::string& name, io::Image img) {
+    PhotoFaces p;
+    p.path = name;
+    p.photo = std::move(img);
     out.push_back(std::move(p));
   };
   for (const std::string& in : inputs) {
-    if (fs::is_directory(in)) {
-      for (const std::string& f : io::frame_files(in, frames)) add(f, [&] { return io::read_image_rgb(f); });
-    } else if (io::is_video_file(in)) {
+    const bool folder = fs::is_directory(in);
+    const std::vector<std::string> files = folder ? io::frame_files(in, frames) : std::vector<std::string>{in};
+    for (const std::string& f : files) {
       try {
-        for (io::Frame& f : io::read_video_frames(in, frames))
-          add(in + "#" + std::to_string(f.index), [&] { return std::move(f.image); });
+        if (!folder && io::is_video_file(f)) {
+          for (io::Frame& fr : io::read_video_frames(f, frames)) add(f + "#" + std::to_string(fr.index), std::move(fr.image));
+        } else {
+          add(f, io::read_image_rgb(f));
+        }
       } catch (const InputError& e) {
-        add(in, [&]() -> io::Image { throw e; });
+        failed(f, e);
       }
-    } else {
-      add(in, [&] { return io::read_image_rgb(in); });
     }
   }
   return out;

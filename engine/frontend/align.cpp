@@ -35,6 +35,11 @@ std::vector<float> Similarity::map(const std::vector<float>& xy) const {
   return out;
 }
 
+float outer_eye_distance(const std::vector<float>& lm) {
+  if (lm.size() < 92) return 0;
+  return std::hypot(lm[90] - lm[72], lm[91] - lm[73]);
+}
+
 std::vector<double> crop_template(int64_t size) {
   static const double t[10] = {0.365, 0.38, 0.635, 0.38, 0.5, 0.53, 0.385, 0.65, 0.615, 0.65};
   std::vector<double> r(10);

@@ -25,6 +25,9 @@ struct Similarity {
   std::vector<float> map(const std::vector<float>& xy) const;  // [n, 2] points
 };
 
+// Distance between the outer eye corners (36, 45) of 68 landmarks, pixels (0 if fewer).
+float outer_eye_distance(const std::vector<float>& lm68);
+
 // The 5 template points for a crop of side `size` ([5, 2]).
 std::vector<double> crop_template(int64_t size);
 // The 5 points from 68 iBUG landmarks ([5, 2]): eye centres (36-41, 42-47), 30, 48, 54.

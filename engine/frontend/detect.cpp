@@ -11,6 +11,7 @@
 #include <fstream>
 
 #include "error.h"
+#include "frontend/align.h"
 
 namespace auface::frontend {
 
@@ -34,12 +35,23 @@ dlib::array2d<unsigned char> grey(const io::Image& img) {
   return g;
 }
 
+// The shape predictor on a box given as continuous edges [x0, x1) x [y0, y1); the points in
+// auface's convention (dlib's integer pixel centres + 0.5).
+std::vector<float> place_landmarks(const dlib::shape_predictor& sp, const dlib::array2d<unsigned char>& g,
+                                   const DetectedFace& box) {
+  const dlib::rectangle r(std::lround(box.x0), std::lround(box.y0), std::lround(box.x1) - 1, std::lround(box.y1) - 1);
+  const dlib::full_object_detection shape = sp(g, r);
+  std::vector<float> xy(2 * shape.num_parts());
+  for (unsigned long i = 0; i < shape.num_parts(); ++i) {
+    xy[2 * i] = float(shape.part(i).x()) + 0.5f;
+    xy[2 * i + 1] = float(shape.part(i).y()) + 0.5f;
+  }
+  return xy;
+}
+
 }  // namespace
 
-float DetectedFace::eye_distance() const {
-  if (landmarks.size() < 92) return 0;
-  return std::hypot(landmarks[90] - landmarks[72], landmarks[91] - landmarks[73]);
-}
+float DetectedFace::eye_distance() const { return outer_eye_distance(landmarks); }
 
 std::string default_landmark_model() {
   const char* env = std::getenv("AUFACE_LANDMARK_MODEL");
@@ -66,18 +78,6 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
 }
 
 FaceDetector::~FaceDetector() = default;
-
-std::vector<float> FaceDetector::landmarks(const io::Image& img, float x0, float y0, float x1, float y1) {
-  const auto g = grey(img);
-  const dlib::rectangle r(std::lround(x0), std::lround(y0), std::lround(x1) - 1, std::lround(y1) - 1);
-  const dlib::full_object_detection shape = impl_->predictor(g, r);
-  std::vector<float> xy(2 * shape.num_parts());
-  for (unsigned long i = 0; i < shape.num_parts(); ++i) {
-    xy[2 * i] = float(shape.part(i).x()) + 0.5f;
-    xy[2 * i + 1] = float(shape.part(i).y()) + 0.5f;
-  }
-  return xy;
-}
 
 std::vector<DetectedFace> FaceDetector::detect(const io::Image& img) {
   if (img.width <= 0 || img.height <= 0 || img.channels != 3) throw InputError("detect: an RGB image is needed");
@@ -110,13 +110,7 @@ std::vector<DetectedFace> FaceDetector::detect(const io::Image& img) {
     f.y0 = float(double(d.rect.top()) / scale);
     f.x1 = float(double(d.rect.right() + 1) / scale);
     f.y1 = float(double(d.rect.bottom() + 1) / scale);
-    const dlib::rectangle r(std::lround(f.x0), std::lround(f.y0), std::lround(f.x1) - 1, std::lround(f.y1) - 1);
-    const dlib::full_object_detection shape = impl_->predictor(full, r);
-    f.landmarks.resize(2 * shape.num_parts());
-    for (unsigned long i = 0; i < shape.num_parts(); ++i) {
-      f.landmarks[2 * i] = float(shape.part(i).x()) + 0.5f;
-      f.landmarks[2 * i + 1] = float(shape.part(i).y()) + 0.5f;
-    }
+    f.landmarks = place_landmarks(impl_->predictor, full, f);
     faces.push_back(std::move(f));
   }
   std::stable_sort(faces.begin(), faces.end(), [](const DetectedFace& a, const DetectedFace& b) {

@@ -17,7 +17,7 @@ struct DetectedFace {
   float x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // detection box, continuous pixels
   double score = 0;                      // the HOG detector's confidence (> 0: a face)
   std::vector<float> landmarks;          // [68, 2], continuous pixels, iBUG order
-  float eye_distance() const;            // outer eye corners (36, 45), pixels
+  float eye_distance() const;            // outer_eye_distance(landmarks)
 };
 
 // The landmark model auface uses: $AUFACE_LANDMARK_MODEL, else Debian's libdlib-data path.
@@ -37,8 +37,6 @@ class FaceDetector {
   // in an image under 1000 px, it is searched again at twice its size (faces down to about
   // 40 px). Empty when there is no face.
   std::vector<DetectedFace> detect(const io::Image& img);
-  // 68 landmarks for a given box (continuous pixels), e.g. a box from another detector.
-  std::vector<float> landmarks(const io::Image& img, float x0, float y0, float x1, float y1);
 
  private:
   struct Impl;

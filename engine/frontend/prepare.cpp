@@ -10,7 +10,7 @@ namespace auface::frontend {
 PreparedFace prepare_face(const io::Image& photo, const std::vector<float>& lm, const PrepareOptions& o) {
   if (lm.size() != 136) throw InputError("prepare: 68 landmarks are needed");
   PreparedFace f;
-  f.eye_distance_px = std::hypot(lm[90] - lm[72], lm[91] - lm[73]);
+  f.eye_distance_px = outer_eye_distance(lm);
   if (f.eye_distance_px < kTinyFaceEyeDistance)
     f.warnings.push_back("tiny face: " + std::to_string(int(std::lround(f.eye_distance_px))) +
                          " px between the outer eye corners (under " + std::to_string(int(kTinyFaceEyeDistance)) +

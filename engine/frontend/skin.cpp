@@ -75,17 +75,20 @@ SkinModel fit_skin_model(const io::Image& img, const std::vector<float>& lm) {
     throw InputError("skin mask: the face outline covers " + std::to_string(samples.size()) +
                      " pixels of the image; at least 50 are needed (is the face inside the image?)");
   SkinModel m;
+  std::vector<char> use(samples.size(), 1);  // the first fit uses every sample
   for (int it = 0; it <= kRefits; ++it) {
+    if (it > 0)
+      for (size_t i = 0; i < samples.size(); ++i) use[i] = mahalanobis2(m, samples[i]) < kRefitD2;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
     int64_t n = 0;
-    for (const auto& s : samples)
-      if (it == 0 || mahalanobis2(m, s) < kRefitD2) mean += Eigen::Vector3d(s[0], s[1], s[2]), ++n;
+    for (size_t i = 0; i < samples.size(); ++i)
+      if (use[i]) mean += Eigen::Vector3d(samples[i][0], samples[i][1], samples[i][2]), ++n;
     if (n < 20) break;  // keep the previous fit
     mean /= double(n);
-    for (const auto& s : samples)
-      if (it == 0 || mahalanobis2(m, s) < kRefitD2) {
-        const Eigen::Vector3d d = Eigen::Vector3d(s[0], s[1], s[2]) - mean;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < samples.size(); ++i)
+      if (use[i]) {
+        const Eigen::Vector3d d = Eigen::Vector3d(samples[i][0], samples[i][1], samples[i][2]) - mean;
         cov += d * d.transpose();
       }
     cov /= double(n);

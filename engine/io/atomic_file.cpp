@@ -1,5 +1,7 @@
 #include "io/atomic_file.h"
 
+#include <nlohmann/json.hpp>
+
 #include <unistd.h>
 
 #include <filesystem>
@@ -51,6 +53,10 @@ void write_atomically(const std::string& path, const std::function<void(std::ost
     }
   }
   replace_file(tmp, path);
+}
+
+void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how) {
+  write_atomically(path, [&](std::ostream& s) { s << j.dump(2) << "\n"; }, how);
 }
 
 }  // namespace auface::io

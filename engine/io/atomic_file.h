@@ -3,6 +3,7 @@
 // it (same folder, same extension), then rename it into place. Every writer of user-visible
 // files (images, meshes, landmarks, models, checkpoints, JSON) goes through these.
 #include <functional>
+#include <nlohmann/json_fwd.hpp>
 #include <ostream>
 #include <string>
 
@@ -21,5 +22,8 @@ struct AtomicWrite {
 // opened, the stream fails or `body` throws, the temporary file is removed and `path` is
 // left as it was.
 void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how = {});
+
+// A JSON document, indented by 2, with a final newline, through write_atomically().
+void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how = {});
 
 }  // namespace auface::io
