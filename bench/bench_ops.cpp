@@ -12,7 +12,7 @@
 #include "ops/assemble.h"
 #include "ops/blas.h"
 #include "ops/losses.h"
-#include "render/fitter.h"
+#include "trainer/fitter.h"
 #include <map>
 #include "ops/normals.h"
 #include "ops/project.h"
@@ -268,13 +268,14 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   for (int64_t B : cfg.batches_or({1}, {1, 8, 30})) {
     std::vector<float> mask;
     for (int64_t b = 0; b < B; ++b) mask.insert(mask.end(), cov.begin(), cov.end());
-    render::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo), std::vector<std::vector<float>>(size_t(B), lm), mask);
-    render::FitOptions o;
-    fitter.prepare(o);
+    train::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo), std::vector<std::vector<float>>(size_t(B), lm), mask);
+    train::FitOptions o;
+    const train::Stage photo_stage = train::fit_stages(o)[1];
+    fitter.prepare(o, photo_stage);
     {
       vk::Recorder rec(ctx, timed("fit step"));
       rec.begin();
-      fitter.record_step(rec, true, 1, o, 1.0f);
+      fitter.record_step(rec, photo_stage, o);
       rec.end();
       Result r = time_recording(rec, cfg, "fit step (photometric stage)", {{"B", B}, {"size", size}, {"V", fm.vertices}},
                                 "ms", 0);
@@ -287,7 +288,7 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
     per.name = "fit step per op";
     vk::Recorder rec(ctx, per);
     rec.begin();
-    fitter.record_step(rec, true, 1, o, 1.0f);
+    fitter.record_step(rec, photo_stage, o);
     rec.end();
     for (int i = 0; i < cfg.warmup; ++i) rec.run();
     std::map<std::string, std::vector<double>> per_label;
@@ -297,7 +298,7 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
       std::map<std::string, double> sum;
       for (const auto& t : rec.timings()) {
         std::string label = t.label.substr(0, t.label.find('/'));
-        if (label.rfind("adam", 0) == 0) label = "adam";
+        if (label.rfind("optim", 0) == 0) label = "adam";
         if (!sum.count(label) && per_label.find(label) == per_label.end()) order.push_back(label);
         sum[label] += t.gpu_ns;
       }

@@ -34,7 +34,7 @@ add_library(auface_engine STATIC
   io/safetensors.cpp
   io/atomic_file.cpp
   render/face_renderer.cpp
-  render/fitter.cpp
+  render/coefficients.cpp
   au/prior.cpp
   au/detect.cpp
   frontend/detect.cpp

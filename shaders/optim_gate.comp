@@ -10,6 +10,18 @@ layout(std430, binding = 0) readonly buffer Part { float part[]; };
 layout(std430, binding = 1) buffer State { OptimState st; };
 layout(push_constant) uniform P { uint groups; float max_norm, beta1, beta2; } p;
 shared float red[256];
+// b^n by repeated squaring: exact at n = 1 (GLSL's pow is exp2(n log2 b), whose error 1 - b^n
+// amplifies a thousandfold for beta2 = 0.999), and a function of n alone, so a resumed run
+// gets the bits an uninterrupted one had.
+float powi(float b, uint n) {
+  float r = 1.0;
+  while (n > 0u) {
+    if ((n & 1u) != 0u) r *= b;
+    b *= b;
+    n >>= 1u;
+  }
+  return r;
+}
 void main() {
   const uint tid = gl_LocalInvocationID.x;
   float s = 0.0;
@@ -37,6 +49,6 @@ void main() {
     st.clipped += 1u;
   }
   st.scale = scale;
-  st.c1 = 1.0 - pow(p.beta1, float(st.step));
-  st.c2 = 1.0 - pow(p.beta2, float(st.step));
+  st.c1 = 1.0 - powi(p.beta1, st.step);
+  st.c2 = 1.0 - powi(p.beta2, st.step);
 }

@@ -13,6 +13,7 @@ add_executable(auface_tests
   test_assemble.cpp
   test_project.cpp
   test_losses.cpp
+  test_objective.cpp
   test_normals.cpp
   test_shade.cpp
   test_raster.cpp
@@ -23,7 +24,7 @@ add_executable(auface_tests
   test_nn_layers.cpp
   test_nn_net.cpp
 )
-target_link_libraries(auface_tests PRIVATE auface_engine GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
+target_link_libraries(auface_tests PRIVATE auface_train GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"

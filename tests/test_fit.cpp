@@ -5,7 +5,7 @@
 #include <Eigen/Dense>
 
 #include "model_fixtures.h"
-#include "render/fitter.h"
+#include "trainer/fitter.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -75,8 +75,8 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
   const auto& m = test_model();
   const int64_t size = 96;
   const Target t = make_target(ctx(), m, size, 5);
-  render::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  render::FitOptions o;
+  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  train::FitOptions o;
   o.landmark_steps = 150;
   o.photo_steps = 200;
   const auto rep = fitter.fit(o);
@@ -107,8 +107,8 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
   const Target b = make_target(ctx(), m, 64, 22, &a.gt.beta, -0.3f);
   std::vector<float> mask = a.coverage;
   mask.insert(mask.end(), b.coverage.begin(), b.coverage.end());
-  render::FaceFitter fitter(ctx(), m, {a.image, b.image}, {a.landmarks, b.landmarks}, mask);
-  render::FitOptions o;
+  train::FaceFitter fitter(ctx(), m, {a.image, b.image}, {a.landmarks, b.landmarks}, mask);
+  train::FitOptions o;
   o.landmark_steps = 120;
   o.photo_steps = 120;
   const auto rep = fitter.fit(o);
@@ -127,8 +127,8 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
 TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
   const auto& m = test_model();
   const Target t = make_target(ctx(), m, 64, 8);
-  render::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  render::FitOptions o;
+  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  train::FitOptions o;
   o.landmark_steps = 60;
   o.photo_steps = 60;
   o.fit_eta = true;
@@ -166,8 +166,8 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
     t.coverage = r.coverage(0);
     t.shape = r.shape(0);
   }
-  render::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  const render::FitOptions o;  // the defaults of `auface fit`
+  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  const train::FitOptions o;  // the defaults of `auface fit`
   const auto rep = fitter.fit(o);
   const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
   const double psnr = masked_psnr(fitted, t.image, t.coverage);

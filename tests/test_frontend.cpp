@@ -14,7 +14,7 @@
 #include "frontend/skin.h"
 #include "model_fixtures.h"
 #include "ops/project.h"
-#include "render/fitter.h"
+#include "trainer/fitter.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -286,8 +286,8 @@ TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   // Alignment and back-mapping with the true landmarks: only the crop's resampling and the
   // fit stand between the result and the truth.
   const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, {});
-  render::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
-  const auto rep = fitter.fit(render::FitOptions{});
+  train::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
+  const auto rep = fitter.fit(train::FitOptions{});
   const double err = rms(f.to_photo.map(fitter.renderer().landmarks_2d(0)), p.landmarks);
   const double mm = aligned_error_mm(fitter.renderer().shape(0), p.shape);
   std::printf("off-centre fit: landmark RMSE %.3f px in the 640x480 photo (%.3f px in the crop), vertex error %.3f mm\n",
@@ -330,8 +330,8 @@ TEST_F(VkTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
     frontend::PrepareOptions po;
     po.skin_mask = with_mask == 1;
     const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, po);
-    render::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
-    const auto rep = fitter.fit(render::FitOptions{});
+    train::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
+    const auto rep = fitter.fit(train::FitOptions{});
     mm[with_mask] = aligned_error_mm(fitter.renderer().shape(0), p.shape);
     photo[with_mask] = rep.photo_loss;
   }
@@ -377,8 +377,8 @@ TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
   }
   double mm[2];
   for (int shared = 0; shared < 2; ++shared) {
-    render::FaceFitter fitter(ctx(), m, frames, lms, masks);
-    render::FitOptions o;
+    train::FaceFitter fitter(ctx(), m, frames, lms, masks);
+    train::FitOptions o;
     o.share_identity = shared == 1;
     fitter.fit(o);
     double e = 0;

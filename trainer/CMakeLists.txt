@@ -1,3 +1,9 @@
+# The training side as a library (the objective, the fit, stages, photo input) that the CLI,
+# the tests and the benchmarks link; the `auface` executable is the CLI on top of it.
+add_library(auface_train STATIC objective.cpp fitter.cpp photo_input.cpp)
+target_include_directories(auface_train PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(auface_train PUBLIC auface_engine PRIVATE auface_warnings)
+
 add_executable(auface main.cpp cli_devices.cpp cli_model.cpp cli_render.cpp cli_fit.cpp cli_prior.cpp cli_net.cpp
-  cli_landmarks.cpp photo_input.cpp)
-target_link_libraries(auface PRIVATE auface_engine CLI11::CLI11 auface_warnings)
+  cli_landmarks.cpp)
+target_link_libraries(auface PRIVATE auface_train CLI11::CLI11 auface_warnings)

@@ -18,8 +18,8 @@
 #include "model/face_model.h"
 #include "model/obj.h"
 #include "ops/shade.h"
-#include "photo_input.h"
-#include "render/fitter.h"
+#include "trainer/photo_input.h"
+#include "trainer/fitter.h"
 #include "vk/context.h"
 
 namespace auface::cli {
@@ -93,7 +93,7 @@ void register_fit(CLI::App& app, Action& action) {
     io::FrameSelection frames{1, 100};
     frontend::PrepareOptions prep;
     bool no_align = false, no_skin = false;
-    render::FitOptions fit;
+    train::FitOptions fit;
     bool quiet = false;
   };
   auto o = std::make_shared<Opt>();
@@ -193,7 +193,7 @@ void register_fit(CLI::App& app, Action& action) {
       }
       o->fit.share_identity = !several_in_one;
       vk::Context ctx(context_options(o->dev));
-      render::FaceFitter fitter(ctx, m, crops, lms, masks);
+      train::FaceFitter fitter(ctx, m, crops, lms, masks);
       auto last = std::chrono::steady_clock::now();
       if (!o->quiet)
         o->fit.progress = [&](int step, int total, double loss) {
@@ -203,7 +203,7 @@ void register_fit(CLI::App& app, Action& action) {
             last = now;
           }
         };
-      const render::FitReport rep = fitter.fit(o->fit);
+      const train::FitReport rep = fitter.fit(o->fit);
       if (!o->quiet) std::fprintf(stderr, "\n");
 
       // 3. The shape pictures: the fitted meshes in grey under a fixed light, same poses.
@@ -301,6 +301,8 @@ void register_fit(CLI::App& app, Action& action) {
                                            {"eta_fitted", o->fit.fit_eta}, {"au_ids", m.au_ids}});
       }
       const double rmse = std::sqrt(se_photo / double(jobs.size() * model::kLandmarks));
+      nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
+      for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
       const nlohmann::json report = {{"images", o->images},
                                      {"faces", faces},
                                      {"failures", failures},
@@ -309,6 +311,7 @@ void register_fit(CLI::App& app, Action& action) {
                                      {"landmark_rmse_crop_px", rep.landmark_rmse_px},
                                      {"photometric_loss", rep.photo_loss},
                                      {"final_loss", rep.final_loss},
+                                     {"final_terms", terms},
                                      {"steps", rep.steps},
                                      {"landmark_steps", o->fit.landmark_steps},
                                      {"photo_steps", o->fit.photo_steps},

@@ -10,7 +10,7 @@
 #include "frontend/draw.h"
 #include "io/atomic_file.h"
 #include "io/landmarks.h"
-#include "photo_input.h"
+#include "trainer/photo_input.h"
 
 namespace auface::cli {
 

@@ -1,4 +1,4 @@
-#include "photo_input.h"
+#include "trainer/photo_input.h"
 
 #include <filesystem>
 #include <map>

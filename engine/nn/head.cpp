@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "render/coefficients.h"
 #include "render/face_renderer.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
@@ -26,11 +27,14 @@ FaceHead::FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_si
       {"delta", &base.delta, std::vector<float>(base.delta.size(), 1.0f), {}},
       {"gamma", &base.gamma, std::vector<float>(base.gamma.size(), 1.0f), {}},
   };
-  int64_t offset = 0;
+  // Decoded groups in the coefficient layout the objective reads (aligned group offsets).
+  layout_ = render::coefficient_layout(ctx, m, batch);
   for (size_t g = 0; g < specs.size(); ++g) {
     const Spec& s = specs[g];
     const int64_t w = int64_t(s.base->size());
-    groups_.push_back(Group{s.name, R_, w, offset});
+    if (s.name != std::string(render::group_name(render::Group(g))) || w != layout_.width[g])
+      throw Error("face head: group " + std::string(s.name) + " does not match the coefficient layout");
+    groups_.push_back(Group{s.name, R_, w, layout_.offset[g]});
     for (int64_t j = 0; j < w; ++j) {
       cols_.push_back((*s.base)[j]);
       cols_.push_back(s.scale[j]);
@@ -38,10 +42,10 @@ FaceHead::FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_si
       cols_.push_back(float(g));
     }
     R_ += w;
-    offset += B_ * w;
   }
-  params_ = Tensor::empty(ctx, {offset}, DType::f32, "head params");
-  dparams_ = Tensor::empty(ctx, {offset}, DType::f32, "head params gradient");
+  params_ = Tensor::empty(ctx, {layout_.size}, DType::f32, "head params");
+  params_.fill(0.0f);
+  dparams_ = Tensor::empty(ctx, {layout_.size}, DType::f32, "head params gradient");
   dparams_.fill(0.0f);
   col_ = Tensor::from<float>(ctx, cols_, {R_, 4}, "head columns");
   std::vector<uint32_t> grp;

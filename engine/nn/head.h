@@ -10,11 +10,14 @@
 //   gamma 27     SH light: the default light + raw
 // base = render::default_params (mean face, frontal, template eta, default light), so a zero
 // last layer (ResNet::init) renders the mean face. Decoded groups are stored group-major:
-// each is one contiguous tensor [B, width]. Backward maps the groups' gradients to raw.
+// each is one contiguous tensor [B, width] at the offsets of render::coefficient_layout, so
+// the objective reads them as it reads the fit's coefficients. Backward maps the groups'
+// gradients to raw.
 #include <string>
 #include <vector>
 
 #include "model/face_model.h"
+#include "render/coefficients.h"
 #include "tensor.h"
 #include "vk/recorder.h"
 
@@ -36,7 +39,10 @@ class FaceHead {
   void record_decode(vk::Recorder& rec, const Tensor& raw) const;
   void record_backward(vk::Recorder& rec, const Tensor& raw, const Tensor& graw) const;
 
-  const Tensor& params() const { return params_; }    // all groups, group-major
+  const Tensor& params() const { return params_; }    // all groups, group-major (layout())
+  const render::CoefficientLayout& layout() const { return layout_; }
+  render::Coefficients coefficients() const { return render::Coefficients::views(params_, layout_); }
+  render::Coefficients gradients() const { return render::Coefficients::views(dparams_, layout_, "d "); }
   const Tensor& dparams() const { return dparams_; }  // their gradient (written by the losses)
   Tensor group(const std::string& name) const;        // view [B, width] of params()
   Tensor group_grad(const std::string& name) const;   // view of dparams()
@@ -46,6 +52,7 @@ class FaceHead {
 
  private:
   int64_t B_, R_ = 0;
+  render::CoefficientLayout layout_;
   std::vector<Group> groups_;
   std::vector<float> cols_;  // per column: base, scale, kind, group
   Tensor params_, dparams_, col_, grp_;

@@ -8,7 +8,7 @@
 
 namespace auface::nn {
 
-AdamW::AdamW(vk::Context& ctx, int64_t n, int64_t decay_end, AdamWOptions o) : n_(n), decay_end_(decay_end), o_(o) {
+AdamW::AdamW(vk::Context& ctx, int64_t n, int64_t decay_end, AdamWOptions o) : ctx_(&ctx), n_(n), decay_end_(decay_end), o_(o) {
   if (n < 1 || n >= (int64_t(1) << 32)) throw InputError("AdamW: parameter count " + std::to_string(n) + " out of range");
   if (decay_end < 0 || decay_end > n) throw InputError("AdamW: decay_end outside the parameters");
   if (!(o.lr >= 0) || !(o.beta1 >= 0 && o.beta1 < 1) || !(o.beta2 >= 0 && o.beta2 < 1) || !(o.eps > 0) ||
@@ -23,6 +23,8 @@ AdamW::AdamW(vk::Context& ctx, int64_t n, int64_t decay_end, AdamWOptions o) : n
   v_.fill(0.0f);
   partial_ = Tensor::empty(ctx, {int64_t(groups_)}, DType::f32, "adamw norm partials");
   state_ = Tensor::empty(ctx, {12}, DType::u32, "adamw state");
+  rules_ = Tensor::empty(ctx, {1, 4}, DType::f32, "adamw rules (none)");
+  rules_.fill(0.0f);
   State s{};
   s.lr = o.lr;
   s.scale = 1;
@@ -62,9 +64,10 @@ void AdamW::record(vk::Recorder& rec, const Tensor& params, const Tensor& grads)
   struct Step {
     uint32_t n, decay_end;
     float beta1, beta2, eps, wd;
+    uint32_t rules;
   };
-  rec.dispatch(ctx.kernel("adamw_step"), {params, grads, m_, v_, state_},
-               Step{uint32_t(n_), uint32_t(decay_end_), o_.beta1, o_.beta2, o_.eps, o_.weight_decay},
+  rec.dispatch(ctx.kernel("adamw_step"), {params, grads, m_, v_, state_, rules_},
+               Step{uint32_t(n_), uint32_t(decay_end_), o_.beta1, o_.beta2, o_.eps, o_.weight_decay, has_rules_ ? 1u : 0u},
                vk::groups_1d(ctx, vk::ceil_div(n_, 256)), "optim/adamw");
 }
 
@@ -77,6 +80,35 @@ void AdamW::set_lr(float lr) {
   if (!(lr >= 0)) throw InputError("AdamW: learning rate must be >= 0");
   State s = read();
   s.lr = lr;
+  write(s);
+}
+
+void AdamW::set_rules(const std::vector<ElementRule>& rules) {
+  if (rules.empty()) {
+    has_rules_ = false;
+    return;
+  }
+  if (int64_t(rules.size()) != n_)
+    throw InputError("AdamW: " + std::to_string(rules.size()) + " element rules for " + std::to_string(n_) + " parameters");
+  std::vector<float> packed;
+  packed.reserve(rules.size() * 4);
+  for (const auto& r : rules) {
+    if (!(r.lr_scale >= 0) || !(r.lower <= r.upper))
+      throw InputError("AdamW: an element rule needs lr_scale >= 0 and lower <= upper");
+    packed.insert(packed.end(), {r.lr_scale, r.lower, r.upper, 0.0f});
+  }
+  if (rules_.numel() != n_ * 4) rules_ = Tensor::empty(*ctx_, {n_, 4}, DType::f32, "adamw rules");
+  rules_.upload(packed);
+  has_rules_ = true;
+}
+
+void AdamW::reset() {
+  m_.fill(0.0f);
+  v_.fill(0.0f);
+  State s = read();
+  s.step = s.skipped = s.clipped = 0;
+  s.ok = 1;
+  s.scale = 1;
   write(s);
 }
 

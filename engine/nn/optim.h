@@ -8,7 +8,12 @@
 //      (decoupled weight decay on elements [0, decay_end) only: weights, not norms/biases).
 // The step counter and bias corrections live in a device buffer, so one recorded step can
 // be resubmitted unchanged; the host reads the status (two dozen bytes) after a step.
+// Small parameter sets (the fit's coefficients) may set a rule per element: a learning-rate
+// multiplier (0 freezes the element and its moments) and box bounds applied after the step
+// (projected Adam; the fit keeps the AU coefficients alpha non-negative this way).
 #include <cstdint>
+#include <limits>
+#include <vector>
 
 #include "tensor.h"
 #include "vk/recorder.h"
@@ -19,6 +24,11 @@ struct AdamWOptions {
   float lr = 1e-3f, beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f;
   float weight_decay = 1e-4f;
   float max_grad_norm = 0.0f;  // 0: no clipping
+};
+
+struct ElementRule {
+  float lr_scale = 1.0f;
+  float lower = -std::numeric_limits<float>::max(), upper = std::numeric_limits<float>::max();
 };
 
 struct OptimStatus {
@@ -37,6 +47,10 @@ class AdamW {
   void record(vk::Recorder& rec, const Tensor& params, const Tensor& grads) const;
   OptimStatus status() const;  // reads the device state (call between submissions)
   void set_lr(float lr);       // takes effect from the next submission
+  // One rule per element (n of them), or {} for none (every element: scale 1, unbounded).
+  void set_rules(const std::vector<ElementRule>& rules);
+  // Zeroes the moments and the counters: the next step is step 1 again (a new stage).
+  void reset();
   // Restores counters (checkpoint load); moments are restored through m() and v().
   void set_counters(uint32_t step, uint32_t skipped, uint32_t clipped);
   const Tensor& state() const { return state_; }  // u32[12], shaders/optim_params.glsl
@@ -53,10 +67,12 @@ class AdamW {
   static_assert(sizeof(State) == 48);
   State read() const;
   void write(const State& s);
+  vk::Context* ctx_;
   int64_t n_, decay_end_;
   AdamWOptions o_;
   uint32_t groups_, chunk_;
-  Tensor m_, v_, state_, partial_;
+  Tensor m_, v_, state_, partial_, rules_;
+  bool has_rules_ = false;
 };
 
 }  // namespace auface::nn

@@ -96,29 +96,6 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
   sum(rec, terms, loss, rest);
 }
 
-void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,
-               const AdamOptions& o, int t) {
-  for (const Tensor* x : {&grad, &m, &v})
-    if (x->numel() != param.numel() || x->dtype() != DType::f32)
-      throw InputError("adam: " + x->describe() + " does not match parameter " + param.describe());
-  if (param.dtype() != DType::f32) throw InputError("adam: parameter " + param.describe() + " must be f32");
-  if (t < 1) throw InputError("adam: step number starts at 1");
-  if (o.lr_pattern.empty() || o.lr_pattern.size() > 8) throw InputError("adam: lr_pattern needs 1 to 8 values");
-  struct Push {
-    uint32_t n, period;
-    float lr, beta1, beta2, eps, c1, c2, wd, lower, upper;
-    float pattern[8];
-  };
-  static_assert(sizeof(Push) == 76);
-  if (!(o.lower <= o.upper)) throw InputError("adam: the bounds of " + param.name() + " are empty (lower > upper or NaN)");
-  Push p{uint32_t(param.numel()), uint32_t(o.lr_pattern.size()), o.lr, o.beta1, o.beta2, o.eps,
-         float(1.0 - std::pow(double(o.beta1), t)), float(1.0 - std::pow(double(o.beta2), t)), o.weight_decay,
-         o.lower, o.upper, {}};
-  for (size_t i = 0; i < 8; ++i) p.pattern[i] = i < o.lr_pattern.size() ? o.lr_pattern[i] : 0.0f;
-  rec.dispatch(rec.context().kernel("adam_step"), {param, grad, m, v}, p,
-               vk::groups_1d(rec.context(), vk::ceil_div(param.numel(), 256)), "adam/" + param.name());
-}
-
 namespace ref {
 
 double photometric_loss(const std::vector<double>& rendered, const std::vector<double>& target,

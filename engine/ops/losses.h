@@ -1,8 +1,8 @@
 #pragma once
-// Loss terms and the optimiser step. Convention for every loss: it writes its value and ADDS
-// its gradient into the gradient tensors it is given (the step zeroes them first), so terms
-// can be combined in any order with deterministic results.
-#include <limits>
+// Loss terms. Each writes its value to its own loss tensor. The landmark and regulariser
+// terms ADD their gradient into the tensors they are given (the caller zeroes or overwrites
+// them first), so terms combine in any order with deterministic results; the photometric
+// term, the only writer of its per-pixel gradient, overwrites it.
 #include <string>
 #include <vector>
 
@@ -34,17 +34,6 @@ void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, c
 int64_t photo_scratch_elements(int64_t pixels);
 void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
                       const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch);
-
-struct AdamOptions {
-  float lr = 1e-3f, beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f, weight_decay = 0.0f;
-  std::vector<float> lr_pattern = {1.0f};  // per-group multipliers with this period (<= 8)
-  // Box constraint: after the step every element is clamped to [lower, upper] (projected
-  // Adam; the fit keeps the AU coefficients alpha non-negative this way).
-  float lower = -std::numeric_limits<float>::max(), upper = std::numeric_limits<float>::max();
-};
-// One Adam(W) step at step number t >= 1 (bias correction); m, v same shape as param.
-void adam_step(vk::Recorder& rec, const Tensor& param, const Tensor& grad, const Tensor& m, const Tensor& v,
-               const AdamOptions& o, int t);
 
 namespace ref {
 double photometric_loss(const std::vector<double>& rendered, const std::vector<double>& target,

@@ -113,12 +113,12 @@ FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, int64_t 
     : ctx_(ctx), model_(m), dm_(model::upload_model(ctx, m)), topo_(ops::make_vertex_triangles(ctx, m.triangles, m.vertices)),
       raster_(raster), center_(ops::model_center(m.mean, m.landmarks)), B_(batch) {
   const int64_t B = batch, V = dm_.V, H = raster.height, W = raster.width;
-  beta = Tensor::empty(ctx, {B, dm_.N}, DType::f32, "beta");
-  alpha = Tensor::empty(ctx, {B, dm_.K}, DType::f32, "alpha");
-  eta = Tensor::empty(ctx, {B, dm_.K, dm_.M}, DType::f32, "eta");
-  pose = Tensor::empty(ctx, {B, 6}, DType::f32, "pose");
-  delta = Tensor::empty(ctx, {B, dm_.A}, DType::f32, "delta");
-  gamma = Tensor::empty(ctx, {B, 3, 9}, DType::f32, "gamma");
+  if (batch < 1) throw InputError("FaceRenderer: the batch must hold at least one face");
+  layout_ = coefficient_layout(ctx, m, B);
+  flat_ = Tensor::empty(ctx, {layout_.size}, DType::f32, "coefficients");
+  flat_.fill(0.0f);  // the padding between groups too
+  const Coefficients c = Coefficients::views(flat_, layout_);
+  pose = c.pose, beta = c.beta, eta = c.eta, alpha = c.alpha, delta = c.delta, gamma = c.gamma;
   S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
   X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
   normals = Tensor::empty(ctx, {B, V, 3}, DType::f32, "normals");
@@ -146,11 +146,11 @@ void FaceRenderer::set_params(int64_t b, const FaceParams& p) {
   put(gamma, p.gamma, "gamma");
 }
 
-void FaceRenderer::record(vk::Recorder& rec) {
-  ops::assemble_forward(rec, dm_, beta, eta, alpha, S);
-  ops::project_forward(rec, pose, S, center_, X);
+void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {
+  ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
+  ops::project_forward(rec, c.pose, S, center_, X);
   ops::normals_forward(rec, topo_, X, normals, ops::NormalFrame::CameraFromImage);
-  ops::shade_forward(rec, dm_.albedo_mean, dm_.albedo_basis, delta, gamma, normals, colors);
+  ops::shade_forward(rec, dm_.albedo_mean, dm_.albedo_basis, c.delta, c.gamma, normals, colors);
   ops::rasterize(rec, X, dm_.triangles, raster_, zbuf, rast);
   ops::interpolate(rec, colors, rast, dm_.triangles, rgb);
 }

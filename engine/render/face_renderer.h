@@ -13,6 +13,7 @@
 #include "ops/project.h"
 #include "ops/raster.h"
 #include "ops/shade.h"
+#include "render/coefficients.h"
 #include "vk/recorder.h"
 
 namespace auface::render {
@@ -41,8 +42,10 @@ class FaceRenderer {
  public:
   FaceRenderer(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster);
   void set_params(int64_t b, const FaceParams& p);  // host upload (before the submission)
-  // Records the chain; reads back nothing.
-  void record(vk::Recorder& rec);
+  // Records the chain from the renderer's own coefficients, or from another buffer's views
+  // (the fit's, the network head's) with the same batch; reads back nothing.
+  void record(vk::Recorder& rec) { record(rec, coefficients()); }
+  void record(vk::Recorder& rec, const Coefficients& c);
   void render(const std::vector<FaceParams>& params);  // set + record + submit + wait
 
   // Results of the last submission.
@@ -51,8 +54,15 @@ class FaceRenderer {
   std::vector<float> shape(int64_t b) const;             // S [V, 3], model units
   std::vector<float> landmarks_2d(int64_t b) const;      // [68, 2] pixels
   const model::DeviceModel& device_model() const { return dm_; }
+  const ops::VertexTriangles& topology() const { return topo_; }
+  const ops::Center& center() const { return center_; }
+  const CoefficientLayout& layout() const { return layout_; }
+  Coefficients coefficients() const { return Coefficients{pose, beta, eta, alpha, delta, gamma}; }
+  const Tensor& coefficient_buffer() const { return flat_; }  // f32[layout().size]
+  int64_t batch() const { return B_; }
 
-  // Device tensors, for the training chain that extends this one.
+  // Device tensors, for the training chain that extends this one: the coefficients (views of
+  // coefficient_buffer()) and the chain's outputs of the last recording.
   Tensor beta, alpha, eta, pose, delta, gamma, S, X, normals, colors, zbuf, rast, rgb;
 
  private:
@@ -63,6 +73,8 @@ class FaceRenderer {
   ops::RasterOptions raster_;
   ops::Center center_;
   int64_t B_;
+  CoefficientLayout layout_;
+  Tensor flat_;
 };
 
 }  // namespace auface::render

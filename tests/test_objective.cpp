@@ -1,0 +1,336 @@
+// The shared objective (trainer/objective.h) and the optimiser the fit uses with it
+// (nn::AdamW with per-element rules): terms add up, the landmark chain matches the double
+// reference, repeated recordings are bit-identical, a landmark fit recorded once and
+// resubmitted recovers a face, and AdamW's rules (learning-rate scale, freeze, bounds) follow
+// their formulas.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <random>
+
+#include "model_fixtures.h"
+#include "nn/optim.h"
+#include "ops/assemble.h"
+#include "ops/losses.h"
+#include "ops/project.h"
+#include "trainer/objective.h"
+#include "vk_test.h"
+
+namespace auface::test {
+namespace {
+
+using render::Group;
+using train::Term;
+
+// Coefficients of B faces of the test model near the default: random identity, AUs, pose.
+std::vector<render::FaceParams> random_faces(const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<render::FaceParams> out;
+  for (int64_t b = 0; b < B; ++b) {
+    render::FaceParams p = render::default_params(m, size);
+    for (auto& x : p.beta) x = 1.2f * u(rng);
+    for (auto& x : p.alpha) x = 0.4f + 0.3f * u(rng);
+    for (auto& x : p.eta) x += 0.05f * u(rng);
+    for (auto& x : p.delta) x = 0.4f * u(rng);
+    p.pose[0] = 0.1f * u(rng), p.pose[1] = 0.3f * u(rng), p.pose[2] = 0.1f * u(rng);
+    p.pose[4] += 2 * u(rng), p.pose[5] += 2 * u(rng);
+    out.push_back(p);
+  }
+  return out;
+}
+
+// An objective over B = 2 faces at 40 x 40 whose targets (image, landmarks) are renders of
+// other faces, with AU labels for L_au-label.
+struct Rig {
+  train::Objective obj;
+  Tensor grad;
+  render::Coefficients g;
+  Rig(vk::Context& ctx, const model::FaceModel& m) : obj(ctx, m, 2, raster()) {
+    render::FaceRenderer target(ctx, m, 2, raster());
+    target.render(random_faces(m, 2, 40, 5));
+    std::vector<float> rgb, lm;
+    for (int64_t b = 0; b < 2; ++b) {
+      const auto img = target.image(b, {0.3f, 0.3f, 0.3f});
+      rgb.insert(rgb.end(), img.pixels.begin(), img.pixels.end());
+      const auto l = target.landmarks_2d(b);
+      lm.insert(lm.end(), l.begin(), l.end());
+    }
+    obj.images().upload(rgb);
+    obj.landmarks().upload(lm);
+    std::vector<float> labels(size_t(2 * m.au_count()), 9.0f);
+    labels[0] = 1, labels[1] = 0, labels[size_t(m.au_count()) + 2] = 1;
+    obj.au_labels().upload(labels);
+    const auto faces = random_faces(m, 2, 40, 9);
+    for (int64_t b = 0; b < 2; ++b) obj.renderer().set_params(b, faces[size_t(b)]);
+    grad = Tensor::empty(ctx, {obj.layout().size}, DType::f32, "grad");
+    grad.fill(0.0f);
+    g = render::Coefficients::views(grad, obj.layout(), "d ");
+  }
+  static ops::RasterOptions raster() {
+    ops::RasterOptions o;
+    o.width = o.height = 40;
+    return o;
+  }
+  std::vector<float> run(vk::Context& ctx, const train::LossWeights& w) {
+    vk::Recorder rec(ctx);
+    rec.begin();
+    obj.record(rec, obj.renderer().coefficients(), g, w);
+    rec.end();
+    rec.run();
+    return grad.download<float>();
+  }
+};
+
+train::LossWeights all_terms() {
+  train::LossWeights w;
+  w[Term::Image] = 1.0f;
+  w[Term::Landmark] = 3e-2f;
+  w[Term::Deformation] = 1e-2f;
+  w[Term::Identity] = 0.1f;
+  w[Term::SparseBeta] = 1e-3f;
+  w[Term::SparseAlpha] = 1e-3f;
+  w[Term::SparseDelta] = 1e-3f;
+  w[Term::AuLabel] = 0.1f;
+  w[Term::AuCorr] = 0.1f;
+  return w;
+}
+
+// Each term recorded alone gives the value it has in the full objective, and the full
+// objective's gradient is the sum of the terms' gradients. The image term brings the landmark
+// term's full-mesh path; alone, the landmark term takes the 68-row chain: the same gradient.
+TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) {
+  Rig s(ctx(), test_model());
+  const train::LossWeights w = all_terms();
+  const auto g_all = s.run(ctx(), w);
+  const auto v_all = s.obj.values();
+  EXPECT_EQ(0, std::memcmp(g_all.data(), s.run(ctx(), w).data(), g_all.size() * 4)) << "bit-identical repeat";
+  std::vector<double> sum(g_all.size(), 0.0);
+  for (int t = 0; t < train::kTerms; ++t) {
+    train::LossWeights one;
+    one[Term(t)] = w[Term(t)];
+    const auto g = s.run(ctx(), one);
+    const auto v = s.obj.values();
+    EXPECT_GT(v[size_t(t)], 0.0) << train::term_name(Term(t));
+    EXPECT_NEAR(v[size_t(t)], v_all[size_t(t)], 1e-5 * std::abs(v_all[size_t(t)])) << train::term_name(Term(t));
+    for (int u = 0; u < train::kTerms; ++u)
+      if (u != t) EXPECT_EQ(v[size_t(u)], 0.0) << "term " << train::term_name(Term(u)) << " was not recorded";
+    for (size_t i = 0; i < g.size(); ++i) sum[i] += g[i];
+  }
+  // Per group, relative to the group's largest gradient (the float sums run in another order).
+  const auto& l = s.obj.layout();
+  for (int gi = 0; gi < render::kGroups; ++gi) {
+    const int64_t o = l.offset[size_t(gi)], n = l.B * l.width[size_t(gi)];
+    expect_close(std::vector<float>(g_all.begin() + o, g_all.begin() + o + n),
+                 std::vector<double>(sum.begin() + o, sum.begin() + o + n), 1e-4, render::group_name(Group(gi)));
+  }
+  EXPECT_NEAR(train::Objective::total(v_all), std::accumulate(v_all.begin(), v_all.end(), 0.0), 1e-12);
+}
+
+// The landmark term alone (68-row chain) against the double reference of the whole chain:
+// assemble, project, the weighted landmark loss and both backward passes.
+TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) {
+  const auto& m = test_model();
+  Rig s(ctx(), m);
+  train::LossWeights w;
+  w[Term::Landmark] = 0.5f;
+  const auto g = s.run(ctx(), w);
+  const auto& l = s.obj.layout();
+  const int64_t B = l.B, V = m.vertices;
+  auto group = [&](const Tensor& t) {
+    const auto f = t.download<float>();
+    return std::vector<double>(f.begin(), f.end());
+  };
+  const auto& r = s.obj.renderer();
+  const auto beta = group(r.beta), eta = group(r.eta), alpha = group(r.alpha), pose = group(r.pose);
+  const auto S = ops::ref::assemble_forward(m, B, beta, eta, alpha);
+  const auto X = ops::ref::project_forward(B, V, pose, S, r.center());
+  const auto tf = s.obj.landmarks().download<float>();
+  const std::vector<double> target(tf.begin(), tf.end());
+  const auto wf = ops::landmark_weights("deep3d");
+  const std::vector<double> lw(wf.begin(), wf.end());
+  std::vector<double> gX(size_t(B * V * 3), 0.0);
+  const double loss = ops::ref::landmark_loss(B, V, X, m.landmarks, target, lw, 0.5, gX);
+  EXPECT_NEAR(s.obj.values()[size_t(Term::Landmark)], loss, 1e-4 * loss);
+  std::vector<double> gS, gpose, gbeta, geta, galpha;
+  ops::ref::project_backward(B, V, pose, S, gX, gS, gpose, r.center());
+  ops::ref::assemble_backward(m, B, eta, alpha, gS, gbeta, geta, galpha);
+  auto part = [&](Group gr) {
+    const int64_t o = l.offset_of(gr);
+    return std::vector<float>(g.begin() + o, g.begin() + o + l.B * l.width_of(gr));
+  };
+  expect_close(part(Group::Pose), gpose, 1e-4, "pose");
+  expect_close(part(Group::Beta), gbeta, 1e-4, "beta");
+  expect_close(part(Group::Eta), geta, 1e-4, "eta");
+  expect_close(part(Group::Alpha), galpha, 1e-4, "alpha");
+  for (Group gr : {Group::Delta, Group::Gamma})
+    for (float x : part(gr)) ASSERT_EQ(x, 0.0f) << "no landmark gradient reaches " << render::group_name(gr);
+}
+
+TEST_F(VkTest, ObjectiveRejectsBadWeightsAndGroups) {
+  Rig s(ctx(), test_model());
+  vk::Recorder rec(ctx());
+  rec.begin();
+  train::LossWeights w;
+  w[Term::Landmark] = -1.0f;
+  EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
+  w[Term::Landmark] = NAN;
+  EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
+  w[Term::Landmark] = 1.0f;
+  w[Term::Identity] = 1.0f;
+  train::ObjectiveOptions o;
+  o.identity_group = 3;  // does not divide the batch of 2
+  s.obj.set_options(o);
+  EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
+  rec.end();
+  EXPECT_EQ(train::term_from_name("au_corr"), Term::AuCorr);
+  EXPECT_THROW(train::term_from_name("lmks"), InputError);
+}
+
+// Landmarks of faces with known identity, AUs and pose; pose, beta and alpha fitted from the
+// mean face: the objective's landmark chain and AdamW over the coefficient buffer, recorded
+// once and resubmitted every step (the learning rate is the only thing the host changes).
+TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
+  const auto& fm = test_model();
+  const int64_t B = 2, V = fm.vertices;
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> beta_gt, alpha_gt, eta, pose_gt;
+  for (int64_t i = 0; i < B * fm.identity_modes(); ++i) beta_gt.push_back(float(1.5 * u(rng)));
+  for (int64_t i = 0; i < B * fm.au_count(); ++i) alpha_gt.push_back(float(0.5 + 0.5 * u(rng)));
+  for (int64_t b = 0; b < B; ++b) eta.insert(eta.end(), fm.au_template_weights.begin(), fm.au_template_weights.end());
+  for (int64_t b = 0; b < B; ++b)
+    for (double x : {0.15 * u(rng), 0.4 * u(rng), 0.1 * u(rng), 9.0 + u(rng), 112 + 5 * u(rng), 112 + 5 * u(rng)})
+      pose_gt.push_back(float(x));
+  const auto S_gt = ops::ref::assemble_forward(fm, B, beta_gt, eta, alpha_gt);
+  const auto X_gt = ops::ref::project_forward(B, V, pose_gt, S_gt, ops::model_center(fm.mean, fm.landmarks));
+  std::vector<float> target;
+  for (int64_t b = 0; b < B; ++b)
+    for (uint32_t l : fm.landmarks)
+      for (int c = 0; c < 2; ++c) target.push_back(float(X_gt[(b * V + l) * 3 + c]));
+
+  train::ObjectiveOptions oo;
+  oo.landmark_weights = "uniform";
+  train::Objective obj(ctx(), fm, B, ops::RasterOptions{});
+  obj.set_options(oo);
+  obj.landmarks().upload(target);
+  auto& r = obj.renderer();
+  for (int64_t b = 0; b < B; ++b) {
+    render::FaceParams p = render::default_params(fm, 224);
+    p.pose = {0, 0, 0, 8, 112, 112};
+    r.set_params(b, p);
+  }
+  const auto& l = obj.layout();
+  Tensor grad = Tensor::empty(ctx(), {l.size}, DType::f32, "grad");
+  grad.fill(0.0f);
+  const auto g = render::Coefficients::views(grad, l);
+  // Base rate 0.01; beta x5, alpha x2, pose (radians, pixels per cm, pixels) x2, x10, x100.
+  std::vector<nn::ElementRule> rules(size_t(l.size), nn::ElementRule{0.0f});
+  const float pose_scale[6] = {2, 2, 2, 10, 100, 100};
+  for (int64_t i = 0; i < B * 6; ++i) rules[size_t(l.offset_of(Group::Pose) + i)].lr_scale = pose_scale[i % 6];
+  for (int64_t i = 0; i < B * l.N; ++i) rules[size_t(l.offset_of(Group::Beta) + i)].lr_scale = 5;
+  for (int64_t i = 0; i < B * l.K; ++i) rules[size_t(l.offset_of(Group::Alpha) + i)].lr_scale = 2;
+  nn::AdamW opt(ctx(), l.size, 0, nn::AdamWOptions{0.01f, 0.9f, 0.999f, 1e-8f, 0.0f, 0.0f});
+  opt.set_rules(rules);
+  train::LossWeights w;
+  w[Term::Landmark] = 1.0f;
+  w[Term::SparseBeta] = 1e-3f;
+  vk::Recorder rec(ctx());
+  rec.begin();
+  obj.record(rec, r.coefficients(), g, w);
+  opt.record(rec, r.coefficient_buffer(), grad);
+  rec.end();
+  const int steps = 300;
+  const auto eta0 = r.eta.download<float>();
+  for (int t = 0; t < steps; ++t) {
+    opt.set_lr(0.01f * (0.02f + 0.98f * 0.5f * (1.0f + std::cos(3.14159265f * float(t) / steps))));  // cosine
+    rec.run();
+  }
+  EXPECT_EQ(opt.status().step, uint32_t(steps));
+  EXPECT_EQ(r.eta.download<float>(), eta0) << "a frozen group (lr scale 0) does not move";
+  double se = 0;
+  rec.begin();
+  r.record(rec);
+  rec.end();
+  rec.run();
+  for (int64_t b = 0; b < B; ++b) {
+    const auto lm = r.landmarks_2d(b);
+    for (size_t i = 0; i < lm.size(); ++i) se += std::pow(lm[i] - target[size_t(b) * lm.size() + i], 2);
+  }
+  const double rmse = std::sqrt(se / double(B * 68));
+  RecordProperty("landmark_rmse_px", std::to_string(rmse));
+  EXPECT_LT(rmse, 0.5) << "landmark RMSE in pixels after " << steps << " steps";
+}
+
+// AdamW with rules: element i steps with lr * scale_i (0: neither it nor its moments change)
+// and is clamped to [lower_i, upper_i]; decoupled weight decay on [0, decay_end).
+TEST_F(VkTest, AdamWRulesScaleFreezeAndBoundTheStep) {
+  const int64_t n = 96;
+  const auto x = randn_f32(n, 11, 0.5), g0 = randn_f32(n, 12, 1.0);
+  Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {n}, "x");
+  Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {n}, "g");
+  nn::AdamW opt(ctx(), n, n / 2, nn::AdamWOptions{0.1f, 0.9f, 0.999f, 1e-8f, 0.1f, 0.0f});
+  std::vector<nn::ElementRule> rules(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) {
+    if (i % 3 == 1) rules[size_t(i)].lr_scale = 2.0f;
+    if (i % 3 == 2) rules[size_t(i)] = nn::ElementRule{1.0f, 0.0f, 0.3f};
+    if (i % 8 == 7) rules[size_t(i)].lr_scale = 0.0f;
+  }
+  opt.set_rules(rules);
+  vk::Recorder rec(ctx());
+  rec.begin();
+  opt.record(rec, tx, tg);
+  rec.end();
+  rec.run();
+  const auto got = tx.download<float>(), m = opt.m().download<float>();
+  int low = 0, high = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const auto& r = rules[size_t(i)];
+    const double g = g0[i], adam = (0.1 * g / 0.1) / (std::sqrt(0.001 * g * g / 0.001) + 1e-8);
+    const double wd = i < n / 2 ? 0.1 : 0.0;
+    double want = x[i] - 0.1 * r.lr_scale * (adam + wd * x[i]);
+    if (r.lr_scale == 0) {
+      ASSERT_EQ(got[i], float(x[i])) << i;
+      ASSERT_EQ(m[i], 0.0f) << "frozen moments " << i;
+      continue;
+    }
+    want = std::clamp(want, double(r.lower), double(r.upper));
+    low += want == 0.0;
+    high += want == double(r.upper);
+    ASSERT_NEAR(got[i], want, 1e-5) << i;
+  }
+  EXPECT_GT(low, 3);  // the random start reaches both bounds
+  EXPECT_GT(high, 1);
+  EXPECT_THROW(opt.set_rules(std::vector<nn::ElementRule>(size_t(n), nn::ElementRule{1.0f, 1.0f, 0.0f})), InputError);
+  EXPECT_THROW(opt.set_rules(std::vector<nn::ElementRule>(3)), InputError);
+  opt.reset();
+  EXPECT_EQ(opt.status().step, 0u);
+  for (float v : opt.v().download<float>()) ASSERT_EQ(v, 0.0f);
+}
+
+// l2_reg: lambda / B |x|^2 with its gradient added.
+TEST_F(VkTest, L2RegularizerMatchesItsFormula) {
+  const int64_t B = 3, n = 50;
+  const auto x = randn_f32(B * n, 6, 1.0), g0 = randn_f32(B * n, 7, 0.1);
+  Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {B, n}, "beta");
+  Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {B, n}, "gbeta");
+  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
+  Tensor scratch = Tensor::empty(ctx(), {ops::l2_reg_scratch_elements(B * n)}, DType::f32, "scratch");
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::l2_reg(rec, tx, 0.5f, tg, loss, scratch);
+  rec.end();
+  rec.run();
+  double want_loss = 0;
+  std::vector<double> want_g(x.size());
+  for (size_t i = 0; i < x.size(); ++i) {
+    want_loss += 0.5 / B * x[i] * x[i];
+    want_g[i] = g0[i] + 2 * 0.5 / B * x[i];
+  }
+  EXPECT_NEAR(loss.download<float>()[0], want_loss, 1e-5 * want_loss);
+  expect_close(tg.download<float>(), want_g, 1e-6, "gbeta");
+}
+
+}  // namespace
+}  // namespace auface::test

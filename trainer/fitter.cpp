@@ -1,0 +1,215 @@
+#include "trainer/fitter.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "ops/blas.h"
+#include "vk/context.h"
+
+namespace auface::train {
+
+namespace {
+
+ops::RasterOptions raster_for(const std::vector<io::Image>& photos) {
+  if (photos.empty()) throw InputError("fit: no images");
+  ops::RasterOptions o;
+  o.width = photos[0].width;
+  o.height = photos[0].height;
+  for (const auto& p : photos)
+    if (p.width != o.width || p.height != o.height)
+      throw InputError("fit: all photos must have the same size (got " + std::to_string(p.width) + "x" +
+                       std::to_string(p.height) + " and " + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+  return o;
+}
+
+// Scale and translation that best map the frontal mean face's landmarks onto the target's
+// (least squares, 2D similarity without rotation): the starting pose.
+std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c, const std::vector<float>& lm) {
+  double sx = 0, sy = 0, tx = 0, ty = 0;
+  const int n = model::kLandmarks;
+  for (int i = 0; i < n; ++i) {
+    sx += m.mean[3 * m.landmarks[i]] - c[0];
+    sy += -(m.mean[3 * m.landmarks[i] + 1] - c[1]);
+    tx += lm[2 * i];
+    ty += lm[2 * i + 1];
+  }
+  sx /= n, sy /= n, tx /= n, ty /= n;
+  double num = 0, den = 0;
+  for (int i = 0; i < n; ++i) {
+    const double px = m.mean[3 * m.landmarks[i]] - c[0] - sx, py = -(m.mean[3 * m.landmarks[i] + 1] - c[1]) - sy;
+    num += px * (lm[2 * i] - tx) + py * (lm[2 * i + 1] - ty);
+    den += px * px + py * py;
+  }
+  const double s = num / std::max(den, 1e-12);
+  return {0, 0, 0, float(s), float(tx - s * sx), float(ty - s * sy)};
+}
+
+}  // namespace
+
+std::vector<Stage> fit_stages(const FitOptions& o) {
+  using render::Group;
+  LossWeights w;
+  w[Term::Landmark] = o.w_landmark;
+  w[Term::SparseBeta] = o.w_beta;
+  w[Term::SparseAlpha] = o.w_alpha;
+  w[Term::AuLabel] = o.w_au_label;
+  w[Term::AuCorr] = o.w_au_corr;
+  w[Term::Deformation] = o.w_deformation;
+  w[Term::Identity] = o.share_identity ? 0.0f : o.w_identity;  // one shared beta is consistent by construction
+  Stage lm{"landmarks", w, {Group::Pose, Group::Beta, Group::Alpha}, o.landmark_steps, o.lr, 0.05f};
+  if (o.fit_eta) lm.train.push_back(Group::Eta);
+  Stage photo = lm;
+  photo.name = "photometric";
+  photo.weights[Term::Image] = o.w_photo;
+  photo.weights[Term::SparseDelta] = o.w_delta;
+  photo.train.insert(photo.train.end(), {Group::Delta, Group::Gamma});
+  photo.steps = o.photo_steps;
+  return {lm, photo};
+}
+
+ObjectiveOptions objective_options(const FitOptions& o) {
+  return ObjectiveOptions{o.landmark_weights, o.au_probability, o.prior_file, o.identity_group};
+}
+
+FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
+                       const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask)
+    : ctx_(ctx),
+      B_(static_cast<int64_t>(photos.size())),
+      objective_(ctx, m, std::max<int64_t>(1, B_), raster_for(photos)),
+      opt_(ctx, objective_.layout().size, 0, nn::AdamWOptions{0.01f, 0.9f, 0.999f, 1e-8f, 0.0f, 0.0f}) {
+  if (landmarks.size() != photos.size()) throw InputError("fit: one landmark file per image is needed");
+  const int64_t B = B_, H = photos[0].height, W = photos[0].width, L = model::kLandmarks;
+  render::FaceRenderer& r = objective_.renderer();
+  std::vector<float> rgb, lms;
+  for (int64_t b = 0; b < B; ++b) {
+    if (photos[b].channels != 3) throw InputError("fit: images must be RGB (3 channels)");
+    rgb.insert(rgb.end(), photos[b].pixels.begin(), photos[b].pixels.end());
+    if (landmarks[b].size() != size_t(2 * L)) throw InputError("fit: every image needs 68 landmarks");
+    lms.insert(lms.end(), landmarks[b].begin(), landmarks[b].end());
+    render::FaceParams p = render::default_params(m, std::max(H, W));
+    p.pose = initial_pose(m, r.center(), landmarks[b]);
+    r.set_params(b, p);
+  }
+  if (skin_mask.empty()) skin_mask.assign(size_t(B * H * W), 1.0f);
+  if (skin_mask.size() != size_t(B * H * W))
+    throw InputError("fit: the skin mask needs " + std::to_string(B * H * W) + " values (images x height x width)");
+  objective_.images().upload(rgb);
+  objective_.skin_mask().upload(skin_mask);
+  objective_.landmarks().upload(lms);
+  const auto& l = objective_.layout();
+  grad_ = Tensor::empty(ctx, {l.size}, DType::f32, "coefficient gradient");
+  grad_.fill(0.0f);  // the padding between groups stays zero
+  g_ = render::Coefficients::views(grad_, l, "d ");
+  gbeta_shared_ = Tensor::empty(ctx, {1, l.N}, DType::f32, "gbeta (shared identity)");
+  geta_shared_ = Tensor::empty(ctx, {1, l.K, l.M}, DType::f32, "geta (shared identity)");
+  // Per-parameter learning-rate multipliers for the pose: steps of about 1 % of the scale and
+  // 0.2 % of the image size per unit learning rate.
+  const float s0 = initial_pose(m, r.center(), landmarks[0])[3];
+  pose_lr_pattern_ = {1, 1, 1, 0.5f * s0, 0.2f * float(W), 0.2f * float(H)};
+}
+
+void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
+  objective_.set_options(objective_options(o));
+  if (s.weights[Term::AuLabel] > 0) {
+    const int64_t K = objective_.model().au_count();
+    if (o.au_labels.size() != size_t(B_ * K))
+      throw InputError("fit: AU labels need " + std::to_string(B_) + " x " + std::to_string(K) + " values (images x AUs)");
+    objective_.au_labels().upload(o.au_labels);
+  }
+  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  // One rule per element of the coefficient buffer: groups the stage does not train are frozen.
+  using render::Group;
+  const auto& l = objective_.layout();
+  std::vector<nn::ElementRule> rules(size_t(l.size), nn::ElementRule{0.0f});
+  for (int gi = 0; gi < render::kGroups; ++gi) {
+    const Group g = Group(gi);
+    if (!s.trains(g)) continue;
+    const int64_t w = l.width_of(g);
+    for (int64_t i = 0; i < l.B * w; ++i) {
+      nn::ElementRule& e = rules[size_t(l.offset_of(g) + i)];
+      e.lr_scale = g == Group::Pose ? pose_lr_pattern_[size_t(i % w)] : 1.0f;  // radians, pixels per model unit, pixels
+      if (g == Group::Alpha) e.lower = o.alpha_lower, e.upper = o.alpha_upper;
+    }
+  }
+  opt_.set_rules(rules);
+  opt_.reset();  // each stage starts its own Adam moments
+  opt_.set_lr(s.lr_at(0));
+}
+
+void FaceFitter::record_step(vk::Recorder& rec, const Stage& s, const FitOptions& o) {
+  render::FaceRenderer& r = objective_.renderer();
+  objective_.record(rec, r.coefficients(), g_, s.weights);
+  // The subject's parameters (beta; eta with fit_eta) shared by all photos: the photos'
+  // gradients summed in order and given to every row, so the rows (equal at the start, with
+  // equal moments) take the same steps and stay bit-identical.
+  if (o.share_identity && B_ > 1) {
+    const auto share = [&](const Tensor& grad, const Tensor& sum) {
+      ops::sum_rows(rec, grad, B_, sum, "fit/shared " + grad.name());
+      for (int64_t b = 0; b < B_; ++b) rec.copy(sum, grad.slice(b, b + 1));
+    };
+    share(g_.beta, gbeta_shared_);
+    if (s.trains(render::Group::Eta)) share(g_.eta, geta_shared_);
+  }
+  opt_.record(rec, r.coefficient_buffer(), grad_);
+}
+
+FitReport FaceFitter::fit(const FitOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  FitReport rep;
+  const std::vector<Stage> stages = o.stages.empty() ? fit_stages(o) : o.stages;
+  int total = 0;
+  for (const auto& s : stages) total += s.steps;
+  vk::Recorder rec(ctx_, vk::RecorderOptions{vk::Timing::None, 4096, "fit", true});
+  int t = 0;
+  for (const Stage& s : stages) {
+    if (s.steps <= 0) continue;
+    prepare(o, s);
+    rec.begin();
+    record_step(rec, s, o);
+    rec.end();
+    for (int i = 0; i < s.steps; ++i) {
+      ++t;
+      if (i > 0) opt_.set_lr(s.lr_at(i));
+      rec.run();
+      // The loss terms (a few dozen bytes) are the only read-back per step.
+      rep.final_terms = objective_.values();
+      const double loss = Objective::total(rep.final_terms);
+      if (!std::isfinite(loss))
+        throw Error("fit diverged at step " + std::to_string(t) + " of stage '" + s.name + "' (loss is not finite)");
+      rep.loss_history.push_back(loss);
+      if (o.progress) o.progress(t, total, loss);
+    }
+  }
+  // Final forward pass for the report (exact landmark error without the weights).
+  render::FaceRenderer& r = objective_.renderer();
+  rec.begin();
+  r.record(rec);
+  rec.end();
+  rec.run();
+  rep.steps = t;
+  rep.final_loss = rep.loss_history.empty() ? 0 : rep.loss_history.back();
+  rep.photo_loss = rep.final_terms[size_t(Term::Image)];
+  double se = 0;
+  const auto tl = objective_.landmarks().download<float>();
+  for (int64_t b = 0; b < B_; ++b) {
+    const auto lm = r.landmarks_2d(b);
+    for (size_t i = 0; i < lm.size(); ++i) {
+      const double d = lm[i] - tl[b * lm.size() + i];
+      se += d * d;
+    }
+  }
+  rep.landmark_rmse_px = std::sqrt(se / double(B_ * model::kLandmarks));
+  const auto dl = [](const Tensor& x) { return x.download<float>(); };
+  const auto pose = dl(r.pose), beta = dl(r.beta), alpha = dl(r.alpha), eta = dl(r.eta), delta = dl(r.delta),
+             gamma = dl(r.gamma);
+  const auto& l = objective_.layout();
+  for (int64_t b = 0; b < B_; ++b) {
+    auto row = [&](const std::vector<float>& v, int64_t n) { return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n); };
+    rep.params.push_back(render::FaceParams{row(pose, ops::kPoseParams), row(beta, l.N), row(alpha, l.K),
+                                            row(eta, l.K * l.M), row(delta, l.A), row(gamma, render::kLightParams)});
+  }
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace auface::train

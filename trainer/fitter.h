@@ -1,0 +1,82 @@
+#pragma once
+// Analysis-by-synthesis fitting of the face model to photos with 68 landmarks: per-image
+// coefficients are the leaves of the shared objective (trainer/objective.h), stepped by one
+// AdamW over the coefficient buffer, stage by stage (trainer/stage.h). The default schedule is
+// coarse to fine: landmarks first (pose, beta, alpha; the objective then assembles only the
+// 68 landmark vertices), then the photometric term joins (and delta, gamma). Several photos of
+// one person share beta (and eta with fit_eta). Each stage is recorded once and resubmitted;
+// the host reads back only the loss terms.
+#include <functional>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "io/image.h"
+#include "nn/optim.h"
+#include "trainer/objective.h"
+#include "trainer/stage.h"
+
+namespace auface::train {
+
+struct FitOptions {
+  int landmark_steps = 200, photo_steps = 250;
+  // Loss weights. The landmark term is the weighted mean squared error in pixels^2 (about
+  // Deep3DFaceRecon's 1.6e-3 at 224 x 224); the photometric term the mean colour distance.
+  float w_landmark = 3e-2f;
+  float w_photo = 1.0f;
+  float w_beta = 1e-4f, w_alpha = 1e-4f, w_delta = 1e-3f;  // L_sp (Eq. 16)
+  std::string landmark_weights = "deep3d";
+  bool fit_eta = false;
+  bool share_identity = true;  // one beta (and eta, with fit_eta) for all photos (of one person)
+  float lr = 0.01f;
+  // Bounds on the AU coefficients alpha (projected Adam). alpha_k is the intensity of AU k in
+  // units of its template motion, so it is kept non-negative: a negative value would be the
+  // opposite motion, which no AU describes (docs/au.md has the measurements).
+  float alpha_lower = 0.0f, alpha_upper = std::numeric_limits<float>::max();
+  // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
+  float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
+  ops::AuProbability au_probability;
+  std::string prior_file;               // AU prior for w_au_corr (default: assets' data-free prior)
+  std::vector<float> au_labels;         // [images, K] for w_au_label: 0, 1, or 9 = not coded
+  int64_t identity_group = 0;           // w_identity: images per subject (F); 0 = all photos
+  // The schedule; empty = fit_stages(*this), the two stages the fields above describe.
+  std::vector<Stage> stages;
+  std::function<void(int step, int total, double loss)> progress;
+};
+
+// The default coarse-to-fine schedule of `o` as stage data.
+std::vector<Stage> fit_stages(const FitOptions& o);
+ObjectiveOptions objective_options(const FitOptions& o);
+
+struct FitReport {
+  std::vector<render::FaceParams> params;
+  double landmark_rmse_px = 0, photo_loss = 0, final_loss = 0, seconds = 0;
+  int steps = 0;
+  std::vector<double> loss_history;  // one value per step: the sum of the stage's terms
+  std::array<double, kTerms> final_terms{};  // each term's value at the last step
+};
+
+class FaceFitter {
+ public:
+  FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
+             const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask = {});
+  FitReport fit(const FitOptions& o);
+  render::FaceRenderer& renderer() { return objective_.renderer(); }
+  Objective& objective() { return objective_; }
+  // One optimisation step of a stage (objective, shared identity, AdamW), as fit() records it;
+  // public for the benchmark. Call prepare(o, stage) first (targets, options, rules).
+  void prepare(const FitOptions& o, const Stage& s);
+  void record_step(vk::Recorder& rec, const Stage& s, const FitOptions& o);
+
+ private:
+  vk::Context& ctx_;
+  int64_t B_;
+  Objective objective_;
+  Tensor grad_;  // the coefficients' gradient, same layout as the renderer's coefficient buffer
+  render::Coefficients g_;
+  Tensor gbeta_shared_, geta_shared_;
+  nn::AdamW opt_;
+  std::vector<float> pose_lr_pattern_;
+};
+
+}  // namespace auface::train

@@ -1,0 +1,188 @@
+#include "trainer/objective.h"
+
+#include <cmath>
+
+#include "au/prior.h"
+#include "ops/blas.h"
+#include "ops/losses.h"
+#include "ops/project.h"
+#include "vk/context.h"
+
+namespace auface::train {
+
+namespace {
+
+constexpr const char* kTermNames[kTerms] = {"img", "lmk", "G", "id", "sp_beta", "sp_alpha", "sp_delta", "au_label", "au_corr"};
+
+// The model restricted to its landmark vertices, in the layout the assembly kernels read
+// (only mean, bases and masks are set: enough for assemble_forward/backward).
+model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceModel& m) {
+  const int64_t L = model::kLandmarks, V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(),
+                K = m.au_count(), Lp = model::padded_vertices(L);
+  model::DeviceModel d;
+  d.V = L, d.Vp = Lp, d.N = N, d.M = M, d.K = K;
+  const std::vector<uint32_t>& lm = m.landmarks;
+  d.mean = Tensor::from<float>(ctx, model::pad_vertex_rows(m.mean, 1, V, 3, lm), {Lp, 3}, "landmark mean").slice(0, L);
+  d.id_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.id_basis, N, V, 3, lm), {N, Lp, 3}, "landmark identity basis");
+  d.exp_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.exp_basis, M, V, 3, lm), {M, Lp, 3}, "landmark expression basis");
+  d.au_masks = Tensor::from<float>(ctx, model::pad_vertex_rows(m.au_masks, K, V, 1, lm), {K, Lp}, "landmark AU masks");
+  return d;
+}
+
+}  // namespace
+
+const char* term_name(Term t) { return kTermNames[int(t)]; }
+
+Term term_from_name(const std::string& name) {
+  std::string known;
+  for (int t = 0; t < kTerms; ++t) {
+    if (name == kTermNames[t]) return Term(t);
+    known += std::string(t ? ", " : "") + kTermNames[t];
+  }
+  throw InputError("loss term '" + name + "' is unknown (known: " + known + ")");
+}
+
+Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster, ObjectiveOptions o)
+    : ctx_(ctx), m_(m), o_(std::move(o)), B_(batch), H_(raster.height), W_(raster.width), renderer_(ctx, m, batch, raster) {
+  const int64_t B = B_, V = m.vertices, L = model::kLandmarks, K = m.au_count();
+  const auto& dm = renderer_.device_model();
+  auto f32 = [&](Shape s, const std::string& n) { return Tensor::empty(ctx, std::move(s), DType::f32, n); };
+  images_ = f32({B, H_, W_, 3}, "target images");
+  images_.fill(0.0f);
+  mask_ = f32({B, H_, W_}, "skin mask");
+  mask_.fill(1.0f);
+  lm_target_ = f32({B, L, 2}, "target landmarks");
+  lm_target_.fill(0.0f);
+  labels_ = f32({B, std::max<int64_t>(K, 1)}, "AU labels");
+  labels_.fill(9.0f);
+  lm_ids_ = Tensor::from<uint32_t>(ctx, m.landmarks, {L}, "landmark vertices");
+  lm_w_ = Tensor::from<float>(ctx, ops::landmark_weights(o_.landmark_weights), {L}, "landmark weights");
+  // One value slot per term, each at an offset the device can bind.
+  slot_stride_ = std::max<int64_t>(1, int64_t(ctx.caps().min_storage_buffer_offset_alignment) / 4);
+  values_ = f32({kTerms * slot_stride_}, "loss terms");
+  values_.fill(0.0f);
+  lm_img_ = f32({B}, "landmark error per image");
+  gX_ = f32({B, V, 3}, "gX");
+  gX2_ = f32({B, V, 3}, "gX (normals)");
+  gS_ = f32({B, V, 3}, "gS");
+  gN_ = f32({B, V, 3}, "gN");
+  gcolors_ = f32({B, V, 3}, "gcolors");
+  grgb_ = f32({B, H_, W_, 3}, "grgb");
+  photo_scratch_ = f32({ops::photo_scratch_elements(B * H_ * W_)}, "photo scratch");
+  reg_scratch_ = f32({ops::l2_reg_scratch_elements(B * std::max({dm.N, dm.K, dm.A, int64_t(1)}))}, "reg scratch");
+  pscratch_ = f32({B, 11}, "project scratch");
+  nscratch_ = ops::make_normals_scratch(ctx, B, renderer_.topology());
+  ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
+  sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);
+  iscratch_ = ops::make_interpolate_scratch(ctx, B, V, 3);
+  lm_model_ = landmark_device_model(ctx, m);
+  std::vector<uint32_t> rows(L);
+  for (int64_t i = 0; i < L; ++i) rows[size_t(i)] = uint32_t(i);
+  lm_rows_ = Tensor::from<uint32_t>(ctx, rows, {L}, "landmark rows");
+  S_lm_ = f32({B, L, 3}, "S (landmarks)");
+  X_lm_ = f32({B, L, 3}, "X (landmarks)");
+  gX_lm_ = f32({B, L, 3}, "gX (landmarks)");
+  gS_lm_ = f32({B, L, 3}, "gS (landmarks)");
+  ascratch_lm_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(lm_model_, renderer_.beta));
+}
+
+void Objective::set_options(const ObjectiveOptions& o) {
+  if (o.prior_file != o_.prior_file) corr_.reset();
+  o_ = o;
+  lm_w_.upload(ops::landmark_weights(o_.landmark_weights));
+}
+
+Tensor Objective::slot(Term t) const { return values_.view(int64_t(t) * slot_stride_, {1}, term_name(t)); }
+
+void Objective::prepare(const LossWeights& w) {
+  for (int t = 0; t < kTerms; ++t)
+    if (!(w.w[size_t(t)] >= 0) || !std::isfinite(w.w[size_t(t)]))
+      throw InputError(std::string("loss weight '") + kTermNames[t] + "' must be a finite number >= 0");
+  if (w[Term::Identity] > 0) {
+    const int64_t F = o_.identity_group > 0 ? o_.identity_group : B_;
+    if (F < 2 || B_ % F)
+      throw InputError("the identity-consistency term (id) needs groups of >= 2 images dividing the batch of " +
+                       std::to_string(B_) + " (group " + std::to_string(F) + ")");
+  }
+  if (w[Term::AuCorr] > 0 && !corr_) {
+    const au::Prior prior = o_.prior_file.empty() ? au::build_prior() : au::load_prior(o_.prior_file);
+    corr_ = std::make_unique<ops::AuCorrTables>(ops::make_au_corr_tables(ctx_, prior, m_.au_ids));
+  }
+  if (w[Term::Deformation] > 0 && !dg_) {
+    dg_ = std::make_unique<ops::DgTemplate>(ops::make_dg_template(ctx_, m_));
+    dg_scratch_ = std::make_unique<ops::DgScratch>(ops::make_dg_scratch(ctx_, renderer_.device_model(), B_));
+  }
+}
+
+// Eq. 3/5/6/11/14 on the landmark rows only.
+void Objective::record_landmark_chain(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
+                                      float w) {
+  ops::assemble_forward(rec, lm_model_, x.beta, x.eta, x.alpha, S_lm_);
+  ops::project_forward(rec, x.pose, S_lm_, renderer_.center(), X_lm_);
+  rec.fill(gX_lm_, 0);
+  ops::landmark_loss(rec, X_lm_, lm_rows_, lm_target_, lm_w_, w, gX_lm_, lm_img_, slot(Term::Landmark));
+  ops::project_backward(rec, x.pose, S_lm_, renderer_.center(), gX_lm_, gS_lm_, g.pose, pscratch_);
+  ops::assemble_backward(rec, lm_model_, x.eta, x.alpha, gS_lm_, g.beta, g.eta, g.alpha, ascratch_lm_);
+  rec.fill(g.delta, 0);
+  rec.fill(g.gamma, 0);
+}
+
+void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
+                                    float w_img, float w_lmk) {
+  render::FaceRenderer& r = renderer_;
+  const auto& dm = r.device_model();
+  r.record(rec, x);  // S, X, normals, colours, rast, rgb
+  rec.fill(gX_, 0);
+  if (w_lmk > 0) ops::landmark_loss(rec, r.X, lm_ids_, lm_target_, lm_w_, w_lmk, gX_, lm_img_, slot(Term::Landmark));
+  ops::photometric_loss(rec, r.rgb, images_, mask_, r.rast, w_img, grgb_, slot(Term::Image), photo_scratch_);
+  ops::interpolate_backward(rec, r.colors, r.X, r.rast, dm.triangles, grgb_, gcolors_, gX_, iscratch_);
+  ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals, gcolors_, g.delta, g.gamma, gN_,
+                      sscratch_);
+  ops::normals_backward(rec, r.topology(), r.X, gN_, gX2_, nscratch_, ops::NormalFrame::CameraFromImage);
+  ops::axpy(rec, 1.0f, gX2_, gX_);
+  ops::project_backward(rec, x.pose, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
+  ops::assemble_backward(rec, dm, x.eta, x.alpha, gS_, g.beta, g.eta, g.alpha, ascratch_);
+}
+
+void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, const LossWeights& w) {
+  prepare(w);
+  const auto& dm = renderer_.device_model();
+  rec.fill(values_, 0);
+  // The chain overwrites every group of g; the terms after it add into g.
+  if (w[Term::Image] > 0) {
+    record_render_chain(rec, x, g, w[Term::Image], w[Term::Landmark]);
+  } else if (w[Term::Landmark] > 0) {
+    record_landmark_chain(rec, x, g, w[Term::Landmark]);
+  } else {
+    for (int gi = 0; gi < render::kGroups; ++gi) rec.fill(g[render::Group(gi)], 0);
+  }
+  const auto& f = o_.au_probability;
+  if (w[Term::AuLabel] > 0) ops::au_label_loss(rec, x.alpha, labels_, f, w[Term::AuLabel], g.alpha, slot(Term::AuLabel));
+  if (w[Term::AuCorr] > 0) ops::au_corr_loss(rec, x.alpha, *corr_, f, w[Term::AuCorr], g.alpha, slot(Term::AuCorr));
+  if (w[Term::Deformation] > 0)
+    ops::deformation_loss(rec, dm, renderer_.topology(), *dg_, x.beta, x.eta, w[Term::Deformation], g.beta, g.eta,
+                          slot(Term::Deformation), *dg_scratch_);
+  if (w[Term::Identity] > 0)
+    ops::id_consistency_loss(rec, x.beta, o_.identity_group > 0 ? o_.identity_group : B_, w[Term::Identity], g.beta,
+                             slot(Term::Identity));
+  if (w[Term::SparseBeta] > 0) ops::l2_reg(rec, x.beta, w[Term::SparseBeta], g.beta, slot(Term::SparseBeta), reg_scratch_);
+  if (w[Term::SparseAlpha] > 0)
+    ops::l2_reg(rec, x.alpha, w[Term::SparseAlpha], g.alpha, slot(Term::SparseAlpha), reg_scratch_);
+  if (w[Term::SparseDelta] > 0)
+    ops::l2_reg(rec, x.delta, w[Term::SparseDelta], g.delta, slot(Term::SparseDelta), reg_scratch_);
+}
+
+std::array<double, kTerms> Objective::values() const {
+  const auto v = values_.download<float>();
+  std::array<double, kTerms> out{};
+  for (int t = 0; t < kTerms; ++t) out[size_t(t)] = v[size_t(t * slot_stride_)];
+  return out;
+}
+
+double Objective::total(const std::array<double, kTerms>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s;
+}
+
+}  // namespace auface::train

@@ -1,0 +1,33 @@
+#pragma once
+// A stage of optimisation as data (paper Algorithm 1): its loss terms and weights, what it
+// trains, how long, and its learning-rate schedule. The fit's coarse-to-fine schedule is two
+// stages of this kind (landmarks, then photometric); the trainer's three stages are others.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "render/coefficients.h"
+#include "trainer/objective.h"
+
+namespace auface::train {
+
+struct Stage {
+  std::string name;
+  LossWeights weights;
+  std::vector<render::Group> train;  // the coefficient groups that step (fitting)
+  int steps = 0;
+  float lr = 0.01f;
+  // Cosine schedule over the stage from lr down to lr * lr_floor (1 = constant).
+  float lr_floor = 0.05f;
+  float lr_at(int i) const {
+    const double c = 0.5 * (1.0 + std::cos(3.14159265358979323846 * double(i) / double(std::max(1, steps))));
+    return float(double(lr) * (double(lr_floor) + (1.0 - double(lr_floor)) * c));
+  }
+  bool trains(render::Group g) const {
+    for (auto t : train)
+      if (t == g) return true;
+    return false;
+  }
+};
+
+}  // namespace auface::train
