@@ -14,6 +14,7 @@ add_executable(auface_tests
   test_project.cpp
   test_losses.cpp
   test_objective.cpp
+  test_train.cpp
   test_normals.cpp
   test_shade.cpp
   test_raster.cpp

@@ -1,0 +1,133 @@
+// The training step (trainer/train_step.h): ResNet -> face head -> objective -> backward ->
+// AdamW. Its parameter gradient against central differences of the whole loss, and a few
+// steps lowering the objective on a tiny network and image.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "model_fixtures.h"
+#include "trainer/train_step.h"
+#include "vk_test.h"
+
+namespace auface::test {
+namespace {
+
+using train::Term;
+
+// B renders of random faces of the test model at size x size, with their landmarks.
+train::Batch rendered_batch(vk::Context& ctx, const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1, 1);
+  ops::RasterOptions o;
+  o.width = o.height = size;
+  render::FaceRenderer r(ctx, m, B, o);
+  std::vector<render::FaceParams> faces;
+  for (int64_t b = 0; b < B; ++b) {
+    render::FaceParams p = render::default_params(m, size);
+    for (auto& x : p.beta) x = u(rng);
+    for (auto& x : p.alpha) x = 0.5f + 0.4f * u(rng);
+    p.pose[1] = 0.3f * u(rng);
+    faces.push_back(p);
+  }
+  r.render(faces);
+  train::Batch batch;
+  for (int64_t b = 0; b < B; ++b) {
+    batch.images.push_back(r.image(b, {0.3f + 0.2f * float(b), 0.4f, 0.5f}));
+    batch.landmarks.push_back(r.landmarks_2d(b));
+  }
+  return batch;
+}
+
+train::LossWeights smooth_terms() {  // the terms without the rasteriser's discontinuities
+  train::LossWeights w;
+  w[Term::Landmark] = 1e-2f;
+  w[Term::SparseBeta] = 1e-2f;
+  w[Term::SparseAlpha] = 1e-2f;
+  w[Term::AuCorr] = 0.1f;
+  w[Term::Deformation] = 1e-2f;
+  return w;
+}
+
+// d loss / d weight of the whole step (head, ResNet-tiny with batch norm in training mode,
+// the objective) against central differences, at the largest-gradient weights of the first
+// convolution, a norm, and the final layer. At 64 x 64 (not 32): at 32 the last stage's batch
+// norm sees 2 values per channel (1 x 1 maps, B = 2), a function so curved that central
+// differences disagree with the exact derivative by 2x (the network's own double reference
+// agrees with the GPU there; measured while writing this test).
+TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
+  const auto& m = test_model();
+  const int64_t B = 2, size = 64;
+  const nn::FaceHead probe(ctx(), m, size, B);
+  train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size, nn::AdamWOptions{});
+  nn::ResNet& net = step.net();
+  net.init(7);
+  Tensor fc = net.param("fc.weight");  // the zero final layer would stop every gradient
+  fc.upload(to_f32(randn_f32(size_t(fc.numel()), 8, 0.02)));
+  step.set_batch(rendered_batch(ctx(), m, B, size, 3));
+  const auto w = smooth_terms();
+  const auto base = step.evaluate(w);
+  ASSERT_GT(base.loss, 0.0);
+  const auto grads = net.grads().download<float>();
+  auto weights = net.weights().download<float>();
+  Tensor tw = net.weights();
+  int checked = 0;
+  for (const char* name : {"conv1.weight", "bn1.weight", "layer1.0.conv2.weight", "fc.weight", "fc.bias"}) {
+    const auto it = std::find_if(net.params().begin(), net.params().end(), [&](const nn::ParamInfo& p) { return p.name == name; });
+    ASSERT_NE(it, net.params().end()) << name;
+    const int64_t n = shape_numel(it->shape);
+    std::vector<int64_t> idx(static_cast<size_t>(n));
+    std::iota(idx.begin(), idx.end(), it->offset);
+    std::partial_sort(idx.begin(), idx.begin() + 2, idx.end(),
+                      [&](int64_t a, int64_t b) { return std::abs(grads[size_t(a)]) > std::abs(grads[size_t(b)]); });
+    for (int k = 0; k < 2; ++k) {
+      const size_t i = size_t(idx[size_t(k)]);
+      const float w0 = weights[i], h = 2e-3f * std::max(1.0f, std::abs(w0));
+      weights[i] = w0 + h;
+      tw.upload(weights);
+      const double up = step.evaluate(w).loss;
+      weights[i] = w0 - h;
+      tw.upload(weights);
+      const double down = step.evaluate(w).loss;
+      weights[i] = w0;
+      tw.upload(weights);
+      const double fd = (up - down) / (2.0 * double(h)), g = grads[i];
+      EXPECT_NEAR(g, fd, 0.05 * std::abs(fd) + 1e-5 * base.loss / double(h)) << name << " element " << i - size_t(it->offset);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 10);
+}
+
+// A few recorded-once steps on one batch lower the objective (image + landmark + L_sp), and
+// the step's terms are all reported.
+TEST_F(VkTest, TrainStepLowersTheObjective) {
+  const auto& m = test_model();
+  const int64_t B = 2, size = 32;
+  const nn::FaceHead probe(ctx(), m, size, B);
+  train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size,
+                            nn::AdamWOptions{3e-3f, 0.9f, 0.999f, 1e-8f, 1e-4f, 10.0f});
+  step.net().init(2);
+  step.set_batch(rendered_batch(ctx(), m, B, size, 4));
+  train::LossWeights w;
+  w[Term::Image] = 1.0f;
+  w[Term::Landmark] = 3e-2f;
+  w[Term::SparseBeta] = 1e-4f;
+  w[Term::SparseAlpha] = 1e-4f;
+  w[Term::SparseDelta] = 1e-3f;
+  step.record(w);
+  const auto first = step.run();
+  EXPECT_GT(first.terms[size_t(Term::Image)], 0.0);
+  EXPECT_GT(first.terms[size_t(Term::Landmark)], 0.0);
+  EXPECT_EQ(first.terms[size_t(Term::AuCorr)], 0.0);
+  train::StepResult last = first;
+  for (int i = 0; i < 40; ++i) last = step.run();
+  EXPECT_EQ(last.optim.step, 41u);
+  EXPECT_EQ(step.net().batches_tracked, 41);
+  std::printf("train step: loss %.4f -> %.4f in 41 steps (landmark %.4f -> %.4f)\n", first.loss, last.loss,
+              first.terms[size_t(Term::Landmark)], last.terms[size_t(Term::Landmark)]);
+  EXPECT_LT(last.loss, 0.7 * first.loss);
+}
+
+}  // namespace
+}  // namespace auface::test

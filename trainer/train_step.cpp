@@ -1,0 +1,117 @@
+#include "trainer/train_step.h"
+
+#include <cmath>
+
+#include "vk/context.h"
+
+namespace auface::train {
+
+namespace {
+ops::RasterOptions square(int64_t size) {
+  ops::RasterOptions o;
+  o.width = o.height = size;
+  return o;
+}
+}  // namespace
+
+void normalise_into(const io::Image& img, float* nchw) {
+  const float mean[3] = {0.485f, 0.456f, 0.406f}, stdv[3] = {0.229f, 0.224f, 0.225f};
+  const int64_t HW = img.width * img.height;
+  for (int64_t i = 0; i < HW; ++i)
+    for (int c = 0; c < 3; ++c) nchw[c * HW + i] = (img.pixels[size_t(3 * i + c)] - mean[c]) / stdv[c];
+}
+
+FaceTrainStep::FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch,
+                             int64_t size, nn::AdamWOptions optim, ObjectiveOptions objective)
+    : ctx_(ctx), B_(batch), size_(size),
+      net_(std::make_unique<nn::ResNet>(ctx, net, batch, size, size)),
+      head_(ctx, m, size, batch),
+      objective_(ctx, m, batch, square(size), std::move(objective)),
+      opt_(ctx, net_->param_count(), net_->decay_end(), optim),
+      rec_(ctx, vk::RecorderOptions{vk::Timing::None, 4096, "train step", true}) {
+  if (net.outputs != head_.outputs())
+    throw InputError("train: the network has " + std::to_string(net.outputs) + " outputs, the face head of this model needs " +
+                     std::to_string(head_.outputs()));
+}
+
+void FaceTrainStep::set_batch(const Batch& b) {
+  const int64_t n = int64_t(b.images.size()), K = objective_.model().au_count(), P = size_ * size_;
+  if (n != B_) throw InputError("train: a batch of " + std::to_string(n) + " images for a step of " + std::to_string(B_));
+  if (int64_t(b.landmarks.size()) != B_) throw InputError("train: one landmark set per image is needed");
+  std::vector<float> input(size_t(B_ * 3 * P)), rgb, lms, mask, labels;
+  rgb.reserve(size_t(B_ * 3 * P));
+  for (int64_t i = 0; i < B_; ++i) {
+    const io::Image& img = b.images[size_t(i)];
+    if (img.width != size_ || img.height != size_ || img.channels != 3)
+      throw InputError("train: image " + std::to_string(i) + " is " + std::to_string(img.width) + "x" +
+                       std::to_string(img.height) + "x" + std::to_string(img.channels) + "; the step needs " +
+                       std::to_string(size_) + "x" + std::to_string(size_) + " RGB");
+    normalise_into(img, input.data() + i * 3 * P);
+    rgb.insert(rgb.end(), img.pixels.begin(), img.pixels.end());
+    if (b.landmarks[size_t(i)].size() != size_t(2 * model::kLandmarks)) throw InputError("train: every image needs 68 landmarks");
+    lms.insert(lms.end(), b.landmarks[size_t(i)].begin(), b.landmarks[size_t(i)].end());
+    if (size_t(i) < b.masks.size() && !b.masks[size_t(i)].empty()) {
+      if (int64_t(b.masks[size_t(i)].size()) != P) throw InputError("train: a skin mask must have size x size values");
+      mask.insert(mask.end(), b.masks[size_t(i)].begin(), b.masks[size_t(i)].end());
+    } else {
+      mask.insert(mask.end(), size_t(P), 1.0f);
+    }
+    if (size_t(i) < b.au_labels.size() && !b.au_labels[size_t(i)].empty()) {
+      if (int64_t(b.au_labels[size_t(i)].size()) != K) throw InputError("train: AU labels need one value per model AU");
+      labels.insert(labels.end(), b.au_labels[size_t(i)].begin(), b.au_labels[size_t(i)].end());
+    } else {
+      labels.insert(labels.end(), size_t(std::max<int64_t>(K, 1)), 9.0f);
+    }
+  }
+  Tensor in = net_->input();
+  in.upload(input);
+  objective_.images().upload(rgb);
+  objective_.landmarks().upload(lms);
+  objective_.skin_mask().upload(mask);
+  objective_.au_labels().upload(labels);
+}
+
+void FaceTrainStep::record_forward_backward(vk::Recorder& rec, const LossWeights& w) {
+  net_->record_forward(rec, true);
+  head_.record_decode(rec, net_->output());
+  objective_.record(rec, head_.coefficients(), head_.gradients(), w);
+  head_.record_backward(rec, net_->output(), net_->output_grad());
+  net_->record_backward(rec);
+}
+
+void FaceTrainStep::record(const LossWeights& w) {
+  if (has_recording_ && w.w == recorded_.w) return;
+  rec_.begin();
+  record_forward_backward(rec_, w);
+  opt_.record(rec_, net_->weights(), net_->grads());
+  net_->record_update_running_stats(rec_, opt_.state());
+  rec_.end();
+  recorded_ = w;
+  has_recording_ = true;
+}
+
+StepResult FaceTrainStep::run() {
+  if (!has_recording_) throw Error("train: record() the step before run()");
+  rec_.run();
+  StepResult r;
+  r.terms = objective_.values();
+  r.loss = Objective::total(r.terms);
+  r.optim = opt_.status();
+  if (r.optim.last_ok) ++net_->batches_tracked;
+  return r;
+}
+
+StepResult FaceTrainStep::evaluate(const LossWeights& w) {
+  vk::Recorder rec(ctx_);
+  rec.begin();
+  record_forward_backward(rec, w);
+  rec.end();
+  rec.run();
+  StepResult r;
+  r.terms = objective_.values();
+  r.loss = Objective::total(r.terms);
+  r.optim = opt_.status();
+  return r;
+}
+
+}  // namespace auface::train

@@ -1,0 +1,71 @@
+#pragma once
+// One training step of the AU-aware regressor (paper Sec. 3.3): the ResNet encoder in training
+// mode -> the face head's decode into coefficients -> the shared objective (render chain, the
+// stage's loss terms, backward to the coefficients) -> the head's backward -> the ResNet's
+// backward -> AdamW (global-norm clipping, NaN/Inf guard) -> running statistics. Recorded once
+// per stage (its loss weights) and resubmitted; the host uploads a batch, submits, and reads the
+// loss terms and the optimiser's status.
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "io/image.h"
+#include "nn/head.h"
+#include "nn/optim.h"
+#include "nn/resnet.h"
+#include "trainer/objective.h"
+
+namespace auface::train {
+
+// A batch as the objective and the network read it (crops of the network's input size).
+struct Batch {
+  std::vector<io::Image> images;               // RGB in [0, 1], size x size
+  std::vector<std::vector<float>> landmarks;   // 68 x 2 pixels in the crop
+  std::vector<std::vector<float>> masks;       // size x size skin masks ({} = all ones)
+  std::vector<std::vector<float>> au_labels;   // K per image: 0, 1, other = not coded ({} = none)
+};
+
+// ImageNet normalisation (torchvision's): (rgb - mean) / std per channel, NCHW.
+void normalise_into(const io::Image& img, float* nchw);
+
+struct StepResult {
+  std::array<double, kTerms> terms{};
+  double loss = 0;          // their sum
+  nn::OptimStatus optim;    // after the step (skipped steps: last_ok = false)
+};
+
+class FaceTrainStep {
+ public:
+  FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch, int64_t size,
+                nn::AdamWOptions optim, ObjectiveOptions objective = {});
+  // Uploads a batch (the network's input and the objective's targets). InputError on a wrong
+  // count or size.
+  void set_batch(const Batch& b);
+  // Records the step with these loss weights (again only when they change).
+  void record(const LossWeights& w);
+  StepResult run();
+  // The objective's value and the parameter gradient with the current weights, without a
+  // step (for gradient checks): forward, objective, backward only.
+  StepResult evaluate(const LossWeights& w);
+
+  nn::ResNet& net() { return *net_; }
+  nn::FaceHead& head() { return head_; }
+  nn::AdamW& optimizer() { return opt_; }
+  Objective& objective() { return objective_; }
+  int64_t batch() const { return B_; }
+  int64_t size() const { return size_; }
+
+ private:
+  void record_forward_backward(vk::Recorder& rec, const LossWeights& w);
+  vk::Context& ctx_;
+  int64_t B_, size_;
+  std::unique_ptr<nn::ResNet> net_;
+  nn::FaceHead head_;
+  Objective objective_;
+  nn::AdamW opt_;
+  vk::Recorder rec_;
+  LossWeights recorded_{};
+  bool has_recording_ = false;
+};
+
+}  // namespace auface::train
