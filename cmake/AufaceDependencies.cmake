@@ -25,6 +25,12 @@ if(NOT nlohmann_json_FOUND)
   message(FATAL_ERROR "auface: nlohmann_json not found: install the Debian package 'nlohmann-json3-dev'")
 endif()
 
+# yaml-cpp: the training configs (trainer/config.h).
+find_package(yaml-cpp CONFIG QUIET)
+if(NOT yaml-cpp_FOUND)
+  message(FATAL_ERROR "auface: yaml-cpp not found: install the Debian package 'libyaml-cpp-dev'")
+endif()
+
 find_program(GLSLANG_VALIDATOR glslangValidator)
 if(NOT GLSLANG_VALIDATOR)
   message(FATAL_ERROR "auface: glslangValidator not found: install the Debian package 'glslang-tools'")

@@ -9,12 +9,14 @@ add_executable(auface_tests
   test_recorder.cpp
   test_blas.cpp
   test_cli.cpp
+  test_cli_train.cpp
   test_model.cpp
   test_assemble.cpp
   test_project.cpp
   test_losses.cpp
   test_objective.cpp
   test_train.cpp
+  test_data.cpp
   test_normals.cpp
   test_shade.cpp
   test_raster.cpp

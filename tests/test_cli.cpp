@@ -12,83 +12,14 @@
 #include <sstream>
 #include <string>
 
+#include "cli_util.h"
 #include "io/image.h"
 #include "io/landmarks.h"
 
 namespace {
-
-struct Proc {
-  int status;
-  std::string out;  // stdout and stderr together
-};
-
-Proc run(const std::string& cmd) {
-  Proc r{-1, {}};
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-const std::string kAuface = AUFACE_BIN;
-
-TEST(Cli, Version) {
-  const Proc r = run(kAuface + " --version");
-  EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("auface 0."), std::string::npos) << r.out;
-}
-
-TEST(Cli, HelpListsSubcommands) {
-  const Proc r = run(kAuface + " --help");
-  EXPECT_EQ(r.status, 0);
-  EXPECT_NE(r.out.find("devices"), std::string::npos) << r.out;
-}
-
-TEST(Cli, UnknownSubcommandOrOptionExitsWithUsageError) {
-  EXPECT_EQ(run(kAuface + " frobnicate").status, 2);
-  const Proc r = run(kAuface + " devices --no-such-option");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.out.find("no-such-option"), std::string::npos) << r.out;
-}
-
-TEST(Cli, DevicesJsonListsTheChosenDeviceWithCapabilities) {
-  const Proc r = run(kAuface + " devices --json");
-  ASSERT_EQ(r.status, 0) << r.out;
-  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
-  ASSERT_FALSE(j["devices"].empty());
-  const auto& d = j["devices"][j["chosen"].get<int>()];
-  EXPECT_TRUE(d["chosen"].get<bool>());
-  EXPECT_GT(d["subgroup"]["size"].get<int>(), 0);
-  EXPECT_GT(d["compute"]["max_shared_memory_bytes"].get<int>(), 0);
-  EXPECT_TRUE(d["features"].contains("buffer_int64_atomics"));
-  if (std::getenv("VK_DRIVER_FILES") && std::string(std::getenv("VK_DRIVER_FILES")).find("lvp") != std::string::npos) {
-    EXPECT_NE(d["name"].get<std::string>().find("llvmpipe"), std::string::npos);
-  }
-}
-
-TEST(Cli, MissingVulkanLoaderSaysWhatToInstall) {
-  const Proc r = run("AUFACE_VULKAN_LIBRARY=/nonexistent/libvulkan.so.1 " + kAuface + " devices");
-  EXPECT_EQ(r.status, 3) << r.out;
-  EXPECT_NE(r.out.find("mesa-vulkan-drivers"), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("Segmentation"), std::string::npos);
-}
-
-TEST(Cli, NoDriverSaysWhatToInstall) {
-  const Proc r = run("VK_DRIVER_FILES=/nonexistent.json VK_ICD_FILENAMES=/nonexistent.json " + kAuface + " devices");
-  EXPECT_EQ(r.status, 3) << r.out;
-  EXPECT_NE(r.out.find("mesa-vulkan-drivers"), std::string::npos) << r.out;
-}
-
-TEST(Cli, BadDeviceSelectionNamesTheSelector) {
-  const Proc r = run("AUFACE_DEVICE=quantum-gpu " + kAuface + " devices");
-  EXPECT_EQ(r.status, 3) << r.out;
-  EXPECT_NE(r.out.find("quantum-gpu"), std::string::npos) << r.out;
-}
-
+using auface::test::kAuface;
+using auface::test::Proc;
+using auface::test::run;
 }  // namespace
 
 namespace {

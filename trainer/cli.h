@@ -25,5 +25,7 @@ void register_fit(CLI::App& app, Action& action);
 void register_landmarks(CLI::App& app, Action& action);
 void register_prior(CLI::App& app, Action& action);
 void register_net(CLI::App& app, Action& action);
+void register_train(CLI::App& app, Action& action);
+void register_reconstruct(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

@@ -108,6 +108,12 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   pose_lr_pattern_ = {1, 1, 1, 0.5f * s0, 0.2f * float(W), 0.2f * float(H)};
 }
 
+void FaceFitter::set_start(const std::vector<render::FaceParams>& params) {
+  if (int64_t(params.size()) != B_) throw InputError("fit: one starting parameter set per photo is needed");
+  for (int64_t b = 0; b < B_; ++b) objective_.renderer().set_params(b, params[size_t(b)]);
+  pose_lr_pattern_[3] = 0.5f * params[0].pose[3];
+}
+
 void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
   objective_.set_options(objective_options(o));
   if (s.weights[Term::AuLabel] > 0) {

@@ -61,6 +61,9 @@ class FaceFitter {
   FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
              const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask = {});
   FitReport fit(const FitOptions& o);
+  // Starts from these parameters (one per photo; e.g. a network's prediction) instead of the
+  // mean face placed on the landmarks.
+  void set_start(const std::vector<render::FaceParams>& params);
   render::FaceRenderer& renderer() { return objective_.renderer(); }
   Objective& objective() { return objective_; }
   // One optimisation step of a stage (objective, shared identity, AdamW), as fit() records it;

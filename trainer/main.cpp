@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
   auface::cli::register_landmarks(app, action);
   auface::cli::register_prior(app, action);
   auface::cli::register_net(app, action);
+  auface::cli::register_train(app, action);
+  auface::cli::register_reconstruct(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

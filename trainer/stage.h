@@ -19,6 +19,11 @@ struct Stage {
   float lr = 0.01f;
   // Cosine schedule over the stage from lr down to lr * lr_floor (1 = constant).
   float lr_floor = 0.05f;
+  // Training: how batches are drawn (trainer/dataset.h Sampling: plain, triplets, labelled)
+  // and the images per subject of a triplet batch (F of Eq. 4).
+  std::string sampling = "plain";
+  int64_t group = 3;
+  std::string manifest;  // training rows of this stage ({} = the config's data.train)
   float lr_at(int i) const {
     const double c = 0.5 * (1.0 + std::cos(3.14159265358979323846 * double(i) / double(std::max(1, steps))));
     return float(double(lr) * (double(lr_floor) + (1.0 - double(lr_floor)) * c));

@@ -114,4 +114,19 @@ StepResult FaceTrainStep::evaluate(const LossWeights& w) {
   return r;
 }
 
+StepResult FaceTrainStep::predict(const LossWeights& w) {
+  vk::Recorder rec(ctx_);
+  rec.begin();
+  net_->record_forward(rec, false);
+  head_.record_decode(rec, net_->output());
+  objective_.record(rec, head_.coefficients(), head_.gradients(), w);
+  rec.end();
+  rec.run();
+  StepResult r;
+  r.terms = objective_.values();
+  r.loss = Objective::total(r.terms);
+  r.optim = opt_.status();
+  return r;
+}
+
 }  // namespace auface::train

@@ -47,6 +47,10 @@ class FaceTrainStep {
   // The objective's value and the parameter gradient with the current weights, without a
   // step (for gradient checks): forward, objective, backward only.
   StepResult evaluate(const LossWeights& w);
+  // Inference: the network in evaluation mode (running statistics), the head's decode, and the
+  // objective's terms w on the current batch; the prediction stays in head().coefficients()
+  // and the render in objective().renderer() (with the image term).
+  StepResult predict(const LossWeights& w);
 
   nn::ResNet& net() { return *net_; }
   nn::FaceHead& head() { return head_; }

@@ -2,8 +2,10 @@
 
 namespace auface::nn {
 
-void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* opt) {
+void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* opt,
+                     const std::map<std::string, std::string>& extra) {
   io::SafeTensors st = net.state_dict();
+  for (const auto& [k, v] : extra) st.metadata[k] = v;
   if (opt) {
     const auto m = opt->m().download<float>(), v = opt->v().download<float>();
     for (const auto& p : net.params()) {
@@ -22,7 +24,7 @@ void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* op
   io::write_safetensors(path, st);
 }
 
-void load_checkpoint(const std::string& path, ResNet& net, AdamW* opt) {
+std::map<std::string, std::string> load_checkpoint(const std::string& path, ResNet& net, AdamW* opt) {
   const io::SafeTensors st = io::read_safetensors(path);
   auto meta = [&](const std::string& k) -> std::string {
     auto it = st.metadata.find(k);
@@ -61,6 +63,7 @@ void load_checkpoint(const std::string& path, ResNet& net, AdamW* opt) {
     opt->set_counters(step, skipped, clipped);
     opt->set_lr(lr);
   }
+  return st.metadata;
 }
 
 }  // namespace auface::nn

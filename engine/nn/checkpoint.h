@@ -4,6 +4,7 @@
 // counters (step, skipped, clipped, learning rate, arch) in the metadata. Written through a
 // temporary file and renamed; loading checks every tensor's presence and shape first and
 // changes nothing when any check fails.
+#include <map>
 #include <string>
 
 #include "nn/optim.h"
@@ -11,8 +12,11 @@
 
 namespace auface::nn {
 
-void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* opt);
+// `extra` joins the metadata (the trainer's run state).
+void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* opt,
+                     const std::map<std::string, std::string>& extra = {});
 // opt may be null (weights only). Missing optimizer tensors are an error when opt is given.
-void load_checkpoint(const std::string& path, ResNet& net, AdamW* opt);
+// Returns the file's metadata.
+std::map<std::string, std::string> load_checkpoint(const std::string& path, ResNet& net, AdamW* opt);
 
 }  // namespace auface::nn

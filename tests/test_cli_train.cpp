@@ -1,0 +1,191 @@
+// `auface synth` and `auface train` as a user runs them: a small run of two stages on the test
+// model; an interrupted and resumed run ends with the same bytes as an uninterrupted one, also
+// when the process is killed (SIGKILL) at random moments; bad configs fail with the key named
+// and nothing written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "cli_util.h"
+
+namespace fs = std::filesystem;
+
+namespace auface::test {
+namespace {
+
+// One folder per test: ctest runs the tests as separate processes, possibly at once.
+fs::path work() {
+  static const fs::path d = [] {
+    const auto* t = ::testing::UnitTest::GetInstance()->current_test_info();
+    const fs::path p = fs::path(::testing::TempDir()) / (std::string("cli_train_") + t->name());
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+std::string bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The test model, a synthetic set of it, and a two-stage config, made once.
+const fs::path& config() {
+  static const fs::path cfg = [] {
+    const fs::path d = work();
+    const std::string model = (d / "test.h5").string();
+    EXPECT_EQ(run(kAuface + " model make-test -o " + model).status, 0);
+    const Proc s = run(kAuface + " synth --model " + model + " -o " + (d / "synth").string() +
+                       " --subjects 6 --frames 3 --size 32 --seed 2");
+    EXPECT_EQ(s.status, 0) << s.out;
+    std::ofstream c(d / "small.yaml");
+    c << "model: test.h5\n"
+         "network: {arch: tiny, norm: group, size: 32}\n"
+         "data: {train: synth/manifest.jsonl, val: synth/manifest.jsonl, skin_mask: false}\n"
+         "batch: 3\nseed: 4\n"
+         "schedule: {log_every: 1, checkpoint_every: 2, keep: 2, validate_every: 4, validate_images: 3}\n"
+         "stages:\n"
+         "  - {name: one, sampling: triplets, group: 3, steps: 4, lr: 2.0e-3,\n"
+         "     terms: {img: 1, lmk: 3.0e-2, id: 1.0e-2, sp_beta: 1.0e-4}}\n"
+         "  - {name: two, sampling: labelled, steps: 4, lr: 1.0e-3, lr_floor: 0.5,\n"
+         "     terms: {img: 1, lmk: 3.0e-2, au_label: 0.1, sp_alpha: 1.0e-4}}\n";
+    return d / "small.yaml";
+  }();
+  return cfg;
+}
+
+std::string train_cmd(const fs::path& out, const std::string& extra = {}) {
+  return kAuface + " train " + config().string() + " -o " + out.string() + " --quiet " + extra;
+}
+
+TEST(CliTrain, TrainsTwoStagesAndLogsEveryTerm) {
+  const fs::path out = work() / "full";
+  const Proc p = run(train_cmd(out));
+  ASSERT_EQ(p.status, 0) << p.out;
+  EXPECT_NE(p.out.find("8/8 steps"), std::string::npos) << p.out;
+  EXPECT_TRUE(fs::exists(out / "checkpoints" / "step_00000008.safetensors"));
+  EXPECT_TRUE(fs::exists(out / "checkpoints" / "step_00000006.safetensors"));
+  EXPECT_FALSE(fs::exists(out / "checkpoints" / "step_00000004.safetensors")) << "only the last 2 are kept";
+  EXPECT_TRUE(fs::exists(out / "config.yaml"));
+  std::ifstream in(out / "metrics.jsonl");
+  std::string line;
+  int steps = 0, validations = 0;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.value("validation", false)) {
+      ++validations;
+      EXPECT_GT(j["vertex_error_mm"].get<double>(), 0.0);
+      EXPECT_GT(j["mean_face_vertex_error_mm"].get<double>(), 0.0);
+      continue;
+    }
+    ++steps;
+    for (const char* k : {"loss", "lr", "grad_norm", "skipped", "images_per_s", "img", "lmk"}) EXPECT_TRUE(j.contains(k)) << k;
+    EXPECT_EQ(j.contains("id"), j["stage"] == "one");
+    EXPECT_EQ(j.contains("au_label"), j["stage"] == "two");
+  }
+  EXPECT_EQ(steps, 8);
+  EXPECT_EQ(validations, 2);
+}
+
+TEST(CliTrain, ResumeIsBitIdenticalAndSurvivesKills) {
+  const fs::path full = work() / "reference";
+  ASSERT_EQ(run(train_cmd(full)).status, 0);
+  const std::string want = bytes(full / "checkpoints" / "step_00000008.safetensors");
+  ASSERT_FALSE(want.empty());
+  {  // stop after step 3 (last checkpoint: step 2), resume to the end
+    const fs::path out = work() / "stopped";
+    ASSERT_EQ(run(train_cmd(out, "--stop-after 3")).status, 0);
+    EXPECT_FALSE(fs::exists(out / "checkpoints" / "step_00000004.safetensors"));
+    EXPECT_EQ(run(train_cmd(out)).status, 2) << "a run folder with checkpoints needs --resume";
+    const Proc p = run(train_cmd(out, "--resume"));
+    ASSERT_EQ(p.status, 0) << p.out;
+    EXPECT_NE(p.out.find("resumed from"), std::string::npos);
+    EXPECT_EQ(bytes(out / "checkpoints" / "step_00000008.safetensors"), want) << "resumed weights and moments differ";
+  }
+  {  // SIGKILL at random moments (checkpoints are written every other step), then resume
+    const fs::path out = work() / "killed";
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> when(0.4, 3.0);
+    for (int k = 0; k < 3; ++k) {
+      char t[32];
+      std::snprintf(t, sizeof t, "%.2f", when(rng));
+      run("timeout -s KILL " + std::string(t) + " " + train_cmd(out, k ? "--resume" : ""));
+    }
+    // A truncated newest checkpoint is reported and the previous one used.
+    const fs::path ck = out / "checkpoints";
+    std::vector<fs::path> all;
+    if (fs::exists(ck))
+      for (const auto& e : fs::directory_iterator(ck)) all.push_back(e.path());
+    std::sort(all.begin(), all.end());
+    bool truncated = false;
+    if (all.size() >= 2) {
+      fs::resize_file(all.back(), fs::file_size(all.back()) / 2);
+      truncated = true;
+    }
+    const Proc p = run(train_cmd(out, "--resume"));
+    ASSERT_EQ(p.status, 0) << p.out;
+    if (truncated) {
+      EXPECT_NE(p.out.find("not usable"), std::string::npos) << p.out;
+    }
+    EXPECT_EQ(bytes(ck / "step_00000008.safetensors"), want) << "killed and resumed run differs";
+  }
+}
+
+TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
+  config();
+  auto expect = [&](const std::string& yaml, const std::string& message) {
+    const fs::path cfg = work() / "bad.yaml", out = work() / "bad_run";
+    fs::remove_all(out);
+    std::ofstream(cfg) << yaml;
+    const Proc p = run(kAuface + " train " + cfg.string() + " -o " + out.string() + " --quiet");
+    EXPECT_EQ(p.status, 2) << p.out;
+    EXPECT_NE(p.out.find(message), std::string::npos) << p.out;
+    EXPECT_FALSE(fs::exists(out)) << "nothing is written for a bad config";
+  };
+  const std::string head = "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: tiny, size: 32}\n";
+  expect(head + "stages:\n  - {steps: 2, terms: {img: 1}, momentum: 0.9}\n", "stages[0].momentum");
+  expect(head + "stages:\n  - {steps: 2, terms: {lmk: -0.1}}\n", "stages[0].terms.lmk");
+  expect("model: test.h5\ndata: {train: synth/none.jsonl}\nstages:\n  - {steps: 2, terms: {img: 1}}\n", "none.jsonl");
+  expect("model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: resnet50, size: 1024}\nbatch: 15\n"
+         "stages:\n  - {steps: 2, terms: {img: 1}}\n",
+         "needs");
+}
+
+// A trained checkpoint on new images (the held-out subjects' frames, with their landmark
+// files): every output of `auface fit`, the network's speed, and --refine from its prediction.
+TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
+  const fs::path out = work() / "run";
+  ASSERT_EQ(run(train_cmd(out)).status, 0);
+  const fs::path synth = work() / "synth" / "images";
+  const std::string imgs = (synth / "s005_f00.png").string() + " " + (synth / "s005_f01.png").string();
+  const std::string lms = (synth / "s005_f00.pts").string() + " " + (synth / "s005_f01.pts").string();
+  const std::string ck = (out / "checkpoints" / "step_00000008.safetensors").string();
+  for (const std::string refine : {"0", "5"}) {
+    const fs::path res = work() / ("reconstruct_" + refine);
+    const Proc p = run(kAuface + " reconstruct --checkpoint " + ck + " " + imgs + " --landmarks " + lms + " -o " + res.string() +
+                       " --batch 2 --refine " + refine);
+    ASSERT_EQ(p.status, 0) << p.out;
+    for (const char* f : {"params.json", "aus.csv", "report.json", "mesh_0.obj", "overlay_1.png", "shape_1.png", "landmarks_1.pts"})
+      EXPECT_TRUE(fs::exists(res / f)) << f;
+    std::ifstream in(res / "report.json");
+    const auto j = nlohmann::json::parse(in);
+    EXPECT_GT(j["network_images_per_s"].get<double>(), 0.0);
+    EXPECT_EQ(j["faces"].size(), 2u);
+    EXPECT_EQ(j["refine_steps"].get<int>(), std::stoi(refine));
+    EXPECT_LT(j["landmark_rmse_px"].get<double>(), 10.0);
+  }
+  const Proc bad = run(kAuface + " reconstruct --checkpoint " + (work() / "small.yaml").string() + " " + imgs + " -o " +
+                       (work() / "bad").string());
+  EXPECT_EQ(bad.status, 2) << bad.out;
+  EXPECT_FALSE(fs::exists(work() / "bad"));
+}
+
+}  // namespace
+}  // namespace auface::test

@@ -1,0 +1,181 @@
+// Training data (trainer/dataset.h, trainer/synth.h) and configs (trainer/config.h): the
+// manifest round trip and its errors, the sampler's determinism and triplets, synthetic rows
+// that agree with their ground truth, and configs that fail with the key named.
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "io/landmarks.h"
+#include "model_fixtures.h"
+#include "render/face_renderer.h"
+#include "trainer/config.h"
+#include "trainer/dataset.h"
+#include "trainer/synth.h"
+#include "vk_test.h"
+
+namespace fs = std::filesystem;
+
+namespace auface::test {
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("data_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void write_text(const fs::path& p, const std::string& s) {
+  std::ofstream o(p);
+  o << s;
+}
+
+// A synthetic set of the test model, made once: 6 subjects x 4 frames at 48 x 48.
+const fs::path& synth_set() {
+  static const fs::path dir = [] {
+    const fs::path d = fresh_dir("synth");
+    train::SynthOptions o;
+    o.subjects = 6, o.frames = 4, o.size = 48, o.seed = 5, o.val_share = 0.34;
+    train::synthesize(shared_context(), test_model(), d.string(), o);
+    return d;
+  }();
+  return dir;
+}
+
+TEST_F(VkTest, SynthRowsAgreeWithTheirGroundTruth) {
+  const train::Manifest m = train::read_manifest((synth_set() / "manifest.jsonl").string());
+  ASSERT_EQ(m.rows.size(), 24u);
+  EXPECT_EQ(m.select("val").rows.size(), 8u);  // floor(0.34 x 6) = 2 subjects
+  std::set<std::string> val_subjects, train_subjects;
+  for (const auto& r : m.rows) (r.split == "val" ? val_subjects : train_subjects).insert(r.subject);
+  for (const auto& s : val_subjects) EXPECT_FALSE(train_subjects.count(s)) << "subject-exclusive split";
+  // Render a row's stored parameters again: its landmark file is what they project to.
+  const auto& row = m.rows[5];
+  std::ifstream in(row.params);
+  const auto p = render::params_from_json(nlohmann::json::parse(in), test_model(), 48);
+  ops::RasterOptions ro;
+  ro.width = ro.height = 48;
+  render::FaceRenderer r(ctx(), test_model(), 1, ro);
+  r.render({p});
+  const auto lm = io::read_landmarks(row.landmarks_file), want = r.landmarks_2d(0);
+  ASSERT_EQ(lm.size(), want.size());
+  for (size_t i = 0; i < lm.size(); ++i) ASSERT_NEAR(lm[i], want[i], 1e-3) << i;
+  // Labels: coded entries are 0 / 1 and agree with the stored AU activations; some are unknown.
+  size_t coded = 0, total = 0;
+  for (const auto& rr : m.rows) {
+    std::ifstream pin(rr.params);
+    const auto q = render::params_from_json(nlohmann::json::parse(pin), test_model(), 48);
+    for (size_t k = 0; k < test_model().au_ids.size(); ++k) {
+      ++total;
+      const auto it = rr.au.find(test_model().au_ids[k]);
+      if (it == rr.au.end()) continue;
+      ++coded;
+      EXPECT_EQ(it->second, q.alpha[k] > 0 ? 1 : 0);
+    }
+  }
+  EXPECT_LT(coded, total);
+  EXPECT_GT(coded, total / 2);
+}
+
+TEST(Manifest, RoundTripsAndNamesTheLineOfABadRow) {
+  const fs::path d = fresh_dir("manifest");
+  train::Sample s;
+  s.image = (d / "a.png").string();
+  s.subject = s.sequence = "x";
+  s.frame = 3;
+  s.landmarks.assign(136, 1.5f);
+  s.au = {{1, 0}, {12, 1}};
+  s.split = "val";
+  s.fold = 2;
+  train::write_manifest((d / "m.jsonl").string(), {s, s});
+  const auto m = train::read_manifest((d / "m.jsonl").string());
+  ASSERT_EQ(m.rows.size(), 2u);
+  EXPECT_EQ(m.rows[1].image, s.image);
+  EXPECT_EQ(m.rows[1].au, s.au);
+  EXPECT_EQ(m.rows[1].fold, 2);
+  EXPECT_EQ(m.select("val", 2).rows.size(), 2u);
+  EXPECT_EQ(m.select("train").rows.size(), 0u);
+  write_text(d / "bad.jsonl", "{\"image\": \"a.png\"}\n{\"image\": \"b.png\", \"au\": {\"12\": 3}}\n");
+  try {
+    train::read_manifest((d / "bad.jsonl").string());
+    FAIL() << "an AU value of 3 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.jsonl:2"), std::string::npos) << e.what();
+  }
+  write_text(d / "bad2.jsonl", "{\"image\": \"a.png\", \"colour\": 1}\n");
+  EXPECT_THROW(train::read_manifest((d / "bad2.jsonl").string()), InputError);
+  EXPECT_THROW(train::read_manifest((d / "missing.jsonl").string()), InputError);
+}
+
+TEST(Sampler, IsAFunctionOfSeedAndIndexAndTripletsShareASubject) {
+  train::Manifest m;
+  for (int s = 0; s < 5; ++s)
+    for (int f = 0; f < 4; ++f) {
+      train::Sample r;
+      r.subject = "s" + std::to_string(s);
+      r.image = r.subject + "_" + std::to_string(f);
+      if (f % 2 == 0) r.au[12] = 1;
+      m.rows.push_back(r);
+    }
+  const train::Sampler a(m, train::Sampling::Triplets, 6, 3, 11), b(m, train::Sampling::Triplets, 6, 3, 11);
+  EXPECT_EQ(a.batches_per_epoch(), 2);
+  std::set<std::vector<size_t>> distinct;
+  for (int64_t i = 0; i < 10; ++i) {
+    const auto x = a.batch(i);
+    EXPECT_EQ(x, b.batch(i)) << "same seed, same batch " << i;
+    ASSERT_EQ(x.size(), 6u);
+    for (int g = 0; g < 2; ++g) {
+      std::set<size_t> rows;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(m.rows[x[size_t(g * 3 + k)]].subject, m.rows[x[size_t(g * 3)]].subject) << "a triplet of one subject";
+        rows.insert(x[size_t(g * 3 + k)]);
+      }
+      EXPECT_EQ(rows.size(), 3u) << "three different images";
+    }
+    distinct.insert(x);
+  }
+  EXPECT_GT(distinct.size(), 5u);
+  const train::Sampler c(m, train::Sampling::Triplets, 6, 3, 12);
+  bool differs = false;
+  for (int64_t i = 0; i < 4; ++i) differs |= c.batch(i) != a.batch(i);
+  EXPECT_TRUE(differs) << "another seed, other batches";
+  const train::Sampler l(m, train::Sampling::Labelled, 4, 3, 1);
+  for (int64_t i = 0; i < 6; ++i)
+    for (size_t r : l.batch(i)) EXPECT_FALSE(m.rows[r].au.empty());
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Triplets, 6, 4, 1), InputError);     // 4 does not divide 6
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 21, 3, 1), InputError);       // more than the rows
+}
+
+// Configs: each bad key is named; nothing else is needed to see the error.
+TEST(TrainConfig, ErrorsNameTheKey) {
+  const fs::path d = fresh_dir("config");
+  write_text(d / "m.jsonl", "{\"image\": \"a.png\"}\n");
+  const std::string good =
+      "model: x.h5\nnetwork: {arch: tiny, size: 32}\ndata: {train: m.jsonl}\nbatch: 3\n"
+      "stages:\n  - {name: one, steps: 5, lr: 1.0e-3, sampling: triplets, group: 3, terms: {img: 1, lmk: 0.03, id: 0.01}}\n";
+  write_text(d / "good.yaml", good);
+  const auto c = train::read_config((d / "good.yaml").string());
+  EXPECT_EQ(c.stages.size(), 1u);
+  EXPECT_EQ(c.stages[0].weights[train::Term::Identity], 0.01f);
+  EXPECT_EQ(c.model, (d / "x.h5").string());
+  auto expect_error = [&](const std::string& text, const std::string& key) {
+    write_text(d / "bad.yaml", text);
+    try {
+      train::read_config((d / "bad.yaml").string());
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  expect_error(good + "learning_rate: 3\n", "'learning_rate'");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {img: -1}}\n", "stages[0].terms.img");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {imag: 1}}\n", "stages[0].terms.imag");
+  expect_error("data: {train: nothere.jsonl}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "nothere.jsonl");
+  expect_error("data: {train: m.jsonl}\nbatch: 4\nstages:\n  - {steps: 5, sampling: triplets, terms: {id: 1}}\n", "group");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {id: 1}}\n", "triplets");
+  expect_error("data: {train: m.jsonl}\nnetwork: {size: 8}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "network.size");
+  expect_error("data: [1, 2]\n", "'data'");
+}
+
+}  // namespace
+}  // namespace auface::test

@@ -1,0 +1,168 @@
+// auface reconstruct --checkpoint W INPUT... -o DIR: the trained regressor on photos, frame
+// folders or videos. The photo front end finds and aligns each face; one forward pass per
+// batch of faces gives the coefficients; --refine K runs K photometric fitting steps from the
+// prediction. Outputs as `auface fit` writes them (docs/frontend.md), plus the network's speed.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "io/atomic_file.h"
+#include "io/safetensors.h"
+#include "nn/checkpoint.h"
+#include "nn/head.h"
+#include "nn/resnet.h"
+#include "trainer/face_results.h"
+#include "trainer/fitter.h"
+#include "trainer/train_step.h"
+
+namespace auface::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string meta(const io::SafeTensors& st, const std::string& path, const std::string& key) {
+  const auto it = st.metadata.find(key);
+  if (it == st.metadata.end())
+    throw InputError(path + ": metadata '" + key + "' is missing (not a checkpoint written by `auface train`)");
+  return it->second;
+}
+
+// The network's coefficients for every job, in batches of B (the last one padded).
+std::vector<render::FaceParams> predict(vk::Context& ctx, const model::FaceModel& m, const std::string& checkpoint,
+                                        const std::vector<Job>& jobs, int64_t B, double& images_per_s) {
+  const io::SafeTensors st = io::read_safetensors(checkpoint);
+  const std::string arch = meta(st, checkpoint, "arch"), norm = meta(st, checkpoint, "run.norm");
+  const int64_t size = std::stoll(meta(st, checkpoint, "run.size"));
+  if (jobs[0].face.crop.width != size)
+    throw Error("reconstruct: crops of " + std::to_string(jobs[0].face.crop.width) + " for a network of " + std::to_string(size));
+  B = std::min<int64_t>(B, int64_t(jobs.size()));
+  const nn::FaceHead head(ctx, m, size, B);
+  nn::ResNet net(ctx, nn::resnet_config(arch, head.outputs(), norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch), B,
+                 size, size);
+  nn::load_checkpoint(checkpoint, net, nullptr);
+  vk::Recorder rec(ctx);
+  rec.begin();
+  net.record_forward(rec, false);
+  head.record_decode(rec, net.output());
+  rec.end();
+  const auto& l = head.layout();
+  std::vector<render::FaceParams> out;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t first = 0; first < jobs.size(); first += size_t(B)) {
+    std::vector<float> input(size_t(B * 3 * size * size));
+    for (int64_t i = 0; i < B; ++i) {
+      const size_t j = std::min(jobs.size() - 1, first + size_t(i));
+      train::normalise_into(jobs[j].face.crop, input.data() + i * 3 * size * size);
+    }
+    Tensor in = net.input();
+    in.upload(input);
+    rec.run();
+    const auto flat = head.params().download<float>();
+    for (int64_t i = 0; i < B && first + size_t(i) < jobs.size(); ++i) {
+      auto row = [&](render::Group g) {
+        const int64_t w = l.width_of(g), o = l.offset_of(g) + i * w;
+        return std::vector<float>(flat.begin() + o, flat.begin() + o + w);
+      };
+      using render::Group;
+      out.push_back(render::FaceParams{row(Group::Pose), row(Group::Beta), row(Group::Alpha), row(Group::Eta),
+                                       row(Group::Delta), row(Group::Gamma)});
+    }
+  }
+  images_per_s = double(jobs.size()) / std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return out;
+}
+
+}  // namespace
+
+void register_reconstruct(CLI::App& app, Action& action) {
+  struct Opt {
+    DeviceOptions dev;
+    std::string checkpoint, model, out;
+    std::vector<std::string> inputs;
+    FaceFinding find;
+    io::FrameSelection frames{1, 100};
+    int64_t batch = 8;
+    int refine = 0;
+    ops::AuProbability f;
+    bool quiet = false;
+  };
+  auto o = std::make_shared<Opt>();
+  CLI::App* c = app.add_subcommand("reconstruct", "Run a trained checkpoint on photos, frame folders or videos");
+  add_device_options(*c, o->dev);
+  c->add_option("--checkpoint", o->checkpoint, "Checkpoint written by `auface train` (RUN/checkpoints/step_N.safetensors)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("--model", o->model, "Face model the network was trained for (default: the checkpoint's, else $AUFACE_MODEL)");
+  c->add_option("INPUT", o->inputs, "Photos, folders of frames or video files")->required();
+  c->add_option("-o,--output", o->out, "Output folder (the files of `auface fit`)")->required();
+  c->add_option("--batch", o->batch, "Faces per forward pass")->check(CLI::Range(1, 256));
+  c->add_option("--refine", o->refine, "Photometric fitting steps from the network's prediction")->check(CLI::Range(0, 10000));
+  c->add_option("--landmarks", o->find.landmark_files, "68 landmarks per photo (default: detected by dlib)");
+  c->add_option("--face", o->find.face, "Faces: largest, all, or a number");
+  c->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
+  c->add_option("--max-frames", o->frames.max_frames, "Frames kept per folder or video (0: all)")->check(CLI::NonNegativeNumber);
+  c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
+  c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(CLI::PositiveNumber);
+  c->add_flag("--quiet", o->quiet, "No progress output");
+  c->callback([o, &action] {
+    action = [o] {
+      const auto t0 = std::chrono::steady_clock::now();
+      const io::SafeTensors st = io::read_safetensors(o->checkpoint);
+      if (o->model.empty() && st.metadata.count("run.model") && fs::exists(st.metadata.at("run.model")))
+        o->model = st.metadata.at("run.model");
+      if (o->model.empty())
+        if (const char* e = std::getenv("AUFACE_MODEL")) o->model = e;
+      if (o->model.empty()) throw InputError("reconstruct: no face model: give --model FILE or set AUFACE_MODEL");
+      const model::FaceModel m = model::load_model(o->model);
+      frontend::PrepareOptions prep;
+      prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
+      const PreparedInputs in = prepare_inputs(o->inputs, o->frames, o->find, prep, "reconstruct");
+      vk::Context ctx(context_options(o->dev));
+      double ips = 0;
+      std::vector<render::FaceParams> params = predict(ctx, m, o->checkpoint, in.jobs, o->batch, ips);
+      ops::RasterOptions ro;
+      ro.width = ro.height = prep.size;
+      std::unique_ptr<train::FaceFitter> fitter;
+      std::unique_ptr<render::FaceRenderer> renderer;
+      if (o->refine > 0) {
+        std::vector<io::Image> crops;
+        std::vector<std::vector<float>> lms;
+        std::vector<float> masks;
+        for (const Job& j : in.jobs) {
+          crops.push_back(j.face.crop);
+          lms.push_back(j.face.landmarks);
+          masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
+        }
+        fitter = std::make_unique<train::FaceFitter>(ctx, m, crops, lms, masks);
+        fitter->set_start(params);
+        train::FitOptions fo;
+        fo.landmark_steps = 0;
+        fo.photo_steps = o->refine;
+        fo.share_identity = false;
+        params = fitter->fit(fo).params;
+      } else {
+        renderer = std::make_unique<render::FaceRenderer>(ctx, m, int64_t(in.jobs.size()), ro);
+        renderer->render(params);
+      }
+      render::FaceRenderer& r = fitter ? fitter->renderer() : *renderer;
+      const WrittenResults w = write_face_results(ctx, m, o->out, in, params, r, o->f, false, false);
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      io::write_json((fs::path(o->out) / "report.json").string(),
+                     {{"inputs", o->inputs},          {"checkpoint", o->checkpoint}, {"network", meta(st, o->checkpoint, "arch")},
+                      {"faces", w.faces},             {"failures", w.failures},      {"landmark_rmse_px", w.landmark_rmse_px},
+                      {"network_images_per_s", ips},  {"refine_steps", o->refine},   {"prepare_seconds", in.seconds},
+                      {"seconds", secs},              {"device", ctx.caps().name},
+                      {"au_probability", {{"tau", o->f.tau}, {"epsilon", o->f.eps}}}});
+      std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
+                  in.jobs.size(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,
+                  o->out.c_str());
+      return in.failed.empty() ? 0 : 2;
+    };
+  });
+}
+
+}  // namespace auface::cli
