@@ -13,6 +13,7 @@
 #include "ops/blas.h"
 #include "ops/losses.h"
 #include "trainer/fitter.h"
+#include "trainer/train_step.h"
 #include <map>
 #include "ops/normals.h"
 #include "ops/project.h"
@@ -326,6 +327,74 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
+// One training step of the regressor with stage 1's loss set (img, lmk, G, id on triplets,
+// L_sp): network, face head, objective, backward, AdamW. ResNet-18 at 224 (quick: tiny at 64),
+// B = 3; and the time split between network, renderer and losses from per-op timestamps.
+std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const std::string arch = cfg.quick ? "tiny" : "resnet18";
+  const int64_t B = 3, size = cfg.quick ? 64 : 224;
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer faces(ctx, fm, B, ro);
+  std::vector<render::FaceParams> ps(size_t(B), render::default_params(fm, size));
+  for (int64_t b = 0; b < B; ++b) ps[size_t(b)].pose[1] = 0.2f * float(b - 1);
+  faces.render(ps);
+  train::Batch batch;
+  for (int64_t b = 0; b < B; ++b) {
+    batch.images.push_back(faces.image(b, {0.3f, 0.4f, 0.5f}));
+    batch.landmarks.push_back(faces.landmarks_2d(b));
+  }
+  train::LossWeights w;
+  for (auto [t, v] : {std::pair{train::Term::Image, 1.0f}, {train::Term::Landmark, 3e-2f}, {train::Term::Deformation, 1e-2f},
+                      {train::Term::Identity, 1e-2f}, {train::Term::SparseBeta, 1e-4f}, {train::Term::SparseAlpha, 1e-4f},
+                      {train::Term::SparseDelta, 1e-3f}})
+    w[t] = v;
+  const nn::FaceHead probe(ctx, fm, size, B);
+  std::vector<Result> out;
+  for (vk::Timing timing : {vk::Timing::Total, vk::Timing::PerOp}) {
+    train::FaceTrainStep step(ctx, fm, nn::resnet_config(arch, probe.outputs()), B, size, nn::AdamWOptions{1e-4f}, {}, timing);
+    step.net().init(1);
+    step.set_batch(batch);
+    step.record(w);
+    const auto first = step.run();
+    require(std::isfinite(first.loss) && first.terms[size_t(train::Term::Image)] > 0 && first.optim.last_ok,
+            "train step: the first step's loss is not finite or the step was skipped");
+    if (timing == vk::Timing::Total) {
+      Result r = time_recording(step.recorder(), cfg, arch + " face training step (stage 1 terms)",
+                                {{"B", B}, {"size", size}, {"V", fm.vertices}}, "images/s", 0);
+      r.metric_value = double(B) / (r.gpu_ns.median / 1e9);
+      r.check = "objective and step gradients verified by the test suite (TrainStepGradientMatchesCentralDifferences)";
+      out.push_back(r);
+      continue;
+    }
+    std::map<std::string, double> part;
+    double total = 0;
+    for (const auto& t : step.recorder().timings()) {
+      const std::string& l = t.label;
+      const auto starts = [&](const char* p) { return l.rfind(p, 0) == 0; };
+      const bool render = starts("assemble") || starts("project") || starts("normals") || starts("shade") ||
+                          starts("raster") || starts("interpolate");
+      const bool loss = starts("landmark") || starts("photo") || starts("l2") || starts("au_") || starts("dg") ||
+                        starts("id_") || starts("reduce") || starts("sum");
+      part[render ? "renderer" : loss ? "losses" : starts("head") ? "head" : starts("fill") ? "fills" : "network + AdamW"] += t.gpu_ns;
+      total += t.gpu_ns;
+    }
+    for (const auto& [k, v] : part) {
+      Result p;
+      p.kernel = arch + " face training step/" + k;
+      p.sizes = {{"B", B}, {"size", size}};
+      p.gpu_ns = p.wall_ns = Stats{v, v, v};
+      p.metric = "% of step";
+      p.metric_value = 100 * v / std::max(total, 1.0);
+      p.verified = true;
+      p.check = "one run, timestamp after every op (drains lavapipe: the sum exceeds the plain step)";
+      out.push_back(p);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<Benchmark>& op_benchmarks() {
@@ -333,6 +402,8 @@ const std::vector<Benchmark>& op_benchmarks() {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
       {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
+      {"train_step", "one face training step (ResNet-18 at 224, B = 3, stage 1 terms) and its split network / renderer / losses",
+       train_step_bench},
       {"chain", "per-vertex fit step (assemble, project, landmark loss, normals, shading, backward); --torch: PyTorch",
        chain_bench},
   };

@@ -2,6 +2,7 @@
 // auface synth --model M -o DIR: a synthetic training set (trainer/synth.h).
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 
 #include "cli.h"
 #include "model/face_model.h"
@@ -33,6 +34,7 @@ void register_train(CLI::App& app, Action& action) {
         if (!o->model.empty()) cfg.model = o->model;
         if (cfg.model.empty())
           if (const char* e = std::getenv("AUFACE_MODEL")) cfg.model = e;
+        if (!cfg.model.empty()) cfg.model = std::filesystem::absolute(cfg.model).string();  // checkpoints name it
         vk::Context ctx(context_options(o->dev));
         const train::RunSummary s = train::run_training(ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after});
         std::printf("train: %lld/%lld steps (%.1f images/s on %s, %lld skipped)%s%s; last checkpoint %s\n", (long long)s.steps,

@@ -22,13 +22,13 @@ void normalise_into(const io::Image& img, float* nchw) {
 }
 
 FaceTrainStep::FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch,
-                             int64_t size, nn::AdamWOptions optim, ObjectiveOptions objective)
+                             int64_t size, nn::AdamWOptions optim, ObjectiveOptions objective, vk::Timing timing)
     : ctx_(ctx), B_(batch), size_(size),
       net_(std::make_unique<nn::ResNet>(ctx, net, batch, size, size)),
       head_(ctx, m, size, batch),
       objective_(ctx, m, batch, square(size), std::move(objective)),
       opt_(ctx, net_->param_count(), net_->decay_end(), optim),
-      rec_(ctx, vk::RecorderOptions{vk::Timing::None, 4096, "train step", true}) {
+      rec_(ctx, vk::RecorderOptions{timing, 4096, "train step", true}) {
   if (net.outputs != head_.outputs())
     throw InputError("train: the network has " + std::to_string(net.outputs) + " outputs, the face head of this model needs " +
                      std::to_string(head_.outputs()));
@@ -90,43 +90,41 @@ void FaceTrainStep::record(const LossWeights& w) {
   has_recording_ = true;
 }
 
-StepResult FaceTrainStep::run() {
-  if (!has_recording_) throw Error("train: record() the step before run()");
-  rec_.run();
+StepResult FaceTrainStep::result() const {
   StepResult r;
   r.terms = objective_.values();
   r.loss = Objective::total(r.terms);
   r.optim = opt_.status();
+  return r;
+}
+
+StepResult FaceTrainStep::run() {
+  if (!has_recording_) throw Error("train: record() the step before run()");
+  rec_.run();
+  const StepResult r = result();
   if (r.optim.last_ok) ++net_->batches_tracked;
   return r;
 }
 
-StepResult FaceTrainStep::evaluate(const LossWeights& w) {
+StepResult FaceTrainStep::submit_once(const std::function<void(vk::Recorder&)>& body) {
   vk::Recorder rec(ctx_);
   rec.begin();
-  record_forward_backward(rec, w);
+  body(rec);
   rec.end();
   rec.run();
-  StepResult r;
-  r.terms = objective_.values();
-  r.loss = Objective::total(r.terms);
-  r.optim = opt_.status();
-  return r;
+  return result();
+}
+
+StepResult FaceTrainStep::evaluate(const LossWeights& w) {
+  return submit_once([&](vk::Recorder& rec) { record_forward_backward(rec, w); });
 }
 
 StepResult FaceTrainStep::predict(const LossWeights& w) {
-  vk::Recorder rec(ctx_);
-  rec.begin();
-  net_->record_forward(rec, false);
-  head_.record_decode(rec, net_->output());
-  objective_.record(rec, head_.coefficients(), head_.gradients(), w);
-  rec.end();
-  rec.run();
-  StepResult r;
-  r.terms = objective_.values();
-  r.loss = Objective::total(r.terms);
-  r.optim = opt_.status();
-  return r;
+  return submit_once([&](vk::Recorder& rec) {
+    net_->record_forward(rec, false);
+    head_.record_decode(rec, net_->output());
+    objective_.record(rec, head_.coefficients(), head_.gradients(), w);
+  });
 }
 
 }  // namespace auface::train

@@ -6,6 +6,7 @@
 // per stage (its loss weights) and resubmitted; the host uploads a batch, submits, and reads the
 // loss terms and the optimiser's status.
 #include <array>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -37,7 +38,7 @@ struct StepResult {
 class FaceTrainStep {
  public:
   FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch, int64_t size,
-                nn::AdamWOptions optim, ObjectiveOptions objective = {});
+                nn::AdamWOptions optim, ObjectiveOptions objective = {}, vk::Timing timing = vk::Timing::None);
   // Uploads a batch (the network's input and the objective's targets). InputError on a wrong
   // count or size.
   void set_batch(const Batch& b);
@@ -56,11 +57,14 @@ class FaceTrainStep {
   nn::FaceHead& head() { return head_; }
   nn::AdamW& optimizer() { return opt_; }
   Objective& objective() { return objective_; }
+  vk::Recorder& recorder() { return rec_; }  // the recorded step (timings with a Timing option)
   int64_t batch() const { return B_; }
   int64_t size() const { return size_; }
 
  private:
   void record_forward_backward(vk::Recorder& rec, const LossWeights& w);
+  StepResult result() const;  // the terms and the optimiser's status of the last submission
+  StepResult submit_once(const std::function<void(vk::Recorder&)>& body);
   vk::Context& ctx_;
   int64_t B_, size_;
   std::unique_ptr<nn::ResNet> net_;
