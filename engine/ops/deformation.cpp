@@ -67,9 +67,11 @@ DgTemplate make_dg_template(vk::Context& ctx, const model::FaceModel& m) {
 DgScratch make_dg_scratch(vk::Context& ctx, const model::DeviceModel& dm, int64_t B) {
   const int64_t n = B * dm.K * dm.T;
   auto f = [&](Shape s, const char* name) { return Tensor::empty(ctx, std::move(s), DType::f32, name); };
-  return DgScratch{f({B, dm.V, 3}, "dg S_neu"),       f({B, dm.K, dm.V, 3}, "dg B_au"), f({n}, "dg terms"),
-                   f({n * 6, 4}, "dg vertex terms"),   f({B, dm.K, dm.V, 3}, "dg gB_au"), f({B, dm.V, 3}, "dg gS_neu"),
-                   f({sum_scratch_elements(n)}, "dg sum")};
+  DgScratch s{f({B, dm.V, 3}, "dg S_neu"),     f({B, dm.K, dm.V, 3}, "dg B_au"),  f({n}, "dg terms"),
+              f({n * 6, 4}, "dg vertex terms"), f({B, dm.K, dm.Vp, 3}, "dg gB_au"), f({B, dm.V, 3}, "dg gS_neu"),
+              f({sum_scratch_elements(n)}, "dg sum")};
+  s.gBau.fill(0.0f);  // rows past V are never written (padded layout of the bases)
+  return s;
 }
 
 void deformation_loss(vk::Recorder& rec, const model::DeviceModel& dm, const VertexTriangles& topo,
@@ -86,15 +88,16 @@ void deformation_loss(vk::Recorder& rec, const model::DeviceModel& dm, const Ver
   if (tmpl.K != dm.K || tmpl.T != dm.T) throw InputError("deformation_loss: the template gradients belong to another model");
   const DgPush p{uint32_t(B), uint32_t(dm.V), uint32_t(dm.T), uint32_t(dm.K), uint32_t(dm.M), uint32_t(dm.N), lambda};
   vk::Context& ctx = rec.context();
+  if (s.gBau.numel() != B * dm.K * dm.Vp * 3) throw InputError("deformation_loss: the scratch was made for another batch");
   const uint32_t vg = uint32_t(vk::ceil_div(dm.V, 256));
-  rec.dispatch(ctx.kernel("dg_bau"), {dm.mean, dm.id_basis, dm.exp_basis, dm.au_masks, beta, eta, s.Sneu, s.Bau}, p,
+  rec.dispatch(ctx.kernel("dg_bau"), {dm.mean, dm.id_basis, dm.exp_basis, dm.au_masks, beta, s.Sneu, s.Bau, eta}, p,
                vk::Groups{vg, uint32_t(B), 1}, "dg/blendshapes");
   rec.dispatch(ctx.kernel("dg_loss"), {s.Sneu, s.Bau, dm.triangles, tmpl.G0, s.terms, s.grad}, p,
                vk::Groups{uint32_t(vk::ceil_div(dm.T, 64)), uint32_t(dm.K), uint32_t(B)}, "dg/triangles");
-  rec.dispatch(ctx.kernel("dg_gather"), {topo.offsets, topo.entries, s.grad, s.gBau, s.gSneu}, p,
+  rec.dispatch(ctx.kernel("dg_gather"), {topo.offsets, topo.entries, s.grad, s.gBau, s.gSneu, dm.au_masks}, p,
                vk::Groups{vg, uint32_t(B), 1}, "dg/gather");
-  rec.dispatch(ctx.kernel("dg_reduce"), {dm.id_basis, dm.exp_basis, dm.au_masks, s.gSneu, s.gBau, gbeta, geta}, p,
-               vk::groups_1d(ctx, B * (dm.N + dm.K * dm.M)), "dg/coefficients");
+  rec.dispatch(ctx.kernel("dg_reduce"), {dm.id_basis, s.gSneu, gbeta}, p, vk::groups_1d(ctx, B * dm.N), "dg/beta");
+  rec.dispatch(ctx.kernel("dg_eta"), {dm.exp_basis, s.gBau, geta}, p, vk::groups_1d(ctx, B * dm.M), "dg/eta");
   sum(rec, s.terms, loss, s.sum);
 }
 

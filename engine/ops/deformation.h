@@ -22,7 +22,7 @@ struct DgTemplate {
 DgTemplate make_dg_template(vk::Context& ctx, const model::FaceModel& m);
 
 struct DgScratch {
-  Tensor Sneu, Bau, terms, grad, gBau, gSneu, sum;
+  Tensor Sneu, Bau, terms, grad, gBau, gSneu, sum;  // gBau: W_k dL/dB_au [B,K,Vp,3] (padded)
 };
 DgScratch make_dg_scratch(vk::Context& ctx, const model::DeviceModel& dm, int64_t B);
 
