@@ -11,6 +11,7 @@
 #include "model/face_model.h"
 #include "nn/checkpoint.h"
 #include "nn/head.h"
+#include "trainer/train_step.h"
 #include "nn/resnet.h"
 #include "render/face_renderer.h"
 
@@ -24,13 +25,10 @@ nn::NormKind norm_kind(const std::string& s) {
   throw InputError("--norm: '" + s + "' is not batch or group");
 }
 
-// ImageNet normalisation (torchvision's): (rgb - mean) / std per channel, NCHW.
+// The network's input: ImageNet-normalised NCHW (train::normalise_into, as training sees it).
 std::vector<float> image_tensor(const io::Image& img) {
-  const float mean[3] = {0.485f, 0.456f, 0.406f}, stdv[3] = {0.229f, 0.224f, 0.225f};
-  const int64_t HW = img.width * img.height;
-  std::vector<float> t(size_t(3 * HW));
-  for (int64_t i = 0; i < HW; ++i)
-    for (int c = 0; c < 3; ++c) t[size_t(c * HW + i)] = (img.pixels[size_t(3 * i + c)] - mean[c]) / stdv[c];
+  std::vector<float> t(size_t(3 * img.width * img.height));
+  train::normalise_into(img, t.data());
   return t;
 }
 

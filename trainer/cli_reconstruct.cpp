@@ -33,8 +33,8 @@ std::string meta(const io::SafeTensors& st, const std::string& path, const std::
 
 // The network's coefficients for every job, in batches of B (the last one padded).
 std::vector<render::FaceParams> predict(vk::Context& ctx, const model::FaceModel& m, const std::string& checkpoint,
-                                        const std::vector<Job>& jobs, int64_t B, double& images_per_s) {
-  const io::SafeTensors st = io::read_safetensors(checkpoint);
+                                        const io::SafeTensors& st, const std::vector<Job>& jobs, int64_t B,
+                                        double& images_per_s) {
   const std::string arch = meta(st, checkpoint, "arch"), norm = meta(st, checkpoint, "run.norm");
   const int64_t size = std::stoll(meta(st, checkpoint, "run.size"));
   if (jobs[0].face.crop.width != size)
@@ -123,7 +123,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
       const PreparedInputs in = prepare_inputs(o->inputs, o->frames, o->find, prep, "reconstruct");
       vk::Context ctx(context_options(o->dev));
       double ips = 0;
-      std::vector<render::FaceParams> params = predict(ctx, m, o->checkpoint, in.jobs, o->batch, ips);
+      std::vector<render::FaceParams> params = predict(ctx, m, o->checkpoint, st, in.jobs, o->batch, ips);
       ops::RasterOptions ro;
       ro.width = ro.height = prep.size;
       std::unique_ptr<train::FaceFitter> fitter;

@@ -79,18 +79,34 @@ struct Validation {
   int64_t images = 0;
 };
 
+// Ground-truth shapes of the validation rows that have parameters (empty otherwise), rendered
+// once per run.
+std::vector<std::vector<float>> ground_truth_shapes(vk::Context& ctx, const Manifest& val, const model::FaceModel& m,
+                                                    const TrainConfig& c) {
+  const int64_t n = std::min<int64_t>(c.validate_images, int64_t(val.rows.size()));
+  ops::RasterOptions ro;
+  ro.width = ro.height = c.size;
+  render::FaceRenderer gt(ctx, m, 1, ro);
+  std::vector<std::vector<float>> out(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) {
+    const Sample& s = val.rows[size_t(i)];
+    if (s.params.empty()) continue;
+    std::ifstream in(s.params);
+    gt.render({render::params_from_json(nlohmann::json::parse(in), m, c.size)});
+    out[size_t(i)] = gt.shape(0);
+  }
+  return out;
+}
+
 // The first validate_images rows of the validation manifest, in batches of the step's size
 // (the last batch padded with its first row; padded rows are not counted).
-Validation validate(vk::Context& ctx, FaceTrainStep& step, const Manifest& val, const model::FaceModel& m,
-                    const TrainConfig& c, const LoadOptions& lo) {
+Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<std::vector<float>>& gt_shapes,
+                    const model::FaceModel& m, const TrainConfig& c, const LoadOptions& lo) {
   Validation v;
   const int64_t n = std::min<int64_t>(c.validate_images, int64_t(val.rows.size())), B = step.batch();
   LossWeights w;
   w[Term::Image] = 1.0f;
   w[Term::Landmark] = 1.0f;
-  ops::RasterOptions ro;
-  ro.width = ro.height = c.size;
-  render::FaceRenderer gt(ctx, m, 1, ro);
   double se = 0, photo = 0, verr = 0, merr = 0;
   int64_t with_gt = 0, photo_batches = 0;
   std::vector<int> pred;
@@ -113,12 +129,9 @@ Validation validate(vk::Context& ctx, FaceTrainStep& step, const Manifest& val, 
       const au::Detection d = au::detect(a, c.objective.au_probability);
       pred.insert(pred.end(), d.occurrence.begin(), d.occurrence.end());
       labels.insert(labels.end(), b.au_labels[size_t(i)].begin(), b.au_labels[size_t(i)].end());
-      const Sample& s = val.rows[rows[size_t(i)]];
-      if (s.params.empty()) continue;
-      std::ifstream in(s.params);
-      const render::FaceParams p = render::params_from_json(nlohmann::json::parse(in), m, c.size);
-      gt.render({p});
-      const auto sg = gt.shape(0), sp = rr.shape(i);
+      const auto& sg = gt_shapes[rows[size_t(i)]];
+      if (sg.empty()) continue;
+      const auto sp = rr.shape(i);
       for (size_t k = 0; k < V; ++k) {
         double d2 = 0, d0 = 0;
         for (int ax = 0; ax < 3; ++ax) {
@@ -239,9 +252,11 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     const auto all = checkpoints(ckdir);
     for (size_t i = size_t(c.keep); i < all.size(); ++i) fs::remove(all[i]);
   };
+  std::vector<std::vector<float>> gt_shapes;
   auto run_validation = [&](int64_t g) {
     if (val.rows.empty()) return;
-    const Validation v = validate(ctx, step, val, m, c, lo);
+    if (gt_shapes.empty()) gt_shapes = ground_truth_shapes(ctx, val, m, c);
+    const Validation v = validate(step, val, gt_shapes, m, c, lo);
     nlohmann::json j = {{"step", g}, {"validation", true}, {"images", v.images}, {"landmark_rmse_px", v.landmark_rmse_px},
                         {"photometric", v.photometric}};
     if (v.vertex_error_mm >= 0) j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
