@@ -75,3 +75,26 @@ endif()
 add_library(auface_dlib INTERFACE)
 target_include_directories(auface_dlib SYSTEM INTERFACE ${AUFACE_DLIB_INCLUDE})
 target_link_libraries(auface_dlib INTERFACE ${AUFACE_DLIB_LIB} ${AUFACE_LAPACK_LIB} ${AUFACE_BLAS_LIB})
+
+# Open3D: ICP (point-to-plane) and PLY reading for `auface eval geometry`. Its headers are
+# included as system headers (they do not build cleanly with our warnings).
+find_package(Open3D CONFIG QUIET)
+if(NOT Open3D_FOUND)
+  message(FATAL_ERROR "auface: Open3D not found: install the Debian package 'libopen3d-dev'")
+endif()
+add_library(auface_open3d INTERFACE)
+get_target_property(AUFACE_OPEN3D_INCLUDES Open3D::Open3D INTERFACE_INCLUDE_DIRECTORIES)
+target_include_directories(auface_open3d SYSTEM INTERFACE ${AUFACE_OPEN3D_INCLUDES})
+target_link_libraries(auface_open3d INTERFACE Open3D::Open3D)
+
+# Coin3D: reads VRML97 (.wrl), the format of BU-3DFE's scans.
+find_package(Coin CONFIG QUIET)
+if(NOT Coin_FOUND)
+  message(FATAL_ERROR "auface: Coin3D not found: install the Debian package 'libcoin-dev'")
+endif()
+add_library(auface_coin INTERFACE)
+get_target_property(AUFACE_COIN_INCLUDES Coin::Coin INTERFACE_INCLUDE_DIRECTORIES)
+if(AUFACE_COIN_INCLUDES)
+  target_include_directories(auface_coin SYSTEM INTERFACE ${AUFACE_COIN_INCLUDES})
+endif()
+target_link_libraries(auface_coin INTERFACE Coin::Coin)

@@ -33,10 +33,12 @@ add_library(auface_engine STATIC
   io/landmarks.cpp
   io/safetensors.cpp
   io/atomic_file.cpp
+  io/csv.cpp
   render/face_renderer.cpp
   render/coefficients.cpp
   au/prior.cpp
   au/detect.cpp
+  au/labels.cpp
   frontend/detect.cpp
   frontend/align.cpp
   frontend/skin.cpp
@@ -64,3 +66,9 @@ auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
                       PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio auface_dlib)
+
+# Scoring (auface eval): NoW / BU-3DFE geometry protocols. Its own library so that only the
+# programs that score link Open3D (ICP, PLY) and Coin3D (VRML97 scans).
+add_library(auface_eval STATIC eval/mesh_io.cpp eval/surface.cpp eval/geometry.cpp)
+target_include_directories(auface_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(auface_eval PUBLIC auface_engine PRIVATE auface_warnings auface_open3d auface_coin Eigen3::Eigen)

@@ -26,8 +26,9 @@ add_executable(auface_tests
   test_frontend.cpp
   test_nn_layers.cpp
   test_nn_net.cpp
+  test_eval.cpp
 )
-target_link_libraries(auface_tests PRIVATE auface_train GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
+target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"

@@ -31,6 +31,7 @@ packages=(
   libhdf5-dev libeigen3-dev libopenimageio-dev xz-utils
   libdlib-dev libdlib-data ffmpeg
   libyaml-cpp-dev
+  libopen3d-dev libcoin-dev
 )
 
 missing=()

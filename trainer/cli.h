@@ -27,5 +27,6 @@ void register_prior(CLI::App& app, Action& action);
 void register_net(CLI::App& app, Action& action);
 void register_train(CLI::App& app, Action& action);
 void register_reconstruct(CLI::App& app, Action& action);
+void register_eval(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

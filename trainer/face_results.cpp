@@ -11,6 +11,7 @@
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "model/obj.h"
+#include "ops/assemble.h"
 #include "ops/shade.h"
 
 namespace auface::cli {
@@ -142,6 +143,13 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     p.pose = frontend::pose_to_photo(p.pose, j.face.to_photo);
     params.push_back(render::params_to_json(p, m));
     model::write_obj((dir / ("mesh_" + n + ".obj")).string(), rr.shape(int64_t(b)), m.triangles);
+    // The identity alone (alpha = 0): what NoW scores (`auface eval geometry --neutral`).
+    const auto& e = estimates[b];
+    const std::vector<double> neutral = ops::ref::assemble_forward(
+        m, 1, std::vector<double>(e.beta.begin(), e.beta.end()), std::vector<double>(e.eta.begin(), e.eta.end()),
+        std::vector<double>(e.alpha.size(), 0.0));
+    model::write_obj((dir / ("neutral_" + n + ".obj")).string(), std::vector<float>(neutral.begin(), neutral.end()),
+                     m.triangles);
 
     const auto cov = rr.coverage(int64_t(b));
     io::Image overlay = photo;

@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   auface::cli::register_net(app, action);
   auface::cli::register_train(app, action);
   auface::cli::register_reconstruct(app, action);
+  auface::cli::register_eval(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "error.h"
+#include "io/csv.h"
 
 namespace auface::au {
 
@@ -29,13 +30,7 @@ std::string csv_header(const std::vector<int32_t>& au_ids) {
 }
 
 std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus) {
-  std::string q = name;
-  if (name.find_first_of(",\"\n") != std::string::npos) {
-    q = "\"";
-    for (char ch : name) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-    q += "\"";
-  }
-  std::string row = q + "," + std::to_string(face_id) + "," + (d ? "1" : "0");
+  std::string row = io::csv_cell(name) + "," + std::to_string(face_id) + "," + (d ? "1" : "0");
   char buf[32];
   for (int kind = 0; kind < 3; ++kind)
     for (size_t k = 0; k < aus; ++k) {

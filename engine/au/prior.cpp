@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "au/labels.h"
 #include "error.h"
 #include "io/atomic_file.h"
 
@@ -164,50 +165,17 @@ Prior prior_from_labels(const std::vector<std::string>& files, double smoothing)
   for (auto [i, j] : c2_pairs()) counts[{i, j}] = {{{smoothing, smoothing}, {smoothing, smoothing}}};
   int64_t rows_read = 0;
   for (const auto& file : files) {
-    std::ifstream in(file);
-    if (!in) throw InputError("cannot open label file '" + file + "'");
-    std::string line;
-    if (!std::getline(in, line)) throw InputError("'" + file + "' is empty (expected a header naming AU columns)");
-    std::map<int, int> col;  // AU -> column
-    {
-      std::stringstream ss(line);
-      std::string cell;
-      int c = 0;
-      while (std::getline(ss, cell, ',')) {
-        std::string t = cell;
-        t.erase(std::remove_if(t.begin(), t.end(), [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }), t.end());
-        if (t.rfind("AU", 0) == 0 || t.rfind("au", 0) == 0) t = t.substr(2);
-        if (!t.empty() && std::all_of(t.begin(), t.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)); }))
-          col[std::stoi(t)] = c;
-        ++c;
-      }
-    }
+    const AuTable t = read_au_table(file, Role::Labels);
+    std::map<int, size_t> col;  // AU -> column of t
+    for (size_t k = 0; k < t.aus.size(); ++k) col[t.aus[k]] = k;
     for (int au : bn_aus())
       if (!col.count(au))
-        throw InputError("'" + file + "' has no column for AU" + std::to_string(au) + " (header: " + line + ")");
-    int lineno = 1;
-    while (std::getline(in, line)) {
-      ++lineno;
-      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-      std::vector<std::string> cells;
-      std::stringstream ss(line);
-      std::string cell;
-      while (std::getline(ss, cell, ',')) cells.push_back(cell);
-      auto value = [&](int au) -> int {
-        const size_t c = static_cast<size_t>(col[au]);
-        if (c >= cells.size()) return -1;
-        std::string t = cells[c];
-        t.erase(std::remove_if(t.begin(), t.end(), [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }), t.end());
-        if (t.empty() || t == "9") return -1;
-        if (t == "0") return 0;
-        if (t == "1") return 1;
-        throw InputError("'" + file + "' line " + std::to_string(lineno) + ": AU" + std::to_string(au) + " is '" + t +
-                         "' (expected 0, 1, 9 or empty)");
-      };
+        throw InputError("'" + file + "' has no column for AU" + std::to_string(au) + " (columns AU1 / AU01 / 1 expected)");
+    for (size_t r = 0; r < t.keys.size(); ++r) {
       ++rows_read;
       for (auto [i, j] : c2_pairs()) {
-        const int zi = value(i), zj = value(j);
-        if (zi >= 0 && zj >= 0) counts[{i, j}][zi][zj] += 1;
+        const int zi = t.value(r, col[i]), zj = t.value(r, col[j]);
+        if (zi != kNotCoded && zj != kNotCoded) counts[{i, j}][zi][zj] += 1;
       }
     }
   }

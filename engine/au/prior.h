@@ -39,8 +39,8 @@ struct BuildOptions {
 // Throws Error if the result violates a constraint.
 Prior build_prior(const BuildOptions& o = {});
 
-// From labels: CSV files with a header naming AU columns ("AU1", "AU12", or "1", "12") and
-// rows of 0, 1 or 9 (9 or an empty cell: not coded). Other columns are ignored. Counts with
+// From labels: label tables as au/labels.h reads them (AU columns "AU1", "AU12", "1", "12";
+// cells 0, 1, 9 or empty = not coded). Other columns are ignored. Counts with
 // add-`smoothing` (Laplace) per cell, over rows where both AUs are coded.
 Prior prior_from_labels(const std::vector<std::string>& csv_files, double smoothing = 1.0);
 
