@@ -189,3 +189,84 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
 
 }  // namespace
 }  // namespace auface::test
+
+namespace auface::test {
+namespace {
+
+// Headless Chromium: the page's DOM after its scripts ran, and what the browser logged.
+struct Browser {
+  bool found = false;
+  Proc dom, log;
+};
+Browser open_in_chromium(const fs::path& html, const fs::path& screenshot) {
+  Browser b;
+  const char* candidates[] = {"chromium", "chromium-browser", "chromium-headless-shell"};
+  std::string exe;
+  for (const char* c : candidates)
+    if (run(std::string("command -v ") + c).status == 0) {
+      exe = c;
+      break;
+    }
+  if (exe.empty()) return b;
+  b.found = true;
+  const std::string common = exe + " --headless=new --no-sandbox --disable-gpu --hide-scrollbars --virtual-time-budget=15000 ";
+  b.dom = run(common + "--enable-logging=stderr --v=0 --dump-dom file://" + fs::absolute(html).string());
+  b.log = run(common + "--window-size=1200,3000 --screenshot=" + screenshot.string() + " file://" + fs::absolute(html).string());
+  return b;
+}
+
+}  // namespace
+
+// `auface report` over a fit (with its geometry and AU scores) and a training run, opened in
+// a real browser: every chart draws (no blank canvas), no script error, a screenshot saved.
+TEST(CliReport, OpensInChromiumWithChartsAndNoScriptErrors) {
+  const fs::path d = work();
+  const fs::path run_dir = d / "run";
+  ASSERT_EQ(run(train_cmd(run_dir)).status, 0);
+  const std::string model = (d / "test.h5").string();
+  ASSERT_EQ(run(kAuface + " render --model " + model + " --size 96 -o " + (d / "face.png").string() + " --landmarks-out " +
+                (d / "face.pts").string() + " --mesh-out " + (d / "face.obj").string())
+                .status,
+            0);
+  const fs::path fit = d / "fit";
+  const Proc f = run(kAuface + " fit --model " + model + " " + (d / "face.png").string() + " --landmarks " +
+                     (d / "face.pts").string() + " --size 64 --landmark-steps 20 --photo-steps 20 -o " + fit.string());
+  ASSERT_EQ(f.status, 0) << f.out;
+  EXPECT_TRUE(fs::exists(fit / "neutral_0.obj"));
+  const Proc g = run(kAuface + " eval geometry --model " + model + " --prediction " + fit.string() + " --scan " +
+                     (d / "face.obj").string() + " --save-aligned -o " + (fit / "eval").string());
+  ASSERT_EQ(g.status, 0) << g.out;
+  {
+    std::ofstream l(d / "labels.csv");
+    l << "name,AU1,AU12\n" << (d / "face.png").string() << ",0,1\n";
+  }
+  const Proc a = run(kAuface + " eval aus " + (fit / "aus.csv").string() + " " + (d / "labels.csv").string() + " --json " +
+                     (fit / "eval" / "aus.json").string());
+  ASSERT_EQ(a.status, 0) << a.out;
+
+  const fs::path html = d / "report.html";
+  const Proc r = run(kAuface + " report " + fit.string() + " " + run_dir.string() + " " + (fit / "eval").string() + " -o " +
+                     html.string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  const std::string page = bytes(html);
+  EXPECT_NE(page.find("Chart.js v4.4.1"), std::string::npos) << "the library is inlined";
+  EXPECT_EQ(page.find("src=\"http"), std::string::npos) << "nothing is fetched";
+  EXPECT_EQ(run(kAuface + " report " + (d / "nothing").string() + " -o " + (d / "x.html").string()).status, 2);
+  EXPECT_FALSE(fs::exists(d / "x.html"));
+
+  const Browser b = open_in_chromium(html, d / "report.png");
+  if (!b.found) {
+    if (std::getenv("CI")) FAIL() << "CI must have Chromium (.ci/run installs it)";
+    GTEST_SKIP() << "Chromium not installed (apt-get install chromium): the report was written but not opened";
+  }
+  const std::string status_key = "data-report-status=\"";
+  const size_t at = b.dom.out.find(status_key);
+  ASSERT_NE(at, std::string::npos) << b.dom.out.substr(0, 2000);
+  const std::string status = b.dom.out.substr(at + status_key.size(), b.dom.out.find('"', at + status_key.size()) - at - status_key.size());
+  // 1 fit loss + 1 AU bars, 4 training charts, 1 cumulative curve + 1 heat map, 1 F1 bars.
+  EXPECT_EQ(status, "ok canvases=9") << status;
+  EXPECT_EQ(b.dom.out.find("Uncaught"), std::string::npos) << b.dom.out.substr(0, 4000);
+  EXPECT_TRUE(fs::exists(d / "report.png")) << b.log.out;
+}
+
+}  // namespace auface::test

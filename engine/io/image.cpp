@@ -1,5 +1,6 @@
 #include "io/image.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -65,9 +66,9 @@ void write_image(const std::string& path, const Image& img) {
       throw Error("cannot write '" + path + "': " + out->geterror() + " (does the folder exist?)");
     std::vector<float> clamped(img.pixels.size());
     for (size_t i = 0; i < clamped.size(); ++i) clamped[i] = std::clamp(img.pixels[i], 0.0f, 1.0f);
-    const bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped.data());
+    bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped.data());
+    ok = out->close() && ok;  // close() flushes: a full disk shows here
     const std::string err = out->geterror();
-    out->close();
     if (!ok) {
       std::error_code ec;
       fs::remove(tmp, ec);
@@ -75,6 +76,42 @@ void write_image(const std::string& path, const Image& img) {
     }
   }
   replace_file(tmp, path);
+}
+
+std::vector<unsigned char> encode_image(const Image& img, const std::string& format) {
+  if (img.pixels.size() != size_t(img.width * img.height * img.channels) || img.width <= 0 || img.height <= 0)
+    throw Error("encode_image: the pixel buffer does not match " + std::to_string(img.width) + "x" +
+                std::to_string(img.height) + "x" + std::to_string(img.channels));
+  OIIO::Filesystem::IOVecOutput vec;
+  auto out = OIIO::ImageOutput::create("image." + format);
+  if (!out || !out->supports("ioproxy") || !out->set_ioproxy(&vec))
+    throw Error("encode_image: no in-memory encoder for '" + format + "'");
+  OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
+  if (format == "jpg") spec.attribute("Compression", "jpeg:85");
+  if (!out->open("image." + format, spec)) throw Error("encode_image: " + out->geterror());
+  std::vector<float> clamped(img.pixels.size());
+  for (size_t i = 0; i < clamped.size(); ++i) clamped[i] = std::clamp(img.pixels[i], 0.0f, 1.0f);
+  bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped.data());
+  ok = out->close() && ok;
+  if (!ok) throw Error("encode_image: " + out->geterror());
+  return vec.buffer();
+}
+
+Image downscale(const Image& img, int64_t max_side) {
+  const int64_t side = std::max(img.width, img.height);
+  if (side <= max_side) return img;
+  const int64_t f = (side + max_side - 1) / max_side;  // integer box filter
+  Image o{img.width / f, img.height / f, img.channels, {}};
+  o.pixels.assign(size_t(o.width * o.height * o.channels), 0.0f);
+  for (int64_t y = 0; y < o.height; ++y)
+    for (int64_t x = 0; x < o.width; ++x)
+      for (int64_t c = 0; c < o.channels; ++c) {
+        float s = 0;
+        for (int64_t v = 0; v < f; ++v)
+          for (int64_t u = 0; u < f; ++u) s += img.pixels[size_t(((y * f + v) * img.width + x * f + u) * img.channels + c)];
+        o.pixels[size_t((y * o.width + x) * o.channels + c)] = s / float(f * f);
+      }
+  return o;
 }
 
 }  // namespace auface::io

@@ -18,5 +18,9 @@ struct Image {
 Image read_image_rgb(const std::string& path);
 // Writes through a temporary file in the same folder, renamed into place.
 void write_image(const std::string& path, const Image& img);
+// The image as file bytes in memory ("png" or "jpg", 8 bits), e.g. to inline in HTML.
+std::vector<unsigned char> encode_image(const Image& img, const std::string& format);
+// Box-filtered by an integer factor so that the longer side is at most max_side.
+Image downscale(const Image& img, int64_t max_side);
 
 }  // namespace auface::io
