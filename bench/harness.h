@@ -52,6 +52,7 @@ struct Benchmark {
 const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.cpp)
 const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
 const std::vector<Benchmark>& nn_benchmarks();  // the network layers (bench_nn.cpp)
+const std::vector<Benchmark>& eval_benchmarks();  // scoring on the CPU (bench_eval.cpp)
 // The SGEMM ceiling benchmark (bench_core.cpp), also run by the network benchmarks.
 std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg);
 

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   std::vector<bench::Benchmark> all = bench::benchmarks();
   for (const auto& b : bench::op_benchmarks()) all.push_back(b);
   for (const auto& b : bench::nn_benchmarks()) all.push_back(b);
+  for (const auto& b : bench::eval_benchmarks()) all.push_back(b);
   if (list) {
     for (const auto& b : all) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
     return 0;

@@ -367,3 +367,34 @@ TEST(EvalCli, GeometryAndAusCommands) {
   EXPECT_EQ(bad.status, 2) << bad.out;
   EXPECT_NE(bad.out.find("LABELS"), std::string::npos) << bad.out;
 }
+
+TEST(EvalCli, AusFoldsFromAManifest) {
+  // Three folds of two labelled images each; the per-fold F1 computed by hand (see comments).
+  const fs::path d = work_dir("folds");
+  for (int i = 0; i < 6; ++i) write_text(d / ("img" + std::to_string(i) + ".png"), "");
+  write_text(d / "m.jsonl",
+             "{\"image\": \"img0.png\", \"subject\": \"a\", \"au\": {\"1\": 1, \"12\": 0}, \"fold\": 0}\n"
+             "{\"image\": \"img1.png\", \"subject\": \"a\", \"au\": {\"1\": 0, \"12\": 1}, \"fold\": 0}\n"
+             "{\"image\": \"img2.png\", \"subject\": \"b\", \"au\": {\"1\": 1, \"12\": 1}, \"fold\": 1}\n"
+             "{\"image\": \"img3.png\", \"subject\": \"b\", \"au\": {\"1\": 0, \"12\": 9}, \"fold\": 1}\n"
+             "{\"image\": \"img4.png\", \"subject\": \"c\", \"au\": {\"1\": 1}, \"fold\": 2}\n"
+             "{\"image\": \"img5.png\", \"subject\": \"c\", \"au\": {\"1\": 0, \"12\": 0}, \"fold\": 2}\n");
+  write_text(d / "p.csv", "name,face_id,success,AU01_c,AU12_c\nimg0.png,0,1,1,0\nimg1.png,0,1,1,1\nimg2.png,0,1,1,1\n"
+                          "img3.png,0,1,0,1\nimg4.png,0,1,0,0\nimg5.png,0,1,0,1\n");
+  const auto r = test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " --manifest " + (d / "m.jsonl").string() +
+                           " --folds --json " + (d / "f.json").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(d / "f.json");
+  const auto j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["folds"].size(), 3u);
+  // fold 0: AU1 TP + FP -> 2/3, AU12 TN + TP -> 1; fold 1: both perfect; fold 2: AU1 FN + TN
+  // -> 0, AU12 FP -> 0.
+  EXPECT_DOUBLE_EQ(j["folds"][0]["mean_f1"].get<double>(), (2.0 / 3.0 + 1.0) / 2);
+  EXPECT_DOUBLE_EQ(j["folds"][1]["mean_f1"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(j["folds"][2]["mean_f1"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["mean_f1_over_folds"].get<double>(), ((2.0 / 3.0 + 1.0) / 2 + 1.0 + 0.0) / 3);
+  EXPECT_DOUBLE_EQ(j["per_au_f1_over_folds"]["1"].get<double>(), (2.0 / 3.0 + 1.0 + 0.0) / 3);
+  EXPECT_EQ(j["match"], "stem");
+  const auto bad = test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " " + (d / "p.csv").string() + " --folds");
+  EXPECT_EQ(bad.status, 2) << bad.out;
+}
