@@ -27,6 +27,7 @@ add_executable(auface_tests
   test_nn_layers.cpp
   test_nn_net.cpp
   test_eval.cpp
+  test_reliability.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
 target_compile_definitions(auface_tests PRIVATE

@@ -2,13 +2,36 @@
 // Sub-commands of the `auface` program. Each registers its options on the CLI11 app and
 // returns the function that runs it once parsing succeeded.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <functional>
+#include <string>
 
 #include "vk/context.h"
 
 namespace auface::cli {
 
 using Action = std::function<int()>;
+
+// Number checks with plain messages (CLI11's own print the range up to DBL_MAX); NaN and
+// infinities are refused for every floating-point option in main.cpp.
+inline CLI::Validator non_negative() {
+  return CLI::Validator(
+      [](std::string& v) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        return end != v.c_str() && *end == 0 && x >= 0 ? std::string() : "'" + v + "' must be a number >= 0";
+      },
+      "NUMBER >= 0");
+}
+inline CLI::Validator positive() {
+  return CLI::Validator(
+      [](std::string& v) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        return end != v.c_str() && *end == 0 && x > 0 ? std::string() : "'" + v + "' must be a number > 0";
+      },
+      "NUMBER > 0");
+}
 
 // Options every sub-command that opens a device shares.
 struct DeviceOptions {

@@ -98,9 +98,9 @@ void register_geometry(CLI::App& eval, Action& action) {
   sub->add_option("--protocol", o->protocol, "now (default) or bu3dfe")->check(CLI::IsMember({"now", "bu3dfe"}));
   sub->add_option("--scan-unit", o->unit, "Unit of the scans: mm (default), cm or m")->check(CLI::IsMember({"mm", "cm", "m"}));
   sub->add_flag("--neutral", o->neutral, "Score identity-only meshes (NoW): neutral_N.obj of auface result folders");
-  sub->add_option("--face", o->face, "Face index in auface result folders (default 0)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--face", o->face, "Face index in auface result folders (default 0)")->check(non_negative());
   sub->add_option("--icp-distance", o->icp_distance, "BU-3DFE: ICP correspondence distance in mm (default 10)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive());
   sub->add_flag("--save-aligned", o->save_aligned,
                 "Also write aligned/NAME.obj (the aligned prediction) and aligned/NAME_errors.obj (scan points coloured by error)");
   sub->add_option("-o,--output", o->out, "Folder for geometry.json and geometry.csv")->required();

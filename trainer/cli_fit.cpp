@@ -46,10 +46,10 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("IMAGE", o->images,
                   "Photos of one person (any size), folders of frames or video files; all share the identity")
       ->required();
-  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
+  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
   sub->add_option("--max-frames", o->frames.max_frames,
                   "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative());
   sub->add_option("--landmarks", o->find.landmark_files,
                   "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
   sub->add_option("-o,--output", o->out,
@@ -64,21 +64,21 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_flag("--no-skin-mask", o->no_skin, "Let every covered pixel count in the photometric loss");
   sub->add_option("--landmark-steps", o->fit.landmark_steps, "Steps of the landmark stage")->check(CLI::Range(0, 100000));
   sub->add_option("--photo-steps", o->fit.photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
-  sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(CLI::PositiveNumber);
-  sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)");
-  sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight");
-  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)");
-  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)");
+  sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(positive());
+  sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
+  sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight")->check(non_negative());
+  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")->check(non_negative());
+  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")->check(non_negative());
   sub->add_option("--alpha-min", o->fit.alpha_lower, "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
   sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive());
   sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")->check(CLI::IsMember({"uniform", "deep3d"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
-  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)");
-  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)");
+  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")->check(non_negative());
+  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)")->check(non_negative());
   sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")->check(CLI::ExistingFile);
   sub->add_option("--tau", o->fit.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
-  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")->check(CLI::PositiveNumber);
+  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")->check(positive());
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] {
     action = [o] {

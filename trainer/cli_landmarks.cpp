@@ -27,9 +27,9 @@ void register_landmarks(CLI::App& app, Action& action) {
   CLI::App* sub = app.add_subcommand(
       "landmarks", "Detect faces and their 68 landmarks (dlib): <stem>.pts and <stem>_landmarks.png per photo");
   sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...), folders of frames or video files")->required();
-  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
+  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
   sub->add_option("--max-frames", o->frames.max_frames, "Stop a folder or video after this many kept frames (0: all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative());
   sub->add_option("-o,--output", o->out, "Folder for the .pts files, the pictures and detections.json")->required();
   sub->add_option("--face", o->find.face, "Faces to write: largest, all, or a number (0 = the largest)");
   sub->add_option("--landmark-model", o->find.landmark_model,

@@ -69,7 +69,7 @@ CLI::App* register_model(CLI::App& app, Action& action) {
     sub->add_option("--mask-threshold", o->ict.masks.threshold, "Mask core: |template| >= T x max (default 0.3)")
         ->check(CLI::Range(0.001, 0.999));
     sub->add_option("--mask-sigma", o->ict.masks.sigma, "Mask falloff along the surface, cm (default 0.5)")
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     sub->add_option("--albedo-modes", o->ict.albedo.eigenvectors, "Laplacian eigenvectors per colour channel (default 20)")
         ->check(CLI::Range(0, 200));
     sub->callback([o, &action] {

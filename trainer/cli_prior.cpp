@@ -40,7 +40,7 @@ void register_prior(CLI::App& app, Action& action) {
     CLI::App* sub = prior->add_subcommand("from-labels", "Estimate the tables from AU occurrence labels (training folds only)");
     sub->add_option("LABELS", o->files, "CSV files with AU columns (AU1, AU2, ...), values 0, 1 or 9")->required();
     sub->add_option("-o,--output", o->out, "Prior file (JSON)")->required();
-    sub->add_option("--smoothing", o->smoothing, "Laplace smoothing count per cell (default 1)")->check(CLI::NonNegativeNumber);
+    sub->add_option("--smoothing", o->smoothing, "Laplace smoothing count per cell (default 1)")->check(non_negative());
     sub->callback([o, &action] {
       action = [o] {
         au::save_prior(au::prior_from_labels(o->files, o->smoothing), o->out);

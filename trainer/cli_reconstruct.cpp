@@ -103,10 +103,10 @@ void register_reconstruct(CLI::App& app, Action& action) {
   c->add_option("--refine", o->refine, "Photometric fitting steps from the network's prediction")->check(CLI::Range(0, 10000));
   c->add_option("--landmarks", o->find.landmark_files, "68 landmarks per photo (default: detected by dlib)");
   c->add_option("--face", o->find.face, "Faces: largest, all, or a number");
-  c->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(CLI::PositiveNumber);
-  c->add_option("--max-frames", o->frames.max_frames, "Frames kept per folder or video (0: all)")->check(CLI::NonNegativeNumber);
+  c->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
+  c->add_option("--max-frames", o->frames.max_frames, "Frames kept per folder or video (0: all)")->check(non_negative());
   c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
-  c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(CLI::PositiveNumber);
+  c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(positive());
   c->add_flag("--quiet", o->quiet, "No progress output");
   c->callback([o, &action] {
     action = [o] {

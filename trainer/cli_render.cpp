@@ -8,6 +8,7 @@
 
 #include "cli.h"
 #include "error.h"
+#include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "model/face_model.h"
@@ -23,10 +24,9 @@ namespace fs = std::filesystem;
 namespace {
 
 nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open '" + path + "'");
+  const std::string text = io::read_text_file(path, io::kMaxSmallText, "params file");
   try {
-    return nlohmann::json::parse(in);
+    return nlohmann::json::parse(text);
   } catch (const std::exception& e) {
     throw InputError("'" + path + "' is not valid JSON: " + e.what());
   }

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace fs = std::filesystem;
 
@@ -77,11 +78,9 @@ void positive(int64_t v, const std::string& key) {
 }  // namespace
 
 TrainConfig read_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("config '" + path + "' cannot be read (configs/synth-small.yaml is an example)");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  if (!std::filesystem::exists(path))
+    throw InputError("config '" + path + "' cannot be read (configs/synth-small.yaml is an example)");
+  const std::string text = io::read_text_file(path, io::kMaxSmallText, "config");
   YAML::Node root;
   try {
     root = YAML::Load(text);

@@ -1,5 +1,7 @@
 // auface: 3D face reconstruction and action-unit detection on Vulkan compute.
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 
 #include "cli.h"
@@ -21,6 +23,24 @@ vk::ContextOptions context_options(const DeviceOptions& d) {
   if (!d.device.empty()) o.device = d.device;
   if (d.validation) o.validation = true;
   return o;
+}
+
+// Every floating-point option must be finite: CLI11's PositiveNumber and Range checks let NaN
+// through (every comparison with NaN is false), and a NaN weight silently switches a term off.
+// One check over every parsed option of type FLOAT, after parsing. Returns the complaint.
+std::string non_finite_option(const CLI::App& app) {
+  for (const CLI::Option* o : app.get_options()) {
+    if (o->get_type_name().find("FLOAT") == std::string::npos) continue;
+    for (const std::string& v : o->results()) {
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (end != v.c_str() && !std::isfinite(x))
+        return "option " + o->get_name() + ": '" + v + "' is not a finite number";
+    }
+  }
+  for (const CLI::App* sub : app.get_subcommands())
+    if (std::string e = non_finite_option(*sub); !e.empty()) return e;
+  return "";
 }
 
 }  // namespace auface::cli
@@ -46,6 +66,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // --help and --version arrive here too, with status 0; usage errors exit with 2.
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (const std::string e = auface::cli::non_finite_option(app); !e.empty()) {
+    std::fprintf(stderr, "auface: error: %s\n", e.c_str());
+    return 2;
   }
   try {
     return action ? action() : 0;

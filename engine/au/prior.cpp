@@ -235,10 +235,9 @@ void save_prior(const Prior& p, const std::string& path) {
 }
 
 Prior load_prior(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open AU prior '" + path + "'");
+  const std::string text = io::read_text_file(path, io::kMaxSmallText, "AU prior");
   try {
-    return prior_from_json(nlohmann::json::parse(in), "'" + path + "'");
+    return prior_from_json(nlohmann::json::parse(text), "'" + path + "'");
   } catch (const nlohmann::json::exception& e) {
     throw InputError("'" + path + "' is not a valid AU prior: " + e.what());
   }

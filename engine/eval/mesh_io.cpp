@@ -19,6 +19,7 @@
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 #include "model/obj.h"
 
 namespace auface::eval {
@@ -163,12 +164,7 @@ Mesh read_mesh(const std::string& path) {
 }
 
 std::vector<double> read_landmarks_3d(const std::string& path, int count) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open landmark file '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  if (text.size() > (1u << 20)) throw InputError("'" + path + "' is larger than 1 MiB: not a landmark file");
+  const std::string text = io::read_text_file(path, io::kMaxSmallText, "landmark file");
   std::vector<double> p;
   const std::string e = lower_extension(path);
   auto number = [&](const std::string& s, const std::string& where) {

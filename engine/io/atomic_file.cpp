@@ -59,4 +59,24 @@ void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite ho
   write_atomically(path, [&](std::ostream& s) { s << j.dump(2) << "\n"; }, how);
 }
 
+std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw InputError("cannot open " + what + " '" + path + "': no such file");
+  if (!fs::is_regular_file(st))
+    throw InputError(what + " '" + path + "' is not a regular file (a folder, device or pipe); give a file");
+  const auto size = fs::file_size(path, ec);
+  if (ec) throw InputError("cannot read " + what + " '" + path + "': " + ec.message());
+  if (int64_t(size) > max_bytes)
+    throw InputError(what + " '" + path + "' is " + std::to_string(size >> 20) + " MiB, more than the " +
+                     std::to_string(max_bytes >> 20) + " MiB such a file may have: is it the right file?");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot open " + what + " '" + path + "': not readable");
+  std::string text(size_t(size), '\0');
+  in.read(text.data(), std::streamsize(size));
+  if (in.gcount() != std::streamsize(size)) throw InputError("cannot read " + what + " '" + path + "' whole");
+  return text;
+}
+
 }  // namespace auface::io

@@ -23,6 +23,13 @@ struct AtomicWrite {
 // left as it was.
 void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how = {});
 
+// Reading a user's text file whole, bounded: a regular file (not a device, FIFO or folder:
+// `--landmarks /dev/zero` would read forever) of at most max_bytes, else InputError naming the
+// file, what it should be (`what`, e.g. "landmark file") and the limit.
+std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what);
+inline constexpr int64_t kMaxSmallText = int64_t(16) << 20;   // landmarks, params, priors, configs: 16 MiB
+inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;    // meshes, manifests, tables: 2 GiB
+
 // A JSON document, indented by 2, with a final newline, through write_atomically().
 void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how = {});
 

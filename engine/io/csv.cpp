@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -28,17 +29,7 @@ int CsvTable::column(const std::string& name) const {
 std::string CsvTable::where(size_t row) const { return "'" + path + "' line " + std::to_string(lines[row]); }
 
 CsvTable read_csv(const std::string& path, int64_t max_bytes) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError("cannot open table '" + path + "': no such file (or not a regular file)");
-  const auto bytes = std::filesystem::file_size(path, ec);
-  if (ec || int64_t(bytes) > max_bytes)
-    throw InputError("'" + path + "' is larger than " + std::to_string(max_bytes >> 20) + " MiB: not a table auface reads");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot open table '" + path + "': not readable");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  const std::string text = read_text_file(path, max_bytes, "table");
 
   CsvTable t;
   t.path = path;

@@ -21,9 +21,20 @@ Image read_image_rgb(const std::string& path) {
   const OIIO::ImageSpec& spec = in->spec();
   if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
     throw InputError("image '" + path + "' has no pixels");
+  // Bounded before anything is allocated: the header alone can claim 100000^2 pixels.
+  if (spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
+      int64_t(spec.width) * spec.height > kMaxImagePixels || spec.nchannels > 64)
+    throw InputError("image '" + path + "' is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                     " pixels, more than auface reads (" + std::to_string(kMaxImageSide) + " a side, " +
+                     std::to_string(kMaxImagePixels / 1000000) + " megapixels): downscale it first, e.g. "
+                     "`ffmpeg -i IN -vf scale=iw/4:-1 OUT.png`");
   std::vector<float> raw(size_t(spec.width) * spec.height * spec.nchannels);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
-    throw InputError("reading image '" + path + "' failed: " + in->geterror() + " (truncated?)");
+  const bool read = in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data());
+  // A truncated file may still decode (the rest grey): the decoder says so in its errors.
+  const std::string problem = in->geterror();
+  if (!read || !problem.empty())
+    throw InputError("reading image '" + path + "' failed: " + (problem.empty() ? "unknown error" : problem) +
+                     " (truncated or corrupt: re-export or re-download it)");
   in->close();
   // EXIF orientation (cameras store portrait photos sideways and say so): turn the pixels
   // upright, so detection and every output see the photo as a viewer shows it.

@@ -13,6 +13,10 @@ struct Image {
   std::vector<float> pixels;  // [height, width, channels]
 };
 
+// The largest image read_image_rgb() accepts (checked on the header, before allocating).
+inline constexpr int64_t kMaxImageSide = 16384;
+inline constexpr int64_t kMaxImagePixels = 50000000;
+
 // Reads an image as RGB (grey is replicated, alpha dropped, 16-bit and float scaled to [0, 1]),
 // turned upright by its EXIF orientation. InputError naming the file on failure.
 Image read_image_rgb(const std::string& path);

@@ -11,8 +11,7 @@
 namespace auface::io {
 
 std::vector<float> read_landmarks(const std::string& path, int expect) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open landmark file '" + path + "'");
+  std::istringstream in(read_text_file(path, kMaxSmallText, "landmark file"));
   std::vector<float> xy;
   std::string line;
   int lineno = 0;
@@ -48,9 +47,11 @@ std::vector<float> read_landmarks(const std::string& path, int expect) {
 void write_pts(const std::string& path, const std::vector<float>& xy) {
   write_atomically(path, [&](std::ostream& out) {
     out << "version: 1\nn_points: " << xy.size() / 2 << "\n{\n";
-    char buf[64];
     for (size_t i = 0; i + 1 < xy.size(); i += 2) {
-      std::snprintf(buf, sizeof buf, "%.4f %.4f\n", xy[i], xy[i + 1]);
+      if (!std::isfinite(xy[i]) || !std::isfinite(xy[i + 1]))
+        throw Error("landmark " + std::to_string(i / 2) + " to write to '" + path + "' is not finite");
+      char buf[128];  // "%.4f" of any finite float fits: at most 39 digits + ".dddd" + sign
+      std::snprintf(buf, sizeof buf, "%.4f %.4f\n", double(xy[i]), double(xy[i + 1]));
       out << buf;
     }
     out << "}\n";

@@ -51,6 +51,7 @@ void FaceModel::validate(const std::string& what) const {
   c.size("landmarks", landmarks.size(), kLandmarks);
   c.indices("landmarks", landmarks, vertices);
   c.indices("face region", face_region, vertices);
+  if (face_region.empty()) c.fail("the face region (/regions/face) is empty: the photometric loss and the evaluation need its skin vertices");
   if (!source_vertex.empty()) c.size("source vertex map", source_vertex.size(), static_cast<size_t>(vertices));
   const size_t K = au_ids.size(), M = exp_names.size();
   c.size("AU names", au_names.size(), K);
@@ -70,6 +71,8 @@ void FaceModel::validate(const std::string& what) const {
   c.finite("identity basis", id_basis);
   c.finite("expression basis", exp_basis);
   c.finite("AU templates", au_templates);
+  c.finite("AU template weights", au_template_weights);
+  if (!std::isfinite(mask_threshold) || !std::isfinite(mask_sigma)) c.fail("the AU mask threshold and sigma must be finite");
   c.finite("template neutral", template_neutral);
   c.finite("albedo mean", albedo_mean);
   c.finite("albedo basis", albedo_basis);

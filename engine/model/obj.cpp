@@ -13,13 +13,7 @@ namespace auface::model {
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot open '" + path + "': no such file or not readable");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const std::string& path) { return io::read_text_file(path, io::kMaxLargeText, "OBJ mesh"); }
 
 }  // namespace
 

@@ -68,6 +68,12 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
   try {
     if (j.contains("pose")) {
       const auto& q = j["pose"];
+      if (!q.is_object()) throw InputError("params: 'pose' must be an object {pitch, yaw, roll, scale, tx, ty}");
+      static const char* pose_keys[] = {"pitch", "yaw", "roll", "scale", "tx", "ty"};
+      for (auto it = q.begin(); it != q.end(); ++it)
+        if (std::find_if(std::begin(pose_keys), std::end(pose_keys), [&](const char* k) { return it.key() == k; }) ==
+            std::end(pose_keys))
+          throw InputError("params: unknown key 'pose." + it.key() + "' (known: pitch, yaw, roll, scale, tx, ty)");
       p.pose = {float(number(q, "pitch", 0) * kDeg), float(number(q, "yaw", 0) * kDeg), float(number(q, "roll", 0) * kDeg),
                 number(q, "scale", p.pose[3]), number(q, "tx", p.pose[4]), number(q, "ty", p.pose[5])};
     }
@@ -75,7 +81,11 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
     if (j.contains("alpha")) {
       if (j["alpha"].is_object()) {
         for (auto it = j["alpha"].begin(); it != j["alpha"].end(); ++it) {
-          const int k = m.au_index(std::stoi(it.key()));
+          const std::string& name = it.key();
+          const bool digits = !name.empty() && name.size() <= 3 &&
+                              std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; });
+          if (!digits) throw InputError("params: 'alpha' key '" + name + "' is not a FACS number such as \"12\"");
+          const int k = m.au_index(std::stoi(name));
           if (k < 0) throw InputError("params: 'alpha' names AU" + it.key() + ", which the model does not have");
           p.alpha[k] = it.value().get<float>();
           if (!std::isfinite(p.alpha[k])) throw InputError("params: 'alpha' of AU" + it.key() + " is not finite");
@@ -90,8 +100,6 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
     if (j.contains("gamma")) p.gamma = floats(j["gamma"], "gamma", 27);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(std::string("params: ") + e.what());
-  } catch (const std::invalid_argument&) {
-    throw InputError("params: 'alpha' keys must be FACS numbers such as \"12\"");
   }
   return p;
 }

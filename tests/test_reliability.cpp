@@ -1,0 +1,151 @@
+// Hostile inputs (issue 17's reproductions): each ends with a clear message and exit status 2,
+// quickly, without writing the output.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "cli_util.h"
+#include "error.h"
+#include "io/image.h"
+#include "io/landmarks.h"
+
+namespace fs = std::filesystem;
+using auface::test::kAuface;
+using auface::test::Proc;
+using auface::test::run;
+
+namespace {
+
+fs::path work(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("auface_reliability_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+const std::string& test_model() {
+  static const std::string m = [] {
+    const fs::path p = work("model") / "test.h5";
+    EXPECT_EQ(run(kAuface + " model make-test -o " + p.string()).status, 0);
+    return p.string();
+  }();
+  return m;
+}
+
+void expect_input_error(const Proc& p, const std::string& says) {
+  EXPECT_EQ(p.status, 2) << p.out;
+  EXPECT_NE(p.out.find(says), std::string::npos) << "expected '" << says << "' in: " << p.out;
+}
+
+// A PNG whose header claims w x h pixels, with no pixel data (chunks with their CRCs).
+std::string png_header_only(uint32_t w, uint32_t h) {
+  std::array<uint32_t, 256> table{};
+  for (uint32_t n = 0; n < 256; ++n) {
+    uint32_t c = n;
+    for (int k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
+    table[n] = c;
+  }
+  auto be = [](uint32_t v) {
+    return std::string{char(v >> 24), char(v >> 16 & 255), char(v >> 8 & 255), char(v & 255)};
+  };
+  auto chunk = [&](const std::string& type, const std::string& data) {
+    const std::string body = type + data;
+    uint32_t c = 0xffffffffu;
+    for (unsigned char b : body) c = table[(c ^ b) & 255] ^ (c >> 8);
+    return be(uint32_t(data.size())) + body + be(c ^ 0xffffffffu);
+  };
+  const std::string ihdr = be(w) + be(h) + std::string{8, 2, 0, 0, 0};  // 8-bit RGB
+  const std::string empty_zlib("\x78\x9c\x03\x00\x00\x00\x00\x01", 8);  // far too little data
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", empty_zlib) + chunk("IEND", "");
+}
+
+}  // namespace
+
+TEST(Reliability, DevicesAndPipesAreRefusedNotRead) {
+  const fs::path d = work("devices");
+  auface::io::write_image((d / "face.png").string(), auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "face.png").string() +
+                         " --landmarks /dev/zero -o " + (d / "out").string()),
+                     "not a regular file");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
+  ASSERT_EQ(mkfifo((d / "params.fifo").c_str(), 0600), 0);
+  expect_input_error(run(kAuface + " render --model " + test_model() + " --params " + (d / "params.fifo").string() +
+                         " -o " + (d / "x.png").string()),
+                     "not a regular file");
+  EXPECT_FALSE(fs::exists(d / "out"));
+  EXPECT_FALSE(fs::exists(d / "x.png"));
+}
+
+TEST(Reliability, HugeAndTruncatedImagesAreRefused) {
+  const fs::path d = work("images");
+  for (uint32_t side : {20000u, 100000u}) {
+    std::ofstream(d / "huge.png", std::ios::binary) << png_header_only(side, side);
+    const auto t0 = std::chrono::steady_clock::now();
+    expect_input_error(run(kAuface + " landmarks " + (d / "huge.png").string() + " -o " + (d / "lm").string()),
+                       "downscale it first");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0) << side;
+  }
+  std::vector<float> px(256 * 256 * 3);
+  for (size_t i = 0; i < px.size(); ++i) px[i] = float((i * 7919) % 255) / 255.0f;
+  auface::io::write_image((d / "whole.jpg").string(), auface::io::Image{256, 256, 3, px});
+  std::ifstream in(d / "whole.jpg", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 2000u);
+  std::ofstream(d / "cut.jpg", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  EXPECT_NO_THROW(auface::io::read_image_rgb((d / "whole.jpg").string()));
+  try {
+    auface::io::read_image_rgb((d / "cut.jpg").string());
+    ADD_FAILURE() << "a truncated JPEG was read without complaint";
+  } catch (const auface::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Reliability, NumbersAndKeysAreValidatedAtTheBoundary) {
+  const fs::path d = work("numbers");
+  const std::string fit = kAuface + " fit --model " + test_model() + " nothing.png -o " + (d / "out").string() + " ";
+  expect_input_error(run(fit + "--w-au-corr nan"), "--w-au-corr: 'nan' must be a number >= 0");
+  expect_input_error(run(fit + "--lr nan"), "--lr: 'nan' must be a number > 0");
+  expect_input_error(run(fit + "--tau inf"), "option --tau: 'inf' is not a finite number");
+  expect_input_error(run(fit + "--w-deformation -1"), "must be a number >= 0");
+  expect_input_error(run(fit + "--w-photo -1e6"), "must be a number >= 0");
+  expect_input_error(run(kAuface + " prior from-labels x.csv --smoothing nan -o " + (d / "p.json").string()), "'nan' must be");
+  for (const auto& [params, says] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"pose": {"yawn": 1}})", "pose.yawn"},
+           {R"({"alpha": {"1abc": 0.5}})", "not a FACS number"},
+           {R"({"alpha": {"99999999999": 0.5}})", "not a FACS number"}}) {
+    std::ofstream(d / "p.json") << params;
+    expect_input_error(run(kAuface + " render --model " + test_model() + " --params " + (d / "p.json").string() + " -o " +
+                           (d / "x.png").string()),
+                       says);
+    EXPECT_FALSE(fs::exists(d / "x.png"));
+  }
+  // 68 identical landmarks: no face to crop.
+  auface::io::write_image((d / "face.png").string(), auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
+  auface::io::write_pts((d / "same.pts").string(), std::vector<float>(136, 30.0f));
+  expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "face.png").string() + " --landmarks " +
+                         (d / "same.pts").string() + " -o " + (d / "out").string()),
+                     "landmarks are degenerate");
+  EXPECT_FALSE(fs::exists(d / "out" / "params.json"));
+}
+
+TEST(Reliability, LandmarkWriterKeepsEveryPointReadable) {
+  const fs::path d = work("pts");
+  std::vector<float> xy(136, 1.5f);
+  xy[10] = 3.0e38f;  // a projected landmark far outside: "%.4f" is 45 characters long
+  xy[11] = -3.0e38f;
+  auface::io::write_pts((d / "far.pts").string(), xy);
+  const std::vector<float> back = auface::io::read_landmarks((d / "far.pts").string(), 68);
+  EXPECT_EQ(back.size(), 136u);
+  EXPECT_FLOAT_EQ(back[10], 3.0e38f);
+  std::vector<float> bad(136, 1.0f);
+  bad[3] = std::nanf("");
+  EXPECT_THROW(auface::io::write_pts((d / "nan.pts").string(), bad), auface::Error);
+  EXPECT_FALSE(fs::exists(d / "nan.pts"));
+}
