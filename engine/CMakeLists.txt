@@ -34,6 +34,7 @@ add_library(auface_engine STATIC
   io/safetensors.cpp
   io/atomic_file.cpp
   io/csv.cpp
+  io/output_folder.cpp
   render/face_renderer.cpp
   render/coefficients.cpp
   au/prior.cpp

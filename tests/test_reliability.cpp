@@ -8,6 +8,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
 
 #include "cli_util.h"
 #include "error.h"
@@ -148,4 +150,86 @@ TEST(Reliability, LandmarkWriterKeepsEveryPointReadable) {
   bad[3] = std::nanf("");
   EXPECT_THROW(auface::io::write_pts((d / "nan.pts").string(), bad), auface::Error);
   EXPECT_FALSE(fs::exists(d / "nan.pts"));
+}
+
+namespace {
+
+// Two small renders of the test model with their landmarks, for quick fits.
+struct Faces {
+  fs::path dir;
+  std::string fit(const std::string& image, const fs::path& out, const std::string& extra = "") const {
+    return kAuface + " fit --model " + test_model() + " " + (dir / (image + ".png")).string() + " --landmarks " +
+           (dir / (image + ".pts")).string() + " --size 64 --landmark-steps 10 --photo-steps 10 --quiet -o " + out.string() +
+           " " + extra;
+  }
+};
+const Faces& faces() {
+  static const Faces f = [] {
+    Faces x{work("faces")};
+    for (const char* name : {"a", "b"}) {
+      std::ofstream(x.dir / "p.json") << (name[0] == 'a' ? R"({"pose": {"yaw": 10}})" : R"({"pose": {"yaw": -15}})");
+      EXPECT_EQ(run(kAuface + " render --model " + test_model() + " --params " + (x.dir / "p.json").string() +
+                    " --size 96 -o " + (x.dir / (std::string(name) + ".png")).string() + " --landmarks-out " +
+                    (x.dir / (std::string(name) + ".pts")).string())
+                    .status,
+                0);
+    }
+    return x;
+  }();
+  return f;
+}
+
+std::set<std::string> listing(const fs::path& d) {
+  std::set<std::string> s;
+  for (const auto& e : fs::directory_iterator(d)) s.insert(e.path().filename().string());
+  return s;
+}
+
+}  // namespace
+
+TEST(Reliability, OutputFoldersAreReplacedWholeOrRefused) {
+  const fs::path d = work("transactions");
+  // A folder of the user's: refused, untouched; --overwrite replaces it whole.
+  fs::create_directories(d / "mine");
+  std::ofstream(d / "mine" / "notes.txt") << "keep me";
+  expect_input_error(run(faces().fit("a", d / "mine")), "--overwrite");
+  EXPECT_EQ(listing(d / "mine"), std::set<std::string>{"notes.txt"});
+  ASSERT_EQ(run(faces().fit("a", d / "mine", "--overwrite")).status, 0);
+  EXPECT_FALSE(fs::exists(d / "mine" / "notes.txt"));
+  EXPECT_TRUE(fs::exists(d / "mine" / "report.json"));
+  // auface's own folder is replaced whole: nothing of the older run stays beside the new one.
+  std::ofstream(d / "mine" / "mesh_7.obj") << "from an older run";
+  ASSERT_EQ(run(faces().fit("b", d / "mine")).status, 0);
+  EXPECT_FALSE(fs::exists(d / "mine" / "mesh_7.obj"));
+  // An input inside the output folder would be replaced: refused before any work.
+  fs::copy_file(faces().dir / "a.png", d / "mine" / "a.png");
+  fs::copy_file(faces().dir / "a.pts", d / "mine" / "a.pts");
+  expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "mine" / "a.png").string() + " --landmarks " +
+                         (d / "mine" / "a.pts").string() + " -o " + (d / "mine").string()),
+                     "inside the output folder");
+  // -o naming a file, or a folder under a file: refused at once.
+  std::ofstream(d / "file") << "x";
+  expect_input_error(run(faces().fit("a", d / "file")), "not a folder");
+  expect_input_error(run(faces().fit("a", d / "file" / "sub")), "cannot create");
+  // No temporary folders are left behind by any of this.
+  for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
+}
+
+TEST(Reliability, TwoRunsIntoOneFolderDoNotMix) {
+  const fs::path d = work("concurrent");
+  for (int round = 0; round < 3; ++round) {
+    const Proc p = run("(" + faces().fit("a", d / "out") + " & " + faces().fit("b", d / "out") + " & wait)");
+    ASSERT_TRUE(fs::exists(d / "out" / "report.json")) << p.out;
+    std::ifstream in(d / "out" / "report.json");
+    const auto j = nlohmann::json::parse(in);
+    const std::string image = j["images"][0];
+    // Every file in the folder is from the run report.json names.
+    std::ifstream csv(d / "out" / "aus.csv");
+    std::string header, row;
+    std::getline(csv, header);
+    std::getline(csv, row);
+    EXPECT_EQ(row.rfind(image + ",", 0), 0u) << row << " vs " << image;
+    EXPECT_EQ(listing(d / "out").count("mesh_0.obj"), 1u);
+    for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
+  }
 }

@@ -13,6 +13,7 @@
 #include "eval/geometry.h"
 #include "io/atomic_file.h"
 #include "io/csv.h"
+#include "io/output_folder.h"
 #include "model/face_model.h"
 #include "model/obj.h"
 #include "trainer/dataset.h"
@@ -80,7 +81,7 @@ void register_geometry(CLI::App& eval, Action& action) {
   struct Opt {
     std::string pairs, out, model, protocol = "now", unit = "mm";
     Pair one;
-    bool neutral = false, save_aligned = false;
+    bool neutral = false, save_aligned = false, overwrite = false;
     int face = 0;
     double icp_distance = 10;
   };
@@ -104,6 +105,7 @@ void register_geometry(CLI::App& eval, Action& action) {
   sub->add_flag("--save-aligned", o->save_aligned,
                 "Also write aligned/NAME.obj (the aligned prediction) and aligned/NAME_errors.obj (scan points coloured by error)");
   sub->add_option("-o,--output", o->out, "Folder for geometry.json and geometry.csv")->required();
+  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
   sub->callback([o, &action] {
     action = [o] {
       std::vector<Pair> pairs;
@@ -127,10 +129,10 @@ void register_geometry(CLI::App& eval, Action& action) {
       so.protocol = o->protocol == "now" ? eval::Protocol::Now : eval::Protocol::Bu3dfe;
       so.unit_to_mm = o->unit == "mm" ? 1.0 : (o->unit == "cm" ? 10.0 : 1000.0);
       so.icp_max_distance_mm = o->icp_distance;
-      const fs::path dir(o->out);
-      if (fs::exists(dir) && !fs::is_directory(dir))
-        throw InputError("output '" + o->out + "' exists and is not a folder: give a folder for -o");
-      fs::create_directories(dir);
+      std::vector<std::string> inputs{o->pairs, o->model};
+      for (const Pair& p : pairs) inputs.insert(inputs.end(), {p.prediction, p.scan, p.scan_landmarks, p.prediction_landmarks});
+      io::OutputFolder out(o->out, o->overwrite, inputs, "eval geometry");
+      const fs::path dir = out.path();
       if (o->save_aligned) fs::create_directories(dir / "aligned");
 
       nlohmann::json images = nlohmann::json::array(), failed = nlohmann::json::array();
@@ -202,9 +204,10 @@ void register_geometry(CLI::App& eval, Action& action) {
           {"failed", failed}};
       io::write_atomically((dir / "geometry.csv").string(), [&](std::ostream& f) { f << csv; });
       io::write_json((dir / "geometry.json").string(), j);
+      out.commit();
       std::printf("%s: %zu of %zu scored, %lld points: median %.3f  mean %.3f  std %.3f mm -> %s\n",
                   eval::protocol_name(so.protocol), images.size(), pairs.size(), static_cast<long long>(s.n), s.median,
-                  s.mean, s.std, (dir / "geometry.json").c_str());
+                  s.mean, s.std, (out.destination() / "geometry.json").c_str());
       return failed.empty() ? 0 : 2;
     };
   });

@@ -17,6 +17,7 @@
 #include "io/landmarks.h"
 #include "model/face_model.h"
 #include "model/obj.h"
+#include "io/output_folder.h"
 #include "ops/shade.h"
 #include "trainer/face_results.h"
 #include "trainer/fitter.h"
@@ -36,13 +37,14 @@ void register_fit(CLI::App& app, Action& action) {
     frontend::PrepareOptions prep;
     bool no_align = false, no_skin = false;
     train::FitOptions fit;
-    bool quiet = false;
+    bool quiet = false, overwrite = false;
   };
   auto o = std::make_shared<Opt>();
   CLI::App* sub = app.add_subcommand(
       "fit", "Fit pose, identity, AUs, albedo and light to photos (faces found by dlib, or --landmarks)");
   add_device_options(*sub, o->dev);
   sub->add_option("--model", o->model, "Face model file (default: $AUFACE_MODEL)");
+  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
   sub->add_option("IMAGE", o->images,
                   "Photos of one person (any size), folders of frames or video files; all share the identity")
       ->required();
@@ -91,6 +93,11 @@ void register_fit(CLI::App& app, Action& action) {
       }
       o->prep.align = !o->no_align;
       o->prep.skin_mask = !o->no_skin;
+      // The destination is checked first and written as one transaction (io/output_folder.h).
+      std::vector<std::string> inputs = o->images;
+      inputs.insert(inputs.end(), o->find.landmark_files.begin(), o->find.landmark_files.end());
+      inputs.push_back(o->model);
+      io::OutputFolder out(o->out, o->overwrite, inputs, "fit");
       const model::FaceModel m = model::load_model(o->model);
 
       // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
@@ -121,7 +128,7 @@ void register_fit(CLI::App& app, Action& action) {
       if (!o->quiet) std::fprintf(stderr, "\n");
 
       // 3. Every output, each written whole.
-      const WrittenResults w = write_face_results(ctx, m, o->out, in, rep.params, fitter.renderer(), o->fit.au_probability,
+      const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(), o->fit.au_probability,
                                                   o->fit.share_identity, o->fit.fit_eta);
       const double rmse = w.landmark_rmse_px;
       nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
@@ -143,7 +150,8 @@ void register_fit(CLI::App& app, Action& action) {
                                      {"seconds", rep.seconds},
                                      {"device", ctx.caps().name},
                                      {"loss_history", rep.loss_history}};
-      io::write_json((fs::path(o->out) / "report.json").string(), report);
+      io::write_json((out.path() / "report.json").string(), report);
+      out.commit();
       std::printf("fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
                   jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o->out.c_str());
       return in.failed.empty() ? 0 : 2;

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "io/output_folder.h"
 #include "error.h"
 #include "frontend/draw.h"
 #include "io/atomic_file.h"
@@ -22,6 +23,7 @@ void register_landmarks(CLI::App& app, Action& action) {
     std::string out;
     FaceFinding find;
     io::FrameSelection frames;
+    bool overwrite = false;
   };
   auto o = std::make_shared<Opt>();
   CLI::App* sub = app.add_subcommand(
@@ -31,20 +33,21 @@ void register_landmarks(CLI::App& app, Action& action) {
   sub->add_option("--max-frames", o->frames.max_frames, "Stop a folder or video after this many kept frames (0: all)")
       ->check(non_negative());
   sub->add_option("-o,--output", o->out, "Folder for the .pts files, the pictures and detections.json")->required();
+  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
   sub->add_option("--face", o->find.face, "Faces to write: largest, all, or a number (0 = the largest)");
   sub->add_option("--landmark-model", o->find.landmark_model,
                   "dlib 68-point shape predictor (default: $AUFACE_LANDMARK_MODEL, else libdlib-data's)");
   sub->callback([o, &action] {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
+      io::OutputFolder out(o->out, o->overwrite, o->images, "landmarks");
       std::vector<PhotoFaces> found = load_photos(o->images, o->frames);
       find_faces(found, o->find);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::vector<std::string> names;
       for (const auto& p : found) names.push_back(p.path);
       const auto stems = unique_stems(names);
-      fs::create_directories(o->out);
-      const fs::path dir(o->out);
+      const fs::path dir = out.path();
       nlohmann::json report = {{"images", nlohmann::json::array()}, {"failures", nlohmann::json::array()},
                                {"seconds", seconds}};
       for (size_t i = 0; i < found.size(); ++i) {
@@ -79,6 +82,7 @@ void register_landmarks(CLI::App& app, Action& action) {
         std::printf("%s: %zu face(s)\n", p.path.c_str(), p.faces.size());
       }
       io::write_json((dir / "detections.json").string(), report);
+      out.commit();
       return report["failures"].empty() ? 0 : 2;
     };
   });

@@ -10,6 +10,7 @@
 
 #include "cli.h"
 #include "io/atomic_file.h"
+#include "io/output_folder.h"
 #include "io/safetensors.h"
 #include "nn/checkpoint.h"
 #include "nn/head.h"
@@ -88,7 +89,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
     int64_t batch = 8;
     int refine = 0;
     ops::AuProbability f;
-    bool quiet = false;
+    bool quiet = false, overwrite = false;
   };
   auto o = std::make_shared<Opt>();
   CLI::App* c = app.add_subcommand("reconstruct", "Run a trained checkpoint on photos, frame folders or videos");
@@ -108,6 +109,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
   c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
   c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(positive());
   c->add_flag("--quiet", o->quiet, "No progress output");
+  c->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
   c->callback([o, &action] {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
@@ -117,6 +119,10 @@ void register_reconstruct(CLI::App& app, Action& action) {
       if (o->model.empty())
         if (const char* e = std::getenv("AUFACE_MODEL")) o->model = e;
       if (o->model.empty()) throw InputError("reconstruct: no face model: give --model FILE or set AUFACE_MODEL");
+      std::vector<std::string> inputs = o->inputs;
+      inputs.insert(inputs.end(), o->find.landmark_files.begin(), o->find.landmark_files.end());
+      inputs.insert(inputs.end(), {o->model, o->checkpoint});
+      io::OutputFolder out(o->out, o->overwrite, inputs, "reconstruct");
       const model::FaceModel m = model::load_model(o->model);
       frontend::PrepareOptions prep;
       prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
@@ -149,9 +155,9 @@ void register_reconstruct(CLI::App& app, Action& action) {
         renderer->render(params);
       }
       render::FaceRenderer& r = fitter ? fitter->renderer() : *renderer;
-      const WrittenResults w = write_face_results(ctx, m, o->out, in, params, r, o->f, false, false);
+      const WrittenResults w = write_face_results(ctx, m, out.path(), in, params, r, o->f, false, false);
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      io::write_json((fs::path(o->out) / "report.json").string(),
+      io::write_json((out.path() / "report.json").string(),
                      {{"inputs", o->inputs},          {"checkpoint", o->checkpoint}, {"network", meta(st, o->checkpoint, "arch")},
                       {"faces", w.faces},             {"failures", w.failures},      {"landmark_rmse_px", w.landmark_rmse_px},
                       {"network_images_per_s", ips},  {"refine_steps", o->refine},   {"prepare_seconds", in.seconds},
@@ -160,6 +166,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
       std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
                   in.jobs.size(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,
                   o->out.c_str());
+      out.commit();
       return in.failed.empty() ? 0 : 2;
     };
   });

@@ -1,0 +1,103 @@
+#include "io/output_folder.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+
+#include "error.h"
+
+namespace auface::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool inside(const fs::path& p, const fs::path& folder) {
+  std::error_code ec;
+  const fs::path a = fs::weakly_canonical(fs::absolute(p), ec), b = fs::weakly_canonical(fs::absolute(folder), ec);
+  auto ai = a.begin();
+  for (auto bi = b.begin(); bi != b.end(); ++bi, ++ai)
+    if (ai == a.end() || *ai != *bi) return false;
+  return true;
+}
+
+fs::path sibling(const fs::path& dest, const char* kind) {
+  static std::atomic<int> counter{0};
+  return dest.parent_path() / ("." + dest.filename().string() + "." + kind + "." + std::to_string(getpid()) + "." +
+                               std::to_string(counter++));
+}
+
+}  // namespace
+
+OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const std::vector<std::string>& inputs,
+                           const std::string& command)
+    : command_(command) {
+  if (destination.empty()) throw InputError(command + ": no output folder (-o DIR)");
+  dest_ = fs::absolute(fs::path(destination)).lexically_normal();
+  if (dest_.filename().empty()) dest_ = dest_.parent_path();  // "out/" -> "out"
+  std::error_code ec;
+  if (fs::exists(dest_, ec)) {
+    if (!fs::is_directory(dest_, ec))
+      throw InputError(command + ": output '" + destination + "' exists and is not a folder: give a folder for -o");
+    const bool empty = fs::is_empty(dest_, ec);
+    // auface's: the marker, or (written before the marker existed) one of its reports.
+    bool ours = false;
+    for (const char* f : {kOutputMarker, "report.json", "geometry.json", "detections.json"}) ours |= fs::exists(dest_ / f, ec);
+    if (!empty && !ours && !overwrite)
+      throw InputError(command + ": output folder '" + destination +
+                       "' holds files auface did not write; it would be replaced whole: give a new or empty folder, "
+                       "or --overwrite");
+  }
+  for (const auto& in : inputs)
+    if (!in.empty() && inside(in, dest_))
+      throw InputError(command + ": input '" + in + "' lies inside the output folder '" + destination +
+                       "', which is replaced whole: move it or give another -o");
+  fs::create_directories(dest_.parent_path(), ec);
+  if (ec)
+    throw InputError(command + ": cannot create the folder of '" + destination + "': " + ec.message());
+  tmp_ = sibling(dest_, "tmp");
+  if (!fs::create_directory(tmp_, ec) || ec)
+    throw InputError(command + ": cannot write beside '" + destination + "': " + (ec ? ec.message() : "exists") +
+                     " (is the folder writable?)");
+}
+
+OutputFolder::~OutputFolder() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);
+}
+
+void OutputFolder::commit() {
+  {
+    std::ofstream m(tmp_ / kOutputMarker);
+    m << "written by `auface " << command_ << "`; replaced whole by the next run into this folder\n";
+    if (!m) throw Error(command_ + ": cannot write into '" + tmp_.string() + "' (disk full?)");
+  }
+  // Move an older result aside, the new one in, then drop the old one. Another run committing
+  // at the same moment can make a rename fail; retry, so that the last one to commit wins.
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    std::error_code ec;
+    fs::path old;
+    if (fs::exists(dest_, ec)) {
+      old = sibling(dest_, "old");
+      fs::rename(dest_, old, ec);
+      if (ec && fs::exists(dest_)) continue;  // someone else moved or replaced it: look again
+      if (ec) old.clear();
+    }
+    fs::rename(tmp_, dest_, ec);
+    if (!ec) {
+      committed_ = true;
+      if (!old.empty()) fs::remove_all(old, ec);
+      return;
+    }
+    if (!old.empty() && !fs::exists(dest_)) fs::rename(old, dest_, ec);  // put the old one back
+  }
+  throw Error(command_ + ": could not move the results into '" + dest_.string() +
+              "' (another run keeps replacing it?); nothing was changed");
+}
+
+}  // namespace auface::io
