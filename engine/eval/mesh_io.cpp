@@ -15,7 +15,6 @@
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/io/TriangleMeshIO.h>
 #include <open3d/utility/Logging.h>
-#include <regex>
 #include <sstream>
 
 #include "error.h"
@@ -180,16 +179,31 @@ std::vector<double> read_landmarks_3d(const std::string& path, int count) {
     return x;
   };
   if (e == ".pp") {
-    static const std::regex point(R"(<point\b([^>]*)>)");
+    // <point ... x="1" y="2" z="3" .../> elements in file order (MeshLab's picked points).
     int k = 0;
-    for (auto it = std::sregex_iterator(text.begin(), text.end(), point); it != std::sregex_iterator(); ++it, ++k) {
-      const std::string attrs = (*it)[1];
-      for (const char* axis : {"x", "y", "z"}) {
-        const std::regex a(std::string(R"re((?:^|\s))re") + axis + R"re(\s*=\s*"([^"]*)")re");
-        std::smatch m;
-        if (!std::regex_search(attrs, m, a))
+    for (size_t at = text.find("<point"); at != std::string::npos; at = text.find("<point", at + 6), ++k) {
+      const size_t close = text.find('>', at);
+      if (close == std::string::npos) throw InputError("'" + path + "' point " + std::to_string(k) + " is not closed ('>')");
+      const std::string attrs = text.substr(at + 6, close - at - 6);
+      for (const char axis : {'x', 'y', 'z'}) {
+        size_t pos = std::string::npos;
+        for (size_t i = 0; i + 1 < attrs.size(); ++i)
+          if (attrs[i] == axis && (i == 0 || std::isspace(static_cast<unsigned char>(attrs[i - 1])))) {
+            size_t j = i + 1;
+            while (j < attrs.size() && std::isspace(static_cast<unsigned char>(attrs[j]))) ++j;
+            if (j < attrs.size() && attrs[j] == '=') {
+              ++j;
+              while (j < attrs.size() && std::isspace(static_cast<unsigned char>(attrs[j]))) ++j;
+              if (j < attrs.size() && attrs[j] == '"') {
+                pos = j + 1;
+                break;
+              }
+            }
+          }
+        const size_t end = pos == std::string::npos ? pos : attrs.find('"', pos);
+        if (end == std::string::npos)
           throw InputError("'" + path + "' point " + std::to_string(k) + " has no " + axis + "=\"...\" attribute");
-        p.push_back(number(m[1], "point " + std::to_string(k)));
+        p.push_back(number(attrs.substr(pos, end - pos), "point " + std::to_string(k)));
       }
     }
   } else {

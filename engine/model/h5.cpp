@@ -181,10 +181,12 @@ std::vector<std::string> File::read_strings(const std::string& dataset) const {
     H5Tset_cset(mt, H5Tget_cset(type));
     std::vector<char*> ptrs(n, nullptr);
     Handle space(H5Dget_space(ds), H5Sclose);
-    if (n && H5Dread(ds, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0)
-      throw InputError("'" + path_ + "': reading '" + dataset + "' failed");
-    for (char* p : ptrs) out.emplace_back(p ? p : "");
+    const bool ok = !n || H5Dread(ds, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) >= 0;
+    if (ok)
+      for (char* p : ptrs) out.emplace_back(p ? p : "");
+    // Also after a failed read: it may have allocated some of the strings (found by fuzz_model).
     H5Dvlen_reclaim(mt, space, H5P_DEFAULT, ptrs.data());
+    if (!ok) throw InputError("'" + path_ + "': reading '" + dataset + "' failed");
   } else {
     const size_t len = H5Tget_size(type);
     std::vector<char> buf(n * len);
@@ -207,9 +209,9 @@ std::string File::attr_string(const std::string& object, const std::string& name
     Handle mt(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mt, H5T_VARIABLE);
     H5Tset_cset(mt, H5Tget_cset(type));
-    if (H5Aread(a, mt, &p) < 0 || !p) return fallback;
-    std::string s(p);
-    H5free_memory(p);
+    const bool ok = H5Aread(a, mt, &p) >= 0 && p;
+    const std::string s = ok ? std::string(p) : fallback;
+    if (p) H5free_memory(p);
     return s;
   }
   std::vector<char> buf(H5Tget_size(type) + 1, '\0');

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Fuzzes one of auface's parsers with libFuzzer (clang, ASan + UBSan):
+#   bash tools/fuzz.sh TARGET SECONDS     TARGET: pts landmarks3d obj csv params prior
+#                                         safetensors model config manifest, or all
+# Builds ./build-fuzz (clang, AUFACE_FUZZ=ON) the first time, starts from the seed corpus in
+# tests/fuzz/corpus/TARGET (copied; new inputs land in build-fuzz/corpus/TARGET) and stops
+# after SECONDS. Exit status: 0 clean, else the fuzzer's (a crash input is saved as
+# build-fuzz/crash-*; rerun it with build-fuzz/tests/fuzz/fuzz_TARGET FILE).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+target=${1:?usage: tools/fuzz.sh TARGET SECONDS}
+seconds=${2:-30}
+targets=(pts landmarks3d obj csv params prior safetensors model config manifest)
+if [ "$target" = all ]; then
+  # Not `model`: HDF5 1.10 itself crashes (SEGV in H5HG_read under H5Dread of variable-length
+  # strings) on some corrupt files it produces within seconds; that is HDF5's bug, not
+  # auface's, and would fail every run. `tools/fuzz.sh model N` still runs it.
+  for t in "${targets[@]}"; do [ "$t" = model ] || bash "$0" "$t" "$seconds"; done
+  exit 0
+fi
+[[ " ${targets[*]} " == *" $target "* ]] || { echo "tools/fuzz.sh: unknown target '$target' (${targets[*]}, all)" >&2; exit 2; }
+command -v clang++ >/dev/null || { echo "tools/fuzz.sh: clang++ not found: apt-get install clang" >&2; exit 1; }
+if [ ! -f build-fuzz/build.ninja ]; then
+  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+    -DAUFACE_FUZZ=ON -DAUFACE_BUILD_TESTS=OFF -DAUFACE_BUILD_BENCH=OFF >/dev/null
+fi
+cmake --build build-fuzz -j "$(nproc)" --target "fuzz_$target"
+corpus=build-fuzz/corpus/$target
+mkdir -p "$corpus"
+cp -n tests/fuzz/corpus/"$target"/* "$corpus"/ 2>/dev/null || true
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1:suppressions=$PWD/tests/fuzz/asan.supp}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/fuzz/lsan.supp}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+cd build-fuzz
+echo "fuzz: $target for $seconds s"
+set +e
+./tests/fuzz/fuzz_"$target" -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 \
+  -print_final_stats=1 "corpus/$target" >"fuzz_$target.log" 2>&1
+status=$?
+set -e
+# The summary (executions, coverage, corpus) and, on a finding, the report and its input.
+grep -E "^#[0-9]+[[:space:]]+(INITED|DONE)|^stat::(number_of_executed_units|peak_rss_mb)|SUMMARY|ERROR|Test unit written" \
+  "fuzz_$target.log" || tail -n 30 "fuzz_$target.log"
+[ "$status" = 0 ] || echo "fuzz: $target FAILED (status $status): build-fuzz/fuzz_$target.log" >&2
+exit "$status"
