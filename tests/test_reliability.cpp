@@ -233,3 +233,16 @@ TEST(Reliability, TwoRunsIntoOneFolderDoNotMix) {
     for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
   }
 }
+
+TEST(Reliability, RenderWritesItsFilesAllOrNothing) {
+  const fs::path d = work("render");
+  const std::string render = kAuface + " render --model " + test_model() + " --size 64 -o " + (d / "f.png").string();
+  expect_input_error(run(render + " --mesh-out " + (d / "no" / "such" / "f.obj").string()), "does not exist");
+  expect_input_error(run(render + " --params-out " + (d / "f.png").string()), "two outputs");
+  fs::create_directories(d / "folder.obj");
+  expect_input_error(run(render + " --mesh-out " + (d / "folder.obj").string()), "is a folder");
+  EXPECT_FALSE(fs::exists(d / "f.png")) << "nothing is written when one destination is bad";
+  ASSERT_EQ(run(render + " --params-out " + (d / "p.json").string() + " --mesh-out " + (d / "f.obj").string()).status, 0);
+  EXPECT_TRUE(fs::exists(d / "f.png") && fs::exists(d / "p.json") && fs::exists(d / "f.obj"));
+  for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
+}

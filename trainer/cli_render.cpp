@@ -1,5 +1,6 @@
 // auface render: a face from parameters (the synthetic-data generator);
 // auface model render-masks: the AU masks on the neutral face, one PNG per AU.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -53,6 +54,18 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
     sub->add_option("--params-out", o->params_out, "Also write the full parameters used (JSON)");
     sub->callback([o, &action] {
       action = [o] {
+        // Every destination is checked before any work, and the set is written all or nothing.
+        std::vector<std::string> outs;
+        for (const std::string* f : {&o->out, &o->mesh_out, &o->landmarks_out, &o->params_out}) {
+          if (f->empty()) continue;
+          const fs::path parent = fs::absolute(*f).parent_path();
+          if (!fs::is_directory(parent))
+            throw InputError("render: cannot write '" + *f + "': the folder '" + parent.string() + "' does not exist");
+          if (fs::is_directory(*f)) throw InputError("render: '" + *f + "' is a folder; give a file name");
+          if (std::find(outs.begin(), outs.end(), *f) != outs.end())
+            throw InputError("render: '" + *f + "' is given for two outputs");
+          outs.push_back(*f);
+        }
         const model::FaceModel m = model::load_model(o->model);
         const render::FaceParams p = o->params.empty() ? render::default_params(m, o->size)
                                                        : render::params_from_json(read_json(o->params), m, o->size);
@@ -65,13 +78,17 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
         const io::Image img = r.image(0);
         const auto S = r.shape(0);
         const auto lm = r.landmarks_2d(0);
-        io::write_image(o->out, img);
-        if (!o->mesh_out.empty()) model::write_obj(o->mesh_out, S, m.triangles);
-        if (!o->landmarks_out.empty()) io::write_pts(o->landmarks_out, lm);
-        if (!o->params_out.empty()) {
-          const std::string tmp = o->params_out + ".tmp";
-          std::ofstream(tmp) << render::params_to_json(p, m).dump(2) << "\n";
-          fs::rename(tmp, o->params_out);
+        std::vector<std::string> written;
+        try {
+          io::write_image(o->out, img);
+          written.push_back(o->out);
+          if (!o->mesh_out.empty()) model::write_obj(o->mesh_out, S, m.triangles), written.push_back(o->mesh_out);
+          if (!o->landmarks_out.empty()) io::write_pts(o->landmarks_out, lm), written.push_back(o->landmarks_out);
+          if (!o->params_out.empty()) io::write_json(o->params_out, render::params_to_json(p, m), {false, true});
+        } catch (...) {
+          std::error_code ec;
+          for (const auto& f : written) fs::remove(f, ec);  // none of the set stays
+          throw;
         }
         double cov = 0;
         for (float c : r.coverage(0)) cov += c;
