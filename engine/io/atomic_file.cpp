@@ -22,8 +22,10 @@ void replace_file(const std::string& tmp, const std::string& path) {
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
-    fs::remove(tmp, ec);
-    throw Error("cannot replace '" + path + "': " + ec.message());
+    const std::string why = fs::is_directory(path) ? "it is a folder; give a file name" : ec.message();
+    std::error_code ignored;
+    fs::remove(tmp, ignored);  // (its own error code: the message must say why the rename failed)
+    throw InputError("cannot replace '" + path + "': " + why);
   }
 }
 

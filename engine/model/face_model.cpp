@@ -156,7 +156,10 @@ FaceModel load_model(const std::string& path) {
   if (f.attr_string("/", "format", "") != "auface-face-model")
     throw InputError("'" + path + "' is an HDF5 file but not an auface face model (no format='auface-face-model' "
                      "attribute); import a model with 'auface model import-ict' or 'import-bfm'");
-  const int version = static_cast<int>(f.attr_number("/", "format_version", 0));
+  const double vnum = f.attr_number("/", "format_version", 0);
+  if (!std::isfinite(vnum) || vnum != std::floor(vnum) || std::abs(vnum) > 1e6)
+    throw InputError("'" + path + "' has a corrupt format_version attribute (not a whole number): re-import the model");
+  const int version = static_cast<int>(vnum);
   if (version != kFormatVersion)
     throw InputError("'" + path + "' is face-model format version " + std::to_string(version) +
                      "; this auface reads version " + std::to_string(kFormatVersion) + ": re-import the model");

@@ -83,6 +83,13 @@ Dims File::dims(const std::string& dataset) const {
   if (rank < 0) throw InputError("'" + path_ + "': cannot read the shape of '" + dataset + "'");
   std::vector<hsize_t> h(static_cast<size_t>(rank));
   H5Sget_simple_extent_dims(s, h.data(), nullptr);
+  // A corrupt header can declare any shape: bound it before anything is allocated for it
+  // (2^32 values, 16 GiB of floats, far beyond any face model).
+  long double n = 1;
+  for (hsize_t x : h) n *= static_cast<long double>(x);
+  if (n > 4294967296.0L)
+    throw InputError("'" + path_ + "': dataset '" + dataset + "' declares " + std::to_string(static_cast<double>(n)) +
+                     " values, more than any face model holds: the file is corrupt");
   return Dims(h.begin(), h.end());
 }
 

@@ -31,6 +31,13 @@ void rasterize(vk::Recorder& rec, const Tensor& X, const Tensor& triangles, cons
   if (!ctx.caps().buffer_int64_atomics)
     throw Error("rasterize needs 64-bit buffer atomics (shaderBufferInt64Atomics), which device '" + ctx.caps().name +
                 "' lacks");
+  // The per-pixel kernels run 256 pixels per workgroup along x (the batch along y).
+  const uint64_t max_pixels = uint64_t(ctx.caps().max_workgroup_count[0]) * 256;
+  if (uint64_t(o.width) * uint64_t(o.height) > max_pixels)
+    throw InputError("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is more than device '" +
+                     ctx.caps().name + "' renders in one pass (" + std::to_string(max_pixels) + " pixels, e.g. " +
+                     std::to_string(int64_t(std::sqrt(double(max_pixels)))) + " x " +
+                     std::to_string(int64_t(std::sqrt(double(max_pixels)))) + "): choose a smaller --size");
   rec.fill(zbuf, 0xffffffffu, "raster/clear");
   rec.dispatch(ctx.kernel("raster"), {X, triangles, zbuf}, p, vk::Groups{uint32_t(vk::ceil_div(T, 64)), uint32_t(B), 1},
                "raster");
