@@ -46,12 +46,16 @@ struct Back {
   io::Image rgb;
   std::vector<float> alpha;
 };
+// `k`: the picture was rendered k times larger than the crop (same framing).
 Back to_photo(const io::Image& crop_rgb, const std::vector<float>& crop_cov, const frontend::PreparedFace& f,
-              const io::Image& photo) {
+              const io::Image& photo, double k = 1) {
   Back b;
-  b.rgb = frontend::warp(crop_rgb, f.to_photo, photo.width, photo.height, "triangle");
+  frontend::Similarity map = f.to_photo;
+  map.a /= k;
+  map.b /= k;
+  b.rgb = frontend::warp(crop_rgb, map, photo.width, photo.height, "triangle");
   const io::Image cov{crop_rgb.width, crop_rgb.height, 1, crop_cov};
-  b.alpha = frontend::warp(cov, f.to_photo, photo.width, photo.height, "triangle").pixels;
+  b.alpha = frontend::warp(cov, map, photo.width, photo.height, "triangle").pixels;
   // The render's colours are premultiplied by its coverage after the filter: undo that at
   // the soft silhouette so edges do not darken.
   for (size_t i = 0; i < b.alpha.size(); ++i)
@@ -115,20 +119,31 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
   const auto& photos = in.photos;
   const auto& jobs = in.jobs;
   const auto& failed = in.failed;
-  // 3. The shape pictures: the fitted meshes in grey under a fixed light, same poses.
+  // 3. The pictures, rendered at the photo's own resolution of the face where that is finer
+  // than the crop (a 64 px network crop would look blocky blown up onto the photo): k times
+  // the crop, up to 512 px and 16 M pixels for the batch. The overlay: the fitted face; the
+  // shape picture: the fitted mesh in grey under a fixed light, same poses.
+  const int64_t S = jobs[0].face.crop.width;
+  double finest = 1;
+  for (const Job& j : jobs) finest = std::max(finest, 1.0 / std::max(1e-6, j.face.to_crop.scale()));
+  const double cap = std::sqrt(16.0e6 / double(jobs.size()));
+  const int64_t P = std::max<int64_t>(S, std::min<int64_t>({int64_t(std::lround(S * finest)), 512, int64_t(cap)}));
+  const double zoom = double(P) / double(S);
   const model::FaceModel grey = grey_model(m);
   ops::RasterOptions ro;
-  ro.width = jobs[0].face.crop.width;
-  ro.height = jobs[0].face.crop.height;
-  render::FaceRenderer shaper(ctx, grey, int64_t(jobs.size()), ro);
-  std::vector<render::FaceParams> shape_params;
+  ro.width = ro.height = P;
+  render::FaceRenderer shaper(ctx, grey, int64_t(jobs.size()), ro), picture(ctx, m, int64_t(jobs.size()), ro);
+  std::vector<render::FaceParams> shape_params, picture_params;
   for (const auto& p : estimates) {
     render::FaceParams q = p;
+    for (int i = 3; i < 6; ++i) q.pose[size_t(i)] *= float(zoom);  // scale, tx, ty in pixels
+    picture_params.push_back(q);
     std::fill(q.delta.begin(), q.delta.end(), 0.0f);
     q.gamma = shape_light();
     shape_params.push_back(q);
   }
   shaper.render(shape_params);
+  picture.render(picture_params);
 
   // 4. Everything is computed; now the outputs, each written whole.
   fs::create_directories(dir);
@@ -153,13 +168,13 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
 
     const auto cov = rr.coverage(int64_t(b));
     io::Image overlay = photo;
-    const Back r = to_photo(rr.image(int64_t(b)), cov, j.face, photo);
+    const Back r = to_photo(picture.image(int64_t(b)), picture.coverage(int64_t(b)), j.face, photo, zoom);
     frontend::blend(overlay, r.rgb, r.alpha, 0.5f);
     io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
 
     io::Image shape = photo;
     frontend::dim(shape, 0.35f);
-    const Back s = to_photo(shaper.image(int64_t(b)), shaper.coverage(int64_t(b)), j.face, photo);
+    const Back s = to_photo(shaper.image(int64_t(b)), shaper.coverage(int64_t(b)), j.face, photo, zoom);
     frontend::blend(shape, s.rgb, s.alpha, 1.0f);
     io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
 
