@@ -57,13 +57,6 @@ std::vector<Pair> read_pairs(const std::string& path) {
   return out;
 }
 
-// A file name from a pair's name ("subject/expr/img" -> "subject_expr_img").
-std::string file_stem(const std::string& name) {
-  std::string s;
-  for (char c : name) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.') ? c : '_';
-  return s;
-}
-
 // The scan points coloured by error (blue 0 mm .. red >= 4 mm) as OBJ vertex colours.
 void write_error_points(const std::string& path, const std::vector<double>& pts, const std::vector<double>& d) {
   io::write_atomically(path, [&](std::ostream& s) {
@@ -180,7 +173,7 @@ void register_geometry(CLI::App& eval, Action& action) {
                         s.mean, s.std, r.landmark_rmse_mm, r.alignment.s, r.iterations);
           csv += io::csv_cell(p.name) + buf;
           if (o->save_aligned) {
-            const std::string stem = (dir / "aligned" / file_stem(p.name)).string();
+            const std::string stem = (dir / "aligned" / eval::aligned_stem(p.name)).string();
             std::vector<float> v(r.aligned.begin(), r.aligned.end());
             model::write_obj(stem + ".obj", v, pm.f);
             write_error_points(stem + "_errors.obj", r.points, r.distances_mm);

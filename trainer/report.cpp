@@ -172,10 +172,7 @@ json geometry_section(const fs::path& file) {
   const json images = field(g, "images", json::array());
   for (const auto& img : images) {
     if (maps.size() == 8) break;
-    std::string stem;
-    for (char c : img.value("name", std::string()))
-      stem += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.') ? c : '_';
-    const fs::path p = aligned / (stem + "_errors.obj");
+    const fs::path p = aligned / (eval::aligned_stem(img.value("name", std::string())) + "_errors.obj");
     if (!fs::is_regular_file(p)) continue;
     // The scan points with their errors (colour = error), moved into the prediction's frame
     // (frontal for auface's meshes), at most ~12k of them.

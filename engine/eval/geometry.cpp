@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -283,6 +284,12 @@ ScoreResult score(const Mesh& prediction, const std::vector<double>& pl, const M
   r.aligned = transformed(prediction, r.alignment).v;
   r.landmark_rmse_mm = rms_landmarks(r.alignment, pl, sl) * o.unit_to_mm;
   return r;
+}
+
+std::string aligned_stem(const std::string& name) {
+  std::string s;
+  for (char c : name) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.') ? c : '_';
+  return s;
 }
 
 Summary summarise(std::vector<double> d) {

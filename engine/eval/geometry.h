@@ -62,6 +62,11 @@ struct ScoreResult {
 ScoreResult score(const Mesh& prediction, const std::vector<double>& prediction_landmarks7, const Mesh& scan,
                   const std::vector<double>& scan_landmarks7, const ScoreOptions& o);
 
+// The file name `eval geometry --save-aligned` gives a pair's pictures: its name with every
+// character other than letters, digits, '-' and '.' as '_' ("subject/expr/img" ->
+// "subject_expr_img"); `auface report` finds them by it.
+std::string aligned_stem(const std::string& name);
+
 struct Summary {
   int64_t n = 0;
   double median = 0, mean = 0, std = 0;  // std: population (numpy's default, as NoW prints)
