@@ -23,8 +23,10 @@ using auface::test::run;
 
 namespace {
 
+// Per test (ctest runs tests as parallel processes: fixtures must not share folders).
 fs::path work(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("auface_reliability_" + name);
+  const auto* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(::testing::TempDir()) / ("auface_reliability_" + std::string(t ? t->name() : "") + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
