@@ -137,22 +137,17 @@ void register_geometry(CLI::App& eval, Action& action) {
           if (fs::is_directory(pred))
             pred = (fs::path(pred) / ((o->neutral ? "neutral_" : "mesh_") + std::to_string(o->face) + ".obj")).string();
           const eval::Mesh pm = eval::read_mesh(pred), sm = eval::read_mesh(p.scan);
-          std::vector<double> pl;
-          if (!p.prediction_landmarks.empty())
-            pl = eval::read_landmarks_3d(p.prediction_landmarks, 7);
-          else if (!now7.empty() && pm.vertex_count() == m.vertices)
-            pl = eval::vertex_landmarks(pm, now7, "'" + pred + "'");
-          else
-            throw InputError("'" + pred + "': no prediction landmarks (give prediction_landmarks, or --model for meshes in "
-                             "the model's topology)");
-          std::vector<double> sl;
-          if (!p.scan_landmarks.empty())
-            sl = eval::read_landmarks_3d(p.scan_landmarks, 7);
-          else if (!now7.empty() && sm.vertex_count() == m.vertices)
-            sl = eval::vertex_landmarks(sm, now7, "'" + p.scan + "'");
-          else
-            throw InputError("'" + p.scan + "': no scan landmarks (give scan_landmarks, or --model for scans in the model's "
-                             "topology, e.g. ground-truth meshes of synthetic data)");
+          // A mesh's 7 landmarks: its landmark file, else the model's vertices for its topology.
+          auto landmarks = [&](const eval::Mesh& mesh, const std::string& file, const std::string& mesh_path,
+                               const char* column) {
+            if (!file.empty()) return eval::read_landmarks_3d(file, 7);
+            if (!now7.empty() && mesh.vertex_count() == m.vertices)
+              return eval::vertex_landmarks(mesh, now7, "'" + mesh_path + "'");
+            throw InputError("'" + mesh_path + "': no landmarks (give " + column +
+                             ", or --model for meshes in the model's topology, e.g. ground truth of synthetic data)");
+          };
+          const std::vector<double> pl = landmarks(pm, p.prediction_landmarks, pred, "prediction_landmarks"),
+                                    sl = landmarks(sm, p.scan_landmarks, p.scan, "scan_landmarks");
           const eval::ScoreResult r = eval::score(pm, pl, sm, sl, so);
           const eval::Summary s = eval::summarise(r.distances_mm);
           all.insert(all.end(), r.distances_mm.begin(), r.distances_mm.end());

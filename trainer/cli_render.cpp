@@ -22,18 +22,6 @@ namespace auface::cli {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-nlohmann::json read_json(const std::string& path) {
-  const std::string text = io::read_text_file(path, io::kMaxSmallText, "params file");
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const std::exception& e) {
-    throw InputError("'" + path + "' is not valid JSON: " + e.what());
-  }
-}
-
-}  // namespace
 
 void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
   {
@@ -68,7 +56,7 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
         }
         const model::FaceModel m = model::load_model(o->model);
         const render::FaceParams p = o->params.empty() ? render::default_params(m, o->size)
-                                                       : render::params_from_json(read_json(o->params), m, o->size);
+                                                       : render::params_from_json(io::read_json_file(o->params, "params file"), m, o->size);
         vk::Context ctx(context_options(o->dev));
         ops::RasterOptions ro;
         ro.width = ro.height = o->size;

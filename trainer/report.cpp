@@ -10,6 +10,7 @@
 #include "error.h"
 #include "eval/geometry.h"
 #include "frontend/align.h"
+#include "io/atomic_file.h"
 #include "io/image.h"
 #include "version.h"
 
@@ -86,15 +87,7 @@ std::string thumbnail(const fs::path& p, int64_t side, const Box& box = {}) {
 // j[key] when it is there, else `fallback` (named, not a temporary: GCC 12 misreads those).
 json field(const json& j, const char* key, const json& fallback) { return j.contains(key) ? j.at(key) : fallback; }
 
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) throw InputError("cannot open '" + p.string() + "'");
-  try {
-    return json::parse(in);
-  } catch (const json::exception& e) {
-    throw InputError("'" + p.string() + "' is not valid JSON: " + e.what());
-  }
-}
+json read_json(const fs::path& p) { return io::read_json_file(p.string(), "report input"); }
 
 json fit_section(const fs::path& dir) {
   const json r = read_json(dir / "report.json");

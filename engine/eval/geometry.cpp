@@ -141,7 +141,6 @@ Similarity refine_now(const SurfaceIndex& surface, const std::vector<double>& pt
     }
     if (!improved) break;
   }
-  evaluate(a);
   return a;
 }
 

@@ -81,4 +81,13 @@ std::string read_text_file(const std::string& path, int64_t max_bytes, const std
   return text;
 }
 
+nlohmann::json read_json_file(const std::string& path, const std::string& what) {
+  const std::string text = read_text_file(path, kMaxSmallText, what);
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(what + " '" + path + "' is not valid JSON: " + e.what());
+  }
+}
+
 }  // namespace auface::io

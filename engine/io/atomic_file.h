@@ -30,6 +30,9 @@ std::string read_text_file(const std::string& path, int64_t max_bytes, const std
 inline constexpr int64_t kMaxSmallText = int64_t(16) << 20;   // landmarks, params, priors, configs: 16 MiB
 inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;    // meshes, manifests, tables: 2 GiB
 
+// A JSON file through read_text_file (kMaxSmallText); InputError naming it when not valid JSON.
+nlohmann::json read_json_file(const std::string& path, const std::string& what);
+
 // A JSON document, indented by 2, with a final newline, through write_atomically().
 void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how = {});
 
