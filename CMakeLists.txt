@@ -12,6 +12,7 @@ endif()
 option(AUFACE_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(AUFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(AUFACE_BUILD_BENCH "Build the auface-bench harness" ON)
+option(AUFACE_SANITIZE "Build with AddressSanitizer + UBSan (tools/test.sh --sanitize builds ./build-asan so)" OFF)
 option(AUFACE_FUZZ "Build the libFuzzer targets of every parser with ASan + UBSan (clang; tools/fuzz.sh)" OFF)
 
 if(AUFACE_FUZZ)
@@ -21,6 +22,10 @@ if(AUFACE_FUZZ)
   # Everything instrumented for coverage and checked by the sanitizers; the targets add the
   # fuzzer's main.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(AUFACE_SANITIZE)
+  # The whole project (engine, CLI, tests) under ASan + UBSan; any report ends the process.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -29,7 +29,7 @@ add_executable(auface_tests
   test_eval.cpp
   test_reliability.cpp
 )
-target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio)
+target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio auface_hdf5)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"

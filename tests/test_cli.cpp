@@ -89,7 +89,7 @@ TEST(Bench, ExactFilterAndBatchSelectTheRuns) {
 TEST(Bench, JsonToAnUnwritablePlaceFailsCleanly) {
   if (kBench.empty()) GTEST_SKIP();
   const Proc r = run(kBench + " --quick --reps 1 --warmup 0 --filter copy --json /nonexistent-dir/out.json");
-  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_EQ(r.status, 2) << r.out;  // a destination that cannot be created is bad input (io/atomic_file.h)
   EXPECT_NE(r.out.find("/nonexistent-dir/out.json"), std::string::npos) << r.out;
 }
 

@@ -175,6 +175,11 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {id: 1}}\n", "triplets");
   expect_error("data: {train: m.jsonl}\nnetwork: {size: 8}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "network.size");
   expect_error("data: [1, 2]\n", "'data'");
+  // Found by fuzz_config (each ended in std::terminate): a list as a key, a manifest path too
+  // long for the system, a value of the wrong YAML kind.
+  expect_error("network:\n  ? [a, b]\n  : 1\n", "'network' has a key that is not a plain name");
+  expect_error("data: {train: " + std::string(5000, 'x') + "}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "does not exist");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: [1]}\n", "stages[0].terms");
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // The face model: formats, imports, AU masks and templates, upload.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <chrono>
 #include <cmath>
@@ -112,6 +113,49 @@ TEST(Model, TruncatedCorruptAndForeignFilesGiveClearErrors) {
     f.write_f32("/data", {1, 2, 3}, {3});
   }
   EXPECT_NE(message(foreign).find("not an auface face model"), std::string::npos) << message(foreign);
+}
+
+// Version 2 stores every name as a fixed-length string; a variable-length string dataset (what
+// version 1 wrote, and where a corrupt global heap crashes HDF5 1.10 inside H5Dread) is refused
+// before HDF5 reads it, and a version 1 file is refused with "re-import".
+TEST(Model, VariableLengthStringsAreRefusedBeforeHdf5ReadsThem) {
+  const std::string path = temp_path("v1names.h5");
+  model::save_model(test_model(), path);
+  {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    ASSERT_GE(H5Ldelete(f, "/au/names", H5P_DEFAULT), 0);
+    const hid_t t = H5Tcopy(H5T_C_S1);
+    H5Tset_size(t, H5T_VARIABLE);
+    const hsize_t n = test_model().au_ids.size();
+    const hid_t sp = H5Screate_simple(1, &n, nullptr);
+    const hid_t d = H5Dcreate2(f, "/au/names", t, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    std::vector<const char*> names(n, "AU");
+    ASSERT_GE(H5Dwrite(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, names.data()), 0);
+    H5Dclose(d);
+    H5Sclose(sp);
+    H5Tclose(t);
+    H5Fclose(f);
+  }
+  try {
+    model::load_model(path);
+    FAIL() << "a variable-length name dataset was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'/au/names' holds variable-length strings"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("re-import"), std::string::npos) << e.what();
+  }
+  {
+    auto f = h5::File::create(temp_path("v1.h5"));
+    f.set_attr("/", "format", "auface-face-model");
+    f.set_attr("/", "format_version", 1.0);
+  }
+  try {
+    model::load_model(temp_path("v1.h5"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("format version 1; this auface reads version 2: re-import"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Model, CorruptValuesAreRejectedOnLoadAndSave) {

@@ -2,6 +2,7 @@
 // quickly, without writing the output.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <array>
 #include <chrono>
@@ -108,7 +109,50 @@ TEST(Reliability, HugeAndTruncatedImagesAreRefused) {
     ADD_FAILURE() << "a truncated JPEG was read without complaint";
   } catch (const auface::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--allow-truncated"), std::string::npos) << e.what();
   }
+  // Allowed: what decoded (the top half, exactly as in the whole file; JPEG greys the rest)
+  // with the damage named.
+  std::string damage;
+  const auface::io::Image whole = auface::io::read_image_rgb((d / "whole.jpg").string());
+  const auface::io::Image cut = auface::io::read_image_rgb((d / "cut.jpg").string(), &damage);
+  EXPECT_NE(damage.find("cut.jpg' is truncated"), std::string::npos) << damage;
+  ASSERT_EQ(cut.pixels.size(), whole.pixels.size());
+  EXPECT_EQ(std::vector<float>(cut.pixels.begin(), cut.pixels.begin() + 256 * 16 * 3),
+            std::vector<float>(whole.pixels.begin(), whole.pixels.begin() + 256 * 16 * 3));
+  damage = "stale";
+  (void)auface::io::read_image_rgb((d / "whole.jpg").string(), &damage);
+  EXPECT_EQ(damage, "");
+  // Through a command: refused (2, nothing written), or used with a warning.
+  expect_input_error(run(kAuface + " landmarks " + (d / "cut.jpg").string() + " -o " + (d / "lm_cut").string()),
+                     "--allow-truncated");
+  const Proc allowed =
+      run(kAuface + " landmarks " + (d / "cut.jpg").string() + " --allow-truncated -o " + (d / "lm_cut").string());
+  EXPECT_NE(allowed.out.find("warning: image '" + (d / "cut.jpg").string() + "' is truncated"), std::string::npos)
+      << allowed.out;
+  // A PNG that decodes to nothing stays refused even so.
+  std::ofstream(d / "cut.png", std::ios::binary) << png_header_only(64, 64);
+  expect_input_error(run(kAuface + " landmarks " + (d / "cut.png").string() + " --allow-truncated -o " +
+                         (d / "lm_png").string()),
+                     "nothing of it could be decoded");
+}
+
+// The exit-status rule of every writer: a destination that cannot be created is the user's to
+// fix (2); only a write that starts and then fails is a runtime failure (1).
+TEST(Reliability, UnwritableDestinationsAreBadInput) {
+  const fs::path d = work("unwritable");
+  const fs::path ro = d / "readonly";
+  fs::create_directories(ro);
+  fs::create_directories(d / "folder.png");
+  expect_input_error(run(kAuface + " render --model " + test_model() + " --size 32 -o " + (d / "folder.png").string()),
+                     "is a folder");
+  expect_input_error(run(kAuface + " model make-test -o " + (d / "no" / "such" / "m.h5").string()), "");
+  if (::geteuid() == 0) GTEST_SKIP() << "root writes into read-only folders; the rest needs an ordinary user";
+  fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec);
+  expect_input_error(run(kAuface + " render --model " + test_model() + " --size 32 -o " + (ro / "f.png").string()),
+                     "f.png");
+  expect_input_error(run(kAuface + " model make-test -o " + (ro / "m.h5").string()), "writable");
+  fs::permissions(ro, fs::perms::owner_all);
 }
 
 TEST(Reliability, NumbersAndKeysAreValidatedAtTheBoundary) {

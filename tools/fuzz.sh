@@ -2,6 +2,9 @@
 # Fuzzes one of auface's parsers with libFuzzer (clang, ASan + UBSan):
 #   bash tools/fuzz.sh TARGET SECONDS     TARGET: pts landmarks3d obj csv params prior
 #                                         safetensors model config manifest, or all
+#   bash tools/fuzz.sh TARGET runs:N      a fixed, repeatable run: seed 1, N executions
+#                                         (CI: `all runs:30000`, so a run cannot pass or fail
+#                                         by luck; a time budget explores new inputs each time)
 # Builds ./build-fuzz (clang, AUFACE_FUZZ=ON) the first time, starts from the seed corpus in
 # tests/fuzz/corpus/TARGET (copied; new inputs land in build-fuzz/corpus/TARGET) and stops
 # after SECONDS. Exit status: 0 clean, else the fuzzer's (a crash input is saved as
@@ -12,10 +15,7 @@ target=${1:?usage: tools/fuzz.sh TARGET SECONDS}
 seconds=${2:-30}
 targets=(pts landmarks3d obj csv params prior safetensors model config manifest)
 if [ "$target" = all ]; then
-  # Not `model`: HDF5 1.10 itself crashes (SEGV in H5HG_read under H5Dread of variable-length
-  # strings) on some corrupt files it produces within seconds; that is HDF5's bug, not
-  # auface's, and would fail every run. `tools/fuzz.sh model N` still runs it.
-  for t in "${targets[@]}"; do [ "$t" = model ] || bash "$0" "$t" "$seconds"; done
+  for t in "${targets[@]}"; do bash "$0" "$t" "$seconds"; done
   exit 0
 fi
 [[ " ${targets[*]} " == *" $target "* ]] || { echo "tools/fuzz.sh: unknown target '$target' (${targets[*]}, all)" >&2; exit 2; }
@@ -32,10 +32,20 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1:s
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/fuzz/lsan.supp}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 cd build-fuzz
-echo "fuzz: $target for $seconds s"
+if [[ "$seconds" == runs:* ]]; then
+  # Repeatable: the committed seed corpus only (not what earlier local runs added), seed 1.
+  runs=${seconds#runs:}
+  rm -rf "corpus-fixed/$target" && mkdir -p "corpus-fixed/$target"
+  cp ../tests/fuzz/corpus/"$target"/* "corpus-fixed/$target"/
+  limits=(-seed=1 -runs="$runs" "corpus-fixed/$target")
+  echo "fuzz: $target, $runs executions from seed 1"
+else
+  limits=(-max_total_time="$seconds" "corpus/$target")
+  echo "fuzz: $target for $seconds s"
+fi
 set +e
-./tests/fuzz/fuzz_"$target" -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 \
-  -print_final_stats=1 "corpus/$target" >"fuzz_$target.log" 2>&1
+./tests/fuzz/fuzz_"$target" "${limits[@]:0:${#limits[@]}-1}" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 \
+  -print_final_stats=1 "${limits[@]: -1}" >"fuzz_$target.log" 2>&1
 status=$?
 set -e
 # The summary (executions, coverage, corpus) and, on a finding, the report and its input.

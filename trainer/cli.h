@@ -41,6 +41,11 @@ struct DeviceOptions {
 void add_device_options(CLI::App& app, DeviceOptions& o);
 vk::ContextOptions context_options(const DeviceOptions& o);
 
+// --every, --max-frames (help: `max_frames_help`) and --allow-truncated, for the commands that
+// read photos, frame folders and videos (fit, landmarks, reconstruct).
+struct InputReading;
+void add_input_options(CLI::App& app, InputReading& r, const std::string& max_frames_help);
+
 void register_devices(CLI::App& app, Action& action);
 CLI::App* register_model(CLI::App& app, Action& action);
 void register_render(CLI::App& app, CLI::App& model_app, Action& action);

@@ -134,7 +134,7 @@ void register_geometry(CLI::App& eval, Action& action) {
       for (const Pair& p : pairs) {
         try {
           std::string pred = p.prediction;
-          if (fs::is_directory(pred))
+          if (io::is_folder(pred))
             pred = (fs::path(pred) / ((o->neutral ? "neutral_" : "mesh_") + std::to_string(o->face) + ".obj")).string();
           const eval::Mesh pm = eval::read_mesh(pred), sm = eval::read_mesh(p.scan);
           // A mesh's 7 landmarks: its landmark file, else the model's vertices for its topology.
@@ -319,7 +319,7 @@ void register_aus(CLI::App& eval, Action& action) {
         j["per_au_f1_over_folds"] = pa;
         std::printf("mean F1 over %zu folds: %.4f\n", folds.size(), sum / double(folds.size()));
       }
-      if (!o->json.empty()) io::write_json(o->json, j, {false, true});
+      if (!o->json.empty()) io::write_json(o->json, j);
       return 0;
     };
   });

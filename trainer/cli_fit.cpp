@@ -33,7 +33,7 @@ void register_fit(CLI::App& app, Action& action) {
     std::string model, out;
     std::vector<std::string> images;
     FaceFinding find;
-    io::FrameSelection frames{1, 100};
+    InputReading reading{{1, 100}};
     frontend::PrepareOptions prep;
     bool no_align = false, no_skin = false;
     train::FitOptions fit;
@@ -48,10 +48,7 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("IMAGE", o->images,
                   "Photos of one person (any size), folders of frames or video files; all share the identity")
       ->required();
-  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
-  sub->add_option("--max-frames", o->frames.max_frames,
-                  "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)")
-      ->check(non_negative());
+  add_input_options(*sub, o->reading, "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)");
   sub->add_option("--landmarks", o->find.landmark_files,
                   "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
   sub->add_option("-o,--output", o->out,
@@ -101,7 +98,7 @@ void register_fit(CLI::App& app, Action& action) {
       const model::FaceModel m = model::load_model(o->model);
 
       // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
-      const PreparedInputs in = prepare_inputs(o->images, o->frames, o->find, o->prep, "fit");
+      const PreparedInputs in = prepare_inputs(o->images, o->reading, o->find, o->prep, "fit");
       const auto& jobs = in.jobs;
       // 2. The fit, all faces in one batch. Faces of one photo are different people.
       std::vector<io::Image> crops;

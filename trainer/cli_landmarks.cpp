@@ -22,16 +22,14 @@ void register_landmarks(CLI::App& app, Action& action) {
     std::vector<std::string> images;
     std::string out;
     FaceFinding find;
-    io::FrameSelection frames;
+    InputReading reading;
     bool overwrite = false;
   };
   auto o = std::make_shared<Opt>();
   CLI::App* sub = app.add_subcommand(
       "landmarks", "Detect faces and their 68 landmarks (dlib): <stem>.pts and <stem>_landmarks.png per photo");
   sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...), folders of frames or video files")->required();
-  sub->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
-  sub->add_option("--max-frames", o->frames.max_frames, "Stop a folder or video after this many kept frames (0: all)")
-      ->check(non_negative());
+  add_input_options(*sub, o->reading, "Stop a folder or video after this many kept frames (0: all)");
   sub->add_option("-o,--output", o->out, "Folder for the .pts files, the pictures and detections.json")->required();
   sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
   sub->add_option("--face", o->find.face, "Faces to write: largest, all, or a number (0 = the largest)");
@@ -41,7 +39,7 @@ void register_landmarks(CLI::App& app, Action& action) {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
       io::OutputFolder out(o->out, o->overwrite, o->images, "landmarks");
-      std::vector<PhotoFaces> found = load_photos(o->images, o->frames);
+      std::vector<PhotoFaces> found = load_photos(o->images, o->reading);
       find_faces(found, o->find);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::vector<std::string> names;

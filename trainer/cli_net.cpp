@@ -186,7 +186,7 @@ void register_net(CLI::App& app, Action& action) {
         } else {
           j = {{"outputs", raw}};
         }
-        io::write_json(o->out, j, io::AtomicWrite{false, true});
+        io::write_json(o->out, j);
         std::printf("wrote %s\n", o->out.c_str());
         return 0;
       };

@@ -85,7 +85,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
     std::string checkpoint, model, out;
     std::vector<std::string> inputs;
     FaceFinding find;
-    io::FrameSelection frames{1, 100};
+    InputReading reading{{1, 100}};
     int64_t batch = 8;
     int refine = 0;
     ops::AuProbability f;
@@ -104,8 +104,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
   c->add_option("--refine", o->refine, "Photometric fitting steps from the network's prediction")->check(CLI::Range(0, 10000));
   c->add_option("--landmarks", o->find.landmark_files, "68 landmarks per photo (default: detected by dlib)");
   c->add_option("--face", o->find.face, "Faces: largest, all, or a number");
-  c->add_option("--every", o->frames.every, "Keep one frame in K of a folder or video")->check(positive());
-  c->add_option("--max-frames", o->frames.max_frames, "Frames kept per folder or video (0: all)")->check(non_negative());
+  add_input_options(*c, o->reading, "Frames kept per folder or video (0: all)");
   c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
   c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(positive());
   c->add_flag("--quiet", o->quiet, "No progress output");
@@ -114,7 +113,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
       const io::SafeTensors st = io::read_safetensors(o->checkpoint);
-      if (o->model.empty() && st.metadata.count("run.model") && fs::exists(st.metadata.at("run.model")))
+      if (o->model.empty() && st.metadata.count("run.model") && io::path_exists(st.metadata.at("run.model")))
         o->model = st.metadata.at("run.model");
       if (o->model.empty())
         if (const char* e = std::getenv("AUFACE_MODEL")) o->model = e;
@@ -126,7 +125,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
       const model::FaceModel m = model::load_model(o->model);
       frontend::PrepareOptions prep;
       prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
-      const PreparedInputs in = prepare_inputs(o->inputs, o->frames, o->find, prep, "reconstruct");
+      const PreparedInputs in = prepare_inputs(o->inputs, o->reading, o->find, prep, "reconstruct");
       vk::Context ctx(context_options(o->dev));
       double ips = 0;
       std::vector<render::FaceParams> params = predict(ctx, m, o->checkpoint, st, in.jobs, o->batch, ips);

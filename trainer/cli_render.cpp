@@ -13,8 +13,8 @@
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "model/face_model.h"
-#include "model/obj.h"
 #include "model/mesh.h"
+#include "model/obj.h"
 #include "render/face_renderer.h"
 #include "vk/context.h"
 
@@ -47,9 +47,9 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
         for (const std::string* f : {&o->out, &o->mesh_out, &o->landmarks_out, &o->params_out}) {
           if (f->empty()) continue;
           const fs::path parent = fs::absolute(*f).parent_path();
-          if (!fs::is_directory(parent))
+          if (!io::is_folder(parent))
             throw InputError("render: cannot write '" + *f + "': the folder '" + parent.string() + "' does not exist");
-          if (fs::is_directory(*f)) throw InputError("render: '" + *f + "' is a folder; give a file name");
+          if (io::is_folder(*f)) throw InputError("render: '" + *f + "' is a folder; give a file name");
           if (std::find(outs.begin(), outs.end(), *f) != outs.end())
             throw InputError("render: '" + *f + "' is given for two outputs");
           outs.push_back(*f);
@@ -72,7 +72,7 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
           written.push_back(o->out);
           if (!o->mesh_out.empty()) model::write_obj(o->mesh_out, S, m.triangles), written.push_back(o->mesh_out);
           if (!o->landmarks_out.empty()) io::write_pts(o->landmarks_out, lm), written.push_back(o->landmarks_out);
-          if (!o->params_out.empty()) io::write_json(o->params_out, render::params_to_json(p, m), {false, true});
+          if (!o->params_out.empty()) io::write_json(o->params_out, render::params_to_json(p, m));
         } catch (...) {
           std::error_code ec;
           for (const auto& f : written) fs::remove(f, ec);  // none of the set stays

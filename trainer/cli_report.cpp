@@ -24,7 +24,7 @@ void register_report(CLI::App& app, Action& action) {
   sub->callback([o, &action] {
     action = [o] {
       const std::string html = train::build_report(o->inputs, o->title);
-      io::write_atomically(o->out, [&](std::ostream& s) { s << html; }, {false, true});
+      io::write_atomically(o->out, [&](std::ostream& s) { s << html; });
       std::printf("wrote %s (%.1f KB)\n", o->out.c_str(), double(html.size()) / 1024.0);
       return 0;
     };

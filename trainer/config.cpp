@@ -47,7 +47,8 @@ class Node {
   void check_all_known() const {
     if (!n_) return;
     for (const auto& kv : n_) {
-      const std::string k = kv.first.as<std::string>();
+      if (!kv.first.IsScalar()) throw InputError("config: " + (where_.empty() ? std::string("the top level") : "'" + where_ + "'") + " has a key that is not a plain name (a list or mapping used as a key)");
+      const std::string k = kv.first.Scalar();
       if (!seen_.count(k)) throw InputError("config: unknown key '" + key(k) + "' (docs/training.md lists the keys)");
     }
   }
@@ -77,8 +78,12 @@ void positive(int64_t v, const std::string& key) {
 
 }  // namespace
 
+namespace {
+TrainConfig interpret(const YAML::Node& root, const std::string& path, const std::string& text);
+}
+
 TrainConfig read_config(const std::string& path) {
-  if (!std::filesystem::exists(path))
+  if (!io::path_exists(path))
     throw InputError("config '" + path + "' cannot be read (configs/synth-small.yaml is an example)");
   const std::string text = io::read_text_file(path, io::kMaxSmallText, "config");
   YAML::Node root;
@@ -87,6 +92,17 @@ TrainConfig read_config(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw InputError("config '" + path + "' is not valid YAML: " + e.what());
   }
+  try {
+    return interpret(root, path, text);
+  } catch (const YAML::Exception& e) {
+    // A shape the checks above did not foresee (yaml-cpp throws on a bad conversion or a
+    // node of the wrong kind): still the config's fault, named as such.
+    throw InputError("config '" + path + "' has a value of the wrong kind: " + e.what() + " (docs/training.md lists the keys)");
+  }
+}
+
+namespace {
+TrainConfig interpret(const YAML::Node& root, const std::string& path, const std::string& text) {
   const fs::path dir = fs::absolute(fs::path(path)).parent_path();
   TrainConfig c;
   c.path = path;
@@ -114,7 +130,7 @@ TrainConfig read_config(const std::string& path) {
     n.check_all_known();
     if (c.train_manifest.empty()) throw InputError("config: 'data.train' (a manifest) is missing");
     for (const std::string* m : {&c.train_manifest, &c.val_manifest})
-      if (!m->empty() && !fs::exists(*m)) throw InputError("config: manifest '" + *m + "' does not exist (make one with `auface synth`)");
+      if (!m->empty() && !io::path_exists(*m)) throw InputError("config: manifest '" + *m + "' does not exist (make one with `auface synth`)");
   }
   c.batch = top.get<int64_t>("batch", c.batch);
   positive(c.batch, "batch");
@@ -163,7 +179,7 @@ TrainConfig read_config(const std::string& path) {
     s.sampling = n.get<std::string>("sampling", "plain");
     s.group = n.get<int64_t>("group", 3);
     s.manifest = resolve(dir, n.get<std::string>("train", ""));
-    if (!s.manifest.empty() && !fs::exists(s.manifest))
+    if (!s.manifest.empty() && !io::path_exists(s.manifest))
       throw InputError("config: manifest '" + s.manifest + "' of '" + n.key("train") + "' does not exist");
     const Node terms = n.child("terms");
     if (!n.has("terms")) throw InputError("config: '" + n.key("terms") + "' (the loss weights) is missing");
@@ -186,5 +202,6 @@ TrainConfig read_config(const std::string& path) {
   top.check_all_known();
   return c;
 }
+}  // namespace
 
 }  // namespace auface::train

@@ -102,7 +102,7 @@ Manifest Manifest::select(const std::string& split, int fold) const {
 }
 
 Manifest read_manifest(const std::string& path) {
-  if (!fs::exists(path))
+  if (!io::path_exists(path))
     throw InputError("manifest '" + path + "' cannot be read (make one with `auface synth` or see docs/datasets.md)");
   std::istringstream in(io::read_text_file(path, io::kMaxLargeText, "manifest"));
   const fs::path dir = fs::absolute(fs::path(path)).parent_path();

@@ -72,10 +72,10 @@ std::vector<float> times(const std::vector<float>& a, const std::vector<float>& 
 
 }  // namespace
 
-PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const io::FrameSelection& frames,
+PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<PhotoFaces> photos = load_photos(inputs, frames);
+  std::vector<PhotoFaces> photos = load_photos(inputs, reading);
   find_faces(photos, find);
   std::vector<Job> jobs;
   bool several_in_one = false;

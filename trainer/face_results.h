@@ -36,7 +36,7 @@ struct PreparedInputs {
 
 // Faces and landmarks of the inputs (photo_input.h), then the aligned crops; a photo that fails
 // is reported on stderr and skipped. InputError when no photo has a usable face.
-PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const io::FrameSelection& frames,
+PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command);
 
 struct WrittenResults {

@@ -1,18 +1,29 @@
 #include "trainer/photo_input.h"
 
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <memory>
 
 #include "error.h"
+#include "io/atomic_file.h"
 #include "io/landmarks.h"
 #include "model/face_model.h"
+#include "trainer/cli.h"
 
 namespace auface::cli {
 
 namespace fs = std::filesystem;
 
-std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const io::FrameSelection& frames) {
+void add_input_options(CLI::App& app, InputReading& r, const std::string& max_frames_help) {
+  app.add_option("--every", r.frames.every, "Keep one frame in K of a folder or video")->check(positive());
+  app.add_option("--max-frames", r.frames.max_frames, max_frames_help)->check(non_negative());
+  app.add_flag("--allow-truncated", r.allow_truncated,
+               "Use a truncated or partly corrupt image (what decoded) with a warning, instead of refusing it");
+}
+
+std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const InputReading& reading) {
+  const io::FrameSelection& frames = reading.frames;
   std::vector<PhotoFaces> out;
   auto failed = [&](const std::string& name, const InputError& e) {
     PhotoFaces p;
@@ -27,14 +38,16 @@ std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, cons
     out.push_back(std::move(p));
   };
   for (const std::string& in : inputs) {
-    const bool folder = fs::is_directory(in);
+    const bool folder = io::is_folder(in);
     const std::vector<std::string> files = folder ? io::frame_files(in, frames) : std::vector<std::string>{in};
     for (const std::string& f : files) {
       try {
         if (!folder && io::is_video_file(f)) {
           for (io::Frame& fr : io::read_video_frames(f, frames)) add(f + "#" + std::to_string(fr.index), std::move(fr.image));
         } else {
-          add(f, io::read_image_rgb(f));
+          std::string damage;
+          add(f, io::read_image_rgb(f, reading.allow_truncated ? &damage : nullptr));
+          if (!damage.empty()) std::cerr << "auface: warning: " << damage << "\n";
         }
       } catch (const InputError& e) {
         failed(f, e);

@@ -21,6 +21,14 @@ struct PhotoFaces {
   std::string error;                          // set when the image failed (nothing to use)
 };
 
+// How the inputs are read: which frames of a folder or video, and whether a truncated or
+// partly corrupt image is used with a warning (what decoded; the rest is black or grey)
+// instead of refused.
+struct InputReading {
+  io::FrameSelection frames;
+  bool allow_truncated = false;
+};
+
 struct FaceFinding {
   std::vector<std::string> landmark_files;  // empty: detect; else one per image
   std::string face = "largest";             // largest | all | N
@@ -30,7 +38,8 @@ struct FaceFinding {
 // The inputs as photos, in order: an image file is one photo, a folder of frames or a video
 // file (io/video.h) one photo per kept frame (named "<video>#<frame>" for videos). A photo
 // that cannot be read keeps its error; the others still run.
-std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const io::FrameSelection& frames);
+// A truncated image read under allow_truncated prints "auface: warning: ..." naming it.
+std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, const InputReading& reading);
 // Each loaded photo's faces and 68 landmarks. Bad options (a landmark-file count that does
 // not match the photos, an unknown --face rule, a missing landmark model) throw InputError;
 // a photo with no face is recorded in its entry's `error` and the others still run.

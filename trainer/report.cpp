@@ -65,7 +65,7 @@ Box face_box(const json& face) {
 // A picture (cut to `box` when it has an area) as a data URI, at most `side` pixels on its
 // longer side; "" when unreadable.
 std::string thumbnail(const fs::path& p, int64_t side, const Box& box = {}) {
-  if (!fs::is_regular_file(p)) return "";
+  if (!io::is_file(p)) return "";
   try {
     io::Image img = io::read_image_rgb(p.string());
     const int64_t x0 = std::clamp<int64_t>(box.x0, 0, img.width), x1 = std::clamp<int64_t>(box.x1, 0, img.width),
@@ -166,7 +166,7 @@ json geometry_section(const fs::path& file) {
   for (const auto& img : images) {
     if (maps.size() == 8) break;
     const fs::path p = aligned / (eval::aligned_stem(img.value("name", std::string())) + "_errors.obj");
-    if (!fs::is_regular_file(p)) continue;
+    if (!io::is_file(p)) continue;
     // The scan points with their errors (colour = error), moved into the prediction's frame
     // (frontal for auface's meshes), at most ~12k of them.
     eval::Similarity a;
@@ -215,10 +215,10 @@ std::vector<json> sections_for(const std::string& input) {
       return false;
     }
   };
-  if (fs::is_directory(p)) {
-    if (fs::is_regular_file(p / "report.json")) out.push_back(fit_section(p));
-    if (fs::is_regular_file(p / "metrics.jsonl")) out.push_back(train_section(p / "metrics.jsonl"));
-    if (fs::is_regular_file(p / "geometry.json")) out.push_back(geometry_section(p / "geometry.json"));
+  if (io::is_folder(p)) {
+    if (io::is_file(p / "report.json")) out.push_back(fit_section(p));
+    if (io::is_file(p / "metrics.jsonl")) out.push_back(train_section(p / "metrics.jsonl"));
+    if (io::is_file(p / "geometry.json")) out.push_back(geometry_section(p / "geometry.json"));
     std::vector<fs::path> jsons;
     for (const auto& e : fs::directory_iterator(p))
       if (e.path().extension() == ".json" && e.path().filename() != "report.json" && e.path().filename() != "geometry.json" &&
@@ -227,7 +227,7 @@ std::vector<json> sections_for(const std::string& input) {
     std::sort(jsons.begin(), jsons.end());
     for (const auto& f : jsons)
       if (is_aus(f)) out.push_back(aus_section(f));
-  } else if (fs::is_regular_file(p)) {
+  } else if (io::is_file(p)) {
     if (p.filename() == "metrics.jsonl") out.push_back(train_section(p));
     else if (p.filename() == "report.json") out.push_back(fit_section(p.parent_path()));
     else if (p.filename() == "geometry.json") out.push_back(geometry_section(p));

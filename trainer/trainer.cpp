@@ -42,7 +42,7 @@ std::string checkpoint_name(int64_t step) {
 // Checkpoints of a run, newest first.
 std::vector<fs::path> checkpoints(const fs::path& dir) {
   std::vector<fs::path> out;
-  if (!fs::exists(dir)) return out;
+  if (!io::path_exists(dir)) return out;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string n = e.path().filename().string();
     if (n.rfind("step_", 0) == 0 && e.path().extension() == ".safetensors") out.push_back(e.path());
@@ -53,7 +53,7 @@ std::vector<fs::path> checkpoints(const fs::path& dir) {
 
 // Keeps the metrics lines up to `step` (a resumed run rewrites what came after its checkpoint).
 void trim_metrics(const fs::path& file, int64_t step) {
-  if (!fs::exists(file)) return;
+  if (!io::path_exists(file)) return;
   std::ifstream in(file);
   std::string line, kept;
   while (std::getline(in, line)) {

@@ -12,6 +12,7 @@
 
 #include "error.h"
 #include "frontend/align.h"
+#include "io/atomic_file.h"
 
 namespace auface::frontend {
 
@@ -66,7 +67,7 @@ struct FaceDetector::Impl {
 FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Impl>()) {
   const std::string fix = " (install the Debian package libdlib-data, or give --landmark-model FILE / "
                           "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
-  if (!fs::is_regular_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
+  if (!io::is_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
   try {
     dlib::deserialize(path) >> impl_->predictor;
   } catch (const std::exception& e) {

@@ -30,14 +30,10 @@ void replace_file(const std::string& tmp, const std::string& path) {
 }
 
 void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how) {
-  auto fail = [&](const std::string& what) {
-    if (how.input_error) throw InputError(what);
-    throw Error(what);
-  };
   const std::string tmp = temp_path_for(path);
   {
     std::ofstream out(tmp, how.binary ? std::ios::binary | std::ios::trunc : std::ios::trunc);
-    if (!out) fail("cannot write '" + path + "': check that the folder exists and is writable");
+    if (!out) throw InputError("cannot write '" + path + "': check that the folder exists and is writable");
     try {
       body(out);
       out.flush();
@@ -51,7 +47,7 @@ void write_atomically(const std::string& path, const std::function<void(std::ost
       out.close();
       std::error_code ec;
       fs::remove(tmp, ec);
-      fail("writing '" + path + "' failed (disk full?)");
+      throw Error("writing '" + path + "' failed (disk full?)");
     }
   }
   replace_file(tmp, path);
@@ -88,6 +84,19 @@ nlohmann::json read_json_file(const std::string& path, const std::string& what) 
   } catch (const nlohmann::json::exception& e) {
     throw InputError(what + " '" + path + "' is not valid JSON: " + e.what());
   }
+}
+
+bool path_exists(const std::filesystem::path& path) {
+  std::error_code ec;
+  return std::filesystem::exists(path, ec) && !ec;
+}
+bool is_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec) && !ec;
+}
+bool is_folder(const std::filesystem::path& path) {
+  std::error_code ec;
+  return std::filesystem::is_directory(path, ec) && !ec;
 }
 
 }  // namespace auface::io

@@ -2,6 +2,7 @@
 // Writing an output file without ever leaving a partial one: write a temporary file beside
 // it (same folder, same extension), then rename it into place. Every writer of user-visible
 // files (images, meshes, landmarks, models, checkpoints, JSON) goes through these.
+#include <filesystem>
 #include <functional>
 #include <nlohmann/json_fwd.hpp>
 #include <ostream>
@@ -16,11 +17,12 @@ void replace_file(const std::string& tmp, const std::string& path);
 
 struct AtomicWrite {
   bool binary = false;
-  bool input_error = false;  // throw InputError (a bad destination the user gave) instead of Error
 };
 // Runs `body` on a stream to the temporary file, then replace_file(). If the file cannot be
 // opened, the stream fails or `body` throws, the temporary file is removed and `path` is
-// left as it was.
+// left as it was. The exit-status rule of every writer: a destination that cannot be created
+// (no such folder, not writable, a folder in the way) is the user's to fix: InputError (2);
+// a write that starts and then fails (disk full, I/O error) is a runtime failure: Error (1).
 void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& body, AtomicWrite how = {});
 
 // Reading a user's text file whole, bounded: a regular file (not a device, FIFO or folder:
@@ -32,6 +34,13 @@ inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;    // meshes, manifes
 
 // A JSON file through read_text_file (kMaxSmallText); InputError naming it when not valid JSON.
 nlohmann::json read_json_file(const std::string& path, const std::string& what);
+
+// Questions about a user's path that never throw (std::filesystem's throwing forms do, on a
+// name too long for the system or a folder that cannot be searched): a question that cannot
+// be answered is "no", and the caller's "not found" message names the path.
+bool path_exists(const std::filesystem::path& path);
+bool is_file(const std::filesystem::path& path);    // a regular file (or a link to one)
+bool is_folder(const std::filesystem::path& path);
 
 // A JSON document, indented by 2, with a final newline, through write_atomically().
 void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how = {});

@@ -14,8 +14,9 @@ namespace auface::io {
 
 namespace fs = std::filesystem;
 
-Image read_image_rgb(const std::string& path) {
-  if (!fs::exists(path)) throw InputError("cannot open image '" + path + "': no such file");
+Image read_image_rgb(const std::string& path, std::string* damage) {
+  if (damage) damage->clear();
+  if (!io::path_exists(path)) throw InputError("cannot open image '" + path + "': no such file");
   auto in = OIIO::ImageInput::open(path);
   if (!in) throw InputError("cannot read image '" + path + "': " + OIIO::geterror() + " (not an image, or corrupt)");
   const OIIO::ImageSpec& spec = in->spec();
@@ -31,10 +32,19 @@ Image read_image_rgb(const std::string& path) {
   std::vector<float> raw(size_t(spec.width) * spec.height * spec.nchannels);
   const bool read = in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data());
   // A truncated file may still decode (the rest grey): the decoder says so in its errors.
-  const std::string problem = in->geterror();
-  if (!read || !problem.empty())
-    throw InputError("reading image '" + path + "' failed: " + (problem.empty() ? "unknown error" : problem) +
-                     " (truncated or corrupt: re-export or re-download it)");
+  std::string problem = in->geterror();
+  if (!read || !problem.empty()) {
+    if (problem.empty()) problem = "unknown error";
+    // `read` false: the decoder gave up and returned nothing usable (OpenImageIO decodes a PNG
+    // whole or not at all); true with errors: it decoded what it could (JPEG fills the rest
+    // grey), which --allow-truncated may use.
+    if (!damage || !read)
+      throw InputError("reading image '" + path + "' failed: " + problem + " (truncated or corrupt: re-export or " +
+                       "re-download it" +
+                       (read ? "; fit, landmarks and reconstruct take --allow-truncated to use what decoded)"
+                             : "; nothing of it could be decoded)"));
+    *damage = "image '" + path + "' is truncated or corrupt (" + problem + "): using what decoded";
+  }
   in->close();
   // EXIF orientation (cameras store portrait photos sideways and say so): turn the pixels
   // upright, so detection and every output see the photo as a viewer shows it.
@@ -74,7 +84,7 @@ void write_image(const std::string& path, const Image& img) {
     if (!out) throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
     OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
     if (!out->open(tmp, spec))
-      throw Error("cannot write '" + path + "': " + out->geterror() + " (does the folder exist?)");
+      throw InputError("cannot write '" + path + "': " + out->geterror() + " (does the folder exist, is it writable?)");
     std::vector<float> clamped(img.pixels.size());
     for (size_t i = 0; i < clamped.size(); ++i) clamped[i] = std::clamp(img.pixels[i], 0.0f, 1.0f);
     bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped.data());

@@ -18,8 +18,11 @@ inline constexpr int64_t kMaxImageSide = 16384;
 inline constexpr int64_t kMaxImagePixels = 50000000;
 
 // Reads an image as RGB (grey is replicated, alpha dropped, 16-bit and float scaled to [0, 1]),
-// turned upright by its EXIF orientation. InputError naming the file on failure.
-Image read_image_rgb(const std::string& path);
+// turned upright by its EXIF orientation. InputError naming the file on failure. A truncated
+// or partly corrupt file is refused too, unless `damage` is given: then what decoded is
+// returned (the rest as the decoder left it: black or grey) and *damage says what was wrong
+// (empty when nothing was).
+Image read_image_rgb(const std::string& path, std::string* damage = nullptr);
 // Writes through a temporary file in the same folder, renamed into place.
 void write_image(const std::string& path, const Image& img);
 // The image as file bytes in memory ("png" or "jpg", 8 bits), e.g. to inline in HTML.

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -85,7 +86,7 @@ void OutputFolder::commit() {
     if (fs::exists(dest_, ec)) {
       old = sibling(dest_, "old");
       fs::rename(dest_, old, ec);
-      if (ec && fs::exists(dest_)) continue;  // someone else moved or replaced it: look again
+      if (ec && io::path_exists(dest_)) continue;  // someone else moved or replaced it: look again
       if (ec) old.clear();
     }
     fs::rename(tmp_, dest_, ec);
@@ -94,7 +95,7 @@ void OutputFolder::commit() {
       if (!old.empty()) fs::remove_all(old, ec);
       return;
     }
-    if (!old.empty() && !fs::exists(dest_)) fs::rename(old, dest_, ec);  // put the old one back
+    if (!old.empty() && !io::path_exists(dest_)) fs::rename(old, dest_, ec);  // put the old one back
   }
   throw Error(command_ + ": could not move the results into '" + dest_.string() +
               "' (another run keeps replacing it?); nothing was changed");

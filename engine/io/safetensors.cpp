@@ -71,7 +71,7 @@ void write_safetensors(const std::string& path, const SafeTensors& st) {
         for (const auto& [name, t] : st.tensors)
           f.write(reinterpret_cast<const char*>(t.data.data()), std::streamsize(t.data.size()));
       },
-      AtomicWrite{true, true});
+      AtomicWrite{true});
 }
 
 SafeTensors read_safetensors(const std::string& path) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::io {
 
@@ -46,7 +47,7 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
   std::vector<std::string> all;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(folder, ec)) {
-    if (!e.is_regular_file()) continue;
+    if (std::error_code fe; !e.is_regular_file(fe) || fe) continue;
     const std::string x = lower_extension(e.path().string());
     if (std::any_of(std::begin(kinds), std::end(kinds), [&](const char* k) { return x == k; }))
       all.push_back(e.path().string());
@@ -64,7 +65,7 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
 
 std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s) {
   check(s);
-  if (!fs::is_regular_file(path)) throw InputError("cannot open video '" + path + "': no such file");
+  if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
   auto in = OIIO::ImageInput::open(path);
   if (!in)
     throw InputError("cannot read video '" + path + "': " + OIIO::geterror() +

@@ -16,7 +16,7 @@
 
 namespace auface::model {
 
-inline constexpr int kFormatVersion = 1;
+inline constexpr int kFormatVersion = 2;  // 2: names as fixed-length strings (1 had variable-length ones)
 inline constexpr int kLandmarks = 68;
 // The NoW challenge's 7 landmarks as iBUG-68 indices: eye corners, nose tip, mouth corners.
 inline constexpr int kNow7[7] = {36, 39, 42, 45, 33, 48, 54};

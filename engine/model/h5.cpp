@@ -38,7 +38,7 @@ hid_t link_props() {
 File File::create(const std::string& path) {
   quiet();
   const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (id < 0) throw Error("cannot create HDF5 file '" + path + "': check that the folder exists and is writable");
+  if (id < 0) throw InputError("cannot create HDF5 file '" + path + "': check that the folder exists and is writable");
   return File(id, path);
 }
 
@@ -83,13 +83,22 @@ Dims File::dims(const std::string& dataset) const {
   if (rank < 0) throw InputError("'" + path_ + "': cannot read the shape of '" + dataset + "'");
   std::vector<hsize_t> h(static_cast<size_t>(rank));
   H5Sget_simple_extent_dims(s, h.data(), nullptr);
-  // A corrupt header can declare any shape: bound it before anything is allocated for it
-  // (2^32 values, 16 GiB of floats, far beyond any face model).
+  // A corrupt header can declare any shape: bound it before anything is allocated for it.
+  // 2^27 values (512 MiB of floats) is about 4x the largest dataset of any face model (BFM's
+  // full-head identity basis: 35M values); an uncompressed (contiguous) dataset must also fit
+  // in the file that holds it.
   long double n = 1;
   for (hsize_t x : h) n *= static_cast<long double>(x);
-  if (n > 4294967296.0L)
+  if (n > 134217728.0L)
     throw InputError("'" + path_ + "': dataset '" + dataset + "' declares " + std::to_string(static_cast<double>(n)) +
                      " values, more than any face model holds: the file is corrupt");
+  Handle plist(H5Dget_create_plist(d), H5Pclose);
+  Handle type(H5Dget_type(d), H5Tclose);
+  hsize_t file_size = 0;
+  if (plist.ok() && type.ok() && H5Pget_layout(plist) == H5D_CONTIGUOUS && H5Fget_filesize(id_, &file_size) >= 0 &&
+      n * static_cast<long double>(H5Tget_size(type)) > static_cast<long double>(file_size))
+    throw InputError("'" + path_ + "': dataset '" + dataset + "' declares more data than the file holds: the file is "
+                     "truncated or corrupt");
   return Dims(h.begin(), h.end());
 }
 
@@ -122,12 +131,17 @@ AUFACE_H5_WRITE(write_i32, int32_t, H5T_STD_I32LE, H5T_NATIVE_INT32)
 #undef AUFACE_H5_WRITE
 
 void File::write_strings(const std::string& dataset, const std::vector<std::string>& data) {
+  // Fixed-length, NUL-padded: reading them back never goes through HDF5's global heap, whose
+  // variable-length string reads crash HDF5 1.10 on corrupt files (docs/reliability.md).
+  size_t len = 1;
+  for (auto& s : data) len = std::max(len, s.size());
   Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
-  H5Tset_size(t, H5T_VARIABLE);
+  H5Tset_size(t, len);
+  H5Tset_strpad(t, H5T_STR_NULLPAD);
   H5Tset_cset(t, H5T_CSET_UTF8);
-  std::vector<const char*> ptrs;
-  for (auto& s : data) ptrs.push_back(s.c_str());
-  write_raw(dataset, ptrs.data(), {data.size()}, t, t);
+  std::vector<char> buf(data.size() * len, '\0');
+  for (size_t i = 0; i < data.size(); ++i) std::copy(data[i].begin(), data[i].end(), buf.begin() + i * len);
+  write_raw(dataset, buf.data(), {data.size()}, t, t);
 }
 
 static hid_t open_object(hid_t file, const std::string& object) {
@@ -182,25 +196,17 @@ std::vector<std::string> File::read_strings(const std::string& dataset) const {
   if (H5Tget_class(type) != H5T_STRING) throw InputError("'" + path_ + "': dataset '" + dataset + "' is not text");
   const size_t n = static_cast<size_t>(count(d));
   std::vector<std::string> out;
-  if (H5Tis_variable_str(type) > 0) {
-    Handle mt(H5Tcopy(H5T_C_S1), H5Tclose);
-    H5Tset_size(mt, H5T_VARIABLE);
-    H5Tset_cset(mt, H5Tget_cset(type));
-    std::vector<char*> ptrs(n, nullptr);
-    Handle space(H5Dget_space(ds), H5Sclose);
-    const bool ok = !n || H5Dread(ds, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) >= 0;
-    if (ok)
-      for (char* p : ptrs) out.emplace_back(p ? p : "");
-    // Also after a failed read: it may have allocated some of the strings (found by fuzz_model).
-    H5Dvlen_reclaim(mt, space, H5P_DEFAULT, ptrs.data());
-    if (!ok) throw InputError("'" + path_ + "': reading '" + dataset + "' failed");
-  } else {
-    const size_t len = H5Tget_size(type);
-    std::vector<char> buf(n * len);
-    if (n && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
-      throw InputError("'" + path_ + "': reading '" + dataset + "' failed");
-    for (size_t i = 0; i < n; ++i) out.emplace_back(buf.data() + i * len, strnlen(buf.data() + i * len, len));
-  }
+  // Only fixed-length strings (what write_strings writes): a variable-length one is refused
+  // before HDF5 reads its global heap, where a corrupt file crashes HDF5 itself.
+  if (H5Tis_variable_str(type) != 0)
+    throw InputError("'" + path_ + "': dataset '" + dataset + "' holds variable-length strings (written by an older "
+                     "auface or another tool): re-import the model");
+  const size_t len = H5Tget_size(type);
+  if (len == 0 || len > (size_t(1) << 16)) throw InputError("'" + path_ + "': dataset '" + dataset + "' has a corrupt string size");
+  std::vector<char> buf(n * len);
+  if (n && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
+    throw InputError("'" + path_ + "': reading '" + dataset + "' failed (truncated or corrupt file?)");
+  for (size_t i = 0; i < n; ++i) out.emplace_back(buf.data() + i * len, strnlen(buf.data() + i * len, len));
   return out;
 }
 
@@ -211,16 +217,8 @@ std::string File::attr_string(const std::string& object, const std::string& name
   Handle a(H5Aopen(o, name.c_str(), H5P_DEFAULT), H5Aclose);
   Handle type(H5Aget_type(a), H5Tclose);
   if (H5Tget_class(type) != H5T_STRING) return fallback;
-  if (H5Tis_variable_str(type) > 0) {
-    char* p = nullptr;
-    Handle mt(H5Tcopy(H5T_C_S1), H5Tclose);
-    H5Tset_size(mt, H5T_VARIABLE);
-    H5Tset_cset(mt, H5Tget_cset(type));
-    const bool ok = H5Aread(a, mt, &p) >= 0 && p;
-    const std::string s = ok ? std::string(p) : fallback;
-    if (p) H5free_memory(p);
-    return s;
-  }
+  // Fixed-length only, as set_attr writes them (see read_strings); anything else reads as absent.
+  if (H5Tis_variable_str(type) != 0 || H5Tget_size(type) > (size_t(1) << 24)) return fallback;
   std::vector<char> buf(H5Tget_size(type) + 1, '\0');
   if (H5Aread(a, type, buf.data()) < 0) return fallback;
   return std::string(buf.data());

@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "error.h"
+#include "io/atomic_file.h"
 #include "model/import.h"
 #include "model/obj.h"
 
@@ -48,8 +49,8 @@ std::vector<ObjMesh> read_all(const std::vector<fs::path>& files) {
 
 FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
   fs::path dir(dir_arg);
-  if (fs::is_directory(dir / "FaceXModel")) dir /= "FaceXModel";
-  if (!fs::is_directory(dir))
+  if (io::is_folder(dir / "FaceXModel")) dir /= "FaceXModel";
+  if (!io::is_folder(dir))
     throw InputError("'" + dir_arg + "' is not a folder: give the ICT-FaceKit folder (or its FaceXModel folder)");
   int64_t V = 0;
   if (o.region == "narrow") V = 6706;
@@ -57,7 +58,7 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
   else throw InputError("--region must be 'narrow' or 'full' (got '" + o.region + "')");
 
   const fs::path index_file = dir / "vertex_indices.json";
-  if (!fs::exists(index_file))
+  if (!io::path_exists(index_file))
     throw InputError("'" + index_file.string() + "' is missing: is '" + dir_arg + "' ICT-FaceKit's FaceXModel folder?");
   nlohmann::json idx;
   try {
@@ -87,7 +88,7 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
   }
   for (auto& n : names) files.push_back(dir / (n + ".obj"));
   for (auto& f : files)
-    if (!fs::exists(f)) throw InputError("'" + f.string() + "' is missing from the ICT-FaceKit folder");
+    if (!io::path_exists(f)) throw InputError("'" + f.string() + "' is missing from the ICT-FaceKit folder");
   const std::vector<ObjMesh> meshes = read_all(files);
 
   FaceModel m;
@@ -133,7 +134,7 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
   m.source = "ICT-FaceKit light, FaceXModel (USC Institute for Creative Technologies), imported by auface from " +
              fs::absolute(dir).string();
   const fs::path license = dir.parent_path() / "LICENSE";
-  m.license = fs::exists(license) ? read_text(license)
+  m.license = io::path_exists(license) ? read_text(license)
                                   : "MIT License, Copyright (c) 2020 USC Institute for Creative Technologies";
   m.notes = "AU templates from ICT's FACS table (AU23: auface's combination, see au_model.cpp); masks: core where "
             "|template| >= " + std::to_string(o.masks.threshold) + " x max, Gaussian falloff sigma " +
