@@ -12,18 +12,19 @@ endif()
 option(AUFACE_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(AUFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(AUFACE_BUILD_BENCH "Build the auface-bench harness" ON)
-option(AUFACE_SANITIZE "Build with AddressSanitizer + UBSan (tools/test.sh --sanitize builds ./build-asan so)" OFF)
-option(AUFACE_FUZZ "Build the libFuzzer targets of every parser with ASan + UBSan (clang; tools/fuzz.sh)" OFF)
+option(AUFACE_SANITIZE "Build with AddressSanitizer + UBSan (any compiler; AUFACE_FUZZ implies it)" OFF)
+option(AUFACE_FUZZ "Build the libFuzzer targets of every parser, everything under ASan + UBSan (clang; tools/fuzz.sh, tools/test.sh --sanitize)" OFF)
 
 if(AUFACE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "auface: AUFACE_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++ (tools/fuzz.sh does)")
   endif()
-  # Everything instrumented for coverage and checked by the sanitizers; the targets add the
-  # fuzzer's main.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
-elseif(AUFACE_SANITIZE)
+  # Everything instrumented for coverage (the fuzz targets add the fuzzer's main; the test
+  # suite keeps its own) and checked by the sanitizers.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  set(AUFACE_SANITIZE ON)
+endif()
+if(AUFACE_SANITIZE)
   # The whole project (engine, CLI, tests) under ASan + UBSan; any report ends the process.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -28,6 +28,7 @@ add_executable(auface_tests
   test_nn_net.cpp
   test_eval.cpp
   test_reliability.cpp
+  test_importers.cpp
 )
 target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio auface_hdf5)
 target_compile_definitions(auface_tests PRIVATE

@@ -5,6 +5,8 @@
 #   bash tools/fuzz.sh TARGET runs:N      a fixed, repeatable run: seed 1, N executions
 #                                         (CI: `all runs:30000`, so a run cannot pass or fail
 #                                         by luck; a time budget explores new inputs each time)
+#   bash tools/fuzz.sh configure          only configures ./build-fuzz (tools/test.sh --sanitize
+#                                         builds and runs the unit tests there too)
 # Builds ./build-fuzz (clang, AUFACE_FUZZ=ON) the first time, starts from the seed corpus in
 # tests/fuzz/corpus/TARGET (copied; new inputs land in build-fuzz/corpus/TARGET) and stops
 # after SECONDS. Exit status: 0 clean, else the fuzzer's (a crash input is saved as
@@ -18,12 +20,15 @@ if [ "$target" = all ]; then
   for t in "${targets[@]}"; do bash "$0" "$t" "$seconds"; done
   exit 0
 fi
-[[ " ${targets[*]} " == *" $target "* ]] || { echo "tools/fuzz.sh: unknown target '$target' (${targets[*]}, all)" >&2; exit 2; }
+[[ " ${targets[*]} configure " == *" $target "* ]] || { echo "tools/fuzz.sh: unknown target '$target' (${targets[*]}, all, configure)" >&2; exit 2; }
 command -v clang++ >/dev/null || { echo "tools/fuzz.sh: clang++ not found: apt-get install clang" >&2; exit 1; }
 if [ ! -f build-fuzz/build.ninja ]; then
+  # Everything under ASan + UBSan and coverage instrumentation: the fuzz targets and the test
+  # suite (not the bench).
   cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-    -DAUFACE_FUZZ=ON -DAUFACE_BUILD_TESTS=OFF -DAUFACE_BUILD_BENCH=OFF >/dev/null
+    -DAUFACE_FUZZ=ON -DAUFACE_BUILD_TESTS=ON -DAUFACE_BUILD_BENCH=OFF >/dev/null
 fi
+[ "$target" = configure ] && exit 0
 cmake --build build-fuzz -j "$(nproc)" --target "fuzz_$target"
 corpus=build-fuzz/corpus/$target
 mkdir -p "$corpus"

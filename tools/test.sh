@@ -3,13 +3,29 @@
 # layer on (a validation message fails the test that caused it). Builds first if needed.
 # Set AUFACE_TEST_ON_GPU=1 to run on the device auface would choose instead of lavapipe.
 # Extra arguments go to ctest (e.g. -R Sum, -V).
+#   tools/test.sh --sanitize [ctest args]   the same suite built with clang, AddressSanitizer
+#     and UBSan in ./build-fuzz (tools/fuzz.sh's build), without the tests that need the
+#     large model or the portraits (they skip): a sanitizer report fails the test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-if [ ! -f build/build.ninja ]; then
+build=build
+if [ "${1:-}" = --sanitize ]; then
+  shift
+  # The clang build that the fuzz targets use (tools/fuzz.sh configures it).
+  build=build-fuzz
+  bash tools/fuzz.sh configure
+  # Leaks inside the Vulkan driver, loader and layers, and other libraries auface cannot
+  # reach, are suppressed (tests/sanitize/lsan.supp); auface's own are reported.
+  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1}
+  export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/sanitize/lsan.supp:print_suppressions=0}
+  export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+  unset AUFACE_ICT_DIR AUFACE_PORTRAITS_DIR
+  export AUFACE_SKIP_LARGE_DATA=1
+elif [ ! -f build/build.ninja ]; then
   bash tools/setup.sh --no-run
 fi
-cmake --build build -j "$(nproc)"
+cmake --build "$build" -j "$(nproc)"
 
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 if [ -z "${AUFACE_TEST_ON_GPU:-}" ]; then
@@ -23,6 +39,7 @@ fi
 need_data() {
   local var=$1 script=$2 what=$3 how=$4 dir
   [ -n "${!var:-}" ] && return 0
+  [ -n "${AUFACE_SKIP_LARGE_DATA:-}" ] && return 0
   if dir=$(bash "$script"); then
     export "$var=$dir"
   elif [ -n "${CI:-}" ]; then
@@ -36,4 +53,4 @@ need_data AUFACE_ICT_DIR tools/ict.sh "the ICT-FaceKit archive" \
   "../shared/ict-facekit/ICT-FaceKit.tar.xz, or set AUFACE_ICT_DIR or AUFACE_ICT_ARCHIVE"
 need_data AUFACE_PORTRAITS_DIR tools/portraits.sh "the two Debian portraits" \
   "tools/portraits.sh: apt-get download python3-skimage python-matplotlib-data"
-ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)" "$@"

@@ -57,5 +57,6 @@ void register_train(CLI::App& app, Action& action);
 void register_reconstruct(CLI::App& app, Action& action);
 void register_eval(CLI::App& app, Action& action);
 void register_report(CLI::App& app, Action& action);
+void register_data(CLI::App& app, Action& action);
 
 }  // namespace auface::cli

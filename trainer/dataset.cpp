@@ -33,7 +33,7 @@ std::string relative(const fs::path& dir, const std::string& p) {
 
 Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
   if (!j.is_object()) throw InputError("a row must be a JSON object");
-  static const char* known[] = {"image", "subject", "sequence", "frame", "landmarks", "mask", "au", "params", "split", "fold"};
+  static const char* known[] = {"image", "subject", "sequence", "frame", "landmarks", "landmarks5", "mask", "au", "params", "split", "fold"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::none_of(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }))
       throw InputError("unknown key '" + it.key() + "'");
@@ -52,6 +52,14 @@ Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
       if (s.landmarks.size() != size_t(2 * model::kLandmarks)) throw InputError("'landmarks' needs 136 numbers (68 x, y)");
     } else {
       throw InputError("'landmarks' must be a .pts path or 136 numbers");
+    }
+  }
+  if (j.contains("landmarks5")) {
+    const auto& l = j["landmarks5"];
+    if (!l.is_array() || l.size() != 10) throw InputError("'landmarks5' needs 10 numbers (5 x, y)");
+    for (const auto& x : l) {
+      if (!x.is_number()) throw InputError("'landmarks5' needs 10 numbers (5 x, y)");
+      s.landmarks5.push_back(x.get<float>());
     }
   }
   s.mask = resolve(dir, j.value("mask", std::string()));
@@ -131,6 +139,7 @@ void write_manifest(const std::string& path, const std::vector<Sample>& rows) {
       nlohmann::json j = {{"image", relative(dir, s.image)}, {"subject", s.subject}, {"sequence", s.sequence}, {"frame", s.frame}};
       if (!s.landmarks_file.empty()) j["landmarks"] = relative(dir, s.landmarks_file);
       else if (!s.landmarks.empty()) j["landmarks"] = s.landmarks;
+      if (!s.landmarks5.empty()) j["landmarks5"] = s.landmarks5;
       if (!s.mask.empty()) j["mask"] = relative(dir, s.mask);
       if (!s.params.empty()) j["params"] = relative(dir, s.params);
       if (!s.au.empty()) {
@@ -206,8 +215,9 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
     const Sample& s = m.rows.at(r);
     try {
       const io::Image photo = io::read_image_rgb(s.image);
+      if (s.landmarks.empty() && s.landmarks_file.empty())
+        throw InputError("no landmarks (`auface data landmarks MANIFEST` detects them)");
       const std::vector<float> lm = s.landmarks.empty() ? io::read_landmarks(s.landmarks_file) : s.landmarks;
-      if (lm.empty()) throw InputError("no landmarks (add 'landmarks' to the row)");
       frontend::PreparedFace f = frontend::prepare_face(photo, lm, po);
       if (!o.skin_mask && !s.mask.empty()) {
         const io::Image mk = io::read_image_rgb(s.mask);

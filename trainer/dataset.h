@@ -5,6 +5,8 @@
 // Manifest: JSON Lines, one row per image, paths relative to the manifest's folder:
 //   {"image": "images/s000_f01.png", "subject": "s000", "sequence": "s000", "frame": 1,
 //    "landmarks": "images/s000_f01.pts" | [136 numbers], "mask": "masks/..png" (optional),
+//    "landmarks5": [10 numbers] (optional: a dataset's own 5 points, eyes, nose, mouth corners,
+//    which say which detected face is meant: `auface data landmarks`),
 //    "au": {"1": 0, "12": 1, "4": 9} (FACS number -> 0 / 1; 9 or absent = not coded),
 //    "params": "params/s000_f01.json" (optional ground truth, the render schema),
 //    "split": "train" | "val" | "test", "fold": 0 (optional)}
@@ -23,6 +25,7 @@ struct Sample {
   std::string subject, sequence;
   int64_t frame = 0;
   std::vector<float> landmarks;     // inline [136], or read from landmarks_file when loaded
+  std::vector<float> landmarks5;    // [5, 2] or empty: eyes, nose tip, mouth corners (CelebA's)
   std::string landmarks_file, mask, params;
   std::map<int, int> au;            // FACS number -> 0 / 1 (coded entries only)
   std::string split = "train";

@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
   auface::cli::register_reconstruct(app, action);
   auface::cli::register_eval(app, action);
   auface::cli::register_report(app, action);
+  auface::cli::register_data(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <initializer_list>
 
 #include "error.h"
 #include "io/atomic_file.h"
@@ -18,6 +19,11 @@ std::string lower_extension(const std::string& path) {
   std::string e = fs::path(path).extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return e;
+}
+
+bool extension_in(const std::string& path, std::initializer_list<const char*> kinds) {
+  const std::string e = lower_extension(path);
+  return std::any_of(kinds.begin(), kinds.end(), [&](const char* k) { return e == k; });
 }
 
 void check(const FrameSelection& s) {
@@ -36,21 +42,20 @@ Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
 }  // namespace
 
 bool is_video_file(const std::string& path) {
-  static const char* kinds[] = {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"};
-  const std::string e = lower_extension(path);
-  return std::any_of(std::begin(kinds), std::end(kinds), [&](const char* k) { return e == k; });
+  return extension_in(path, {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"});
+}
+
+bool is_image_file(const std::string& path) {
+  return extension_in(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".exr", ".webp"});
 }
 
 std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s) {
   check(s);
-  static const char* kinds[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".exr", ".webp"};
   std::vector<std::string> all;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(folder, ec)) {
     if (std::error_code fe; !e.is_regular_file(fe) || fe) continue;
-    const std::string x = lower_extension(e.path().string());
-    if (std::any_of(std::begin(kinds), std::end(kinds), [&](const char* k) { return x == k; }))
-      all.push_back(e.path().string());
+    if (is_image_file(e.path().string())) all.push_back(e.path().string());
   }
   if (ec) throw InputError("cannot list the frame folder '" + folder + "': " + ec.message());
   std::sort(all.begin(), all.end());

@@ -16,7 +16,10 @@ struct FrameSelection {
 
 // By extension: .mp4 .mov .avi .mkv .webm .m4v .mpg .mpeg (case-insensitive).
 bool is_video_file(const std::string& path);
-// The image files of a folder, sorted by name (extensions OpenImageIO reads as stills).
+// By extension: .png .jpg .jpeg .tif .tiff .bmp .exr .webp (case-insensitive): the stills
+// that folders of frames and dataset importers take.
+bool is_image_file(const std::string& path);
+// The image files of a folder, sorted by name (is_image_file).
 std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s);
 
 struct Frame {
