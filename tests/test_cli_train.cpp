@@ -99,6 +99,11 @@ TEST(CliTrain, ResumeIsBitIdenticalAndSurvivesKills) {
   ASSERT_EQ(run(train_cmd(full)).status, 0);
   const std::string want = bytes(full / "checkpoints" / "step_00000008.safetensors");
   ASSERT_FALSE(want.empty());
+  {  // without prefetching the next batch: the same bytes (prefetch changes timing only)
+    const fs::path out = work() / "no_prefetch";
+    ASSERT_EQ(run(train_cmd(out, "--no-prefetch")).status, 0);
+    EXPECT_EQ(bytes(out / "checkpoints" / "step_00000008.safetensors"), want) << "prefetching changed the result";
+  }
   {  // stop after step 3 (last checkpoint: step 2), resume to the end
     const fs::path out = work() / "stopped";
     ASSERT_EQ(run(train_cmd(out, "--stop-after 3")).status, 0);

@@ -249,7 +249,9 @@ TEST(LinearRef, BackwardMatchesCentralDifferences) {
 }
 
 TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {
-  for (auto [B, in, out] : {std::tuple<int64_t, int64_t, int64_t>{3, 5, 4}, {8, 130, 70}, {30, 512, 257}}) {
+  for (const auto& shape : {std::tuple<int64_t, int64_t, int64_t>{3, 5, 4}, {8, 130, 70}, {30, 512, 257}}) {
+    // Plain variables, not a structured binding: clang 14's lambdas cannot capture those.
+    const int64_t B = std::get<0>(shape), in = std::get<1>(shape), out = std::get<2>(shape);
     const Vec x = randn_f32(B * in, 19, 1.0), w = randn_f32(out * in, 20, 0.1), b = randn_f32(out, 21, 1.0),
               dy = randn_f32(B * out, 22, 1.0);
     Vec rdx, rdw, rdb;

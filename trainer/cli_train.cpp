@@ -15,7 +15,7 @@ void register_train(CLI::App& app, Action& action) {
   {
     struct Opt {
       std::string config, out, model;
-      bool resume = false, quiet = false;
+      bool resume = false, quiet = false, no_prefetch = false;
       int64_t stop_after = -1;
       DeviceOptions dev;
     };
@@ -27,6 +27,7 @@ void register_train(CLI::App& app, Action& action) {
     c->add_option("--model", o->model, "Face model, overriding the config's 'model' (default: $AUFACE_MODEL)");
     c->add_option("--stop-after", o->stop_after, "Stop after this global step (checkpoints as configured)");
     c->add_flag("--quiet", o->quiet, "No progress output");
+    c->add_flag("--no-prefetch", o->no_prefetch, "Load each batch when its step starts (default: the next one loads during the step)");
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
       action = [o] {
@@ -36,7 +37,7 @@ void register_train(CLI::App& app, Action& action) {
           if (const char* e = std::getenv("AUFACE_MODEL")) cfg.model = e;
         if (!cfg.model.empty()) cfg.model = std::filesystem::absolute(cfg.model).string();  // checkpoints name it
         vk::Context ctx(context_options(o->dev));
-        const train::RunSummary s = train::run_training(ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after});
+        const train::RunSummary s = train::run_training(ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after, !o->no_prefetch});
         std::printf("train: %lld/%lld steps (%.1f images/s on %s, %lld skipped)%s%s; last checkpoint %s\n", (long long)s.steps,
                     (long long)s.total_steps, s.images_per_s, ctx.caps().name.c_str(), (long long)s.skipped,
                     s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(), s.last_checkpoint.c_str());

@@ -1,12 +1,14 @@
 #include "trainer/dataset.h"
 
 #include <algorithm>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "error.h"
 #include "frontend/prepare.h"
@@ -206,13 +208,17 @@ std::vector<size_t> Sampler::batch(int64_t index) const {
 }
 
 Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o) {
-  Batch b;
   frontend::PrepareOptions po;
   po.size = o.size;
   po.align = o.align;
   po.skin_mask = o.skin_mask;
-  for (size_t r : rows) {
-    const Sample& s = m.rows.at(r);
+  const size_t n = rows.size();
+  std::vector<frontend::PreparedFace> faces(n);
+  std::vector<std::vector<float>> labels(n);
+  std::vector<std::string> errors(n);
+  std::vector<std::exception_ptr> failures(n);  // anything else (out of memory, ...), rethrown as it was
+  auto load = [&](size_t i) {
+    const Sample& s = m.rows.at(rows[i]);
     try {
       const io::Image photo = io::read_image_rgb(s.image);
       if (s.landmarks.empty() && s.landmarks_file.empty())
@@ -223,20 +229,41 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
         const io::Image mk = io::read_image_rgb(s.mask);
         if (mk.width != f.crop.width || mk.height != f.crop.height) throw InputError("mask '" + s.mask + "' is not the crop's size");
         f.mask.assign(size_t(mk.width * mk.height), 0.0f);
-        for (size_t i = 0; i < f.mask.size(); ++i) f.mask[i] = mk.pixels[i * size_t(mk.channels)];
+        for (size_t k = 0; k < f.mask.size(); ++k) f.mask[k] = mk.pixels[k * size_t(mk.channels)];
       }
-      std::vector<float> labels(fm.au_ids.size(), 9.0f);
+      labels[i].assign(fm.au_ids.size(), 9.0f);
       for (size_t k = 0; k < fm.au_ids.size(); ++k) {
         const auto it = s.au.find(fm.au_ids[k]);
-        if (it != s.au.end()) labels[k] = float(it->second);
+        if (it != s.au.end()) labels[i][k] = float(it->second);
       }
-      b.images.push_back(std::move(f.crop));
-      b.landmarks.push_back(std::move(f.landmarks));
-      b.masks.push_back(std::move(f.mask));
-      b.au_labels.push_back(std::move(labels));
+      faces[i] = std::move(f);
     } catch (const InputError& e) {
-      throw InputError(m.path + ": row " + std::to_string(r + 1) + " (" + s.image + "): " + e.what());
+      errors[i] = m.path + ": row " + std::to_string(rows[i] + 1) + " (" + s.image + "): " + e.what();
+    } catch (...) {
+      failures[i] = std::current_exception();
     }
+  };
+  const size_t threads = std::min<size_t>(n, o.threads > 0 ? size_t(o.threads) : std::max(1u, std::thread::hardware_concurrency()));
+  if (threads <= 1) {
+    for (size_t i = 0; i < n; ++i) load(i);
+  } else {
+    std::vector<std::thread> pool;
+    for (size_t t = 0; t < threads; ++t)
+      pool.emplace_back([&, t] {
+        for (size_t i = t; i < n; i += threads) load(i);
+      });
+    for (auto& th : pool) th.join();
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (failures[i]) std::rethrow_exception(failures[i]);
+    if (!errors[i].empty()) throw InputError(errors[i]);
+  }
+  Batch b;
+  for (size_t i = 0; i < n; ++i) {
+    b.images.push_back(std::move(faces[i].crop));
+    b.landmarks.push_back(std::move(faces[i].landmarks));
+    b.masks.push_back(std::move(faces[i].mask));
+    b.au_labels.push_back(std::move(labels[i]));
   }
   return b;
 }

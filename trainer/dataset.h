@@ -69,9 +69,13 @@ struct LoadOptions {
   int64_t size = 224;
   bool align = true;       // 5-point similarity crop from the landmarks (the front end's)
   bool skin_mask = true;   // the front end's skin mask (else the row's mask, else ones)
+  int threads = 0;         // decoding threads (0: the machine's cores, at most one per row)
 };
 
 // The rows as the training step takes them; labels in the model's AU order (9 = not coded).
+// Rows are decoded and prepared on `threads` threads; the batch is the same for any count
+// (each row is a pure function of its file), and the error of a bad row is that of the first
+// bad row in order.
 Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o);
 
 }  // namespace auface::train

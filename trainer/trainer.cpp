@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -271,11 +272,25 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       std::fprintf(stderr, "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), AU F1 %.3f\n",
                    (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.au_f1);
   };
+  // The batch of global step g; with prefetch, the next one loads on a worker thread while
+  // this step runs (one batch ahead: memory stays bounded; batches are pure functions of
+  // their rows, so results do not change, only timing).
+  auto batch_of = [&](int64_t g) {
+    int si = 0;
+    int64_t t = 0;
+    locate(g, si, t);
+    return load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lo);
+  };
+  std::future<Batch> next;
+  if (o.prefetch && done + 1 <= sum.total_steps) next = std::async(std::launch::async, batch_of, done + 1);
   for (int64_t g = done + 1; g <= sum.total_steps; ++g) {
     int si = 0;
     int64_t t = 0;
     locate(g, si, t);
     const Stage& s = c.stages[size_t(si)];
+    Batch batch = o.prefetch ? next.get() : batch_of(g);
+    if (o.prefetch && g + 1 <= sum.total_steps && (o.stop_after < 0 || g < o.stop_after))
+      next = std::async(std::launch::async, batch_of, g + 1);
     if (si != current) {
       ObjectiveOptions oo = c.objective;
       oo.identity_group = s.group;
@@ -283,7 +298,7 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       step.record(s.weights);
       current = si;
     }
-    step.set_batch(load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lo));
+    step.set_batch(batch);
     step.optimizer().set_lr(s.lr_at(int(t)));
     const StepResult r = step.run();
     ++steps_run;
