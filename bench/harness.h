@@ -53,6 +53,7 @@ const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.c
 const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
 const std::vector<Benchmark>& nn_benchmarks();  // the network layers (bench_nn.cpp)
 const std::vector<Benchmark>& eval_benchmarks();  // scoring on the CPU (bench_eval.cpp)
+const std::vector<Benchmark>& data_benchmarks();  // the training loader on the CPU (bench_data.cpp)
 // The SGEMM ceiling benchmark (bench_core.cpp), also run by the network benchmarks.
 std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg);
 

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   for (const auto& b : bench::op_benchmarks()) all.push_back(b);
   for (const auto& b : bench::nn_benchmarks()) all.push_back(b);
   for (const auto& b : bench::eval_benchmarks()) all.push_back(b);
+  for (const auto& b : bench::data_benchmarks()) all.push_back(b);
   if (list) {
     for (const auto& b : all) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
     return 0;

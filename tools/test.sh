@@ -15,10 +15,11 @@ if [ "${1:-}" = --sanitize ]; then
   # The clang build that the fuzz targets use (tools/fuzz.sh configures it).
   build=build-fuzz
   bash tools/fuzz.sh configure
-  # Leaks inside the Vulkan driver, loader and layers, and other libraries auface cannot
-  # reach, are suppressed (tests/sanitize/lsan.supp); auface's own are reported.
-  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1}
-  export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/sanitize/lsan.supp:print_suppressions=0}
+  # Memory errors and undefined behaviour fail; leak checking is off here: lavapipe and the
+  # validation layer leak a few blocks per process, which LeakSanitizer attributes to an
+  # "<unknown module>" once the loader has unloaded them (the CLI's processes), so no
+  # suppression can name them. The parsers are leak-checked under the fuzzers instead.
+  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
   unset AUFACE_ICT_DIR AUFACE_PORTRAITS_DIR
   export AUFACE_SKIP_LARGE_DATA=1
