@@ -182,6 +182,41 @@ TEST(Importers, FolderTakesSubjectsLandmarksAndLabels) {
   EXPECT_THROW(import_folder((root / "imgs").string(), o, r3), InputError) << "labels that name no image";
 }
 
+// Two datasets into one: paths still resolve from the new folder, a split filter, and a subject
+// id both use kept apart.
+TEST(Importers, MergeJoinsManifestsAndKeepsSubjectsApart) {
+  const fs::path root = fresh_dir("merge");
+  auto manifest = [&](const std::string& name, const std::vector<std::pair<std::string, std::string>>& subject_split) {
+    std::vector<Sample> rows;
+    for (size_t i = 0; i < subject_split.size(); ++i) {
+      Sample s;
+      s.image = (root / name / ("i" + std::to_string(i) + ".png")).string();
+      s.subject = subject_split[i].first;
+      s.sequence = s.subject;
+      s.split = subject_split[i].second;
+      rows.push_back(s);
+    }
+    fs::create_directories(root / name);
+    write_manifest((root / name / "m.jsonl").string(), rows);
+    return (root / name / "m.jsonl").string();
+  };
+  const std::string a = manifest("celeba", {{"celeba_1", "train"}, {"celeba_2", "val"}, {"x", "train"}});
+  const std::string b = manifest("bp4d", {{"F001", "train"}, {"x", "train"}, {"F007", "test"}});
+  ImportReport report;
+  const std::vector<Sample> rows = merge_manifests({a, b}, "train", report);
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[0].subject, "celeba_1");
+  EXPECT_EQ(rows[1].subject, "m_1/x");  // both files are m.jsonl: their positions tell them apart
+  EXPECT_EQ(rows[2].subject, "F001");
+  EXPECT_EQ(rows[3].subject, "m_2/x");
+  EXPECT_EQ(report.counts.at("rows whose subject id another input also uses (renamed <manifest stem>/<id>)"), 2);
+  write_manifest((root / "mix.jsonl").string(), rows);
+  const Manifest back = read_manifest((root / "mix.jsonl").string());
+  EXPECT_EQ(back.rows[2].image, (root / "bp4d" / "i0.png").string());
+  ImportReport r2;
+  EXPECT_THROW(merge_manifests({a}, "", r2), InputError);
+}
+
 TEST(Importers, DescribeCountsBaseRatesFoldsAndMissingFiles) {
   const fs::path root = fresh_dir("describe");
   write_frame(root / "a.png");

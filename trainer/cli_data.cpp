@@ -113,6 +113,21 @@ void register_import_folder(CLI::App& data, Action& action) {
   });
 }
 
+void register_merge(CLI::App& data, Action& action) {
+  struct Opt : ImportCommon {
+    std::vector<std::string> inputs;
+    std::string split;
+  };
+  auto o = std::make_shared<Opt>();
+  CLI::App* c = data.add_subcommand("merge", "Join manifests into one (e.g. CelebA + two BP4D folds for stage 3)");
+  c->add_option("MANIFEST", o->inputs, "Two or more manifests, in order")->required();
+  add_import_common(*c, *o);
+  c->add_option("--split", o->split, "Keep only the rows of this split (e.g. train: BP4D imported with --test-fold)");
+  c->callback([o, &action] {
+    action = import_action(o, [o](train::ImportReport& r) { return train::merge_manifests(o->inputs, o->split, r); });
+  });
+}
+
 void register_info(CLI::App& data, Action& action) {
   struct Opt {
     std::string manifest;
@@ -257,11 +272,12 @@ void register_data_landmarks(CLI::App& data, Action& action) {
 }  // namespace
 
 void register_data(CLI::App& app, Action& action) {
-  CLI::App* data = app.add_subcommand("data", "Training manifests: import BP4D, CelebA or a folder; describe one; detect its landmarks");
+  CLI::App* data = app.add_subcommand("data", "Training manifests: import BP4D, CelebA or a folder; merge; describe one; detect its landmarks");
   data->require_subcommand(1);
   register_import_bp4d(*data, action);
   register_import_celeba(*data, action);
   register_import_folder(*data, action);
+  register_merge(*data, action);
   register_info(*data, action);
   register_data_landmarks(*data, action);
 }

@@ -374,6 +374,43 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
   return rows;
 }
 
+std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split, ImportReport& report) {
+  report.dataset = "merged";
+  if (paths.size() < 2) throw InputError("data merge: give two or more manifests");
+  std::vector<Manifest> in;
+  std::map<std::string, std::set<size_t>> users;  // subject -> inputs that name it
+  for (size_t i = 0; i < paths.size(); ++i) {
+    in.push_back(read_manifest(paths[i]).select(split));
+    if (in.back().rows.empty())
+      throw InputError("data merge: '" + paths[i] + "' has no rows" + (split.empty() ? "" : " of split '" + split + "'"));
+    for (const auto& r : in.back().rows) users[r.subject].insert(i);
+  }
+  // The names that tell the inputs apart: their file stems, "_<position>" added where stems repeat.
+  std::map<std::string, int> stem_count;
+  for (const auto& p : paths) stem_count[fs::path(p).stem().string()]++;
+  std::vector<Sample> rows;
+  std::set<std::string> subjects;
+  Examples ex;
+  for (size_t i = 0; i < in.size(); ++i) {
+    std::string stem = fs::path(paths[i]).stem().string();
+    if (stem_count[stem] > 1) stem += "_" + std::to_string(i + 1);
+    for (Sample r : in[i].rows) {
+      if (users[r.subject].size() > 1) {
+        ex.add(report, "rows whose subject id another input also uses (renamed <manifest stem>/<id>)", stem + "/" + r.subject);
+        r.subject = stem + "/" + r.subject;
+        r.sequence = stem + "/" + r.sequence;
+      }
+      subjects.insert(r.subject);
+      rows.push_back(std::move(r));
+    }
+    report.notes.push_back(paths[i] + ": " + std::to_string(in[i].rows.size()) + " rows");
+  }
+  ex.write(report);
+  report.counts["rows"] = int64_t(rows.size());
+  report.counts["subjects"] = int64_t(subjects.size());
+  return rows;
+}
+
 ManifestInfo describe(const Manifest& m, bool check_files) {
   ManifestInfo info;
   info.rows = int64_t(m.rows.size());

@@ -58,6 +58,13 @@ struct FolderOptions {
 };
 std::vector<Sample> import_folder(const std::string& dir, const FolderOptions& o, ImportReport& report);
 
+// Manifests joined into one (stage 3's CelebA + two BP4D folds): the rows of each, in order,
+// keeping only split `split` when it is not empty. A subject id that two inputs both use (two
+// datasets naming people alike) is made distinct as "<manifest stem>/<id>" in every input that
+// uses it ("<stem>_<position>" where two inputs share a stem), so triplets never join two
+// people; reported.
+std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split, ImportReport& report);
+
 // What `auface data info` prints.
 struct ManifestInfo {
   int64_t rows = 0, subjects = 0, sequences = 0;
