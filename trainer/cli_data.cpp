@@ -222,11 +222,12 @@ void register_data_landmarks(CLI::App& data, Action& action) {
       const fs::path base = fs::absolute(fs::path(o->manifest)).parent_path();
       const fs::path cache = o->cache.empty() ? base / "landmarks68" : fs::absolute(fs::path(o->cache));
       frontend::FaceDetector detector(o->landmark_model.empty() ? frontend::default_landmark_model() : o->landmark_model);
+      auto needs = [&](const train::Sample& r) { return o->redo || (r.landmarks.empty() && r.landmarks_file.empty()); };
       int64_t todo = 0, done = 0, kept = 0;
       std::vector<std::string> failures;
-      for (const auto& r : m.rows) todo += (o->redo || (r.landmarks.empty() && r.landmarks_file.empty()));
+      for (const auto& r : m.rows) todo += needs(r);
       for (auto& r : m.rows) {
-        if (!o->redo && (!r.landmarks.empty() || !r.landmarks_file.empty())) {
+        if (!needs(r)) {
           ++kept;
           continue;
         }

@@ -56,14 +56,22 @@ bool has_subject_folders(const fs::path& dir) {
   return false;
 }
 
-bool has_label_files(const fs::path& dir) {
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string n = e.path().filename().string();
-    if (e.path().extension() == ".csv" && n.size() > 5 && is_bp4d_subject(n.substr(0, 4)) && n[4] == '_') return true;
-  }
-  return false;
+// "F001_T1.csv": BP4D's occurrence labels of one subject and task.
+bool is_bp4d_label_file(const fs::path& p) {
+  const std::string n = p.filename().string();
+  return p.extension() == ".csv" && n.size() > 5 && is_bp4d_subject(n.substr(0, 4)) && n[4] == '_';
 }
+
+std::vector<fs::path> label_files_in(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (is_bp4d_label_file(e.path())) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+bool has_label_files(const fs::path& dir) { return !label_files_in(dir).empty(); }
 
 // "N kind (e.g. a, b, c)" notes, a few examples per kind.
 struct Examples {
@@ -120,20 +128,14 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
   if (images.empty() || !has_subject_folders(images))
     throw InputError("import-bp4d: no frame folders <subject>/<task>/ (F001/T1/...) under '" + root_arg +
                      "' or its BP4D-training folder; give them with --images DIR");
-  if (labels.empty() || !has_label_files(labels))
+  const std::vector<fs::path> label_files = labels.empty() ? std::vector<fs::path>{} : label_files_in(labels);
+  if (label_files.empty())
     throw InputError("import-bp4d: no occurrence label files <subject>_<task>.csv (F001_T1.csv) under '" + root_arg +
                      "/AUCoding/AU_OCC'; give their folder with --labels DIR");
   std::map<std::string, int> fold_of;
   for (size_t f = 0; f < bp4d_folds().size(); ++f)
     for (const auto& s : bp4d_folds()[f]) fold_of[s] = int(f);
 
-  std::vector<fs::path> label_files;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(labels, ec)) {
-    const std::string n = e.path().filename().string();
-    if (e.path().extension() == ".csv" && n.size() > 5 && is_bp4d_subject(n.substr(0, 4)) && n[4] == '_') label_files.push_back(e.path());
-  }
-  std::sort(label_files.begin(), label_files.end());
   Examples ex;
   std::vector<Sample> rows;
   std::set<std::string> subjects;
