@@ -40,9 +40,9 @@ std::vector<Result> dispatch_overhead(vk::Context& ctx, const Config& cfg) {
     rec.end();
     rec.run();
     const auto v = y.download<float>();
-    require(rec.barrier_count() == size_t(n - 1) &&
-                std::all_of(v.begin(), v.end(), [&](float f) { return f == float(n); }),
-            "dependent axpy chain gave the wrong sum (barriers broken?)");
+    require(
+        rec.barrier_count() == size_t(n - 1) && std::all_of(v.begin(), v.end(), [&](float f) { return f == float(n); }),
+        "dependent axpy chain gave the wrong sum (barriers broken?)");
     Result r = time_recording(rec, cfg, "dispatch_overhead/dependent", {{"dispatches", n}, {"elements", 256}},
                               "us/dispatch", 0);
     r.metric_value = r.gpu_ns.median / n / 1e3;
@@ -173,13 +173,13 @@ std::vector<Result> sgemm_bench(vk::Context& ctx, const Config& cfg) {
       acc += double(av[i * k + q]) * bv[q * n + j];
       mag += std::abs(double(av[i * k + q]) * bv[q * n + j]);
     }
-    require(std::abs(c[i * n + j] - acc) <= 1e-5 * mag + 1e-6, "sgemm: C[" + std::to_string(i) + "," + std::to_string(j) + "] wrong");
+    require(std::abs(c[i * n + j] - acc) <= 1e-5 * mag + 1e-6,
+            "sgemm: C[" + std::to_string(i) + "," + std::to_string(j) + "] wrong");
   }
   Result r = time_recording(rec, cfg, "sgemm", {{"M", m}, {"N", n}, {"K", k}}, "GFLOP/s", 2.0 * m * n * k);
   r.check = "256 sampled entries vs double CPU (1e-5 of sum |a b|)";
   return {r};
 }
-
 
 const std::vector<Benchmark>& benchmarks() {
   static const std::vector<Benchmark> all = {

@@ -1,9 +1,9 @@
 // The training loader on the CPU (trainer/dataset.h): images decoded, aligned and masked per
 // second at the network's input size, on 1 and on 2 threads, from a synthetic set written
 // once (PNG, the test model's renders). Timed with the host clock.
+#include <unistd.h>
 #include <chrono>
 #include <filesystem>
-#include <unistd.h>
 
 #include "harness.h"
 #include "model/import.h"
@@ -16,7 +16,8 @@ namespace {
 
 std::vector<Result> loader_bench(vk::Context& ctx, const Config& cfg) {
   const model::FaceModel m = model::make_test_model();
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("auface_bench_loader_" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("auface_bench_loader_" + std::to_string(::getpid()));
   train::SynthOptions so;
   so.subjects = 4, so.frames = cfg.quick ? 2 : 4, so.size = 256, so.seed = 3;
   train::synthesize(ctx, m, dir.string(), so);

@@ -17,8 +17,10 @@ eval::Mesh height_field(int n, double half) {
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       const double x = -half + 2 * half * i / (n - 1), y = -half + 2 * half * j / (n - 1);
-      m.v.insert(m.v.end(), {x, y, 40 * std::exp(-(x * x + y * y) / 3000) + 18 * std::exp(-(x * x + (y + 5) * (y + 5)) / 120) -
-                                       6 * std::exp(-((x - 30) * (x - 30) + (y - 25) * (y - 25)) / 150) + 0.002 * x * y});
+      m.v.insert(m.v.end(),
+                 {x, y,
+                  40 * std::exp(-(x * x + y * y) / 3000) + 18 * std::exp(-(x * x + (y + 5) * (y + 5)) / 120) -
+                      6 * std::exp(-((x - 30) * (x - 30) + (y - 25) * (y - 25)) / 150) + 0.002 * x * y});
     }
   for (int j = 0; j + 1 < n; ++j)
     for (int i = 0; i + 1 < n; ++i) {
@@ -32,7 +34,8 @@ std::vector<double> landmarks(const eval::Mesh& m, int n, double half) {
   const double xy[7][2] = {{-45, 25}, {-15, 25}, {15, 25}, {45, 25}, {0, -10}, {-25, -35}, {25, -35}};
   std::vector<double> l;
   for (const auto& p : xy) {
-    const int i = int(std::lround((p[0] + half) / (2 * half) * (n - 1))), j = int(std::lround((p[1] + half) / (2 * half) * (n - 1)));
+    const int i = int(std::lround((p[0] + half) / (2 * half) * (n - 1))),
+              j = int(std::lround((p[1] + half) / (2 * half) * (n - 1)));
     l.insert(l.end(), &m.v[size_t(j * n + i) * 3], &m.v[size_t(j * n + i) * 3] + 3);
   }
   return l;
@@ -52,7 +55,7 @@ Stats time_ns(const Config& cfg, F f) {
 
 std::vector<Result> eval_now_bench(vk::Context&, const Config& cfg) {
   const int np = cfg.quick ? 41 : 123;  // prediction: 2 (n - 1)^2 = 29,768 triangles
-  const int ns = cfg.quick ? 31 : 78;  // scan: cropped to about 6,000 of its n^2 points
+  const int ns = cfg.quick ? 31 : 78;   // scan: cropped to about 6,000 of its n^2 points
   const eval::Mesh pred = height_field(np, 60), scan = height_field(ns, 60);
   const auto pl = landmarks(pred, np, 60), sl = landmarks(scan, ns, 60);
   const eval::SurfaceIndex index(pred);
@@ -86,13 +89,15 @@ std::vector<Result> eval_now_bench(vk::Context&, const Config& cfg) {
   {
     Result r;
     r.kernel = "eval_now";
-    r.sizes = {{"points", once.points.size() / 3}, {"triangles", pred.triangle_count()}, {"iterations", once.iterations}};
+    r.sizes = {
+        {"points", once.points.size() / 3}, {"triangles", pred.triangle_count()}, {"iterations", once.iterations}};
     r.wall_ns = time_ns(cfg, [&] { eval::score(pred, pl, scan, sl, {}); });
     r.gpu_ns = r.wall_ns;
     r.metric = "ms";
     r.metric_value = r.wall_ns.median * 1e-6;
     r.verified = true;
-    r.check = "resampled surface scores " + std::to_string(s.mean) + " mm mean; index build + crop + landmarks + refinement + distances";
+    r.check = "resampled surface scores " + std::to_string(s.mean) +
+              " mm mean; index build + crop + landmarks + refinement + distances";
     out.push_back(r);
   }
   return out;
@@ -102,7 +107,8 @@ std::vector<Result> eval_now_bench(vk::Context&, const Config& cfg) {
 
 const std::vector<Benchmark>& eval_benchmarks() {
   static const std::vector<Benchmark> all = {
-      {"eval_now", "NoW scoring on the CPU: ~6,000 scan points against ~30k triangles (closest points; the whole protocol)",
+      {"eval_now",
+       "NoW scoring on the CPU: ~6,000 scan points against ~30k triangles (closest points; the whole protocol)",
        eval_now_bench},
   };
   return all;

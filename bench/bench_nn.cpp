@@ -43,7 +43,8 @@ double conv_y(const nn::ConvShape& s, const std::vector<float>& x, const std::ve
       for (int64_t kw = 0; kw < s.KW; ++kw) {
         const int64_t ih = oh * s.S - s.P + kh, iw = ow * s.S - s.P + kw;
         if (ih >= 0 && iw >= 0 && ih < s.H && iw < s.W) {
-          const double t = double(w[((co * s.Cin + ci) * s.KH + kh) * s.KW + kw]) * x[((n * s.Cin + ci) * s.H + ih) * s.W + iw];
+          const double t =
+              double(w[((co * s.Cin + ci) * s.KH + kh) * s.KW + kw]) * x[((n * s.Cin + ci) * s.H + ih) * s.W + iw];
           a += t, mag += std::abs(t);
         }
       }
@@ -64,8 +65,8 @@ double conv_dx(const nn::ConvShape& s, const std::vector<float>& dy, const std::
       }
   return a;
 }
-double conv_dw(const nn::ConvShape& s, const std::vector<float>& dy, const std::vector<float>& x, int64_t co, int64_t ci,
-               int64_t kh, int64_t kw, double& mag) {
+double conv_dw(const nn::ConvShape& s, const std::vector<float>& dy, const std::vector<float>& x, int64_t co,
+               int64_t ci, int64_t kh, int64_t kw, double& mag) {
   double a = 0;
   mag = 0;
   for (int64_t n = 0; n < s.N; ++n)
@@ -73,7 +74,8 @@ double conv_dw(const nn::ConvShape& s, const std::vector<float>& dy, const std::
       for (int64_t ow = 0; ow < s.OW(); ++ow) {
         const int64_t ih = oh * s.S - s.P + kh, iw = ow * s.S - s.P + kw;
         if (ih >= 0 && iw >= 0 && ih < s.H && iw < s.W) {
-          const double t = double(dy[((n * s.Cout + co) * s.OH() + oh) * s.OW() + ow]) * x[((n * s.Cin + ci) * s.H + ih) * s.W + iw];
+          const double t =
+              double(dy[((n * s.Cout + co) * s.OH() + oh) * s.OW() + ow]) * x[((n * s.Cin + ci) * s.H + ih) * s.W + iw];
           a += t, mag += std::abs(t);
         }
       }
@@ -103,7 +105,8 @@ std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
            dy = Tensor::from<float>(ctx, dyv, s.y_shape(), "dy");
     Tensor y = Tensor::empty(ctx, s.y_shape(), DType::f32, "y"), dx = Tensor::empty(ctx, s.x_shape(), DType::f32, "dx"),
            dw = Tensor::empty(ctx, s.w_shape(), DType::f32, "dw");
-    Tensor scratch = Tensor::empty(ctx, {std::max<int64_t>(1, nn::conv_wgrad_scratch_elements(s))}, DType::f32, "scratch");
+    Tensor scratch =
+        Tensor::empty(ctx, {std::max<int64_t>(1, nn::conv_wgrad_scratch_elements(s))}, DType::f32, "scratch");
     const char* names[3] = {"conv_fwd", "conv_dgrad", "conv_wgrad"};
     for (int pass = 0; pass < 3; ++pass) {
       // The stem's input gradient (the image's) is never computed by the network.
@@ -132,9 +135,11 @@ std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
         require(std::abs(got[at] - want) <= 3e-5 * mag + 1e-6,
                 std::string(names[pass]) + " " + s.describe() + ": element " + std::to_string(at) + " wrong");
       }
-      Result r = time_recording(rec, cfg, std::string(names[pass]) + " " + s.describe(), shape_json(s), "GFLOP/s", s.flops());
+      Result r =
+          time_recording(rec, cfg, std::string(names[pass]) + " " + s.describe(), shape_json(s), "GFLOP/s", s.flops());
       char buf[96];
-      std::snprintf(buf, sizeof buf, "16 sampled elements vs double (3e-5 of sum |terms|); %.0f%% of sgemm", 100 * r.metric_value / sgemm);
+      std::snprintf(buf, sizeof buf, "16 sampled elements vs double (3e-5 of sum |terms|); %.0f%% of sgemm",
+                    100 * r.metric_value / sgemm);
       r.check = buf;
       (pass == 0 ? fwd_rates : all_rates).push_back(r.metric_value);
       if (pass == 0) all_rates.push_back(r.metric_value);
@@ -153,8 +158,9 @@ std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
               std::to_string(int(std::lround(100 * median(all_rates) / sgemm))) + "%)";
   out.push_back(sum);
   if (torch_requested()) {
-    const auto j = run_python_peer("torch_nn.py", "--convs '" + torch_shapes.dump() + "' --reps " + std::to_string(cfg.reps) +
-                                                      " --warmup " + std::to_string(std::max(cfg.warmup, 1)),
+    const auto j = run_python_peer("torch_nn.py",
+                                   "--convs '" + torch_shapes.dump() + "' --reps " + std::to_string(cfg.reps) +
+                                       " --warmup " + std::to_string(std::max(cfg.warmup, 1)),
                                    "python3-torch");
     size_t at = ceiling.size();
     for (const auto& c : j["convs"]) {
@@ -187,21 +193,23 @@ std::vector<Result> resnet_step_bench(vk::Context& ctx, const Config& cfg) {
   net.init(1);
   nn::AdamW opt(ctx, net.param_count(), net.decay_end(), nn::AdamWOptions{1e-4f});
   nn::RegressionStep step(ctx, net, opt, vk::Timing::Total);
-  const auto img = normal_floats(size_t(net.input().numel()), 1, 1.0f), tg = normal_floats(size_t(B * outputs), 2, 1.0f);
+  const auto img = normal_floats(size_t(net.input().numel()), 1, 1.0f),
+             tg = normal_floats(size_t(B * outputs), 2, 1.0f);
   Tensor input = net.input(), targets = step.targets();
   input.upload(img);
   targets.upload(tg);
   const float first = step.run();  // zero head: the output is 0, the loss mean(t^2)
   double want = 0;
   for (float t : tg) want += double(t) * t / double(tg.size());
-  require(std::abs(first - want) <= 1e-5 * want, "resnet step: first loss " + std::to_string(first) + " != mean(t^2) " +
-                                                     std::to_string(want));
+  require(std::abs(first - want) <= 1e-5 * want,
+          "resnet step: first loss " + std::to_string(first) + " != mean(t^2) " + std::to_string(want));
   require(opt.status().last_ok, "resnet step: the optimizer skipped the step");
   Result r = time_recording(step.recorder(), cfg, arch + " training step",
                             {{"B", B}, {"size", size}, {"outputs", outputs}}, "ms", 0);
   r.metric_value = r.gpu_ns.median / 1e6;
   char buf[160];
-  std::snprintf(buf, sizeof buf, "first loss = mean(t^2) of the zero head; %.2f images/s, %.2f GFLOP/s (3x forward flops)",
+  std::snprintf(buf, sizeof buf,
+                "first loss = mean(t^2) of the zero head; %.2f images/s, %.2f GFLOP/s (3x forward flops)",
                 double(B) / (r.gpu_ns.median / 1e9), 3 * net.forward_flops() / r.gpu_ns.median);
   r.check = buf;
   std::vector<Result> out{r};
@@ -240,9 +248,10 @@ std::vector<Result> resnet_step_bench(vk::Context& ctx, const Config& cfg) {
   mem.check = net.plan().describe();
   out.push_back(mem);
   if (torch_requested() && !cfg.quick) {
-    const auto j = run_python_peer("torch_nn.py", "--step " + std::to_string(B) + "," + std::to_string(size) + " --reps " +
-                                                      std::to_string(std::min(cfg.reps, 5)),
-                                   "python3-torch");
+    const auto j = run_python_peer(
+        "torch_nn.py",
+        "--step " + std::to_string(B) + "," + std::to_string(size) + " --reps " + std::to_string(std::min(cfg.reps, 5)),
+        "python3-torch");
     Result t;
     t.kernel = "torch/" + r.kernel;
     t.sizes = {{"torch", j["config"]["torch"]}, {"threads", j["config"]["threads"]}};
@@ -265,9 +274,11 @@ std::vector<Result> resnet50_memory_bench(vk::Context& ctx, const Config& cfg) {
   const auto& p = net.plan();
   auto mibs = [](double b) { return b / (1 << 20); };
   std::vector<Result> out;
-  for (auto [what, bytes] : std::vector<std::pair<const char*, uint64_t>>{
-           {"total", p.total()}, {"activation arena", p.arena}, {"kept for backward", p.activations_saved},
-           {"weights+grads+AdamW", p.weights + p.gradients + p.optimizer}}) {
+  for (auto [what, bytes] :
+       std::vector<std::pair<const char*, uint64_t>>{{"total", p.total()},
+                                                     {"activation arena", p.arena},
+                                                     {"kept for backward", p.activations_saved},
+                                                     {"weights+grads+AdamW", p.weights + p.gradients + p.optimizer}}) {
     Result r;
     r.kernel = std::string("resnet50 step memory: ") + what;
     r.sizes = {{"B", B}, {"size", size}, {"outputs", outputs}};
@@ -278,16 +289,19 @@ std::vector<Result> resnet50_memory_bench(vk::Context& ctx, const Config& cfg) {
     out.push_back(r);
   }
   if (torch_requested() && !cfg.quick) {
-    const auto j = run_python_peer("torch_nn.py", "--memory " + std::to_string(B) + "," + std::to_string(size), "python3-torch");
+    const auto j =
+        run_python_peer("torch_nn.py", "--memory " + std::to_string(B) + "," + std::to_string(size), "python3-torch");
     const auto& m = j["memory"];
-    const double fixed = double(m["params_bytes"]) + double(m["buffers_bytes"]) + double(m["grads_bytes"]) + double(m["adamw_bytes"]);
+    const double fixed =
+        double(m["params_bytes"]) + double(m["buffers_bytes"]) + double(m["grads_bytes"]) + double(m["adamw_bytes"]);
     Result t;
     t.kernel = "torch/resnet50 saved for backward";
     t.sizes = {{"torch", j["config"]["torch"]}, {"B", B}};
     t.metric = "MiB";
     t.metric_value = mibs(double(m["saved_bytes"]));
     t.verified = true;
-    t.check = std::string(m["method"]) + "; + weights, grads, AdamW = " + std::to_string(int(mibs(fixed + double(m["saved_bytes"])))) +
+    t.check = std::string(m["method"]) +
+              "; + weights, grads, AdamW = " + std::to_string(int(mibs(fixed + double(m["saved_bytes"])))) +
               " MiB (before backward's own temporaries)";
     out.push_back(t);
   }
@@ -300,7 +314,8 @@ const std::vector<Benchmark>& nn_benchmarks() {
   static const std::vector<Benchmark> all = {
       {"conv", "convolution fwd / input grad / weight grad at ResNet-18 shapes (batch 8; 224 and 64 inputs) vs sgemm",
        conv_bench},
-      {"resnet_step", "one ResNet-18 training step (batch 8, 224x224: forward, MSE, backward, AdamW)", resnet_step_bench},
+      {"resnet_step", "one ResNet-18 training step (batch 8, 224x224: forward, MSE, backward, AdamW)",
+       resnet_step_bench},
       {"resnet50_memory", "planned device memory of a ResNet-50 training step at batch 30, 224x224",
        resnet50_memory_bench},
   };

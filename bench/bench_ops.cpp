@@ -6,24 +6,23 @@
 #include <optional>
 #include <random>
 
+#include <map>
 #include "harness.h"
 #include "model/device_model.h"
 #include "model/import.h"
 #include "ops/assemble.h"
 #include "ops/blas.h"
 #include "ops/losses.h"
-#include "trainer/fitter.h"
-#include "trainer/train_step.h"
-#include <map>
 #include "ops/normals.h"
 #include "ops/project.h"
 #include "ops/shade.h"
 #include "tensor.h"
+#include "trainer/fitter.h"
+#include "trainer/train_step.h"
 
 namespace auface::bench {
 
 namespace {
-
 
 // The ceilings measured in this run (or measured here once if their benchmarks were filtered out).
 struct Ceilings {
@@ -74,7 +73,8 @@ std::vector<Result> assemble_bench(vk::Context& ctx, const Config& cfg) {
     Tensor alpha = Tensor::from<float>(ctx, normal_floats(B * K, 3, 0.5f), {B, K}, "alpha");
     Tensor S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
     Tensor gS = Tensor::from<float>(ctx, normal_floats(B * V * 3, 4, 1.0f), {B, V, 3}, "gS");
-    Tensor gbeta = Tensor::empty(ctx, {B, N}, DType::f32, "gbeta"), geta = Tensor::empty(ctx, {B, K, M}, DType::f32, "geta");
+    Tensor gbeta = Tensor::empty(ctx, {B, N}, DType::f32, "gbeta"),
+           geta = Tensor::empty(ctx, {B, K, M}, DType::f32, "geta");
     Tensor galpha = Tensor::empty(ctx, {B, K}, DType::f32, "galpha");
     const auto scratch = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
     const nlohmann::json sizes = {{"model", fm.name.substr(0, 24)}, {"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}};
@@ -162,7 +162,8 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
     Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose");
     Tensor S = f32({B, V, 3}, "S"), X = f32({B, V, 3}, "X"), gX = f32({B, V, 3}, "gX"), gS = f32({B, V, 3}, "gS");
-    Tensor gb = f32({B, N}, "gbeta"), ge = f32({B, K, M}, "geta"), ga = f32({B, K}, "galpha"), gp = f32({B, 6}, "gpose");
+    Tensor gb = f32({B, N}, "gbeta"), ge = f32({B, K, M}, "geta"), ga = f32({B, K}, "galpha"),
+           gp = f32({B, 6}, "gpose");
     Tensor target = Tensor::from<float>(ctx, uniform_floats(B * 68 * 2, 4, 60, 160), {B, 68, 2}, "target");
     Tensor lmi = Tensor::from<uint32_t>(ctx, fm.landmarks, {68}, "landmarks");
     Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
@@ -195,15 +196,16 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     ops::project_backward(rec, tp, S, center, gX, gS, gp, ps);
     ops::assemble_backward(rec, dm, eta, alpha, gS, gb, ge, ga, as);
     rec.end();
-    Result r = time_recording(rec, cfg, "chain/landmark+shading step", {{"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}, {"A", A}},
-                              "ms", 0);
+    Result r = time_recording(rec, cfg, "chain/landmark+shading step",
+                              {{"B", B}, {"V", V}, {"N", N}, {"M", M}, {"K", K}, {"A", A}}, "ms", 0);
     r.metric_value = r.gpu_ns.median / 1e6;
     r.check = "each op verified against its double reference by the test suite";
     out.push_back(r);
     const char* model_path = std::getenv("AUFACE_BENCH_MODEL");
     if (torch_requested() && model_path && *model_path) {
-      const auto j = run_python_peer("torch_ops.py", "--model '" + std::string(model_path) + "' --batch " +
-                                                         std::to_string(B) + " --reps " + std::to_string(cfg.reps),
+      const auto j = run_python_peer("torch_ops.py",
+                                     "--model '" + std::string(model_path) + "' --batch " + std::to_string(B) +
+                                         " --reps " + std::to_string(cfg.reps),
                                      "python3-torch python3-h5py");
       Result t;
       t.kernel = "torch/landmark+shading step (CPU)";
@@ -269,7 +271,8 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   for (int64_t B : cfg.batches_or({1}, {1, 8, 30})) {
     std::vector<float> mask;
     for (int64_t b = 0; b < B; ++b) mask.insert(mask.end(), cov.begin(), cov.end());
-    train::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo), std::vector<std::vector<float>>(size_t(B), lm), mask);
+    train::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo),
+                             std::vector<std::vector<float>>(size_t(B), lm), mask);
     train::FitOptions o;
     const train::Stage photo_stage = train::fit_stages(o)[1];
     fitter.prepare(o, photo_stage);
@@ -278,8 +281,8 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
       rec.begin();
       fitter.record_step(rec, photo_stage, o);
       rec.end();
-      Result r = time_recording(rec, cfg, "fit step (photometric stage)", {{"B", B}, {"size", size}, {"V", fm.vertices}},
-                                "ms", 0);
+      Result r = time_recording(rec, cfg, "fit step (photometric stage)",
+                                {{"B", B}, {"size", size}, {"V", fm.vertices}}, "ms", 0);
       r.metric_value = r.gpu_ns.median / 1e6;
       r.check = "ops verified by the test suite; the fit itself by FitMeetsTheQualityBarsOnIct";
       out.push_back(r);
@@ -346,14 +349,19 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
     batch.landmarks.push_back(faces.landmarks_2d(b));
   }
   train::LossWeights w;
-  for (auto [t, v] : {std::pair{train::Term::Image, 1.0f}, {train::Term::Landmark, 3e-2f}, {train::Term::Deformation, 1e-2f},
-                      {train::Term::Identity, 1e-2f}, {train::Term::SparseBeta, 1e-4f}, {train::Term::SparseAlpha, 1e-4f},
+  for (auto [t, v] : {std::pair{train::Term::Image, 1.0f},
+                      {train::Term::Landmark, 3e-2f},
+                      {train::Term::Deformation, 1e-2f},
+                      {train::Term::Identity, 1e-2f},
+                      {train::Term::SparseBeta, 1e-4f},
+                      {train::Term::SparseAlpha, 1e-4f},
                       {train::Term::SparseDelta, 1e-3f}})
     w[t] = v;
   const nn::FaceHead probe(ctx, fm, size, B);
   std::vector<Result> out;
   for (vk::Timing timing : {vk::Timing::Total, vk::Timing::PerOp}) {
-    train::FaceTrainStep step(ctx, fm, nn::resnet_config(arch, probe.outputs()), B, size, nn::AdamWOptions{1e-4f}, {}, timing);
+    train::FaceTrainStep step(ctx, fm, nn::resnet_config(arch, probe.outputs()), B, size, nn::AdamWOptions{1e-4f}, {},
+                              timing);
     step.net().init(1);
     step.set_batch(batch);
     step.record(w);
@@ -377,7 +385,11 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
                           starts("raster") || starts("interpolate");
       const bool loss = starts("landmark") || starts("photo") || starts("l2") || starts("au_") || starts("dg") ||
                         starts("id_") || starts("reduce") || starts("sum");
-      part[render ? "renderer" : loss ? "losses" : starts("head") ? "head" : starts("fill") ? "fills" : "network + AdamW"] += t.gpu_ns;
+      part[render           ? "renderer"
+           : loss           ? "losses"
+           : starts("head") ? "head"
+           : starts("fill") ? "fills"
+                            : "network + AdamW"] += t.gpu_ns;
       total += t.gpu_ns;
     }
     for (const auto& [k, v] : part) {
@@ -402,7 +414,8 @@ const std::vector<Benchmark>& op_benchmarks() {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
       {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
-      {"train_step", "one face training step (ResNet-18 at 224, B = 3, stage 1 terms) and its split network / renderer / losses",
+      {"train_step",
+       "one face training step (ResNet-18 at 224, B = 3, stage 1 terms) and its split network / renderer / losses",
        train_step_bench},
       {"chain", "per-vertex fit step (assemble, project, landmark loss, normals, shading, backward); --torch: PyTorch",
        chain_bench},

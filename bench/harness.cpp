@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "error.h"
 #include <chrono>
 #include <random>
+#include "error.h"
 
 namespace auface::bench {
 

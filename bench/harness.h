@@ -15,7 +15,7 @@ namespace auface::bench {
 struct Config {
   int warmup = 3;
   int reps = 10;
-  bool quick = false;  // small sizes: a smoke run (tests use it)
+  bool quick = false;            // small sizes: a smoke run (tests use it)
   std::vector<int64_t> batches;  // --batch: the face-op benchmarks' batch sizes (empty: their defaults)
   // The batch sizes to run: --batch if given, else the quick or the full default list.
   std::vector<int64_t> batches_or(std::vector<int64_t> quick_default, std::vector<int64_t> full_default) const {
@@ -30,13 +30,13 @@ struct Stats {
 Stats stats_of(std::vector<double> v);
 
 struct Result {
-  std::string kernel;      // "copy_vec4"
-  nlohmann::json sizes;    // {"elements": 16777216}
-  Stats gpu_ns, wall_ns;   // per submission
-  std::string metric;      // "GB/s", "GFLOP/s", "us/dispatch"
-  double metric_value = 0; // from the median GPU time (wall time where the metric is latency)
+  std::string kernel;       // "copy_vec4"
+  nlohmann::json sizes;     // {"elements": 16777216}
+  Stats gpu_ns, wall_ns;    // per submission
+  std::string metric;       // "GB/s", "GFLOP/s", "us/dispatch"
+  double metric_value = 0;  // from the median GPU time (wall time where the metric is latency)
   bool verified = false;
-  std::string check;       // what the verification compared
+  std::string check;  // what the verification compared
 };
 
 // Runs `rec` (already recorded) warmup + reps times. `work_per_run` in the metric's unit
@@ -49,9 +49,9 @@ struct Benchmark {
   std::string description;
   std::function<std::vector<Result>(vk::Context&, const Config&)> run;
 };
-const std::vector<Benchmark>& benchmarks();     // device ceilings (bench_core.cpp)
-const std::vector<Benchmark>& op_benchmarks();  // the face ops (bench_ops.cpp)
-const std::vector<Benchmark>& nn_benchmarks();  // the network layers (bench_nn.cpp)
+const std::vector<Benchmark>& benchmarks();       // device ceilings (bench_core.cpp)
+const std::vector<Benchmark>& op_benchmarks();    // the face ops (bench_ops.cpp)
+const std::vector<Benchmark>& nn_benchmarks();    // the network layers (bench_nn.cpp)
 const std::vector<Benchmark>& eval_benchmarks();  // scoring on the CPU (bench_eval.cpp)
 const std::vector<Benchmark>& data_benchmarks();  // the training loader on the CPU (bench_data.cpp)
 // The SGEMM ceiling benchmark (bench_core.cpp), also run by the network benchmarks.

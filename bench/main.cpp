@@ -19,11 +19,13 @@ int main(int argc, char** argv) {
   std::string json_path, filter, device;
   bool list = false;
   app.add_option("--json", json_path, "Also write the results as JSON to this file");
-  app.add_option("--filter", filter, "Run only the benchmark of this name, or if none has it, those whose name contains it");
+  app.add_option("--filter", filter,
+                 "Run only the benchmark of this name, or if none has it, those whose name contains it");
   app.add_option("--reps", cfg.reps, "Timed repetitions per kernel (median reported)")->check(CLI::Range(1, 100000));
   app.add_option("--warmup", cfg.warmup, "Untimed runs before timing")->check(CLI::Range(0, 100000));
   app.add_flag("--quick", cfg.quick, "Small sizes (a smoke run)");
-  app.add_option("--batch", cfg.batches, "Batch sizes of the face-op benchmarks (assemble, project, chain, step), e.g. --batch 1 8")
+  app.add_option("--batch", cfg.batches,
+                 "Batch sizes of the face-op benchmarks (assemble, project, chain, step), e.g. --batch 1 8")
       ->check(CLI::Range(int64_t(1), int64_t(65535)));
   app.add_flag("--list", list, "List the benchmarks and exit");
   std::string model_path;
@@ -34,9 +36,7 @@ int main(int argc, char** argv) {
   app.add_option("--device", device, "Vulkan device index or part of its name (default: $AUFACE_DEVICE or automatic)");
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  } catch (const CLI::ParseError& e) { return app.exit(e) == 0 ? 0 : 2; }
   std::vector<bench::Benchmark> all = bench::benchmarks();
   for (const auto& b : bench::op_benchmarks()) all.push_back(b);
   for (const auto& b : bench::nn_benchmarks()) all.push_back(b);
@@ -55,8 +55,8 @@ int main(int argc, char** argv) {
     const auto& caps = ctx.caps();
     std::printf("device: %s (%s, %s), Vulkan %s\n", caps.name.c_str(), caps.type.c_str(), caps.driver_info.c_str(),
                 caps.api_version_string().c_str());
-    std::printf("%-30s %-28s %11s %11s %11s %11s %14s\n", "kernel", "size", "gpu med us", "gpu min us",
-                "gpu max us", "wall med us", "metric");
+    std::printf("%-30s %-28s %11s %11s %11s %11s %14s\n", "kernel", "size", "gpu med us", "gpu min us", "gpu max us",
+                "wall med us", "metric");
     nlohmann::json results = nlohmann::json::array();
     int failures = 0, ran = 0;
     const bool exact = std::any_of(all.begin(), all.end(), [&](const auto& b) { return b.name == filter; });
@@ -70,11 +70,18 @@ int main(int argc, char** argv) {
           std::printf("%-30s %-28s %11.1f %11.1f %11.1f %11.1f %8.3f %s\n", r.kernel.c_str(), size.c_str(),
                       r.gpu_ns.median / 1e3, r.gpu_ns.min / 1e3, r.gpu_ns.max / 1e3, r.wall_ns.median / 1e3,
                       r.metric_value, r.metric.c_str());
-          auto st = [](const bench::Stats& s) { return nlohmann::json{{"median", s.median}, {"min", s.min}, {"max", s.max}}; };
-          results.push_back({{"kernel", r.kernel}, {"benchmark", b.name}, {"sizes", r.sizes},
-                             {"gpu_ns", st(r.gpu_ns)}, {"wall_ns", st(r.wall_ns)},
+          auto st = [](const bench::Stats& s) {
+            return nlohmann::json{{"median", s.median}, {"min", s.min}, {"max", s.max}};
+          };
+          results.push_back({{"kernel", r.kernel},
+                             {"benchmark", b.name},
+                             {"sizes", r.sizes},
+                             {"gpu_ns", st(r.gpu_ns)},
+                             {"wall_ns", st(r.wall_ns)},
                              {"metric", {{"unit", r.metric}, {"value", r.metric_value}}},
-                             {"verified", r.verified}, {"check", r.check}, {"reps", cfg.reps},
+                             {"verified", r.verified},
+                             {"check", r.check},
+                             {"reps", cfg.reps},
                              {"warmup", cfg.warmup}});
         }
       } catch (const bench::VerificationFailed& e) {
@@ -87,9 +94,13 @@ int main(int argc, char** argv) {
     if (!json_path.empty()) {
       nlohmann::json j;
       j["auface_version"] = AUFACE_VERSION_STRING;
-      j["device"] = {{"name", caps.name}, {"type", caps.type}, {"driver", caps.driver_name},
-                     {"driver_info", caps.driver_info}, {"api_version", caps.api_version_string()},
-                     {"vendor_id", caps.vendor_id}, {"device_id", caps.device_id}};
+      j["device"] = {{"name", caps.name},
+                     {"type", caps.type},
+                     {"driver", caps.driver_name},
+                     {"driver_info", caps.driver_info},
+                     {"api_version", caps.api_version_string()},
+                     {"vendor_id", caps.vendor_id},
+                     {"device_id", caps.device_id}};
       j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}, {"batches", cfg.batches}};
       j["results"] = results;
       io::write_atomically(json_path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });

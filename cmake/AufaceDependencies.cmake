@@ -31,6 +31,10 @@ if(NOT yaml-cpp_FOUND)
   message(FATAL_ERROR "auface: yaml-cpp not found: install the Debian package 'libyaml-cpp-dev'")
 endif()
 
+# GLM: small-vector math of the CPU references and host geometry (dvec3, dmat3), so a
+# reference reads like its shader. Header-only.
+auface_require_header(glm/glm.hpp libglm-dev)
+
 find_program(GLSLANG_VALIDATOR glslangValidator)
 if(NOT GLSLANG_VALIDATOR)
   message(FATAL_ERROR "auface: glslangValidator not found: install the Debian package 'glslang-tools'")

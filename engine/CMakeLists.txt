@@ -64,7 +64,8 @@ add_library(auface_engine STATIC
   model/device_model.cpp
 )
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
-target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated
+                           PRIVATE ${PROJECT_SOURCE_DIR}/shaders)  # kernel_limits.h
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
                       PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio auface_dlib)
 

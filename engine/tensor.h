@@ -15,14 +15,36 @@ enum class DType : uint8_t { f32, f16, f64, i32, u32, i64, u64, u8 };
 size_t dtype_size(DType t);
 const char* dtype_name(DType t);
 
-template <class T> constexpr DType dtype_of();
-template <> constexpr DType dtype_of<float>() { return DType::f32; }
-template <> constexpr DType dtype_of<double>() { return DType::f64; }
-template <> constexpr DType dtype_of<int32_t>() { return DType::i32; }
-template <> constexpr DType dtype_of<uint32_t>() { return DType::u32; }
-template <> constexpr DType dtype_of<int64_t>() { return DType::i64; }
-template <> constexpr DType dtype_of<uint64_t>() { return DType::u64; }
-template <> constexpr DType dtype_of<uint8_t>() { return DType::u8; }
+template <class T>
+constexpr DType dtype_of();
+template <>
+constexpr DType dtype_of<float>() {
+  return DType::f32;
+}
+template <>
+constexpr DType dtype_of<double>() {
+  return DType::f64;
+}
+template <>
+constexpr DType dtype_of<int32_t>() {
+  return DType::i32;
+}
+template <>
+constexpr DType dtype_of<uint32_t>() {
+  return DType::u32;
+}
+template <>
+constexpr DType dtype_of<int64_t>() {
+  return DType::i64;
+}
+template <>
+constexpr DType dtype_of<uint64_t>() {
+  return DType::u64;
+}
+template <>
+constexpr DType dtype_of<uint8_t>() {
+  return DType::u8;
+}
 
 using Shape = std::vector<int64_t>;
 std::string shape_str(const Shape& s);
@@ -52,7 +74,7 @@ class Tensor {
   const std::string& name() const { return name_; }
   const vk::BufferView& view() const { return view_; }
   operator const vk::BufferView&() const { return view_; }  // bind a tensor where a buffer is expected
-  std::string describe() const;  // "'name' f32[2, 3]"
+  std::string describe() const;                             // "'name' f32[2, 3]"
 
   // Rows [begin, end) of dimension 0.
   Tensor slice(int64_t begin, int64_t end) const;

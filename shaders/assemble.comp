@@ -13,6 +13,7 @@
 // block's masks sit in registers as one vec4 (over its 4 vertices) per AU. K is a
 // specialisation constant (constant_id 0, = the push constant K) so the k loops unroll.
 #include "assemble.glsl"
+#include "kernel_limits.h"
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Mean { float mean_[]; };   // [V,3]
 layout(std430, binding = 1) readonly buffer Bid { vec4 bid[]; };       // [N,Vp,3]
@@ -28,8 +29,8 @@ layout(constant_id = 0) const uint KS = 1u;
 // host picks 4 for batches of 4 or more, 1 otherwise: images past B would be wasted work).
 layout(constant_id = 1) const uint IB = 1u;
 const uint K4 = (KS + 3u) / 4u;
-const uint AMK = 256u * IB + 256u;  // vec4 per image: 512 at IB = 1, 320 at IB = 4 (host checks M K4)
-shared vec4 a_mk[AMK];              // [IB][M][K4]
+const uint AMK = AUFACE_ASSEMBLE_AMK_VEC4(IB);  // the host checks M K4 against it
+shared vec4 a_mk[AMK];                          // [IB][M][K4]
 
 void main() {
   const uint b0 = IB * gl_WorkGroupID.y, blk = gl_GlobalInvocationID.x, v0 = 4u * blk;

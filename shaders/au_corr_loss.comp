@@ -9,6 +9,7 @@
 //   dL/dp_i += dKL_i/dp + dKL_j/dq_j (c - d);  dL/dp_j += dKL_j/dp + dKL_i/dq_i (a - b);
 //   dL/dalpha = dL/dp p (1 - p) / eps, ADDED into galpha.
 // One workgroup; invocation t handles images t, t + 256, ..., pairs in order: deterministic.
+#include "kernel_limits.h"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Al { float alpha[]; };   // [B,K]
 layout(std430, binding = 1) readonly buffer Pr { uint pairs[]; };    // [P,2] AU indices into K
@@ -24,8 +25,8 @@ void main() {
   const float norm = p.lambda / (float(p.B) * float(max(p.P, 1u)));
   float acc = 0.0;
   for (uint b = t; b < p.B; b += 256u) {
-    float gp[64];
-    for (uint k = 0u; k < 64u; ++k) gp[k] = 0.0;
+    float gp[AUFACE_MAX_AUS];
+    for (uint k = 0u; k < AUFACE_MAX_AUS; ++k) gp[k] = 0.0;
     for (uint e = 0u; e < p.P; ++e) {
       const uint ki = pairs[2u * e], kj = pairs[2u * e + 1u];
       const vec4 cd = cond[e];

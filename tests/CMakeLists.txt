@@ -43,3 +43,8 @@ endif()
 gtest_discover_tests(auface_tests
   PROPERTIES ENVIRONMENT "AUFACE_VALIDATION=1;AUFACE_PIPELINE_CACHE=off"
   DISCOVERY_TIMEOUT 30)
+
+# The conventions that a script can check (docs/conventions.md): includes run one way, and
+# the C++ sources match .clang-format (clang-format 14, installed by tools/setup.sh).
+add_test(NAME Conventions.Layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh)
+add_test(NAME Conventions.Format COMMAND bash ${PROJECT_SOURCE_DIR}/tools/format.sh --check)

@@ -18,8 +18,8 @@ inline std::string ict_dir() {
   return d ? d : "";
 }
 
-#define AUFACE_REQUIRE_ICT()                                                                   \
-  if (::auface::test::ict_dir().empty())                                                       \
+#define AUFACE_REQUIRE_ICT()                                                                      \
+  if (::auface::test::ict_dir().empty())                                                          \
   GTEST_SKIP() << "AUFACE_ICT_DIR is not set (tools/test.sh sets it from the shared ICT-FaceKit " \
                   "archive)"
 

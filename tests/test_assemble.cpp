@@ -82,8 +82,7 @@ struct GpuRun {
   std::vector<float> S, gbeta, geta, galpha;
 };
 
-GpuRun run_gpu(vk::Context& ctx, const model::DeviceModel& dm, const Inputs& in,
-               const std::vector<double>& w) {
+GpuRun run_gpu(vk::Context& ctx, const model::DeviceModel& dm, const Inputs& in, const std::vector<double>& w) {
   const int64_t B = in.B;
   Tensor beta = Tensor::from<float>(ctx, to_f32(in.beta), {B, dm.N}, "beta");
   Tensor eta = Tensor::from<float>(ctx, to_f32(in.eta), {B, dm.K, dm.M}, "eta");
@@ -102,7 +101,6 @@ GpuRun run_gpu(vk::Context& ctx, const model::DeviceModel& dm, const Inputs& in,
   rec.run();
   return GpuRun{S.download<float>(), gbeta.download<float>(), geta.download<float>(), galpha.download<float>()};
 }
-
 
 void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t B, uint32_t seed) {
   const auto dm = model::upload_model(ctx, fm);
@@ -151,9 +149,7 @@ TEST_F(VkTest, AssembleRejectsMismatchedShapes) {
   try {
     ops::assemble_forward(rec, dm, beta, eta, alpha, S);
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("'eta'"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("'eta'"), std::string::npos) << e.what(); }
   rec.end();
 }
 

@@ -73,7 +73,7 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
   std::vector<double> alpha(B * K), labels(B * K);
   for (auto& a : alpha) a = g(rng);
   for (size_t i = 0; i < labels.size(); ++i) labels[i] = i % 5 == 0 ? 9 : (i % 3 == 0);
-  const auto pairs = ops::ref::corr_pairs(au::build_prior(), kAus);
+  const auto pairs = au::corr_pairs(au::build_prior(), kAus);
   ASSERT_EQ(pairs.size(), 8u);
   std::vector<double> gl, gc, d;
   ops::ref::au_label_loss(alpha, labels, f, 1.3, gl);
@@ -82,13 +82,13 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
     auto a = alpha, b = alpha;
     a[i] += 1e-6;
     b[i] -= 1e-6;
-    const double fl = (ops::ref::au_label_loss(a, labels, f, 1.3, d) - ops::ref::au_label_loss(b, labels, f, 1.3, d)) / 2e-6;
-    const double fc = (ops::ref::au_corr_loss(B, K, a, pairs, f, 0.7, d) - ops::ref::au_corr_loss(B, K, b, pairs, f, 0.7, d)) / 2e-6;
+    const double fl =
+        (ops::ref::au_label_loss(a, labels, f, 1.3, d) - ops::ref::au_label_loss(b, labels, f, 1.3, d)) / 2e-6;
+    const double fc =
+        (ops::ref::au_corr_loss(B, K, a, pairs, f, 0.7, d) - ops::ref::au_corr_loss(B, K, b, pairs, f, 0.7, d)) / 2e-6;
     ASSERT_NEAR(gl[i], fl, 1e-5 * (1 + std::abs(fl))) << i;
     ASSERT_NEAR(gc[i], fc, 1e-5 * (1 + std::abs(fc))) << i;
-    if (labels[i] == 9) {
-      EXPECT_EQ(gl[i], 0.0) << "not-coded labels are masked out, not treated as 0";
-    }
+    if (labels[i] == 9) { EXPECT_EQ(gl[i], 0.0) << "not-coded labels are masked out, not treated as 0"; }
   }
   const int64_t N = 5, F = 3;
   std::vector<double> beta(2 * F * N);
@@ -101,7 +101,9 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
     auto a = beta, b = beta;
     a[i] += 1e-6;
     b[i] -= 1e-6;
-    const double fd = (ops::ref::id_consistency_loss(2 * F, N, F, a, 0.9, d) - ops::ref::id_consistency_loss(2 * F, N, F, b, 0.9, d)) / 2e-6;
+    const double fd = (ops::ref::id_consistency_loss(2 * F, N, F, a, 0.9, d) -
+                       ops::ref::id_consistency_loss(2 * F, N, F, b, 0.9, d)) /
+                      2e-6;
     ASSERT_NEAR(gb[i], fd, 1e-5 * (1 + std::abs(fd))) << i;
   }
 }
@@ -116,10 +118,12 @@ TEST_F(VkTest, AuLossesMatchReferenceOnTheGpu) {
   for (auto& b : beta) b = float(g(rng));
   for (size_t i = 0; i < labels.size(); ++i) labels[i] = i % 7 == 0 ? 9 : (i % 2 == 0);
   const au::Prior prior = au::build_prior();
-  const auto tables = ops::make_au_corr_tables(ctx(), prior, kAus);
-  Tensor ta = Tensor::from<float>(ctx(), f32(alpha), {B, K}, "alpha"), tl = Tensor::from<float>(ctx(), f32(labels), {B, K}, "labels");
+  const auto tables = ops::make_au_corr_tables(ctx(), au::corr_pairs(prior, kAus));
+  Tensor ta = Tensor::from<float>(ctx(), f32(alpha), {B, K}, "alpha"),
+         tl = Tensor::from<float>(ctx(), f32(labels), {B, K}, "labels");
   Tensor tb = Tensor::from<float>(ctx(), f32(beta), {B, N}, "beta");
-  Tensor ga = Tensor::empty(ctx(), {B, K}, DType::f32, "galpha"), gb = Tensor::empty(ctx(), {B, N}, DType::f32, "gbeta");
+  Tensor ga = Tensor::empty(ctx(), {B, K}, DType::f32, "galpha"),
+         gb = Tensor::empty(ctx(), {B, N}, DType::f32, "gbeta");
   Tensor l1 = Tensor::empty(ctx(), {1}, DType::f32, "l1"), l2 = Tensor::empty(ctx(), {1}, DType::f32, "l2"),
          l3 = Tensor::empty(ctx(), {1}, DType::f32, "l3");
   ga.fill(0.0f);
@@ -133,7 +137,7 @@ TEST_F(VkTest, AuLossesMatchReferenceOnTheGpu) {
   rec.run();
   std::vector<double> g1, g2, g3;
   const double r1 = ops::ref::au_label_loss(alpha, labels, f, 1.5, g1);
-  const double r2 = ops::ref::au_corr_loss(B, K, alpha, ops::ref::corr_pairs(prior, kAus), f, 0.5, g2);
+  const double r2 = ops::ref::au_corr_loss(B, K, alpha, au::corr_pairs(prior, kAus), f, 0.5, g2);
   const double r3 = ops::ref::id_consistency_loss(B, N, F, beta, 0.8, g3);
   EXPECT_NEAR(l1.download<float>()[0], r1, 1e-5 * r1);
   EXPECT_NEAR(l2.download<float>()[0], r2, 1e-4 * r2 + 1e-7);
@@ -146,7 +150,7 @@ TEST_F(VkTest, AuLossesMatchReferenceOnTheGpu) {
 // Gradient steps on L_au-corr alone: AU2 rises with AU1 (positive pair); AU15 falls with AU12.
 TEST(AuLossesRef, ThePriorPullsPairsTogetherAndApart) {
   const ops::AuProbability f;
-  const auto pairs = ops::ref::corr_pairs(au::build_prior(), kAus);
+  const auto pairs = au::corr_pairs(au::build_prior(), kAus);
   auto run = [&](int hi_au, int lo_au, double p_hi, double p_lo) {
     std::vector<double> alpha(kAus.size(), f.tau - 3 * f.eps);  // the rest: off
     auto idx = [&](int au) { return size_t(std::find(kAus.begin(), kAus.end(), au) - kAus.begin()); };
@@ -203,7 +207,9 @@ TEST(DeformationRef, GradientsMatchCentralDifferences) {
   for (int64_t i = 0; i < B * K * M; ++i) eta[i] = m.au_template_weights[i % (K * M)] + 0.3 * g(rng);
   std::vector<double> gb, ge, d1, d2;
   ops::ref::deformation_loss(m, B, beta, eta, 1.0, gb, ge);
-  auto L = [&](const std::vector<double>& b, const std::vector<double>& e) { return ops::ref::deformation_loss(m, B, b, e, 1.0, d1, d2); };
+  auto L = [&](const std::vector<double>& b, const std::vector<double>& e) {
+    return ops::ref::deformation_loss(m, B, b, e, 1.0, d1, d2);
+  };
   for (size_t i = 0; i < beta.size(); ++i) {
     auto a = beta, b = beta;
     a[i] += 1e-6;
@@ -244,7 +250,8 @@ TEST(DeformationRef, ZeroForTheTemplatesAndInvariantToRigidMotion) {
     }
     return P;
   };
-  const auto G = ops::ref::deformation_gradients(src, dst, t.triangles), G0 = ops::ref::deformation_gradients(src, tdst, t.triangles);
+  const auto G = ops::ref::deformation_gradients(src, dst, t.triangles),
+             G0 = ops::ref::deformation_gradients(src, tdst, t.triangles);
   const auto Gm = ops::ref::deformation_gradients(move(src), move(dst), t.triangles),
              G0m = ops::ref::deformation_gradients(move(src), move(tdst), t.triangles);
   for (size_t tri = 0; tri < G.size() / 9; ++tri) {
@@ -269,8 +276,10 @@ TEST_F(VkTest, DeformationLossMatchesReferenceAndIsDeterministic) {
   const auto topo = ops::make_vertex_triangles(ctx(), m.triangles, m.vertices);
   const auto tmpl = ops::make_dg_template(ctx(), m);
   const auto scratch = ops::make_dg_scratch(ctx(), dm, B);
-  Tensor tb = Tensor::from<float>(ctx(), f32(beta), {B, N}, "beta"), te = Tensor::from<float>(ctx(), f32(eta), {B, K, M}, "eta");
-  Tensor gb = Tensor::empty(ctx(), {B, N}, DType::f32, "gbeta"), ge = Tensor::empty(ctx(), {B, K, M}, DType::f32, "geta");
+  Tensor tb = Tensor::from<float>(ctx(), f32(beta), {B, N}, "beta"),
+         te = Tensor::from<float>(ctx(), f32(eta), {B, K, M}, "eta");
+  Tensor gb = Tensor::empty(ctx(), {B, N}, DType::f32, "gbeta"),
+         ge = Tensor::empty(ctx(), {B, K, M}, DType::f32, "geta");
   Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
   vk::Recorder rec(ctx());
   rec.begin();

@@ -111,8 +111,8 @@ TEST_F(VkTest, GemmMatchesCpu) {
     int64_t M, N, K;
     float alpha, beta;
   };
-  for (const Case& c : {Case{1, 1, 1, 1, 0}, Case{65, 33, 17, 1, 0}, Case{128, 128, 128, 0.5f, 2.0f},
-                        Case{100, 70, 300, -1, 1}}) {
+  for (const Case& c :
+       {Case{1, 1, 1, 1, 0}, Case{65, 33, 17, 1, 0}, Case{128, 128, 128, 0.5f, 2.0f}, Case{100, 70, 300, -1, 1}}) {
     auto av = random_floats(c.M * c.K, 1), bv = random_floats(c.K * c.N, 2), cv = random_floats(c.M * c.N, 3);
     Tensor A = Tensor::from<float>(ctx(), av, {c.M, c.K}, "A");
     Tensor B = Tensor::from<float>(ctx(), bv, {c.K, c.N}, "B");

@@ -4,10 +4,10 @@
 
 #include <array>
 #include <cstdio>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
@@ -73,7 +73,8 @@ TEST(Bench, ExactFilterAndBatchSelectTheRuns) {
   if (kBench.empty()) GTEST_SKIP();
   // "step" names one benchmark exactly, so resnet_step (which contains it) does not run.
   nlohmann::json j;
-  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --reps 1 --warmup 0 --filter step --batch 2", "auface_bench_batch.json", j));
+  ASSERT_NO_FATAL_FAILURE(
+      run_bench_json("--quick --reps 1 --warmup 0 --filter step --batch 2", "auface_bench_batch.json", j));
   int steps = 0;
   for (const auto& res : j["results"]) {
     const auto kernel = res["kernel"].get<std::string>();
@@ -104,7 +105,8 @@ TEST(CliModel, MakeTestThenInfoJsonHasTheKeys) {
   const Proc r = run(kAuface + " model info " + file + " --json");
   ASSERT_EQ(r.status, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
-  for (const char* key : {"vertices", "triangles", "identity_modes", "expression_shapes", "landmarks", "aus", "units", "source"})
+  for (const char* key :
+       {"vertices", "triangles", "identity_modes", "expression_shapes", "landmarks", "aus", "units", "source"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["vertices"].get<int>(), 525);
   EXPECT_EQ(j["landmarks"].get<int>(), 68);
@@ -152,8 +154,9 @@ TEST(CliRender, WritesImageMeshLandmarksAndParams) {
   const std::string img = tmp("face.png"), mesh = tmp("face.obj"), pts = tmp("face.pts"), params = tmp("used.json");
   for (auto& f : {img, mesh, pts, params}) std::remove(f.c_str());
   std::ofstream(tmp("p.json")) << R"({"pose": {"yaw": 20}, "alpha": {"12": 1.0}})";
-  const Proc r = run(kAuface + " render --model " + test_model_file() + " --params " + tmp("p.json") + " --size 64 -o " +
-                     img + " --mesh-out " + mesh + " --landmarks-out " + pts + " --params-out " + params);
+  const Proc r =
+      run(kAuface + " render --model " + test_model_file() + " --params " + tmp("p.json") + " --size 64 -o " + img +
+          " --mesh-out " + mesh + " --landmarks-out " + pts + " --params-out " + params);
   ASSERT_EQ(r.status, 0) << r.out;
   for (auto& f : {img, mesh, pts, params}) EXPECT_TRUE(std::ifstream(f).good()) << f;
   std::ifstream in(pts);
@@ -169,7 +172,8 @@ TEST(CliRender, BadParametersFailCleanlyWithoutOutput) {
   std::remove(img.c_str());
   auto attempt = [&](const std::string& json) {
     std::ofstream(tmp("bad.json")) << json;
-    return run(kAuface + " render --model " + test_model_file() + " --params " + tmp("bad.json") + " --size 32 -o " + img);
+    return run(kAuface + " render --model " + test_model_file() + " --params " + tmp("bad.json") + " --size 32 -o " +
+               img);
   };
   Proc r = attempt(R"({"beta": [1, 2]})");
   EXPECT_EQ(r.status, 2) << r.out;
@@ -202,8 +206,10 @@ namespace {
 TEST(CliFit, FitsARenderedFaceAndWritesTheResults) {
   const std::string img = tmp("fit_target.png"), pts = tmp("fit_target.pts"), out = tmp("fit_out");
   std::ofstream(tmp("fit_p.json")) << R"({"pose": {"yaw": 15}, "alpha": {"12": 0.7}})";
-  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("fit_p.json") +
-                " --size 64 -o " + img + " --landmarks-out " + pts).status, 0);
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("fit_p.json") + " --size 64 -o " +
+                img + " --landmarks-out " + pts)
+                .status,
+            0);
   const Proc r = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
                      " --landmark-steps 60 --photo-steps 40 --quiet");
   ASSERT_EQ(r.status, 0) << r.out;
@@ -276,10 +282,15 @@ TEST(CliFit, FitsTheAstronautFromTheRawPhoto) {
     GTEST_SKIP() << "needs AUFACE_ICT_DIR, AUFACE_PORTRAITS_DIR and libdlib-data";
   const std::string out = tmp("fit_astronaut"), blank = tmp("blank.png");
   std::filesystem::remove_all(out);
-  std::filesystem::copy_file(portrait("astronaut.png"), tmp("astronaut.png"), std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::copy_file(portrait("astronaut.png"), tmp("astronaut.png"),
+                             std::filesystem::copy_options::overwrite_existing);
   std::ofstream(tmp("blank.json")) << R"({"pose": {"scale": 0.001, "tx": -50}})";  // the face far off the image
-  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("blank.json") + " --size 96 -o " + blank).status, 0);
-  const Proc r = run(kAuface + " fit --model " + ict_model_file() + " " + tmp("astronaut.png") + " " + blank + " -o " + out + " --quiet");
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("blank.json") + " --size 96 -o " +
+                blank)
+                .status,
+            0);
+  const Proc r = run(kAuface + " fit --model " + ict_model_file() + " " + tmp("astronaut.png") + " " + blank + " -o " +
+                     out + " --quiet");
   EXPECT_EQ(r.status, 2) << r.out;  // one image had no face
   EXPECT_NE(r.out.find("no face found in '" + blank + "'"), std::string::npos) << r.out;
   for (const char* f : {"params.json", "mesh_0.obj", "overlay_0.png", "shape_0.png", "mask_0.png", "landmarks_0.pts",
@@ -314,10 +325,13 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
   std::filesystem::remove_all(out);
   std::filesystem::create_directories(frames);
   for (int f = 0; f < 3; ++f) {
-    std::ofstream(tmp("seq.json")) << R"({"pose": {"yaw": )" << 10 * f - 10 << R"(}, "alpha": {"12": )" << 0.3 * f << "}}";
+    std::ofstream(tmp("seq.json")) << R"({"pose": {"yaw": )" << 10 * f - 10 << R"(}, "alpha": {"12": )" << 0.3 * f
+                                   << "}}";
     const std::string name = frames + "/f" + std::to_string(f) + ".png";
     ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("seq.json") + " --size 96 -o " +
-                  name + " --landmarks-out " + frames + "/f" + std::to_string(f) + ".pts").status, 0);
+                  name + " --landmarks-out " + frames + "/f" + std::to_string(f) + ".pts")
+                  .status,
+              0);
   }
   const std::string lm = " --landmarks " + frames + "/f0.pts " + frames + "/f1.pts " + frames + "/f2.pts";
   Proc r = run(kAuface + " fit --model " + test_model_file() + " " + frames + lm + " -o " + out +
@@ -333,8 +347,10 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
   ASSERT_EQ(params.size(), 3u);
   EXPECT_EQ(params[0]["beta"], params[2]["beta"]);  // one identity
   if (run("command -v ffmpeg").status == 0) {
-    ASSERT_EQ(run("ffmpeg -y -loglevel error -framerate 5 -i " + frames + "/f%d.png -c:v libx264 -pix_fmt yuv444p -crf 0 " +
-                  video).status, 0);
+    ASSERT_EQ(run("ffmpeg -y -loglevel error -framerate 5 -i " + frames +
+                  "/f%d.png -c:v libx264 -pix_fmt yuv444p -crf 0 " + video)
+                  .status,
+              0);
     r = run(kAuface + " fit --model " + test_model_file() + " " + video + lm + " -o " + out + "_video" +
             " --landmark-steps 40 --photo-steps 20 --size 96 --quiet");
     ASSERT_EQ(r.status, 0) << r.out;
@@ -388,7 +404,8 @@ TEST(CliFit, BadInputsFailWithoutOutputs) {
                tmp("few.pts") + " -o " + out + " --quiet");
   EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_NE(r.out.find("expected 68"), std::string::npos) << r.out;
-  r = run(kAuface + " fit --model " + test_model_file() + " /nonexistent.png --landmarks " + tmp("few.pts") + " -o " + out);
+  r = run(kAuface + " fit --model " + test_model_file() + " /nonexistent.png --landmarks " + tmp("few.pts") + " -o " +
+          out);
   EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_FALSE(std::filesystem::exists(out)) << "no output folder for a failed fit";
 }
@@ -408,7 +425,10 @@ TEST(CliNet, InitThenForwardGivesTheMeanFaceParameters) {
   const std::string ck = tmp("net.safetensors"), img = tmp("net_face.png"), out = tmp("net_params.json");
   for (auto& f : {ck, img, out}) std::remove(f.c_str());
   std::ofstream(tmp("net_p.json")) << R"({"pose": {"yaw": 10}})";
-  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("net_p.json") + " --size 64 -o " + img).status, 0);
+  ASSERT_EQ(
+      run(kAuface + " render --model " + test_model_file() + " --params " + tmp("net_p.json") + " --size 64 -o " + img)
+          .status,
+      0);
   Proc r = run(kAuface + " net init --arch tiny --size 64 --model " + test_model_file() + " -o " + ck);
   ASSERT_EQ(r.status, 0) << r.out;
   r = run(kAuface + " net forward --checkpoint " + ck + " " + img + " --model " + test_model_file() + " -o " + out);

@@ -86,7 +86,8 @@ TEST(CliTrain, TrainsTwoStagesAndLogsEveryTerm) {
       continue;
     }
     ++steps;
-    for (const char* k : {"loss", "lr", "grad_norm", "skipped", "images_per_s", "img", "lmk"}) EXPECT_TRUE(j.contains(k)) << k;
+    for (const char* k : {"loss", "lr", "grad_norm", "skipped", "images_per_s", "img", "lmk"})
+      EXPECT_TRUE(j.contains(k)) << k;
     EXPECT_EQ(j.contains("id"), j["stage"] == "one");
     EXPECT_EQ(j.contains("au_label"), j["stage"] == "two");
   }
@@ -136,9 +137,7 @@ TEST(CliTrain, ResumeIsBitIdenticalAndSurvivesKills) {
     }
     const Proc p = run(train_cmd(out, "--resume"));
     ASSERT_EQ(p.status, 0) << p.out;
-    if (truncated) {
-      EXPECT_NE(p.out.find("not usable"), std::string::npos) << p.out;
-    }
+    if (truncated) { EXPECT_NE(p.out.find("not usable"), std::string::npos) << p.out; }
     EXPECT_EQ(bytes(ck / "step_00000008.safetensors"), want) << "killed and resumed run differs";
   }
 }
@@ -158,9 +157,10 @@ TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
   expect(head + "stages:\n  - {steps: 2, terms: {img: 1}, momentum: 0.9}\n", "stages[0].momentum");
   expect(head + "stages:\n  - {steps: 2, terms: {lmk: -0.1}}\n", "stages[0].terms.lmk");
   expect("model: test.h5\ndata: {train: synth/none.jsonl}\nstages:\n  - {steps: 2, terms: {img: 1}}\n", "none.jsonl");
-  expect("model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: resnet50, size: 1024}\nbatch: 15\n"
-         "stages:\n  - {steps: 2, terms: {img: 1}}\n",
-         "needs");
+  expect(
+      "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: resnet50, size: 1024}\nbatch: 15\n"
+      "stages:\n  - {steps: 2, terms: {img: 1}}\n",
+      "needs");
 }
 
 // A trained checkpoint on new images (the held-out subjects' frames, with their landmark
@@ -174,10 +174,11 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
   const std::string ck = (out / "checkpoints" / "step_00000008.safetensors").string();
   for (const std::string refine : {"0", "5"}) {
     const fs::path res = work() / ("reconstruct_" + refine);
-    const Proc p = run(kAuface + " reconstruct --checkpoint " + ck + " " + imgs + " --landmarks " + lms + " -o " + res.string() +
-                       " --batch 2 --refine " + refine);
+    const Proc p = run(kAuface + " reconstruct --checkpoint " + ck + " " + imgs + " --landmarks " + lms + " -o " +
+                       res.string() + " --batch 2 --refine " + refine);
     ASSERT_EQ(p.status, 0) << p.out;
-    for (const char* f : {"params.json", "aus.csv", "report.json", "mesh_0.obj", "overlay_1.png", "shape_1.png", "landmarks_1.pts"})
+    for (const char* f :
+         {"params.json", "aus.csv", "report.json", "mesh_0.obj", "overlay_1.png", "shape_1.png", "landmarks_1.pts"})
       EXPECT_TRUE(fs::exists(res / f)) << f;
     std::ifstream in(res / "report.json");
     const auto j = nlohmann::json::parse(in);
@@ -214,9 +215,11 @@ Browser open_in_chromium(const fs::path& html, const fs::path& screenshot) {
     }
   if (exe.empty()) return b;
   b.found = true;
-  const std::string common = exe + " --headless=new --no-sandbox --disable-gpu --hide-scrollbars --virtual-time-budget=15000 ";
+  const std::string common =
+      exe + " --headless=new --no-sandbox --disable-gpu --hide-scrollbars --virtual-time-budget=15000 ";
   b.dom = run(common + "--enable-logging=stderr --v=0 --dump-dom file://" + fs::absolute(html).string());
-  b.log = run(common + "--window-size=1200,3000 --screenshot=" + screenshot.string() + " file://" + fs::absolute(html).string());
+  b.log = run(common + "--window-size=1200,3000 --screenshot=" + screenshot.string() + " file://" +
+              fs::absolute(html).string());
   return b;
 }
 
@@ -229,8 +232,8 @@ TEST(CliReport, OpensInChromiumWithChartsAndNoScriptErrors) {
   const fs::path run_dir = d / "run";
   ASSERT_EQ(run(train_cmd(run_dir)).status, 0);
   const std::string model = (d / "test.h5").string();
-  ASSERT_EQ(run(kAuface + " render --model " + model + " --size 96 -o " + (d / "face.png").string() + " --landmarks-out " +
-                (d / "face.pts").string() + " --mesh-out " + (d / "face.obj").string())
+  ASSERT_EQ(run(kAuface + " render --model " + model + " --size 96 -o " + (d / "face.png").string() +
+                " --landmarks-out " + (d / "face.pts").string() + " --mesh-out " + (d / "face.obj").string())
                 .status,
             0);
   const fs::path fit = d / "fit";
@@ -245,13 +248,13 @@ TEST(CliReport, OpensInChromiumWithChartsAndNoScriptErrors) {
     std::ofstream l(d / "labels.csv");
     l << "name,AU1,AU12\n" << (d / "face.png").string() << ",0,1\n";
   }
-  const Proc a = run(kAuface + " eval aus " + (fit / "aus.csv").string() + " " + (d / "labels.csv").string() + " --json " +
-                     (fit / "eval" / "aus.json").string());
+  const Proc a = run(kAuface + " eval aus " + (fit / "aus.csv").string() + " " + (d / "labels.csv").string() +
+                     " --json " + (fit / "eval" / "aus.json").string());
   ASSERT_EQ(a.status, 0) << a.out;
 
   const fs::path html = d / "report.html";
-  const Proc r = run(kAuface + " report " + fit.string() + " " + run_dir.string() + " " + (fit / "eval").string() + " -o " +
-                     html.string());
+  const Proc r = run(kAuface + " report " + fit.string() + " " + run_dir.string() + " " + (fit / "eval").string() +
+                     " -o " + html.string());
   ASSERT_EQ(r.status, 0) << r.out;
   const std::string page = bytes(html);
   EXPECT_NE(page.find("Chart.js v4.4.1"), std::string::npos) << "the library is inlined";
@@ -267,7 +270,8 @@ TEST(CliReport, OpensInChromiumWithChartsAndNoScriptErrors) {
   const std::string status_key = "data-report-status=\"";
   const size_t at = b.dom.out.find(status_key);
   ASSERT_NE(at, std::string::npos) << b.dom.out.substr(0, 2000);
-  const std::string status = b.dom.out.substr(at + status_key.size(), b.dom.out.find('"', at + status_key.size()) - at - status_key.size());
+  const std::string status =
+      b.dom.out.substr(at + status_key.size(), b.dom.out.find('"', at + status_key.size()) - at - status_key.size());
   // 1 fit loss + 1 AU bars, 4 training charts, 1 cumulative curve + 1 heat map, 1 F1 bars.
   EXPECT_EQ(status, "ok canvases=9") << status;
   EXPECT_EQ(b.dom.out.find("Uncaught"), std::string::npos) << b.dom.out.substr(0, 4000);

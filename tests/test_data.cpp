@@ -3,6 +3,7 @@
 // that agree with their ground truth, and configs that fail with the key named.
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "io/landmarks.h"
@@ -99,9 +100,7 @@ TEST(Manifest, RoundTripsAndNamesTheLineOfABadRow) {
   try {
     train::read_manifest((d / "bad.jsonl").string());
     FAIL() << "an AU value of 3 was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.jsonl:2"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("bad.jsonl:2"), std::string::npos) << e.what(); }
   write_text(d / "bad2.jsonl", "{\"image\": \"a.png\", \"colour\": 1}\n");
   EXPECT_THROW(train::read_manifest((d / "bad2.jsonl").string()), InputError);
   EXPECT_THROW(train::read_manifest((d / "missing.jsonl").string()), InputError);
@@ -142,8 +141,8 @@ TEST(Sampler, IsAFunctionOfSeedAndIndexAndTripletsShareASubject) {
   const train::Sampler l(m, train::Sampling::Labelled, 4, 3, 1);
   for (int64_t i = 0; i < 6; ++i)
     for (size_t r : l.batch(i)) EXPECT_FALSE(m.rows[r].au.empty());
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Triplets, 6, 4, 1), InputError);     // 4 does not divide 6
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 21, 3, 1), InputError);       // more than the rows
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Triplets, 6, 4, 1), InputError);  // 4 does not divide 6
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 21, 3, 1), InputError);    // more than the rows
 }
 
 // Configs: each bad key is named; nothing else is needed to see the error.
@@ -152,7 +151,8 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   write_text(d / "m.jsonl", "{\"image\": \"a.png\"}\n");
   const std::string good =
       "model: x.h5\nnetwork: {arch: tiny, size: 32}\ndata: {train: m.jsonl}\nbatch: 3\n"
-      "stages:\n  - {name: one, steps: 5, lr: 1.0e-3, sampling: triplets, group: 3, terms: {img: 1, lmk: 0.03, id: 0.01}}\n";
+      "stages:\n  - {name: one, steps: 5, lr: 1.0e-3, sampling: triplets, group: 3, terms: {img: 1, lmk: 0.03, id: "
+      "0.01}}\n";
   write_text(d / "good.yaml", good);
   const auto c = train::read_config((d / "good.yaml").string());
   EXPECT_EQ(c.stages.size(), 1u);
@@ -163,22 +163,23 @@ TEST(TrainConfig, ErrorsNameTheKey) {
     try {
       train::read_config((d / "bad.yaml").string());
       ADD_FAILURE() << "accepted: " << text;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
-    }
+    } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what(); }
   };
   expect_error(good + "learning_rate: 3\n", "'learning_rate'");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {img: -1}}\n", "stages[0].terms.img");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {imag: 1}}\n", "stages[0].terms.imag");
   expect_error("data: {train: nothere.jsonl}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "nothere.jsonl");
-  expect_error("data: {train: m.jsonl}\nbatch: 4\nstages:\n  - {steps: 5, sampling: triplets, terms: {id: 1}}\n", "group");
+  expect_error("data: {train: m.jsonl}\nbatch: 4\nstages:\n  - {steps: 5, sampling: triplets, terms: {id: 1}}\n",
+               "group");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {id: 1}}\n", "triplets");
-  expect_error("data: {train: m.jsonl}\nnetwork: {size: 8}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "network.size");
+  expect_error("data: {train: m.jsonl}\nnetwork: {size: 8}\nstages:\n  - {steps: 5, terms: {img: 1}}\n",
+               "network.size");
   expect_error("data: [1, 2]\n", "'data'");
   // Found by fuzz_config (each ended in std::terminate): a list as a key, a manifest path too
   // long for the system, a value of the wrong YAML kind.
   expect_error("network:\n  ? [a, b]\n  : 1\n", "'network' has a key that is not a plain name");
-  expect_error("data: {train: " + std::string(5000, 'x') + "}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "does not exist");
+  expect_error("data: {train: " + std::string(5000, 'x') + "}\nstages:\n  - {steps: 5, terms: {img: 1}}\n",
+               "does not exist");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: [1]}\n", "stages[0].terms");
 }
 

@@ -65,8 +65,15 @@ eval::Similarity some_motion() {
   const double ax = 0.3, ay = -0.5, az = 0.2;  // Euler angles
   const double cx = std::cos(ax), sx = std::sin(ax), cy = std::cos(ay), sy = std::sin(ay), cz = std::cos(az),
                sz = std::sin(az);
-  a.R = {cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz, cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz,
-         -sy, sx * cy, cx * cy};
+  a.R = {cy * cz,
+         sx * sy * cz - cx * sz,
+         cx * sy * cz + sx * sz,
+         cy * sz,
+         sx * sy * sz + cx * cz,
+         cx * sy * sz - sx * cz,
+         -sy,
+         sx * cy,
+         cx * cy};
   a.s = 10;  // e.g. a prediction in cm against a scan in mm
   a.t = {3, -2, 7};
   return a;
@@ -221,9 +228,10 @@ TEST(EvalGeometry, CropNeedsLandmarksInTheScanFrame) {
 TEST(EvalIo, ReadsObjPlyVrmlAndLandmarks) {
   const fs::path d = work_dir("io");
   write_text(d / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
-  write_text(d / "quad.ply",
-             "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-             "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+  write_text(
+      d / "quad.ply",
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
   write_text(d / "quad.wrl",
              "#VRML V2.0 utf8\nTransform { translation 0 0 5 children [ Shape { geometry IndexedFaceSet {\n"
              "  coord Coordinate { point [ 0 0 0, 1 0 0, 1 1 0, 0 1 0 ] }\n  coordIndex [ 0, 1, 2, 3, -1 ] } } ] }\n");
@@ -235,17 +243,20 @@ TEST(EvalIo, ReadsObjPlyVrmlAndLandmarks) {
     EXPECT_EQ(m.v[2], z) << f;
     EXPECT_EQ(m.v[6 + 0], 1.0) << f;
   }
-  write_text(d / "bad.wrl", "#VRML V2.0 utf8\nTransform { children [ Shape { geometry IndexedFaceSet { coord Coordinate {");
+  write_text(d / "bad.wrl",
+             "#VRML V2.0 utf8\nTransform { children [ Shape { geometry IndexedFaceSet { coord Coordinate {");
   EXPECT_THROW(eval::read_mesh((d / "bad.wrl").string()), InputError);
   write_text(d / "bad.obj", "v 0 0 nan\n");
   EXPECT_THROW(eval::read_mesh((d / "bad.obj").string()), InputError);
   EXPECT_THROW(eval::read_mesh((d / "missing.ply").string()), InputError);
   EXPECT_THROW(eval::read_mesh((d / "mesh.stl").string()), InputError);
 
-  std::string pp = "<!DOCTYPE PickedPoints>\n<PickedPoints>\n <DocumentData>\n  <DataFileName name=\"scan.obj\"/>\n </DocumentData>\n";
+  std::string pp =
+      "<!DOCTYPE PickedPoints>\n<PickedPoints>\n <DocumentData>\n  <DataFileName name=\"scan.obj\"/>\n "
+      "</DocumentData>\n";
   for (int i = 0; i < 7; ++i)
-    pp += " <point y=\"" + std::to_string(i) + ".5\" x=\"" + std::to_string(10 * i) + "\" active=\"1\" z=\"-1e1\" name=\"" +
-          std::to_string(i) + "\"/>\n";
+    pp += " <point y=\"" + std::to_string(i) + ".5\" x=\"" + std::to_string(10 * i) +
+          "\" active=\"1\" z=\"-1e1\" name=\"" + std::to_string(i) + "\"/>\n";
   write_text(d / "l.pp", pp + "</PickedPoints>\n");
   const auto l = eval::read_landmarks_3d((d / "l.pp").string(), 7);
   ASSERT_EQ(l.size(), 21u);
@@ -268,7 +279,8 @@ TEST(EvalAus, HandComputedF1WithUnknowns) {
              "/x/a.png,0,1,0.1,0.9,0,1,0.2,0.9\n/x/b.png,0,1,0.8,0.9,1,1,0.8,0.9\n/x/c.png,0,0,,,,,,\n"
              "/x/d.png,0,1,0.7,0.1,1,0,0.7,0.1\n/x/e.png,0,1,0.1,0.1,0,0,0.1,0.1\n/x/z.png,0,1,0,0,0,0,0,0\n");
   // BP4D-style labels keyed by file: 9 and empty = not coded.
-  write_text(d / "labels.csv", "file,AU1,AU12,AU4\na.jpg,1,1,0\nb.jpg,1,0,0\nc.jpg,1,1,0\nd.jpg,9,0,1\ne.jpg,0,,0\nq.jpg,1,1,1\n");
+  write_text(d / "labels.csv",
+             "file,AU1,AU12,AU4\na.jpg,1,1,0\nb.jpg,1,0,0\nc.jpg,1,1,0\nd.jpg,9,0,1\ne.jpg,0,,0\nq.jpg,1,1,1\n");
   const au::AuTable p = au::read_au_table((d / "pred.csv").string(), au::Role::Predictions);
   const au::AuTable l = au::read_au_table((d / "labels.csv").string(), au::Role::Labels);
   EXPECT_EQ(p.kind, "occurrence");
@@ -331,13 +343,15 @@ TEST(EvalCli, GeometryAndAusCommands) {
   {
     std::ofstream o(d / "scan.obj");
     for (size_t i = 0; i < m.v.size(); i += 3) o << "v " << m.v[i] << " " << m.v[i + 1] << " " << m.v[i + 2] << "\n";
-    for (size_t i = 0; i < m.f.size(); i += 3) o << "f " << m.f[i] + 1 << " " << m.f[i + 1] + 1 << " " << m.f[i + 2] + 1 << "\n";
+    for (size_t i = 0; i < m.f.size(); i += 3)
+      o << "f " << m.f[i] + 1 << " " << m.f[i + 1] + 1 << " " << m.f[i + 2] + 1 << "\n";
     std::ofstream l(d / "scan.txt");
     const auto lm = landmarks_on(m, n);
     for (size_t i = 0; i < lm.size(); i += 3) l << lm[i] << " " << lm[i + 1] << " " << lm[i + 2] << "\n";
   }
-  write_text(d / "pairs.csv", "name,prediction,scan,scan_landmarks,prediction_landmarks\n"
-                              "self,scan.obj,scan.obj,scan.txt,scan.txt\nmissing,nope.obj,scan.obj,scan.txt,scan.txt\n");
+  write_text(d / "pairs.csv",
+             "name,prediction,scan,scan_landmarks,prediction_landmarks\n"
+             "self,scan.obj,scan.obj,scan.txt,scan.txt\nmissing,nope.obj,scan.obj,scan.txt,scan.txt\n");
   const auto r = test::run(test::kAuface + " eval geometry " + (d / "pairs.csv").string() + " --save-aligned -o " +
                            (d / "out").string());
   EXPECT_EQ(r.status, 2) << r.out;  // one pair failed: reported, the rest scored
@@ -379,10 +393,11 @@ TEST(EvalCli, AusFoldsFromAManifest) {
              "{\"image\": \"img3.png\", \"subject\": \"b\", \"au\": {\"1\": 0, \"12\": 9}, \"fold\": 1}\n"
              "{\"image\": \"img4.png\", \"subject\": \"c\", \"au\": {\"1\": 1}, \"fold\": 2}\n"
              "{\"image\": \"img5.png\", \"subject\": \"c\", \"au\": {\"1\": 0, \"12\": 0}, \"fold\": 2}\n");
-  write_text(d / "p.csv", "name,face_id,success,AU01_c,AU12_c\nimg0.png,0,1,1,0\nimg1.png,0,1,1,1\nimg2.png,0,1,1,1\n"
-                          "img3.png,0,1,0,1\nimg4.png,0,1,0,0\nimg5.png,0,1,0,1\n");
-  const auto r = test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " --manifest " + (d / "m.jsonl").string() +
-                           " --folds --json " + (d / "f.json").string());
+  write_text(d / "p.csv",
+             "name,face_id,success,AU01_c,AU12_c\nimg0.png,0,1,1,0\nimg1.png,0,1,1,1\nimg2.png,0,1,1,1\n"
+             "img3.png,0,1,0,1\nimg4.png,0,1,0,0\nimg5.png,0,1,0,1\n");
+  const auto r = test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " --manifest " +
+                           (d / "m.jsonl").string() + " --folds --json " + (d / "f.json").string());
   ASSERT_EQ(r.status, 0) << r.out;
   std::ifstream in(d / "f.json");
   const auto j = nlohmann::json::parse(in);
@@ -395,6 +410,7 @@ TEST(EvalCli, AusFoldsFromAManifest) {
   EXPECT_DOUBLE_EQ(j["mean_f1_over_folds"].get<double>(), ((2.0 / 3.0 + 1.0) / 2 + 1.0 + 0.0) / 3);
   EXPECT_DOUBLE_EQ(j["per_au_f1_over_folds"]["1"].get<double>(), (2.0 / 3.0 + 1.0 + 0.0) / 3);
   EXPECT_EQ(j["match"], "stem");
-  const auto bad = test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " " + (d / "p.csv").string() + " --folds");
+  const auto bad =
+      test::run(test::kAuface + " eval aus " + (d / "p.csv").string() + " " + (d / "p.csv").string() + " --folds");
   EXPECT_EQ(bad.status, 2) << bad.out;
 }

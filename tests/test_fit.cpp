@@ -27,7 +27,7 @@ Target make_target(vk::Context& ctx, const model::FaceModel& m, int64_t size, ui
   for (auto& b : t.gt.beta) b = 1.5f * u(rng);  // within +-2 sigma
   if (beta) t.gt.beta = *beta;
   for (int k : {0, 3}) t.gt.alpha[k] = 0.6f + 0.3f * u(rng);  // a few AUs active
-  t.gt.pose[1] = yaw;                                          // 20 degrees by default
+  t.gt.pose[1] = yaw;                                         // 20 degrees by default
   t.gt.pose[0] = 0.05f;
   t.gt.pose[4] += 2.0f;
   for (auto& d : t.gt.delta) d = 0.5f * u(rng);
@@ -67,7 +67,8 @@ double aligned_error(const std::vector<float>& a, const std::vector<float>& b) {
     }
   const Eigen::Matrix4d T = Eigen::umeyama(A, B, true);
   double e = 0;
-  for (int64_t i = 0; i < n; ++i) e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
+  for (int64_t i = 0; i < n; ++i)
+    e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
   return e / n;
 }
 
@@ -117,7 +118,8 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
   EXPECT_LT(rep.landmark_rmse_px, 0.5);
   int i = 0;
   for (const Target* t : {&a, &b}) {
-    const double err = aligned_error(fitter.renderer().shape(i++), t->shape), mean_err = aligned_error(m.mean, t->shape);
+    const double err = aligned_error(fitter.renderer().shape(i++), t->shape),
+                 mean_err = aligned_error(m.mean, t->shape);
     EXPECT_LT(err, 0.5 * mean_err) << "photo " << i;
   }
 }
@@ -175,8 +177,9 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
   RecordProperty("landmark_rmse_px", std::to_string(rep.landmark_rmse_px));
   RecordProperty("psnr_db", std::to_string(psnr));
   RecordProperty("vertex_error_mm", std::to_string(err_mm));
-  std::printf("ICT fit: %d steps in %.1f s, landmark RMSE %.3f px, PSNR %.1f dB, vertex error %.3f mm (mean face %.3f mm)\n",
-              rep.steps, rep.seconds, rep.landmark_rmse_px, psnr, err_mm, 10.0 * aligned_error(m.mean, t.shape));
+  std::printf(
+      "ICT fit: %d steps in %.1f s, landmark RMSE %.3f px, PSNR %.1f dB, vertex error %.3f mm (mean face %.3f mm)\n",
+      rep.steps, rep.seconds, rep.landmark_rmse_px, psnr, err_mm, 10.0 * aligned_error(m.mean, t.shape));
   EXPECT_LT(rep.landmark_rmse_px, 0.5);
   EXPECT_GT(psnr, 30.0);
   EXPECT_LT(err_mm, 0.75);  // measured 0.53 mm with non-negative alpha and w_beta 1e-4 (0.95 before)

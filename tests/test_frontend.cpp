@@ -27,8 +27,8 @@ std::string portraits_dir() {
   const char* d = std::getenv("AUFACE_PORTRAITS_DIR");
   return d ? d : "";
 }
-#define AUFACE_REQUIRE_PORTRAITS()                                                              \
-  if (portraits_dir().empty())                                                                  \
+#define AUFACE_REQUIRE_PORTRAITS() \
+  if (portraits_dir().empty())     \
   GTEST_SKIP() << "AUFACE_PORTRAITS_DIR is not set (tools/test.sh sets it from tools/portraits.sh)"
 
 bool have_landmark_model() { return fs::exists(frontend::default_landmark_model()); }
@@ -143,10 +143,11 @@ TEST(Skin, MaskKeepsSkinAndDropsOccludersAndBackground) {
       const bool occ = in && x >= ox && x < ox + 18 && y >= oy - 8 && y < oy + 8;
       kind[i] = occ ? Occluder : in ? Skin : Background;
       const float shade = 0.85f + 0.15f * float(y) / float(size);  // luma changes over the face
-      const std::array<float, 3> c = occ ? std::array<float, 3>{0.2f, 0.6f, 0.25f}
-                                   : in  ? std::array<float, 3>{0.85f * shade, 0.62f * shade, 0.5f * shade}
-                                         : std::array<float, 3>{0.2f, 0.3f, 0.7f};
-      for (int ch = 0; ch < 3; ++ch) img.pixels[3 * i + size_t(ch)] = std::clamp(c[size_t(ch)] + noise(rng), 0.0f, 1.0f);
+      const std::array<float, 3> c = occ  ? std::array<float, 3>{0.2f, 0.6f, 0.25f}
+                                     : in ? std::array<float, 3>{0.85f * shade, 0.62f * shade, 0.5f * shade}
+                                          : std::array<float, 3>{0.2f, 0.3f, 0.7f};
+      for (int ch = 0; ch < 3; ++ch)
+        img.pixels[3 * i + size_t(ch)] = std::clamp(c[size_t(ch)] + noise(rng), 0.0f, 1.0f);
     }
   const frontend::SkinModel sm = frontend::fit_skin_model(img, lm);
   EXPECT_GT(sm.samples, 1000);
@@ -250,13 +251,15 @@ Pasted pasted_render(vk::Context& ctx, const model::FaceModel& m, uint32_t seed)
   for (int64_t y = 0; y < 480; ++y)
     for (int64_t x = 0; x < 640; ++x)
       for (int c = 0; c < 3; ++c)  // a smooth coloured background with stripes
-        p.photo.pixels[size_t(3 * (y * 640 + x) + c)] = 0.3f + 0.2f * float(c) / 2 + 0.1f * std::sin(0.05f * float(x + 2 * y));
+        p.photo.pixels[size_t(3 * (y * 640 + x) + c)] =
+            0.3f + 0.2f * float(c) / 2 + 0.1f * std::sin(0.05f * float(x + 2 * y));
   const io::Image wf = frontend::warp(face, place, 640, 480, "triangle");
   const io::Image wc = frontend::warp(io::Image{224, 224, 1, cov}, place, 640, 480, "triangle");
   for (size_t i = 0; i < wc.pixels.size(); ++i)
     if (wc.pixels[i] > 1e-3f)
       for (int c = 0; c < 3; ++c)
-        p.photo.pixels[3 * i + size_t(c)] = wf.pixels[3 * i + size_t(c)] + (1 - wc.pixels[i]) * p.photo.pixels[3 * i + size_t(c)];
+        p.photo.pixels[3 * i + size_t(c)] =
+            wf.pixels[3 * i + size_t(c)] + (1 - wc.pixels[i]) * p.photo.pixels[3 * i + size_t(c)];
   p.landmarks = place.map(r.landmarks_2d(0));
   p.shape = r.shape(0);
   return p;
@@ -275,7 +278,8 @@ double aligned_error_mm(const std::vector<float>& a, const std::vector<float>& b
     for (int c = 0; c < 3; ++c) A(c, i) = a[size_t(3 * i + c)], B(c, i) = b[size_t(3 * i + c)];
   const Eigen::Matrix4d T = Eigen::umeyama(A, B, true);
   double e = 0;
-  for (int64_t i = 0; i < n; ++i) e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
+  for (int64_t i = 0; i < n; ++i)
+    e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
   return 10.0 * e / double(n);  // ICT units are cm
 }
 
@@ -290,8 +294,9 @@ TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   const auto rep = fitter.fit(train::FitOptions{});
   const double err = rms(f.to_photo.map(fitter.renderer().landmarks_2d(0)), p.landmarks);
   const double mm = aligned_error_mm(fitter.renderer().shape(0), p.shape);
-  std::printf("off-centre fit: landmark RMSE %.3f px in the 640x480 photo (%.3f px in the crop), vertex error %.3f mm\n",
-              err, rep.landmark_rmse_px, mm);
+  std::printf(
+      "off-centre fit: landmark RMSE %.3f px in the 640x480 photo (%.3f px in the crop), vertex error %.3f mm\n", err,
+      rep.landmark_rmse_px, mm);
   EXPECT_LT(err, 0.8);  // measured 0.59 px; the face is 1.6x the crop's scale (0.33 px in the crop)
   EXPECT_LT(mm, 1.0);
   // Through dlib's detector: it finds the rendered face where it was pasted.
@@ -304,7 +309,8 @@ TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
     const std::vector<float> inner_dlib(faces[0].landmarks.begin() + 34, faces[0].landmarks.end()),
         inner_true(p.landmarks.begin() + 34, p.landmarks.end());
     const double all = rms(faces[0].landmarks, p.landmarks), inner = rms(inner_dlib, inner_true);
-    std::printf("dlib on the pasted render: landmark RMSE %.2f px (inner 51 points %.2f px) against the model's\n", all, inner);
+    std::printf("dlib on the pasted render: landmark RMSE %.2f px (inner 51 points %.2f px) against the model's\n", all,
+                inner);
     frontend::DetectedFace truth;
     truth.landmarks = p.landmarks;
     EXPECT_LT(inner, 0.1 * truth.eye_distance());
@@ -385,7 +391,8 @@ TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
     for (int f = 0; f < 4; ++f) e += aligned_error_mm(fitter.renderer().shape(f), shapes[size_t(f)]) / 4;
     mm[shared] = e;
   }
-  std::printf("4-frame sequence: mean vertex error %.3f mm per frame alone, %.3f mm with the shared identity\n", mm[0], mm[1]);
+  std::printf("4-frame sequence: mean vertex error %.3f mm per frame alone, %.3f mm with the shared identity\n", mm[0],
+              mm[1]);
   EXPECT_LT(mm[1], mm[0]);
 }
 

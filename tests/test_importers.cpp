@@ -66,7 +66,8 @@ TEST(Importers, Bp4dReadsTheLayoutKeepsUnknownsAndReportsMismatches) {
   write_frame(root / "BP4D-training" / "F007/T8/0099.jpg");  // no label row
   for (const char* stem : {"F001_T1", "M011_T2", "F007_T8", "F002_T3"}) {
     std::string csv = "0,1,2,4,12\n";
-    for (int f = 20; f < 26; ++f) csv += std::to_string(f) + "," + std::to_string(f % 2) + ",0,9," + (f == 21 ? "9" : "1") + "\n";
+    for (int f = 20; f < 26; ++f)
+      csv += std::to_string(f) + "," + std::to_string(f % 2) + ",0,9," + (f == 21 ? "9" : "1") + "\n";
     write_text(root / "AUCoding/AU_OCC" / (std::string(stem) + ".csv"), csv);
   }
   ImportReport report;
@@ -105,17 +106,18 @@ TEST(Importers, Bp4dReadsTheLayoutKeepsUnknownsAndReportsMismatches) {
   try {
     import_bp4d(fresh_dir("not_bp4d").string(), {}, r3);
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("F001/T1"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("F001/T1"), std::string::npos) << e.what(); }
 }
 
 // CelebA as distributed: Img/img_align_celeba/, Anno/identity_CelebA.txt, the aligned 5-point
 // list (count line, header line, rows), Eval/list_eval_partition.txt.
 TEST(Importers, CelebaReadsIdentitiesLandmarksAndPartition) {
   const fs::path root = fresh_dir("celeba");
-  std::string ids, lms = "3\nlefteye_x lefteye_y righteye_x righteye_y nose_x nose_y leftmouth_x leftmouth_y rightmouth_x rightmouth_y\n",
-                   part;
+  std::string ids,
+      lms =
+          "3\nlefteye_x lefteye_y righteye_x righteye_y nose_x nose_y leftmouth_x leftmouth_y rightmouth_x "
+          "rightmouth_y\n",
+      part;
   for (int i = 1; i <= 4; ++i) {
     char name[16];
     std::snprintf(name, sizeof name, "%06d.jpg", i);

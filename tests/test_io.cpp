@@ -32,8 +32,8 @@ TEST(Io, ReadsSixteenBitGreyAlphaAndAppliesTheExifOrientation) {
     OIIO::ImageSpec spec(4, 2, 2, OIIO::TypeDesc::UINT16);
     spec.attribute("Orientation", 6);
     std::vector<uint16_t> px(4 * 2 * 2, 0);
-    px[0] = 65535;           // stored top-left: grey 1
-    px[2 * (1 * 4 + 3)] = 32768;  // stored bottom-right: grey 0.5
+    px[0] = 65535;                                            // stored top-left: grey 1
+    px[2 * (1 * 4 + 3)] = 32768;                              // stored bottom-right: grey 0.5
     for (size_t i = 1; i < px.size(); i += 2) px[i] = 65535;  // opaque
     auto out = OIIO::ImageOutput::create(f);
     ASSERT_TRUE(out && out->open(f, spec));
@@ -57,9 +57,7 @@ TEST(Io, BadImagesGiveClearErrors) {
   try {
     io::read_image_rgb(tmp("junk.png"));
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("junk.png"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("junk.png"), std::string::npos) << e.what(); }
   EXPECT_THROW(io::read_image_rgb(tmp("missing.png")), InputError);
   EXPECT_THROW(io::write_image(tmp("x.unknownext"), io::Image{1, 1, 3, {0, 0, 0}}), InputError);
 }
@@ -78,9 +76,7 @@ TEST(Io, LandmarksReadPtsAndPlainAndCheckTheCount) {
   try {
     io::read_landmarks(tmp("short.txt"));
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("expected 68"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("expected 68"), std::string::npos) << e.what(); }
   std::ofstream(tmp("bad.txt")) << "1 x\n";
   EXPECT_THROW(io::read_landmarks(tmp("bad.txt")), InputError);
 }

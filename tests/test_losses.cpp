@@ -30,7 +30,8 @@ TEST(LandmarkRef, GradientMatchesCentralDifferences) {
     a[i] += 1e-6;
     b[i] -= 1e-6;
     const double fd = (ops::ref::landmark_loss(B, V, a, lm, target, w, 0.7, dummy) -
-                       ops::ref::landmark_loss(B, V, b, lm, target, w, 0.7, dummy)) / 2e-6;
+                       ops::ref::landmark_loss(B, V, b, lm, target, w, 0.7, dummy)) /
+                      2e-6;
     ASSERT_NEAR(g[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
   }
 }
@@ -95,7 +96,8 @@ TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
     a[i] += 1e-6;
     b[i] -= 1e-6;
     const double fd = (ops::ref::photometric_loss(a, T, mask, rast, 2.0, dummy) -
-                       ops::ref::photometric_loss(b, T, mask, rast, 2.0, dummy)) / 2e-6;
+                       ops::ref::photometric_loss(b, T, mask, rast, 2.0, dummy)) /
+                      2e-6;
     ASSERT_NEAR(g_ref[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
   }
   Tensor tI = Tensor::from<float>(ctx(), f32(I), {B, H, W, 3}, "rendered");

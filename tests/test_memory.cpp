@@ -60,9 +60,7 @@ TEST_F(VkTest, OutOfRangeCopyIsAnErrorNotACrash) {
   try {
     buf->upload(data.data(), data.size());
     FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'small'"), std::string::npos) << e.what();
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("'small'"), std::string::npos) << e.what(); }
   EXPECT_THROW(buf->download(data.data(), 10, 250), Error);
 }
 

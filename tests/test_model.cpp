@@ -2,10 +2,10 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <unistd.h>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <unistd.h>
 #include <fstream>
 
 #include "model/device_model.h"
@@ -97,9 +97,7 @@ TEST(Model, TruncatedCorruptAndForeignFilesGiveClearErrors) {
   auto message = [](const std::string& p) {
     try {
       model::load_model(p);
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
+    } catch (const InputError& e) { return std::string(e.what()); }
     return std::string("no error");
   };
   EXPECT_NE(message(cut).find(cut), std::string::npos) << message(cut);
@@ -193,9 +191,7 @@ TEST(Model, UnknownAuAndMissingShapeAreClearErrors) {
   try {
     model::build_au_model(m, {1, 99}, model::MaskOptions{});
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("AU99"), std::string::npos);
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("AU99"), std::string::npos); }
   try {
     model::build_au_model(m, {6}, model::MaskOptions{});  // cheekSquint_* are not in the test model
     FAIL();
@@ -366,7 +362,8 @@ TEST(Bfm, ImportTransfersAuTemplatesAndMasks) {
   EXPECT_EQ(m.face_region.size(), size_t(src.vertices));
   // Same geometry (scaled): masks carry over unchanged, templates scale by 10.
   double mask_err = 0, tmpl_err = 0, tmpl_mag = 0;
-  for (size_t i = 0; i < m.au_masks.size(); ++i) mask_err = std::max(mask_err, double(std::abs(m.au_masks[i] - src.au_masks[i])));
+  for (size_t i = 0; i < m.au_masks.size(); ++i)
+    mask_err = std::max(mask_err, double(std::abs(m.au_masks[i] - src.au_masks[i])));
   for (size_t i = 0; i < m.au_templates.size(); ++i) {
     tmpl_err = std::max(tmpl_err, double(std::abs(m.au_templates[i] - 10.0f * src.au_templates[i])));
     tmpl_mag = std::max(tmpl_mag, double(std::abs(m.au_templates[i])));
@@ -398,9 +395,7 @@ TEST(Bfm, BadLandmarkFileAndBadLayoutAreClearErrors) {
   try {
     model::import_bfm(ict_file, o);
     FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("68"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("68"), std::string::npos) << e.what(); }
   {
     std::ofstream lm(lm_file);
     for (int i = 0; i < 68; ++i) lm << i << " ";

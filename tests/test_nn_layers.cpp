@@ -52,27 +52,30 @@ bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
 }
 
 const nn::ConvShape kConvShapes[] = {
-    {2, 3, 7, 6, 5, 3, 3, 1, 1},   // 3x3 same padding
-    {2, 4, 9, 8, 3, 3, 3, 2, 1},   // 3x3 stride 2
-    {3, 5, 6, 6, 7, 1, 1, 1, 0},   // 1x1
-    {2, 6, 7, 7, 4, 1, 1, 2, 0},   // 1x1 stride 2 (ResNet downsample)
-    {1, 3, 11, 10, 4, 7, 7, 2, 3}, // 7x7 stride 2 (ResNet stem)
+    {2, 3, 7, 6, 5, 3, 3, 1, 1},    // 3x3 same padding
+    {2, 4, 9, 8, 3, 3, 3, 2, 1},    // 3x3 stride 2
+    {3, 5, 6, 6, 7, 1, 1, 1, 0},    // 1x1
+    {2, 6, 7, 7, 4, 1, 1, 2, 0},    // 1x1 stride 2 (ResNet downsample)
+    {1, 3, 11, 10, 4, 7, 7, 2, 3},  // 7x7 stride 2 (ResNet stem)
 };
 
 TEST(ConvRef, BackwardMatchesCentralDifferences) {
   for (const auto& s : kConvShapes) {
-    const Vec x = randn_f32(size_t(shape_numel(s.x_shape())), 1, 1.0), w = randn_f32(size_t(shape_numel(s.w_shape())), 2, 0.5);
+    const Vec x = randn_f32(size_t(shape_numel(s.x_shape())), 1, 1.0),
+              w = randn_f32(size_t(shape_numel(s.w_shape())), 2, 0.5);
     const Vec r = randn_f32(size_t(shape_numel(s.y_shape())), 3, 1.0);
     Vec dx, dw;
     nn::ref::conv_backward(s, x, w, r, dx, dw);
-    fd_check(x, dx, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, v, w)); }, "conv dx");
-    fd_check(w, dw, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, x, v)); }, "conv dw");
+    fd_check(
+        x, dx, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, v, w)); }, "conv dx");
+    fd_check(
+        w, dw, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, x, v)); }, "conv dw");
   }
 }
 
 TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
   std::vector<nn::ConvShape> shapes(std::begin(kConvShapes), std::end(kConvShapes));
-  shapes.push_back({3, 70, 9, 9, 66, 3, 3, 1, 1});  // tiles: channels beyond 64, pixels not a multiple of 64
+  shapes.push_back({3, 70, 9, 9, 66, 3, 3, 1, 1});    // tiles: channels beyond 64, pixels not a multiple of 64
   shapes.push_back({1, 17, 12, 12, 80, 3, 3, 2, 1});  // one image: no split-K
   uint32_t seed = 10;
   for (const auto& s : shapes) {
@@ -80,8 +83,10 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
     const Vec x = randn_f32(size_t(shape_numel(s.x_shape())), seed++, 1.0);
     const Vec w = randn_f32(size_t(shape_numel(s.w_shape())), seed++, 0.3);
     const Vec dy = randn_f32(size_t(shape_numel(s.y_shape())), seed++, 1.0);
-    Tensor tx = up(ctx(), x, s.x_shape(), "x"), tw = up(ctx(), w, s.w_shape(), "w"), tdy = up(ctx(), dy, s.y_shape(), "dy");
-    Tensor ty = zeros(ctx(), s.y_shape(), "y"), tdx = zeros(ctx(), s.x_shape(), "dx"), tdw = zeros(ctx(), s.w_shape(), "dw");
+    Tensor tx = up(ctx(), x, s.x_shape(), "x"), tw = up(ctx(), w, s.w_shape(), "w"),
+           tdy = up(ctx(), dy, s.y_shape(), "dy");
+    Tensor ty = zeros(ctx(), s.y_shape(), "y"), tdx = zeros(ctx(), s.x_shape(), "dx"),
+           tdw = zeros(ctx(), s.w_shape(), "dw");
     Tensor scratch = zeros(ctx(), {std::max<int64_t>(1, nn::conv_wgrad_scratch_elements(s))}, "scratch");
     auto step = [&] {
       run(ctx(), [&](vk::Recorder& rec) {
@@ -104,7 +109,8 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
 
 TEST_F(VkTest, ConvRejectsWrongShapes) {
   const nn::ConvShape s{2, 3, 8, 8, 4, 3, 3, 1, 1};
-  Tensor x = zeros(ctx(), {2, 3, 8, 8}, "x"), w = zeros(ctx(), {4, 3, 3, 3}, "w"), bad = zeros(ctx(), {2, 4, 7, 8}, "y");
+  Tensor x = zeros(ctx(), {2, 3, 8, 8}, "x"), w = zeros(ctx(), {4, 3, 3, 3}, "w"),
+         bad = zeros(ctx(), {2, 4, 7, 8}, "y");
   vk::Recorder rec(ctx());
   rec.begin();
   try {
@@ -122,10 +128,8 @@ struct NormCase {
   bool training, relu;
 };
 const NormCase kNormCases[] = {
-    {{3, 4, 5, 3, nn::NormKind::Batch}, true, false},
-    {{3, 4, 5, 3, nn::NormKind::Batch}, true, true},
-    {{2, 3, 4, 4, nn::NormKind::Batch}, false, true},
-    {{2, 6, 3, 5, nn::NormKind::Group, 3}, true, false},
+    {{3, 4, 5, 3, nn::NormKind::Batch}, true, false},   {{3, 4, 5, 3, nn::NormKind::Batch}, true, true},
+    {{2, 3, 4, 4, nn::NormKind::Batch}, false, true},   {{2, 6, 3, 5, nn::NormKind::Group, 3}, true, false},
     {{2, 8, 4, 3, nn::NormKind::Group, 2}, true, true},
 };
 
@@ -142,9 +146,12 @@ TEST(NormRef, BackwardMatchesCentralDifferences) {
     const auto o = nn::ref::norm_forward(s, x, gam, bet, rm, rv, c.training, c.relu);
     Vec dx, dg, db;
     nn::ref::norm_backward(s, x, r, gam, bet, o.mean, o.invstd, c.training, c.relu, dx, dg, db);
-    fd_check(x, dx, [&](const Vec& v) { return f(v, gam, bet); }, "norm dx", 1e-5);
-    fd_check(gam, dg, [&](const Vec& v) { return f(x, v, bet); }, "norm dgamma", 1e-5);
-    fd_check(bet, db, [&](const Vec& v) { return f(x, gam, v); }, "norm dbeta", 1e-5);
+    fd_check(
+        x, dx, [&](const Vec& v) { return f(v, gam, bet); }, "norm dx", 1e-5);
+    fd_check(
+        gam, dg, [&](const Vec& v) { return f(x, v, bet); }, "norm dgamma", 1e-5);
+    fd_check(
+        bet, db, [&](const Vec& v) { return f(x, gam, v); }, "norm dbeta", 1e-5);
   }
 }
 
@@ -163,7 +170,8 @@ TEST_F(VkTest, NormMatchesReferenceAndRepeatsBitExactly) {
     Vec rdx, rdg, rdb;
     nn::ref::norm_backward(s, x, dy, gam, bet, want.mean, want.invstd, c.training, c.relu, rdx, rdg, rdb);
     auto step = [&] {
-      Tensor tx = up(ctx(), x, s.x_shape(), "x"), tg = up(ctx(), gam, {s.C}, "gamma"), tb = up(ctx(), bet, {s.C}, "beta");
+      Tensor tx = up(ctx(), x, s.x_shape(), "x"), tg = up(ctx(), gam, {s.C}, "gamma"),
+             tb = up(ctx(), bet, {s.C}, "beta");
       Tensor trm = up(ctx(), rm, {s.C}, "rm"), trv = up(ctx(), rv, {s.C}, "rv"), tdy = up(ctx(), dy, s.x_shape(), "dy");
       Tensor mean = zeros(ctx(), {s.units()}, "mean"), invstd = zeros(ctx(), {s.units()}, "invstd");
       Tensor y = zeros(ctx(), s.x_shape(), "y"), dx = zeros(ctx(), s.x_shape(), "dx"), dg = zeros(ctx(), {s.C}, "dg"),
@@ -172,8 +180,8 @@ TEST_F(VkTest, NormMatchesReferenceAndRepeatsBitExactly) {
         nn::norm_forward(rec, s, tx, tg, tb, trm, trv, mean, invstd, y, c.training, c.relu);
         nn::norm_backward(rec, s, tx, tdy, tg, tb, mean, invstd, sums, dx, dg, db, c.training, c.relu);
       });
-      return std::vector<std::vector<float>>{y.download<float>(),  dx.download<float>(),  dg.download<float>(),
-                                             db.download<float>(), trm.download<float>(), trv.download<float>(),
+      return std::vector<std::vector<float>>{y.download<float>(),   dx.download<float>(),  dg.download<float>(),
+                                             db.download<float>(),  trm.download<float>(), trv.download<float>(),
                                              mean.download<float>()};
     };
     const auto a = step();
@@ -195,15 +203,18 @@ TEST(PoolRef, BackwardMatchesCentralDifferences) {
   std::vector<int32_t> arg;
   nn::ref::maxpool_forward(s, x, arg);
   const Vec dx = nn::ref::maxpool_backward(s, r, arg);
-  fd_check(x, dx, [&](const Vec& v) {
-    std::vector<int32_t> a;
-    return dot(r, nn::ref::maxpool_forward(s, v, a));
-  }, "maxpool dx");
+  fd_check(
+      x, dx,
+      [&](const Vec& v) {
+        std::vector<int32_t> a;
+        return dot(r, nn::ref::maxpool_forward(s, v, a));
+      },
+      "maxpool dx");
 }
 
 TEST_F(VkTest, PoolingMatchesReferenceAndRepeatsBitExactly) {
-  for (const nn::PoolShape s : {nn::PoolShape{2, 3, 7, 8, 3, 2, 1}, nn::PoolShape{1, 4, 16, 16, 3, 2, 1},
-                                nn::PoolShape{2, 2, 5, 5, 2, 2, 0}}) {
+  for (const nn::PoolShape s :
+       {nn::PoolShape{2, 3, 7, 8, 3, 2, 1}, nn::PoolShape{1, 4, 16, 16, 3, 2, 1}, nn::PoolShape{2, 2, 5, 5, 2, 2, 0}}) {
     const int64_t nx = s.N * s.C * s.H * s.W;
     const Vec x = randn_f32(size_t(nx), 13, 1.0), dy = randn_f32(size_t(shape_numel(s.y_shape())), 14, 1.0);
     std::vector<int32_t> rarg;
@@ -243,9 +254,12 @@ TEST(LinearRef, BackwardMatchesCentralDifferences) {
             r = randn_f32(B * out, 18, 1.0);
   Vec dx, dw, db;
   nn::ref::linear_backward(B, in, out, x, w, r, dx, dw, db);
-  fd_check(x, dx, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, v, w, b)); }, "linear dx");
-  fd_check(w, dw, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, v, b)); }, "linear dw");
-  fd_check(b, db, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, w, v)); }, "linear db");
+  fd_check(
+      x, dx, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, v, w, b)); }, "linear dx");
+  fd_check(
+      w, dw, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, v, b)); }, "linear dw");
+  fd_check(
+      b, db, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, w, v)); }, "linear db");
 }
 
 TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {

@@ -45,11 +45,14 @@ TEST_F(VkTest, ResNetLayoutMatchesTorchvision) {
   EXPECT_EQ(numel_sum(r18), 11689512);  // torchvision.models.resnet18().parameters()
   nn::ResNet r50(ctx(), nn::resnet_config("resnet50", 1000), 1, 224, 224, true);
   EXPECT_EQ(numel_sum(r50), 25557032);
-  const std::pair<const char*, Shape> expect18[] = {
-      {"conv1.weight", {64, 3, 7, 7}},           {"bn1.weight", {64}},
-      {"layer1.0.conv1.weight", {64, 64, 3, 3}}, {"layer2.0.downsample.0.weight", {128, 64, 1, 1}},
-      {"layer2.0.downsample.1.bias", {128}},     {"layer4.1.bn2.weight", {512}},
-      {"fc.weight", {1000, 512}},                {"fc.bias", {1000}}};
+  const std::pair<const char*, Shape> expect18[] = {{"conv1.weight", {64, 3, 7, 7}},
+                                                    {"bn1.weight", {64}},
+                                                    {"layer1.0.conv1.weight", {64, 64, 3, 3}},
+                                                    {"layer2.0.downsample.0.weight", {128, 64, 1, 1}},
+                                                    {"layer2.0.downsample.1.bias", {128}},
+                                                    {"layer4.1.bn2.weight", {512}},
+                                                    {"fc.weight", {1000, 512}},
+                                                    {"fc.bias", {1000}}};
   for (const auto& [name, shape] : expect18) {
     const auto* p = find(r18, name);
     ASSERT_NE(p, nullptr) << name;
@@ -104,7 +107,8 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm) {
   net.init(7);
   Tensor fc = net.param("fc.weight");
   fc.upload(to_f32(randn_f32(size_t(fc.numel()), 8, 0.3)));  // a zero fc would stop the gradient
-  const auto images = randn_f32(size_t(net.input().numel()), 9, 1.0), targets = randn_f32(size_t(net.output().numel()), 10, 1.0);
+  const auto images = randn_f32(size_t(net.input().numel()), 9, 1.0),
+             targets = randn_f32(size_t(net.output().numel()), 10, 1.0);
   Tensor input = net.input();
   input.upload(to_f32(images));
   Tensor t = Tensor::from<float>(c, to_f32(targets), net.output().shape(), "targets");
@@ -123,14 +127,13 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm) {
   for (const auto& p : net.params()) {
     const int64_t n = shape_numel(p.shape);
     expect_close(std::vector<float>(g.begin() + p.offset, g.begin() + p.offset + n),
-                 std::vector<double>(want.grads.begin() + p.offset, want.grads.begin() + p.offset + n), 2e-3, p.name.c_str());
+                 std::vector<double>(want.grads.begin() + p.offset, want.grads.begin() + p.offset + n), 2e-3,
+                 p.name.c_str());
   }
 }
 
 TEST_F(VkTest, ResNetGradientMatchesDoubleReference) { check_network_gradient(ctx(), nn::NormKind::Batch); }
-TEST_F(VkTest, ResNetGradientMatchesDoubleReferenceGroupNorm) {
-  check_network_gradient(ctx(), nn::NormKind::Group);
-}
+TEST_F(VkTest, ResNetGradientMatchesDoubleReferenceGroupNorm) { check_network_gradient(ctx(), nn::NormKind::Group); }
 
 TEST_F(VkTest, TinyResNetOverfitsFourImages) {
   nn::ResNet net(ctx(), nn::resnet_config("tiny", 8), 4, 32, 32);
@@ -144,7 +147,8 @@ TEST_F(VkTest, TinyResNetOverfitsFourImages) {
   int steps = 1;
   while (steps < 400 && last > first / 150) last = step.run(), ++steps;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("tiny ResNet, 4 images 32x32 -> 8 targets: loss %.4g -> %.4g in %d steps, %.1f s\n", first, last, steps, secs);
+  std::printf("tiny ResNet, 4 images 32x32 -> 8 targets: loss %.4g -> %.4g in %d steps, %.1f s\n", first, last, steps,
+              secs);
   EXPECT_LT(last, first / 100);
   EXPECT_EQ(opt.status().step, uint32_t(steps));
   EXPECT_EQ(net.batches_tracked, steps);
@@ -311,19 +315,22 @@ TEST_F(VkTest, SafetensorsFormatAndCheckpointErrors) {
     try {
       nn::load_checkpoint(file, net, nullptr);
       ADD_FAILURE() << "expected an error mentioning " << needle;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
+    } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what(); }
     const auto w2 = net.weights().download<float>();
     EXPECT_EQ(std::memcmp(w.data(), w2.data(), w.size() * 4), 0) << "a failed load changed the weights";
   };
   expect_error(edit([](io::SafeTensors& s) { s.tensors.erase("layer3.0.conv2.weight"); }), "layer3.0.conv2.weight");
-  expect_error(edit([](io::SafeTensors& s) { s.tensors["fc.weight"] = io::st_f32(std::vector<float>(64), {2, 32}); }),
+  expect_error(edit([](io::SafeTensors& s) {
+                 s.tensors["fc.weight"] = io::st_f32(std::vector<float>(64), {2, 32});
+               }),
                "fc.weight");
   expect_error(edit([](io::SafeTensors& s) { s.metadata["arch"] = "resnet50"; }), "resnet50");
   expect_error(edit([](io::SafeTensors& s) { s.tensors["layer5.0.conv1.weight"] = io::st_f32({1}, {1}); }), "layer5");
   // Starting from another head: skip fc.* and keep the network's own.
-  auto other = edit([](io::SafeTensors& s) { s.tensors["fc.weight"] = io::st_f32(std::vector<float>(1000 * 32), {1000, 32}); s.tensors["fc.bias"] = io::st_f32(std::vector<float>(1000), {1000}); });
+  auto other = edit([](io::SafeTensors& s) {
+    s.tensors["fc.weight"] = io::st_f32(std::vector<float>(1000 * 32), {1000, 32});
+    s.tensors["fc.bias"] = io::st_f32(std::vector<float>(1000), {1000});
+  });
   EXPECT_NO_THROW(net.load_state_dict(io::read_safetensors(other), {"fc.weight", "fc.bias"}));
   fs::remove_all(dir);
 }
@@ -332,8 +339,8 @@ TEST_F(VkTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
   const auto& m = test_model();
   const int64_t B = 2;
   nn::FaceHead head(ctx(), m, 224, B);
-  EXPECT_EQ(head.outputs(), 6 + m.identity_modes() + m.au_count() * m.expression_shapes() + m.au_count() +
-                                m.albedo_modes() + 27);
+  EXPECT_EQ(head.outputs(),
+            6 + m.identity_modes() + m.au_count() * m.expression_shapes() + m.au_count() + m.albedo_modes() + 27);
   const auto base = render::default_params(m, 224);
   const auto raw0 = randn_f32(size_t(B * head.outputs()), 40, 0.5);
   Tensor raw = Tensor::from<float>(ctx(), to_f32(raw0), {B, head.outputs()}, "raw");

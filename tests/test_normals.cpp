@@ -113,7 +113,8 @@ TEST_F(VkTest, NormalsFromImageSpaceAreCameraFrameNormals) {
     img[3 * v + 2] = 4 * cam[3 * v + 2];
   }
   const auto topo = ops::make_vertex_triangles(ctx(), m.triangles, V);
-  Tensor tc = Tensor::from<float>(ctx(), cam, {1, V, 3}, "camera"), ti = Tensor::from<float>(ctx(), img, {1, V, 3}, "image");
+  Tensor tc = Tensor::from<float>(ctx(), cam, {1, V, 3}, "camera"),
+         ti = Tensor::from<float>(ctx(), img, {1, V, 3}, "image");
   Tensor nc = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "nc"), ni = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "ni");
   vk::Recorder rec(ctx());
   rec.begin();

@@ -115,9 +115,7 @@ TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) {
     EXPECT_GT(v[size_t(t)], 0.0) << train::term_name(Term(t));
     EXPECT_NEAR(v[size_t(t)], v_all[size_t(t)], 1e-5 * std::abs(v_all[size_t(t)])) << train::term_name(Term(t));
     for (int u = 0; u < train::kTerms; ++u) {
-      if (u != t) {
-        EXPECT_EQ(v[size_t(u)], 0.0) << "term " << train::term_name(Term(u)) << " was not recorded";
-      }
+      if (u != t) { EXPECT_EQ(v[size_t(u)], 0.0) << "term " << train::term_name(Term(u)) << " was not recorded"; }
     }
     for (size_t i = 0; i < g.size(); ++i) sum[i] += g[i];
   }

@@ -54,7 +54,10 @@ TEST_F(VkTest, RasterizeAndInterpolateMatchReference) {
   std::vector<double> attr(B * V * C);
   for (auto& a : attr) a = float(u(rng));
   const auto got = render(ctx(), X, B, V, m.triangles, o, attr, C);
-  const auto X32 = [&] { auto v = f32(X); return std::vector<double>(v.begin(), v.end()); }();
+  const auto X32 = [&] {
+    auto v = f32(X);
+    return std::vector<double>(v.begin(), v.end());
+  }();
   const auto rast = ops::ref::rasterize(B, V, X32, m.triangles, o);
   const auto img = ops::ref::interpolate(B, V, C, attr, rast, m.triangles, o);
   const int64_t P = B * o.width * o.height;
@@ -94,7 +97,7 @@ TEST_F(VkTest, BackFacesAreCulledAndNearestSurfaceWins) {
   o.cull_back_faces = false;
   EXPECT_GT(coverage(render(ctx(), back, 1, V, m.triangles, o, attr, 1)), 50);
   // Two overlapping triangles: the nearer (larger depth) one wins regardless of order.
-  const std::vector<double> X = {2, 2, 1, 2, 30, 1, 30, 2, 1,  // far: depth 1
+  const std::vector<double> X = {2, 2, 1, 2, 30, 1, 30, 2, 1,   // far: depth 1
                                  2, 2, 5, 2, 30, 5, 30, 2, 5};  // near: depth 5
   const std::vector<uint32_t> tris = {0, 1, 2, 3, 4, 5};
   o.cull_back_faces = false;
@@ -107,9 +110,9 @@ TEST_F(VkTest, OffscreenAndDegenerateTrianglesAreHarmless) {
   ops::RasterOptions o;
   o.width = o.height = 16;
   o.cull_back_faces = false;
-  const std::vector<double> X = {-100, -100, 1, -50, -100, 1, -100, -50, 1,  // off screen
-                                 5, 5, 1, 5, 5, 1, 5, 5, 1,                     // a point
-                                 1, 1, 1, 15, 1, 1, NAN, 15, 1};                 // NaN vertex
+  const std::vector<double> X = {-100, -100, 1, -50, -100, 1, -100, -50, 1,   // off screen
+                                 5,    5,    1, 5,   5,    1, 5,    5,   1,   // a point
+                                 1,    1,    1, 15,  1,    1, NAN,  15,  1};  // NaN vertex
   const std::vector<uint32_t> tris = {0, 1, 2, 3, 4, 5, 6, 7, 8};
   const auto r = render(ctx(), X, 1, 9, tris, o, std::vector<double>(9, 1.0), 1);
   for (size_t i = 3; i < r.rast.size(); i += 4) ASSERT_EQ(r.rast[i], 0.0f);

@@ -45,9 +45,7 @@ TEST(Reflect, MalformedModulesAreRejectedWithTheKernelName) {
   try {
     vk::reflect_spirv(junk, "junk");
     FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("junk"), std::string::npos);
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("junk"), std::string::npos); }
   auto words = vk::find_spirv("axpy");
   std::vector<uint32_t> truncated(words.begin(), words.end());
   truncated.push_back((5u << 16) | 71u);  // an OpDecorate claiming 4 operands that are not there
@@ -58,9 +56,7 @@ TEST_F(VkTest, UnknownKernelListsTheKnownOnes) {
   try {
     ctx().kernel("no_such_kernel");
     FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("axpy"), std::string::npos) << e.what();
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("axpy"), std::string::npos) << e.what(); }
 }
 
 TEST_F(VkTest, PushConstantMirrorMismatchIsCaught) {
@@ -74,9 +70,7 @@ TEST_F(VkTest, PushConstantMirrorMismatchIsCaught) {
   try {
     rec.dispatch(ctx().kernel("axpy"), {x, y}, Wrong{16}, vk::Groups{1, 1, 1});
     FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("push-constant"), std::string::npos) << e.what();
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("push-constant"), std::string::npos) << e.what(); }
   EXPECT_THROW(rec.dispatch(ctx().kernel("axpy"), {x}, Wrong{16}, vk::Groups{1, 1, 1}), Error);
   rec.end();
 }

@@ -27,7 +27,8 @@ namespace {
 // Per test (ctest runs tests as parallel processes: fixtures must not share folders).
 fs::path work(const std::string& name) {
   const auto* t = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path d = fs::path(::testing::TempDir()) / ("auface_reliability_" + std::string(t ? t->name() : "") + "_" + name);
+  const fs::path d =
+      fs::path(::testing::TempDir()) / ("auface_reliability_" + std::string(t ? t->name() : "") + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -73,7 +74,8 @@ std::string png_header_only(uint32_t w, uint32_t h) {
 
 TEST(Reliability, DevicesAndPipesAreRefusedNotRead) {
   const fs::path d = work("devices");
-  auface::io::write_image((d / "face.png").string(), auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
+  auface::io::write_image((d / "face.png").string(),
+                          auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
   const auto t0 = std::chrono::steady_clock::now();
   expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "face.png").string() +
                          " --landmarks /dev/zero -o " + (d / "out").string()),
@@ -132,9 +134,9 @@ TEST(Reliability, HugeAndTruncatedImagesAreRefused) {
       << allowed.out;
   // A PNG that decodes to nothing stays refused even so.
   std::ofstream(d / "cut.png", std::ios::binary) << png_header_only(64, 64);
-  expect_input_error(run(kAuface + " landmarks " + (d / "cut.png").string() + " --allow-truncated -o " +
-                         (d / "lm_png").string()),
-                     "nothing of it could be decoded");
+  expect_input_error(
+      run(kAuface + " landmarks " + (d / "cut.png").string() + " --allow-truncated -o " + (d / "lm_png").string()),
+      "nothing of it could be decoded");
 }
 
 // The exit-status rule of every writer: a destination that cannot be created is the user's to
@@ -163,19 +165,21 @@ TEST(Reliability, NumbersAndKeysAreValidatedAtTheBoundary) {
   expect_input_error(run(fit + "--tau inf"), "option --tau: 'inf' is not a finite number");
   expect_input_error(run(fit + "--w-deformation -1"), "must be a number >= 0");
   expect_input_error(run(fit + "--w-photo -1e6"), "must be a number >= 0");
-  expect_input_error(run(kAuface + " prior from-labels x.csv --smoothing nan -o " + (d / "p.json").string()), "'nan' must be");
-  for (const auto& [params, says] : std::vector<std::pair<std::string, std::string>>{
-           {R"({"pose": {"yawn": 1}})", "pose.yawn"},
-           {R"({"alpha": {"1abc": 0.5}})", "not a FACS number"},
-           {R"({"alpha": {"99999999999": 0.5}})", "not a FACS number"}}) {
+  expect_input_error(run(kAuface + " prior from-labels x.csv --smoothing nan -o " + (d / "p.json").string()),
+                     "'nan' must be");
+  for (const auto& [params, says] :
+       std::vector<std::pair<std::string, std::string>>{{R"({"pose": {"yawn": 1}})", "pose.yawn"},
+                                                        {R"({"alpha": {"1abc": 0.5}})", "not a FACS number"},
+                                                        {R"({"alpha": {"99999999999": 0.5}})", "not a FACS number"}}) {
     std::ofstream(d / "p.json") << params;
-    expect_input_error(run(kAuface + " render --model " + test_model() + " --params " + (d / "p.json").string() + " -o " +
-                           (d / "x.png").string()),
+    expect_input_error(run(kAuface + " render --model " + test_model() + " --params " + (d / "p.json").string() +
+                           " -o " + (d / "x.png").string()),
                        says);
     EXPECT_FALSE(fs::exists(d / "x.png"));
   }
   // 68 identical landmarks: no face to crop.
-  auface::io::write_image((d / "face.png").string(), auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
+  auface::io::write_image((d / "face.png").string(),
+                          auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
   auface::io::write_pts((d / "same.pts").string(), std::vector<float>(136, 30.0f));
   expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "face.png").string() + " --landmarks " +
                          (d / "same.pts").string() + " -o " + (d / "out").string()),
@@ -205,8 +209,8 @@ struct Faces {
   fs::path dir;
   std::string fit(const std::string& image, const fs::path& out, const std::string& extra = "") const {
     return kAuface + " fit --model " + test_model() + " " + (dir / (image + ".png")).string() + " --landmarks " +
-           (dir / (image + ".pts")).string() + " --size 64 --landmark-steps 10 --photo-steps 10 --quiet -o " + out.string() +
-           " " + extra;
+           (dir / (image + ".pts")).string() + " --size 64 --landmark-steps 10 --photo-steps 10 --quiet -o " +
+           out.string() + " " + extra;
   }
 };
 const Faces& faces() {
@@ -250,8 +254,8 @@ TEST(Reliability, OutputFoldersAreReplacedWholeOrRefused) {
   // An input inside the output folder would be replaced: refused before any work.
   fs::copy_file(faces().dir / "a.png", d / "mine" / "a.png");
   fs::copy_file(faces().dir / "a.pts", d / "mine" / "a.pts");
-  expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "mine" / "a.png").string() + " --landmarks " +
-                         (d / "mine" / "a.pts").string() + " -o " + (d / "mine").string()),
+  expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "mine" / "a.png").string() +
+                         " --landmarks " + (d / "mine" / "a.pts").string() + " -o " + (d / "mine").string()),
                      "inside the output folder");
   // -o naming a file, or a folder under a file: refused at once.
   std::ofstream(d / "file") << "x";
@@ -288,7 +292,8 @@ TEST(Reliability, RenderWritesItsFilesAllOrNothing) {
   fs::create_directories(d / "folder.obj");
   expect_input_error(run(render + " --mesh-out " + (d / "folder.obj").string()), "is a folder");
   EXPECT_FALSE(fs::exists(d / "f.png")) << "nothing is written when one destination is bad";
-  ASSERT_EQ(run(render + " --params-out " + (d / "p.json").string() + " --mesh-out " + (d / "f.obj").string()).status, 0);
+  ASSERT_EQ(run(render + " --params-out " + (d / "p.json").string() + " --mesh-out " + (d / "f.obj").string()).status,
+            0);
   EXPECT_TRUE(fs::exists(d / "f.png") && fs::exists(d / "p.json") && fs::exists(d / "f.obj"));
   for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
 }

@@ -42,7 +42,8 @@ TEST(ShadeRef, NeutralLightReturnsTheAlbedoAndBasisIsOrthonormal) {
   EXPECT_NEAR(C[0], 0.6, 1e-6);
   EXPECT_NEAR(C[2], 0.37, 1e-6);
   // Y_k = H_k / A_l integrate to delta_kl over the sphere (Monte Carlo on a Fibonacci lattice).
-  const double A[9] = {M_PI, 2 * M_PI / 3, 2 * M_PI / 3, 2 * M_PI / 3, M_PI / 4, M_PI / 4, M_PI / 4, M_PI / 4, M_PI / 4};
+  const double A[9] = {M_PI,     2 * M_PI / 3, 2 * M_PI / 3, 2 * M_PI / 3, M_PI / 4,
+                       M_PI / 4, M_PI / 4,     M_PI / 4,     M_PI / 4};
   double G[9][9] = {};
   const int n = 20000;
   for (int i = 0; i < n; ++i) {

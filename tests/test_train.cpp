@@ -73,7 +73,8 @@ TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
   Tensor tw = net.weights();
   int checked = 0;
   for (const char* name : {"conv1.weight", "bn1.weight", "layer1.0.conv2.weight", "fc.weight", "fc.bias"}) {
-    const auto it = std::find_if(net.params().begin(), net.params().end(), [&](const nn::ParamInfo& p) { return p.name == name; });
+    const auto it =
+        std::find_if(net.params().begin(), net.params().end(), [&](const nn::ParamInfo& p) { return p.name == name; });
     ASSERT_NE(it, net.params().end()) << name;
     const int64_t n = shape_numel(it->shape);
     std::vector<int64_t> idx(static_cast<size_t>(n));
@@ -92,7 +93,8 @@ TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
       weights[i] = w0;
       tw.upload(weights);
       const double fd = (up - down) / (2.0 * double(h)), g = grads[i];
-      EXPECT_NEAR(g, fd, 0.05 * std::abs(fd) + 1e-5 * base.loss / double(h)) << name << " element " << i - size_t(it->offset);
+      EXPECT_NEAR(g, fd, 0.05 * std::abs(fd) + 1e-5 * base.loss / double(h))
+          << name << " element " << i - size_t(it->offset);
       ++checked;
     }
   }

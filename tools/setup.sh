@@ -25,13 +25,14 @@ done
 # What each package is for: README.md, "Dependencies".
 packages=(
   cmake ninja-build g++ git
-  libvulkan-dev glslang-tools
+  libvulkan-dev glslang-tools libglm-dev
   mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libhdf5-dev libeigen3-dev libopenimageio-dev xz-utils
   libdlib-dev libdlib-data ffmpeg
   libyaml-cpp-dev
   libopen3d-dev libcoin-dev
+  clang-format
 )
 
 missing=()

@@ -81,7 +81,8 @@ void register_geometry(CLI::App& eval, Action& action) {
   auto o = std::make_shared<Opt>();
   CLI::App* sub = eval.add_subcommand("geometry", "Score predicted meshes against scans (NoW or BU-3DFE protocol)");
   sub->add_option("PAIRS", o->pairs,
-                  "CSV with columns name,prediction,scan,scan_landmarks[,prediction_landmarks]; paths relative to it; empty landmark cells: from --model");
+                  "CSV with columns name,prediction,scan,scan_landmarks[,prediction_landmarks]; paths relative to it; "
+                  "empty landmark cells: from --model");
   sub->add_option("--prediction", o->one.prediction, "One predicted mesh (.obj/.ply) or auface result folder");
   sub->add_option("--scan", o->one.scan, "Its ground-truth scan (.obj, .ply, VRML97 .wrl)");
   sub->add_option("--scan-landmarks", o->one.scan_landmarks, "The scan's 7 landmarks (.pp or .txt, NoW's order)");
@@ -90,15 +91,19 @@ void register_geometry(CLI::App& eval, Action& action) {
   sub->add_option("--model", o->model,
                   "Face model: predictions in its topology take their 7 landmarks from its /landmarks/now7 vertices");
   sub->add_option("--protocol", o->protocol, "now (default) or bu3dfe")->check(CLI::IsMember({"now", "bu3dfe"}));
-  sub->add_option("--scan-unit", o->unit, "Unit of the scans: mm (default), cm or m")->check(CLI::IsMember({"mm", "cm", "m"}));
+  sub->add_option("--scan-unit", o->unit, "Unit of the scans: mm (default), cm or m")
+      ->check(CLI::IsMember({"mm", "cm", "m"}));
   sub->add_flag("--neutral", o->neutral, "Score identity-only meshes (NoW): neutral_N.obj of auface result folders");
   sub->add_option("--face", o->face, "Face index in auface result folders (default 0)")->check(non_negative());
   sub->add_option("--icp-distance", o->icp_distance, "BU-3DFE: ICP correspondence distance in mm (default 10)")
       ->check(positive());
   sub->add_flag("--save-aligned", o->save_aligned,
-                "Also write aligned/NAME.obj (the aligned prediction) and aligned/NAME_errors.obj (scan points coloured by error)");
+                "Also write aligned/NAME.obj (the aligned prediction) and aligned/NAME_errors.obj (scan points "
+                "coloured by error)");
   sub->add_option("-o,--output", o->out, "Folder for geometry.json and geometry.csv")->required();
-  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
+  sub->add_flag("--overwrite", o->overwrite,
+                "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
+                "whole anyway)");
   sub->callback([o, &action] {
     action = [o] {
       std::vector<Pair> pairs;
@@ -123,7 +128,8 @@ void register_geometry(CLI::App& eval, Action& action) {
       so.unit_to_mm = o->unit == "mm" ? 1.0 : (o->unit == "cm" ? 10.0 : 1000.0);
       so.icp_max_distance_mm = o->icp_distance;
       std::vector<std::string> inputs{o->pairs, o->model};
-      for (const Pair& p : pairs) inputs.insert(inputs.end(), {p.prediction, p.scan, p.scan_landmarks, p.prediction_landmarks});
+      for (const Pair& p : pairs)
+        inputs.insert(inputs.end(), {p.prediction, p.scan, p.scan_landmarks, p.prediction_landmarks});
       io::OutputFolder out(o->out, o->overwrite, inputs, "eval geometry");
       const fs::path dir = out.path();
       if (o->save_aligned) fs::create_directories(dir / "aligned");
@@ -186,8 +192,14 @@ void register_geometry(CLI::App& eval, Action& action) {
           {"protocol", eval::protocol_name(so.protocol)},
           {"scan_unit", o->unit},
           {"neutral", o->neutral},
-          {"overall", {{"images", images.size()}, {"points", s.n}, {"median_mm", s.median}, {"mean_mm", s.mean}, {"std_mm", s.std}}},
-          {"cumulative", {{"step_mm", step}, {"max_mm", max_mm}, {"percent", eval::cumulative_percent(all, max_mm, step)}}},
+          {"overall",
+           {{"images", images.size()},
+            {"points", s.n},
+            {"median_mm", s.median},
+            {"mean_mm", s.mean},
+            {"std_mm", s.std}}},
+          {"cumulative",
+           {{"step_mm", step}, {"max_mm", max_mm}, {"percent", eval::cumulative_percent(all, max_mm, step)}}},
           {"images", images},
           {"failed", failed}};
       io::write_atomically((dir / "geometry.csv").string(), [&](std::ostream& f) { f << csv; });
@@ -227,9 +239,14 @@ nlohmann::json evaluation_json(const au::Evaluation& e) {
   nlohmann::json per = nlohmann::json::object();
   for (size_t k = 0; k < e.aus.size(); ++k) {
     const au::AuScore& s = e.scores[k];
-    per[std::to_string(e.aus[k])] = {{"precision", s.precision()}, {"recall", s.recall()}, {"f1", s.f1()},
-                                     {"n", s.tp + s.fp + s.fn + s.tn}, {"tp", s.tp}, {"fp", s.fp},
-                                     {"fn", s.fn}, {"tn", s.tn}};
+    per[std::to_string(e.aus[k])] = {{"precision", s.precision()},
+                                     {"recall", s.recall()},
+                                     {"f1", s.f1()},
+                                     {"n", s.tp + s.fp + s.fn + s.tn},
+                                     {"tp", s.tp},
+                                     {"fp", s.fp},
+                                     {"fn", s.fn},
+                                     {"tn", s.tn}};
   }
   return {{"mean_f1", e.mean_f1},
           {"per_au", per},
@@ -242,12 +259,13 @@ nlohmann::json evaluation_json(const au::Evaluation& e) {
 
 void print_evaluation(const au::Evaluation& e, const std::string& title) {
   std::printf("%s: %lld rows matched (%s keys), %lld predictions and %lld labels unmatched\n", title.c_str(),
-              static_cast<long long>(e.matched), au::match_name(e.match), static_cast<long long>(e.unmatched_predictions),
-              static_cast<long long>(e.unmatched_labels));
+              static_cast<long long>(e.matched), au::match_name(e.match),
+              static_cast<long long>(e.unmatched_predictions), static_cast<long long>(e.unmatched_labels));
   std::printf("  AU    precision recall  F1      n\n");
   for (size_t k = 0; k < e.aus.size(); ++k) {
     const au::AuScore& s = e.scores[k];
-    std::printf("  AU%-3d %.3f     %.3f   %.3f  %d\n", e.aus[k], s.precision(), s.recall(), s.f1(), s.tp + s.fp + s.fn + s.tn);
+    std::printf("  AU%-3d %.3f     %.3f   %.3f  %d\n", e.aus[k], s.precision(), s.recall(), s.f1(),
+                s.tp + s.fp + s.fn + s.tn);
   }
   std::printf("  mean F1 %.4f over %zu AUs\n", e.mean_f1, e.aus.size());
 }
@@ -261,7 +279,8 @@ void register_aus(CLI::App& eval, Action& action) {
   };
   auto o = std::make_shared<Opt>();
   CLI::App* sub = eval.add_subcommand("aus", "Per-AU precision, recall and F1 of predicted occurrences against labels");
-  sub->add_option("PREDICTIONS", o->predictions, "aus.csv from fit / reconstruct, or an OpenFace-style CSV")->required();
+  sub->add_option("PREDICTIONS", o->predictions, "aus.csv from fit / reconstruct, or an OpenFace-style CSV")
+      ->required();
   sub->add_option("LABELS", o->labels, "Label CSV (AU1 / AU01 / 1 / AU01_c columns; 0, 1, 9 or empty)");
   sub->add_option("--manifest", o->manifest, "Take the labels (and with --folds the folds) from a training manifest");
   sub->add_flag("--folds", o->folds, "Score each fold of the manifest separately and report the mean over folds");
@@ -269,7 +288,8 @@ void register_aus(CLI::App& eval, Action& action) {
   sub->add_option("--threshold", o->threshold, "Occurrence threshold for probability columns (default 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--pred-key", o->pred_key, "Key column of the predictions (default: name, frame, image or file)");
-  sub->add_option("--label-key", o->label_key, "Key column of the labels (default: name, frame, image, file, else the first)");
+  sub->add_option("--label-key", o->label_key,
+                  "Key column of the labels (default: name, frame, image, file, else the first)");
   sub->add_option("--match", o->match, "How rows pair: auto (default), exact, stem (file names) or frame (last number)")
       ->check(CLI::IsMember({"auto", "exact", "stem", "frame"}));
   sub->add_option("--json", o->json, "Write the scores as JSON here");
@@ -277,7 +297,8 @@ void register_aus(CLI::App& eval, Action& action) {
     action = [o] {
       if (o->labels.empty() == o->manifest.empty())
         throw InputError("eval aus: give either a LABELS table or --manifest");
-      if (o->folds && o->manifest.empty()) throw InputError("eval aus: --folds needs --manifest (folds come from its rows)");
+      if (o->folds && o->manifest.empty())
+        throw InputError("eval aus: --folds needs --manifest (folds come from its rows)");
       const au::AuTable pred = au::read_au_table(o->predictions, au::Role::Predictions, o->pred_key, o->threshold);
       train::Manifest man;
       const au::AuTable lab = o->manifest.empty() ? au::read_au_table(o->labels, au::Role::Labels, o->label_key)
@@ -288,7 +309,8 @@ void register_aus(CLI::App& eval, Action& action) {
         throw InputError("eval aus: no prediction row pairs with a label row (prediction keys like '" +
                          (pred.keys.empty() ? std::string() : pred.keys[0]) + "' in column '" + pred.key_column +
                          "', label keys like '" + (lab.keys.empty() ? std::string() : lab.keys[0]) + "' in column '" +
-                         lab.key_column + "'): choose the key columns with --pred-key / --label-key or the rule with --match");
+                         lab.key_column +
+                         "'): choose the key columns with --pred-key / --label-key or the rule with --match");
       print_evaluation(all, "all rows");
       nlohmann::json j = evaluation_json(all);
       j["predictions"] = o->predictions;

@@ -15,9 +15,9 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/landmarks.h"
+#include "io/output_folder.h"
 #include "model/face_model.h"
 #include "model/obj.h"
-#include "io/output_folder.h"
 #include "ops/shade.h"
 #include "trainer/face_results.h"
 #include "trainer/fitter.h"
@@ -44,48 +44,63 @@ void register_fit(CLI::App& app, Action& action) {
       "fit", "Fit pose, identity, AUs, albedo and light to photos (faces found by dlib, or --landmarks)");
   add_device_options(*sub, o->dev);
   sub->add_option("--model", o->model, "Face model file (default: $AUFACE_MODEL)");
-  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
+  sub->add_flag("--overwrite", o->overwrite,
+                "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
+                "whole anyway)");
   sub->add_option("IMAGE", o->images,
                   "Photos of one person (any size), folders of frames or video files; all share the identity")
       ->required();
-  add_input_options(*sub, o->reading, "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)");
+  add_input_options(*sub, o->reading,
+                    "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)");
   sub->add_option("--landmarks", o->find.landmark_files,
                   "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
   sub->add_option("-o,--output", o->out,
                   "Folder for params.json, aus.csv, report.json and per face mesh_N.obj, overlay_N.png, shape_N.png, "
                   "mask_N.png, landmarks_N.pts")
       ->required();
-  sub->add_option("--face", o->find.face, "Faces to fit: largest, all (each its own identity), or a number (0 = largest)");
+  sub->add_option("--face", o->find.face,
+                  "Faces to fit: largest, all (each its own identity), or a number (0 = largest)");
   sub->add_option("--landmark-model", o->find.landmark_model,
                   "dlib 68-point shape predictor (default: $AUFACE_LANDMARK_MODEL, else libdlib-data's)");
-  sub->add_option("--size", o->prep.size, "Side of the aligned face crop the fit works on, pixels")->check(CLI::Range(64, 1024));
+  sub->add_option("--size", o->prep.size, "Side of the aligned face crop the fit works on, pixels")
+      ->check(CLI::Range(64, 1024));
   sub->add_flag("--no-align", o->no_align, "Fit the photos as they are (no crop; they must have one size)");
   sub->add_flag("--no-skin-mask", o->no_skin, "Let every covered pixel count in the photometric loss");
-  sub->add_option("--landmark-steps", o->fit.landmark_steps, "Steps of the landmark stage")->check(CLI::Range(0, 100000));
+  sub->add_option("--landmark-steps", o->fit.landmark_steps, "Steps of the landmark stage")
+      ->check(CLI::Range(0, 100000));
   sub->add_option("--photo-steps", o->fit.photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
   sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(positive());
   sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
   sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight")->check(non_negative());
-  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")->check(non_negative());
-  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")->check(non_negative());
-  sub->add_option("--alpha-min", o->fit.alpha_lower, "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
+  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")
+      ->check(non_negative());
+  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")
+      ->check(non_negative());
+  sub->add_option("--alpha-min", o->fit.alpha_lower,
+                  "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
   sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
       ->check(positive());
-  sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")->check(CLI::IsMember({"uniform", "deep3d"}));
+  sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")
+      ->check(CLI::IsMember({"uniform", "deep3d"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
-  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")->check(non_negative());
-  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)")->check(non_negative());
-  sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")->check(CLI::ExistingFile);
+  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
+      ->check(non_negative());
+  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)")
+      ->check(non_negative());
+  sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")
+      ->check(CLI::ExistingFile);
   sub->add_option("--tau", o->fit.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
-  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")->check(positive());
+  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
+      ->check(positive());
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] {
     action = [o] {
       if (o->model.empty()) {
         const char* env = std::getenv("AUFACE_MODEL");
         if (!env || !*env)
-          throw InputError("fit: no face model: give --model FILE or set AUFACE_MODEL (tools/setup.sh writes "
-                           "build/models/ict_narrow.h5)");
+          throw InputError(
+              "fit: no face model: give --model FILE or set AUFACE_MODEL (tools/setup.sh writes "
+              "build/models/ict_narrow.h5)");
         o->model = env;
       }
       o->prep.align = !o->no_align;
@@ -125,32 +140,34 @@ void register_fit(CLI::App& app, Action& action) {
       if (!o->quiet) std::fprintf(stderr, "\n");
 
       // 3. Every output, each written whole.
-      const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(), o->fit.au_probability,
-                                                  o->fit.share_identity, o->fit.fit_eta);
+      const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(),
+                                                  o->fit.au_probability, o->fit.share_identity, o->fit.fit_eta);
       const double rmse = w.landmark_rmse_px;
       nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
       for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
-      const nlohmann::json report = {{"images", o->images},
-                                     {"faces", w.faces},
-                                     {"failures", w.failures},
-                                     {"shared_identity", o->fit.share_identity && jobs.size() > 1},
-                                     {"landmark_rmse_px", rmse},
-                                     {"landmark_rmse_crop_px", rep.landmark_rmse_px},
-                                     {"photometric_loss", rep.photo_loss},
-                                     {"final_loss", rep.final_loss},
-                                     {"final_terms", terms},
-                                     {"steps", rep.steps},
-                                     {"landmark_steps", o->fit.landmark_steps},
-                                     {"photo_steps", o->fit.photo_steps},
-                                     {"au_probability", {{"tau", o->fit.au_probability.tau}, {"epsilon", o->fit.au_probability.eps}}},
-                                     {"prepare_seconds", in.seconds},
-                                     {"seconds", rep.seconds},
-                                     {"device", ctx.caps().name},
-                                     {"loss_history", rep.loss_history}};
+      const nlohmann::json report = {
+          {"images", o->images},
+          {"faces", w.faces},
+          {"failures", w.failures},
+          {"shared_identity", o->fit.share_identity && jobs.size() > 1},
+          {"landmark_rmse_px", rmse},
+          {"landmark_rmse_crop_px", rep.landmark_rmse_px},
+          {"photometric_loss", rep.photo_loss},
+          {"final_loss", rep.final_loss},
+          {"final_terms", terms},
+          {"steps", rep.steps},
+          {"landmark_steps", o->fit.landmark_steps},
+          {"photo_steps", o->fit.photo_steps},
+          {"au_probability", {{"tau", o->fit.au_probability.tau}, {"epsilon", o->fit.au_probability.eps}}},
+          {"prepare_seconds", in.seconds},
+          {"seconds", rep.seconds},
+          {"device", ctx.caps().name},
+          {"loss_history", rep.loss_history}};
       io::write_json((out.path() / "report.json").string(), report);
       out.commit();
-      std::printf("fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
-                  jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o->out.c_str());
+      std::printf(
+          "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
+          jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o->out.c_str());
       return in.failed.empty() ? 0 : 2;
     };
   });

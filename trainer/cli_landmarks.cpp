@@ -6,11 +6,11 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
-#include "io/output_folder.h"
 #include "error.h"
 #include "frontend/draw.h"
 #include "io/atomic_file.h"
 #include "io/landmarks.h"
+#include "io/output_folder.h"
 #include "trainer/photo_input.h"
 
 namespace auface::cli {
@@ -28,10 +28,13 @@ void register_landmarks(CLI::App& app, Action& action) {
   auto o = std::make_shared<Opt>();
   CLI::App* sub = app.add_subcommand(
       "landmarks", "Detect faces and their 68 landmarks (dlib): <stem>.pts and <stem>_landmarks.png per photo");
-  sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...), folders of frames or video files")->required();
+  sub->add_option("IMAGE", o->images, "Photos (any size; PNG, JPEG, TIFF, ...), folders of frames or video files")
+      ->required();
   add_input_options(*sub, o->reading, "Stop a folder or video after this many kept frames (0: all)");
   sub->add_option("-o,--output", o->out, "Folder for the .pts files, the pictures and detections.json")->required();
-  sub->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
+  sub->add_flag("--overwrite", o->overwrite,
+                "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
+                "whole anyway)");
   sub->add_option("--face", o->find.face, "Faces to write: largest, all, or a number (0 = the largest)");
   sub->add_option("--landmark-model", o->find.landmark_model,
                   "dlib 68-point shape predictor (default: $AUFACE_LANDMARK_MODEL, else libdlib-data's)");
@@ -46,8 +49,8 @@ void register_landmarks(CLI::App& app, Action& action) {
       for (const auto& p : found) names.push_back(p.path);
       const auto stems = unique_stems(names);
       const fs::path dir = out.path();
-      nlohmann::json report = {{"images", nlohmann::json::array()}, {"failures", nlohmann::json::array()},
-                               {"seconds", seconds}};
+      nlohmann::json report = {
+          {"images", nlohmann::json::array()}, {"failures", nlohmann::json::array()}, {"seconds", seconds}};
       for (size_t i = 0; i < found.size(); ++i) {
         const PhotoFaces& p = found[i];
         if (!p.error.empty()) {
@@ -76,7 +79,8 @@ void register_landmarks(CLI::App& app, Action& action) {
                            {"landmarks_file", pts}});
         }
         io::write_image((dir / (stems[i] + "_landmarks.png")).string(), pic);
-        report["images"].push_back({{"image", p.path}, {"width", p.photo.width}, {"height", p.photo.height}, {"faces", faces}});
+        report["images"].push_back(
+            {{"image", p.path}, {"width", p.photo.width}, {"height", p.photo.height}, {"faces", faces}});
         std::printf("%s: %zu face(s)\n", p.path.c_str(), p.faces.size());
       }
       io::write_json((dir / "detections.json").string(), report);

@@ -60,17 +60,21 @@ CLI::App* register_model(CLI::App& app, Action& action) {
       model::IctOptions ict;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* sub = model->add_subcommand("import-ict", "Import ICT-FaceKit's FaceXModel folder (OBJ files + vertex_indices.json)");
+    CLI::App* sub =
+        model->add_subcommand("import-ict", "Import ICT-FaceKit's FaceXModel folder (OBJ files + vertex_indices.json)");
     sub->add_option("DIR", o->dir, "ICT-FaceKit folder or its FaceXModel folder")->required();
     sub->add_option("-o,--output", o->out, "Model file to write (HDF5)")->required();
-    sub->add_option("--region", o->region, "narrow (vertices 0-6705) or full (0-9408)")->check(CLI::IsMember({"narrow", "full"}));
+    sub->add_option("--region", o->region, "narrow (vertices 0-6705) or full (0-9408)")
+        ->check(CLI::IsMember({"narrow", "full"}));
     sub->add_option("--aus", o->aus, "AUs to build: bp4d (default), all, or a list like 1,2,4,12");
-    sub->add_option("--identity-modes", o->ict.identity_modes, "Identity modes to keep (0-100)")->check(CLI::Range(0, 100));
+    sub->add_option("--identity-modes", o->ict.identity_modes, "Identity modes to keep (0-100)")
+        ->check(CLI::Range(0, 100));
     sub->add_option("--mask-threshold", o->ict.masks.threshold, "Mask core: |template| >= T x max (default 0.3)")
         ->check(CLI::Range(0.001, 0.999));
     sub->add_option("--mask-sigma", o->ict.masks.sigma, "Mask falloff along the surface, cm (default 0.5)")
         ->check(positive());
-    sub->add_option("--albedo-modes", o->ict.albedo.eigenvectors, "Laplacian eigenvectors per colour channel (default 20)")
+    sub->add_option("--albedo-modes", o->ict.albedo.eigenvectors,
+                    "Laplacian eigenvectors per colour channel (default 20)")
         ->check(CLI::Range(0, 200));
     sub->callback([o, &action] {
       action = [o] {
@@ -134,8 +138,10 @@ CLI::App* register_model(CLI::App& app, Action& action) {
     sub->callback([o, &action] {
       action = [o] {
         const model::FaceModel m = model::load_model(o->file);
-        if (o->json) std::cout << model::model_info(m).dump(2) << "\n";
-        else print_summary(m);
+        if (o->json)
+          std::cout << model::model_info(m).dump(2) << "\n";
+        else
+          print_summary(m);
         return 0;
       };
     });

@@ -11,9 +11,9 @@
 #include "model/face_model.h"
 #include "nn/checkpoint.h"
 #include "nn/head.h"
-#include "trainer/train_step.h"
 #include "nn/resnet.h"
 #include "render/face_renderer.h"
+#include "trainer/train_step.h"
 
 namespace auface::cli {
 
@@ -47,7 +47,8 @@ void register_net(CLI::App& app, Action& action) {
     auto o = std::make_shared<Opt>();
     CLI::App* c = net->add_subcommand("info", "Parameters and the planned device memory of one training step");
     c->add_option("--arch", o->arch, "resnet18 | resnet34 | resnet50 | resnet101 | tiny");
-    c->add_option("--model", o->model, "Face model whose parameters the head regresses (sets --outputs)")->check(CLI::ExistingFile);
+    c->add_option("--model", o->model, "Face model whose parameters the head regresses (sets --outputs)")
+        ->check(CLI::ExistingFile);
     c->add_option("--outputs", o->outputs, "Outputs of the last layer (default: 1000, or from --model)");
     c->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 65535));
     c->add_option("--size", o->size, "Input image size (square)")->check(CLI::Range(16, 4096));
@@ -59,7 +60,8 @@ void register_net(CLI::App& app, Action& action) {
         vk::Context ctx(context_options(o->dev));
         int64_t outputs = o->outputs ? o->outputs : 1000;
         if (!o->model.empty()) outputs = nn::FaceHead(ctx, model::load_model(o->model), o->size, 1).outputs();
-        const nn::ResNet r(ctx, nn::resnet_config(o->arch, outputs, norm_kind(o->norm)), o->batch, o->size, o->size, true);
+        const nn::ResNet r(ctx, nn::resnet_config(o->arch, outputs, norm_kind(o->norm)), o->batch, o->size, o->size,
+                           true);
         int64_t params = 0;
         for (const auto& p : r.params()) params += shape_numel(p.shape);
         const auto& p = r.plan();
@@ -72,16 +74,19 @@ void register_net(CLI::App& app, Action& action) {
                                              {"size", o->size},
                                              {"forward_gflop", r.forward_flops() / 1e9},
                                              {"memory_bytes",
-                                              {{"total", p.total()}, {"weights", p.weights}, {"gradients", p.gradients},
-                                               {"optimizer", p.optimizer}, {"arena", p.arena},
+                                              {{"total", p.total()},
+                                               {"weights", p.weights},
+                                               {"gradients", p.gradients},
+                                               {"optimizer", p.optimizer},
+                                               {"arena", p.arena},
                                                {"arena_unshared", p.arena_unshared},
                                                {"kept_for_backward", p.activations_saved}}}}
                                   .dump(2)
                                   .c_str());
         } else {
           std::printf("%s: %lld parameters in %zu tensors, %lld outputs; forward %.2f GFLOP at batch %lld, %lldx%lld\n",
-                      o->arch.c_str(), (long long)params, r.params().size(), (long long)outputs, r.forward_flops() / 1e9,
-                      (long long)o->batch, (long long)o->size, (long long)o->size);
+                      o->arch.c_str(), (long long)params, r.params().size(), (long long)outputs,
+                      r.forward_flops() / 1e9, (long long)o->batch, (long long)o->size, (long long)o->size);
           std::printf("training step memory: %s\n", p.describe().c_str());
         }
         return 0;
@@ -96,10 +101,14 @@ void register_net(CLI::App& app, Action& action) {
       DeviceOptions dev;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* c = net->add_subcommand("init", "A new checkpoint: Kaiming init (or torchvision weights) and a zero face head");
+    CLI::App* c =
+        net->add_subcommand("init", "A new checkpoint: Kaiming init (or torchvision weights) and a zero face head");
     c->add_option("--arch", o->arch, "resnet18 | resnet34 | resnet50 | resnet101 | tiny");
-    c->add_option("--model", o->model, "Face model the head regresses (sizes the last layer)")->required()->check(CLI::ExistingFile);
-    c->add_option("--from", o->from, "torchvision weights as safetensors (tools/torch_to_safetensors.py); fc.* is skipped")
+    c->add_option("--model", o->model, "Face model the head regresses (sizes the last layer)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    c->add_option("--from", o->from,
+                  "torchvision weights as safetensors (tools/torch_to_safetensors.py); fc.* is skipped")
         ->check(CLI::ExistingFile);
     c->add_option("--size", o->size, "Input image size the head's pose is scaled for")->check(CLI::Range(16, 4096));
     c->add_option("--norm", o->norm, "batch | group");
@@ -128,13 +137,17 @@ void register_net(CLI::App& app, Action& action) {
       DeviceOptions dev;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* c = net->add_subcommand("forward", "Run a checkpoint on an image (evaluation mode, ImageNet normalisation)");
+    CLI::App* c =
+        net->add_subcommand("forward", "Run a checkpoint on an image (evaluation mode, ImageNet normalisation)");
     c->add_option("--checkpoint", o->checkpoint, "Checkpoint (.safetensors)")->required()->check(CLI::ExistingFile);
-    c->add_option("image", o->image, "Square RGB image of the network's input size")->required()->check(CLI::ExistingFile);
+    c->add_option("image", o->image, "Square RGB image of the network's input size")
+        ->required()
+        ->check(CLI::ExistingFile);
     c->add_option("--model", o->model, "Face model: decode the output into render parameters (auface render --params)")
         ->check(CLI::ExistingFile);
     c->add_option("-o,--output", o->out, "JSON to write: raw outputs, or face parameters with --model")->required();
-    c->add_option("--arch", o->arch, "Architecture, for weights without auface metadata (e.g. converted torchvision ones)");
+    c->add_option("--arch", o->arch,
+                  "Architecture, for weights without auface metadata (e.g. converted torchvision ones)");
     c->add_option("--outputs", o->outputs, "Outputs of the last layer, likewise");
     c->add_option("--norm", o->norm, "batch | group, likewise");
     add_device_options(*c, o->dev);
@@ -147,11 +160,13 @@ void register_net(CLI::App& app, Action& action) {
           if (std::string(k) == "norm" && !o->norm.empty()) return o->norm;
           if (std::string(k) == "norm" && !st.metadata.count("norm")) return "batch";
           auto it = st.metadata.find(k);
-          if (it == st.metadata.end()) throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
+          if (it == st.metadata.end())
+            throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
           return it->second;
         };
         const io::Image img = io::read_image_rgb(o->image);
-        if (img.width != img.height) throw InputError(o->image + ": the network takes square images (crop it to the face first)");
+        if (img.width != img.height)
+          throw InputError(o->image + ": the network takes square images (crop it to the face first)");
         vk::Context ctx(context_options(o->dev));
         const int64_t outputs = std::stoll(meta("outputs"));
         nn::ResNet r(ctx, nn::resnet_config(meta("arch"), outputs, norm_kind(meta("norm"))), 1, img.height, img.width);

@@ -25,7 +25,8 @@ void register_prior(CLI::App& app, Action& action) {
         au::save_prior(p, o->out);
         for (const auto& t : p.pairs)
           std::printf("AU%-2d AU%-2d  p(i|j)=%.3f  p(j|i)=%.3f  (%s)\n", t.i, t.j, t.cond(1, 1),
-                      t.p[1][1] / (t.p[1][0] + t.p[1][1]), au::positively_correlated(t.i, t.j) ? "positive" : "negative");
+                      t.p[1][1] / (t.p[1][0] + t.p[1][1]),
+                      au::positively_correlated(t.i, t.j) ? "positive" : "negative");
         return 0;
       };
     });
@@ -37,7 +38,8 @@ void register_prior(CLI::App& app, Action& action) {
       double smoothing = 1.0;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* sub = prior->add_subcommand("from-labels", "Estimate the tables from AU occurrence labels (training folds only)");
+    CLI::App* sub =
+        prior->add_subcommand("from-labels", "Estimate the tables from AU occurrence labels (training folds only)");
     sub->add_option("LABELS", o->files, "CSV files with AU columns (AU1, AU2, ...), values 0, 1 or 9")->required();
     sub->add_option("-o,--output", o->out, "Prior file (JSON)")->required();
     sub->add_option("--smoothing", o->smoothing, "Laplace smoothing count per cell (default 1)")->check(non_negative());

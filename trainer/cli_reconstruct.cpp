@@ -39,11 +39,13 @@ std::vector<render::FaceParams> predict(vk::Context& ctx, const model::FaceModel
   const std::string arch = meta(st, checkpoint, "arch"), norm = meta(st, checkpoint, "run.norm");
   const int64_t size = std::stoll(meta(st, checkpoint, "run.size"));
   if (jobs[0].face.crop.width != size)
-    throw Error("reconstruct: crops of " + std::to_string(jobs[0].face.crop.width) + " for a network of " + std::to_string(size));
+    throw Error("reconstruct: crops of " + std::to_string(jobs[0].face.crop.width) + " for a network of " +
+                std::to_string(size));
   B = std::min<int64_t>(B, int64_t(jobs.size()));
   const nn::FaceHead head(ctx, m, size, B);
-  nn::ResNet net(ctx, nn::resnet_config(arch, head.outputs(), norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch), B,
-                 size, size);
+  nn::ResNet net(ctx,
+                 nn::resnet_config(arch, head.outputs(), norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch),
+                 B, size, size);
   nn::load_checkpoint(checkpoint, net, nullptr);
   vk::Recorder rec(ctx);
   rec.begin();
@@ -73,7 +75,8 @@ std::vector<render::FaceParams> predict(vk::Context& ctx, const model::FaceModel
                                        row(Group::Delta), row(Group::Gamma)});
     }
   }
-  images_per_s = double(jobs.size()) / std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  images_per_s = double(jobs.size()) /
+                 std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   return out;
 }
 
@@ -94,21 +97,26 @@ void register_reconstruct(CLI::App& app, Action& action) {
   auto o = std::make_shared<Opt>();
   CLI::App* c = app.add_subcommand("reconstruct", "Run a trained checkpoint on photos, frame folders or videos");
   add_device_options(*c, o->dev);
-  c->add_option("--checkpoint", o->checkpoint, "Checkpoint written by `auface train` (RUN/checkpoints/step_N.safetensors)")
+  c->add_option("--checkpoint", o->checkpoint,
+                "Checkpoint written by `auface train` (RUN/checkpoints/step_N.safetensors)")
       ->required()
       ->check(CLI::ExistingFile);
-  c->add_option("--model", o->model, "Face model the network was trained for (default: the checkpoint's, else $AUFACE_MODEL)");
+  c->add_option("--model", o->model,
+                "Face model the network was trained for (default: the checkpoint's, else $AUFACE_MODEL)");
   c->add_option("INPUT", o->inputs, "Photos, folders of frames or video files")->required();
   c->add_option("-o,--output", o->out, "Output folder (the files of `auface fit`)")->required();
   c->add_option("--batch", o->batch, "Faces per forward pass")->check(CLI::Range(1, 256));
-  c->add_option("--refine", o->refine, "Photometric fitting steps from the network's prediction")->check(CLI::Range(0, 10000));
+  c->add_option("--refine", o->refine, "Photometric fitting steps from the network's prediction")
+      ->check(CLI::Range(0, 10000));
   c->add_option("--landmarks", o->find.landmark_files, "68 landmarks per photo (default: detected by dlib)");
   c->add_option("--face", o->find.face, "Faces: largest, all, or a number");
   add_input_options(*c, o->reading, "Frames kept per folder or video (0: all)");
   c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
   c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(positive());
   c->add_flag("--quiet", o->quiet, "No progress output");
-  c->add_flag("--overwrite", o->overwrite, "Replace an existing output folder that holds files auface did not write (auface's own are replaced whole anyway)");
+  c->add_flag("--overwrite", o->overwrite,
+              "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
+              "whole anyway)");
   c->callback([o, &action] {
     action = [o] {
       const auto t0 = std::chrono::steady_clock::now();
@@ -157,10 +165,17 @@ void register_reconstruct(CLI::App& app, Action& action) {
       const WrittenResults w = write_face_results(ctx, m, out.path(), in, params, r, o->f, false, false);
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       io::write_json((out.path() / "report.json").string(),
-                     {{"inputs", o->inputs},          {"checkpoint", o->checkpoint}, {"network", meta(st, o->checkpoint, "arch")},
-                      {"faces", w.faces},             {"failures", w.failures},      {"landmark_rmse_px", w.landmark_rmse_px},
-                      {"network_images_per_s", ips},  {"refine_steps", o->refine},   {"prepare_seconds", in.seconds},
-                      {"seconds", secs},              {"device", ctx.caps().name},
+                     {{"inputs", o->inputs},
+                      {"checkpoint", o->checkpoint},
+                      {"network", meta(st, o->checkpoint, "arch")},
+                      {"faces", w.faces},
+                      {"failures", w.failures},
+                      {"landmark_rmse_px", w.landmark_rmse_px},
+                      {"network_images_per_s", ips},
+                      {"refine_steps", o->refine},
+                      {"prepare_seconds", in.seconds},
+                      {"seconds", secs},
+                      {"device", ctx.caps().name},
                       {"au_probability", {{"tau", o->f.tau}, {"epsilon", o->f.eps}}}});
       std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
                   in.jobs.size(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,

@@ -22,7 +22,6 @@ namespace auface::cli {
 
 namespace fs = std::filesystem;
 
-
 void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
   {
     struct Opt {
@@ -31,7 +30,8 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
       int size = 224;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* sub = app.add_subcommand("render", "Render a face from parameters (pose, beta, alpha, eta, delta, gamma)");
+    CLI::App* sub =
+        app.add_subcommand("render", "Render a face from parameters (pose, beta, alpha, eta, delta, gamma)");
     add_device_options(*sub, o->dev);
     sub->add_option("--model", o->model, "Face model file")->required();
     sub->add_option("--params", o->params, "Parameters JSON (docs/render.md); default: the mean face, frontal");
@@ -55,8 +55,9 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
           outs.push_back(*f);
         }
         const model::FaceModel m = model::load_model(o->model);
-        const render::FaceParams p = o->params.empty() ? render::default_params(m, o->size)
-                                                       : render::params_from_json(io::read_json_file(o->params, "params file"), m, o->size);
+        const render::FaceParams p =
+            o->params.empty() ? render::default_params(m, o->size)
+                              : render::params_from_json(io::read_json_file(o->params, "params file"), m, o->size);
         vk::Context ctx(context_options(o->dev));
         ops::RasterOptions ro;
         ro.width = ro.height = o->size;
@@ -93,7 +94,8 @@ void register_render(CLI::App& app, CLI::App& model_app, Action& action) {
       int size = 256;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* sub = model_app.add_subcommand("render-masks", "Render each AU mask W_k on the neutral face (PNG per AU)");
+    CLI::App* sub =
+        model_app.add_subcommand("render-masks", "Render each AU mask W_k on the neutral face (PNG per AU)");
     add_device_options(*sub, o->dev);
     sub->add_option("FILE", o->model, "Face model file")->required();
     sub->add_option("-o,--output", o->dir, "Folder for AU<id>.png (created if missing)")->required();

@@ -14,7 +14,8 @@ void register_report(CLI::App& app, Action& action) {
     std::string out, title = "auface report";
   };
   auto o = std::make_shared<Opt>();
-  CLI::App* sub = app.add_subcommand("report", "One self-contained HTML page for fit / reconstruct results, training runs, evaluations");
+  CLI::App* sub = app.add_subcommand(
+      "report", "One self-contained HTML page for fit / reconstruct results, training runs, evaluations");
   sub->add_option("INPUT", o->inputs,
                   "Result folders or files: fit / reconstruct output (report.json), a training run (metrics.jsonl), "
                   "eval geometry output (geometry.json), eval aus --json files")

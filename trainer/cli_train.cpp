@@ -20,14 +20,17 @@ void register_train(CLI::App& app, Action& action) {
       DeviceOptions dev;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* c = app.add_subcommand("train", "Train the AU-aware regressor through the stages of a config (Algorithm 1)");
-    c->add_option("CONFIG", o->config, "Training config (YAML; configs/synth-small.yaml, configs/paper.yaml)")->required();
+    CLI::App* c =
+        app.add_subcommand("train", "Train the AU-aware regressor through the stages of a config (Algorithm 1)");
+    c->add_option("CONFIG", o->config, "Training config (YAML; configs/synth-small.yaml, configs/paper.yaml)")
+        ->required();
     c->add_option("-o,--output", o->out, "Run folder: checkpoints/, metrics.jsonl, config.yaml")->required();
     c->add_flag("--resume", o->resume, "Continue from the newest valid checkpoint in the run folder");
     c->add_option("--model", o->model, "Face model, overriding the config's 'model' (default: $AUFACE_MODEL)");
     c->add_option("--stop-after", o->stop_after, "Stop after this global step (checkpoints as configured)");
     c->add_flag("--quiet", o->quiet, "No progress output");
-    c->add_flag("--no-prefetch", o->no_prefetch, "Load each batch when its step starts (default: the next one loads during the step)");
+    c->add_flag("--no-prefetch", o->no_prefetch,
+                "Load each batch when its step starts (default: the next one loads during the step)");
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
       action = [o] {
@@ -37,10 +40,12 @@ void register_train(CLI::App& app, Action& action) {
           if (const char* e = std::getenv("AUFACE_MODEL")) cfg.model = e;
         if (!cfg.model.empty()) cfg.model = std::filesystem::absolute(cfg.model).string();  // checkpoints name it
         vk::Context ctx(context_options(o->dev));
-        const train::RunSummary s = train::run_training(ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after, !o->no_prefetch});
-        std::printf("train: %lld/%lld steps (%.1f images/s on %s, %lld skipped)%s%s; last checkpoint %s\n", (long long)s.steps,
-                    (long long)s.total_steps, s.images_per_s, ctx.caps().name.c_str(), (long long)s.skipped,
-                    s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(), s.last_checkpoint.c_str());
+        const train::RunSummary s = train::run_training(
+            ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after, !o->no_prefetch});
+        std::printf("train: %lld/%lld steps (%.1f images/s on %s, %lld skipped)%s%s; last checkpoint %s\n",
+                    (long long)s.steps, (long long)s.total_steps, s.images_per_s, ctx.caps().name.c_str(),
+                    (long long)s.skipped, s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(),
+                    s.last_checkpoint.c_str());
         if (s.val_vertex_error_mm >= 0)
           std::printf("validation: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f mm), AU F1 %.3f\n",
                       s.val_landmark_rmse_px, s.val_vertex_error_mm, s.mean_face_vertex_error_mm, s.val_au_f1);
@@ -55,15 +60,19 @@ void register_train(CLI::App& app, Action& action) {
       DeviceOptions dev;
     };
     auto o = std::make_shared<Opt>();
-    CLI::App* c = app.add_subcommand("synth", "Render a synthetic training set: images, landmarks, AU labels, ground truth, manifest");
+    CLI::App* c = app.add_subcommand(
+        "synth", "Render a synthetic training set: images, landmarks, AU labels, ground truth, manifest");
     c->add_option("--model", o->model, "Face model (.h5; default: $AUFACE_MODEL)");
     c->add_option("-o,--output", o->out, "Output folder (manifest.jsonl is written last)")->required();
     c->add_option("--subjects", o->synth.subjects, "Subjects (identities)")->check(CLI::Range(1, 100000));
-    c->add_option("--frames", o->synth.frames, "Frames per subject (several give triplets)")->check(CLI::Range(1, 1000));
+    c->add_option("--frames", o->synth.frames, "Frames per subject (several give triplets)")
+        ->check(CLI::Range(1, 1000));
     c->add_option("--size", o->synth.size, "Image side in pixels")->check(CLI::Range(32, 1024));
     c->add_option("--seed", o->synth.seed, "Random seed");
-    c->add_option("--unknown-share", o->synth.unknown_share, "Share of AU labels written as 9 (not coded)")->check(CLI::Range(0.0, 1.0));
-    c->add_option("--val-share", o->synth.val_share, "Share of subjects in the validation split")->check(CLI::Range(0.0, 0.99));
+    c->add_option("--unknown-share", o->synth.unknown_share, "Share of AU labels written as 9 (not coded)")
+        ->check(CLI::Range(0.0, 1.0));
+    c->add_option("--val-share", o->synth.val_share, "Share of subjects in the validation split")
+        ->check(CLI::Range(0.0, 0.99));
     c->add_option("--max-yaw", o->synth.max_yaw_deg, "Largest head turn in degrees")->check(CLI::Range(0.0, 80.0));
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
@@ -75,8 +84,8 @@ void register_train(CLI::App& app, Action& action) {
         const model::FaceModel m = model::load_model(path);
         vk::Context ctx(context_options(o->dev));
         const train::SynthReport r = train::synthesize(ctx, m, o->out, o->synth);
-        std::printf("synth: %lld images (%lld train, %lld val) in %.1f s; manifest %s\n", (long long)r.images, (long long)r.train,
-                    (long long)r.val, r.seconds, r.manifest.c_str());
+        std::printf("synth: %lld images (%lld train, %lld val) in %.1f s; manifest %s\n", (long long)r.images,
+                    (long long)r.train, (long long)r.val, r.seconds, r.manifest.c_str());
         return 0;
       };
     });

@@ -47,7 +47,9 @@ class Node {
   void check_all_known() const {
     if (!n_) return;
     for (const auto& kv : n_) {
-      if (!kv.first.IsScalar()) throw InputError("config: " + (where_.empty() ? std::string("the top level") : "'" + where_ + "'") + " has a key that is not a plain name (a list or mapping used as a key)");
+      if (!kv.first.IsScalar())
+        throw InputError("config: " + (where_.empty() ? std::string("the top level") : "'" + where_ + "'") +
+                         " has a key that is not a plain name (a list or mapping used as a key)");
       const std::string k = kv.first.Scalar();
       if (!seen_.count(k)) throw InputError("config: unknown key '" + key(k) + "' (docs/training.md lists the keys)");
     }
@@ -89,15 +91,14 @@ TrainConfig read_config(const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError("config '" + path + "' is not valid YAML: " + e.what());
-  }
+  } catch (const YAML::Exception& e) { throw InputError("config '" + path + "' is not valid YAML: " + e.what()); }
   try {
     return interpret(root, path, text);
   } catch (const YAML::Exception& e) {
     // A shape the checks above did not foresee (yaml-cpp throws on a bad conversion or a
     // node of the wrong kind): still the config's fault, named as such.
-    throw InputError("config '" + path + "' has a value of the wrong kind: " + e.what() + " (docs/training.md lists the keys)");
+    throw InputError("config '" + path + "' has a value of the wrong kind: " + e.what() +
+                     " (docs/training.md lists the keys)");
   }
 }
 
@@ -130,7 +131,8 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     n.check_all_known();
     if (c.train_manifest.empty()) throw InputError("config: 'data.train' (a manifest) is missing");
     for (const std::string* m : {&c.train_manifest, &c.val_manifest})
-      if (!m->empty() && !io::path_exists(*m)) throw InputError("config: manifest '" + *m + "' does not exist (make one with `auface synth`)");
+      if (!m->empty() && !io::path_exists(*m))
+        throw InputError("config: manifest '" + *m + "' does not exist (make one with `auface synth`)");
   }
   c.batch = top.get<int64_t>("batch", c.batch);
   positive(c.batch, "batch");
@@ -159,13 +161,16 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     c.validate_every = n.get<int64_t>("validate_every", c.validate_every);
     c.validate_images = n.get<int64_t>("validate_images", c.validate_images);
     n.check_all_known();
-    for (auto [v, k] : {std::pair{c.log_every, "schedule.log_every"}, {c.checkpoint_every, "schedule.checkpoint_every"},
-                        {c.keep, "schedule.keep"}, {c.validate_every, "schedule.validate_every"},
+    for (auto [v, k] : {std::pair{c.log_every, "schedule.log_every"},
+                        {c.checkpoint_every, "schedule.checkpoint_every"},
+                        {c.keep, "schedule.keep"},
+                        {c.validate_every, "schedule.validate_every"},
                         {c.validate_images, "schedule.validate_images"}})
       positive(v, k);
   }
   const YAML::Node stages = top.raw("stages");
-  if (!stages || !stages.IsSequence() || stages.size() == 0) throw InputError("config: 'stages' must be a list of stages");
+  if (!stages || !stages.IsSequence() || stages.size() == 0)
+    throw InputError("config: 'stages' must be a list of stages");
   for (size_t i = 0; i < stages.size(); ++i) {
     const Node n(stages[i], "stages[" + std::to_string(i) + "]");
     Stage s;
@@ -186,7 +191,8 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     for (int t = 0; t < kTerms; ++t) {
       const char* name = term_name(Term(t));
       const float v = terms.get<float>(name, 0.0f);
-      if (!(v >= 0) || !std::isfinite(v)) throw InputError("config: '" + terms.key(name) + "' must be a finite weight >= 0");
+      if (!(v >= 0) || !std::isfinite(v))
+        throw InputError("config: '" + terms.key(name) + "' must be a finite weight >= 0");
       s.weights[Term(t)] = v;
     }
     terms.check_all_known();
@@ -194,7 +200,8 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     if (s.sampling != "plain" && s.sampling != "triplets" && s.sampling != "labelled")
       throw InputError("config: '" + n.key("sampling") + "' must be plain, triplets or labelled");
     if (s.sampling == "triplets" && (s.group < 2 || c.batch % s.group))
-      throw InputError("config: '" + n.key("group") + "' must be >= 2 and divide the batch of " + std::to_string(c.batch));
+      throw InputError("config: '" + n.key("group") + "' must be >= 2 and divide the batch of " +
+                       std::to_string(c.batch));
     if (s.weights[Term::Identity] > 0 && s.sampling != "triplets")
       throw InputError("config: '" + terms.key("id") + "' needs sampling: triplets (groups of one subject)");
     c.stages.push_back(s);

@@ -13,10 +13,10 @@
 namespace auface::train {
 
 struct TrainConfig {
-  std::string path;                  // the config file
-  std::string model;                 // face model (.h5); relative paths: against the config's folder
+  std::string path;   // the config file
+  std::string model;  // face model (.h5); relative paths: against the config's folder
   std::string arch = "resnet50", norm = "batch", pretrained;  // pretrained: torchvision safetensors
-  int64_t size = 224;                // network input (aligned crops of size x size)
+  int64_t size = 224;                                         // network input (aligned crops of size x size)
   std::string train_manifest, val_manifest, train_split = "train", val_split = "val";
   bool align = true, skin_mask = true;
   int64_t batch = 30;
@@ -25,7 +25,7 @@ struct TrainConfig {
   ObjectiveOptions objective;
   int64_t log_every = 10, checkpoint_every = 500, keep = 3, validate_every = 500, validate_images = 64;
   std::vector<Stage> stages;
-  std::string hash;                  // FNV-1a 64 of the file's bytes, hex
+  std::string hash;  // FNV-1a 64 of the file's bytes, hex
 };
 
 TrainConfig read_config(const std::string& path);

@@ -35,7 +35,8 @@ std::string relative(const fs::path& dir, const std::string& p) {
 
 Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
   if (!j.is_object()) throw InputError("a row must be a JSON object");
-  static const char* known[] = {"image", "subject", "sequence", "frame", "landmarks", "landmarks5", "mask", "au", "params", "split", "fold"};
+  static const char* known[] = {"image", "subject", "sequence", "frame", "landmarks", "landmarks5",
+                                "mask",  "au",      "params",   "split", "fold"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::none_of(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }))
       throw InputError("unknown key '" + it.key() + "'");
@@ -51,7 +52,8 @@ Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
       s.landmarks_file = resolve(dir, l);
     } else if (l.is_array()) {
       for (const auto& x : l) s.landmarks.push_back(x.get<float>());
-      if (s.landmarks.size() != size_t(2 * model::kLandmarks)) throw InputError("'landmarks' needs 136 numbers (68 x, y)");
+      if (s.landmarks.size() != size_t(2 * model::kLandmarks))
+        throw InputError("'landmarks' needs 136 numbers (68 x, y)");
     } else {
       throw InputError("'landmarks' must be a .pts path or 136 numbers");
     }
@@ -76,8 +78,10 @@ Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
       } catch (const std::exception&) {
         throw InputError("'au' entry '" + it.key() + "' must be a FACS number with 0, 1 or 9");
       }
-      if (v == 0 || v == 1) s.au[id] = v;
-      else if (v != 9) throw InputError("'au' entry " + it.key() + " is " + std::to_string(v) + "; use 0, 1 or 9 (not coded)");
+      if (v == 0 || v == 1)
+        s.au[id] = v;
+      else if (v != 9)
+        throw InputError("'au' entry " + it.key() + " is " + std::to_string(v) + "; use 0, 1 or 9 (not coded)");
     }
   }
   s.split = j.value("split", std::string("train"));
@@ -126,9 +130,7 @@ Manifest read_manifest(const std::string& path) {
       m.rows.push_back(parse_row(nlohmann::json::parse(line), dir));
     } catch (const nlohmann::json::exception& e) {
       throw InputError(path + ":" + std::to_string(n) + ": " + e.what());
-    } catch (const InputError& e) {
-      throw InputError(path + ":" + std::to_string(n) + ": " + e.what());
-    }
+    } catch (const InputError& e) { throw InputError(path + ":" + std::to_string(n) + ": " + e.what()); }
   }
   if (m.rows.empty()) throw InputError("manifest '" + path + "' has no rows");
   return m;
@@ -138,9 +140,12 @@ void write_manifest(const std::string& path, const std::vector<Sample>& rows) {
   const fs::path dir = fs::absolute(fs::path(path)).parent_path();
   io::write_atomically(path, [&](std::ostream& out) {
     for (const auto& s : rows) {
-      nlohmann::json j = {{"image", relative(dir, s.image)}, {"subject", s.subject}, {"sequence", s.sequence}, {"frame", s.frame}};
-      if (!s.landmarks_file.empty()) j["landmarks"] = relative(dir, s.landmarks_file);
-      else if (!s.landmarks.empty()) j["landmarks"] = s.landmarks;
+      nlohmann::json j = {
+          {"image", relative(dir, s.image)}, {"subject", s.subject}, {"sequence", s.sequence}, {"frame", s.frame}};
+      if (!s.landmarks_file.empty())
+        j["landmarks"] = relative(dir, s.landmarks_file);
+      else if (!s.landmarks.empty())
+        j["landmarks"] = s.landmarks;
       if (!s.landmarks5.empty()) j["landmarks5"] = s.landmarks5;
       if (!s.mask.empty()) j["mask"] = relative(dir, s.mask);
       if (!s.params.empty()) j["params"] = relative(dir, s.params);
@@ -167,7 +172,8 @@ Sampler::Sampler(const Manifest& m, Sampling kind, int64_t batch, int64_t group,
     : kind_(kind), batch_(batch), group_(group), seed_(seed) {
   if (batch < 1) throw InputError("sampler: the batch must be >= 1");
   if (kind == Sampling::Triplets) {
-    if (group < 2 || batch % group) throw InputError("sampler: triplet batches need a group >= 2 dividing the batch of " + std::to_string(batch));
+    if (group < 2 || batch % group)
+      throw InputError("sampler: triplet batches need a group >= 2 dividing the batch of " + std::to_string(batch));
     std::map<std::string, std::vector<size_t>> by;
     for (size_t i = 0; i < m.rows.size(); ++i) by[m.rows[i].subject].push_back(i);
     for (auto& [s, rows] : by)
@@ -227,7 +233,8 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
       frontend::PreparedFace f = frontend::prepare_face(photo, lm, po);
       if (!o.skin_mask && !s.mask.empty()) {
         const io::Image mk = io::read_image_rgb(s.mask);
-        if (mk.width != f.crop.width || mk.height != f.crop.height) throw InputError("mask '" + s.mask + "' is not the crop's size");
+        if (mk.width != f.crop.width || mk.height != f.crop.height)
+          throw InputError("mask '" + s.mask + "' is not the crop's size");
         f.mask.assign(size_t(mk.width * mk.height), 0.0f);
         for (size_t k = 0; k < f.mask.size(); ++k) f.mask[k] = mk.pixels[k * size_t(mk.channels)];
       }
@@ -239,11 +246,10 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
       faces[i] = std::move(f);
     } catch (const InputError& e) {
       errors[i] = m.path + ": row " + std::to_string(rows[i] + 1) + " (" + s.image + "): " + e.what();
-    } catch (...) {
-      failures[i] = std::current_exception();
-    }
+    } catch (...) { failures[i] = std::current_exception(); }
   };
-  const size_t threads = std::min<size_t>(n, o.threads > 0 ? size_t(o.threads) : std::max(1u, std::thread::hardware_concurrency()));
+  const size_t threads =
+      std::min<size_t>(n, o.threads > 0 ? size_t(o.threads) : std::max(1u, std::thread::hardware_concurrency()));
   if (threads <= 1) {
     for (size_t i = 0; i < n; ++i) load(i);
   } else {

@@ -21,13 +21,13 @@
 namespace auface::train {
 
 struct Sample {
-  std::string image;                // absolute (resolved against the manifest's folder)
+  std::string image;  // absolute (resolved against the manifest's folder)
   std::string subject, sequence;
   int64_t frame = 0;
-  std::vector<float> landmarks;     // inline [136], or read from landmarks_file when loaded
-  std::vector<float> landmarks5;    // [5, 2] or empty: eyes, nose tip, mouth corners (CelebA's)
+  std::vector<float> landmarks;   // inline [136], or read from landmarks_file when loaded
+  std::vector<float> landmarks5;  // [5, 2] or empty: eyes, nose tip, mouth corners (CelebA's)
   std::string landmarks_file, mask, params;
-  std::map<int, int> au;            // FACS number -> 0 / 1 (coded entries only)
+  std::map<int, int> au;  // FACS number -> 0 / 1 (coded entries only)
   std::string split = "train";
   int fold = -1;
 };
@@ -61,15 +61,15 @@ class Sampler {
   Sampling kind_;
   int64_t batch_, group_;
   uint64_t seed_;
-  std::vector<size_t> pool_;                       // plain / labelled: the rows drawn from
-  std::vector<std::vector<size_t>> subjects_;      // triplets: rows per subject (>= group)
+  std::vector<size_t> pool_;                   // plain / labelled: the rows drawn from
+  std::vector<std::vector<size_t>> subjects_;  // triplets: rows per subject (>= group)
 };
 
 struct LoadOptions {
   int64_t size = 224;
-  bool align = true;       // 5-point similarity crop from the landmarks (the front end's)
-  bool skin_mask = true;   // the front end's skin mask (else the row's mask, else ones)
-  int threads = 0;         // decoding threads (0: the machine's cores, at most one per row)
+  bool align = true;      // 5-point similarity crop from the landmarks (the front end's)
+  bool skin_mask = true;  // the front end's skin mask (else the row's mask, else ones)
+  int threads = 0;        // decoding threads (0: the machine's cores, at most one per row)
 };
 
 // The rows as the training step takes them; labels in the model's AU order (9 = not coded).

@@ -84,8 +84,9 @@ PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const Inpu
     if (!p.error.empty()) continue;
     try {
       if (!prep.align && (p.photo.width != photos[0].photo.width || p.photo.height != photos[0].photo.height))
-        throw InputError(std::string(command) + " --no-align: '" + p.path + "' is " + std::to_string(p.photo.width) + "x" +
-                         std::to_string(p.photo.height) + ", unlike the first photo; drop --no-align to crop them");
+        throw InputError(std::string(command) + " --no-align: '" + p.path + "' is " + std::to_string(p.photo.width) +
+                         "x" + std::to_string(p.photo.height) +
+                         ", unlike the first photo; drop --no-align to crop them");
       for (size_t f : p.selected)
         jobs.push_back(Job{i, int(f), p.from_file ? nullptr : &p.faces[f],
                            frontend::prepare_face(p.photo, p.faces[f].landmarks, prep)});
@@ -102,7 +103,8 @@ PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const Inpu
       failed.push_back(i);
       std::fprintf(stderr, "auface: error: %s\n", photos[i].error.c_str());
     }
-  if (jobs.empty()) throw InputError(photos.size() == 1 ? photos[0].error : std::string(command) + ": no image had a usable face");
+  if (jobs.empty())
+    throw InputError(photos.size() == 1 ? photos[0].error : std::string(command) + ": no image had a usable face");
 
   PreparedInputs out;
   out.photos = std::move(photos);
@@ -113,9 +115,10 @@ PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const Inpu
   return out;
 }
 
-WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir, const PreparedInputs& in,
-                                  const std::vector<render::FaceParams>& estimates, render::FaceRenderer& rr,
-                                  const ops::AuProbability& f, bool shared_identity, bool eta_fitted) {
+WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir,
+                                  const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
+                                  render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
+                                  bool eta_fitted) {
   const auto& photos = in.photos;
   const auto& jobs = in.jobs;
   const auto& failed = in.failed;
@@ -196,22 +199,24 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     for (size_t k = 0; k < m.au_ids.size(); ++k)
       aus["AU" + std::to_string(m.au_ids[k])] = {
           {"intensity", d.intensity[k]}, {"occurrence", d.occurrence[k]}, {"probability", d.probability[k]}};
-    nlohmann::json face = {{"index", b},
-                           {"image", photos[j.image].path},
-                           {"face_id", j.face_id},
-                           {"landmarks", j.detection ? "detected" : "file"},
-                           {"eye_distance_px", j.face.eye_distance_px},
-                           {"landmark_rmse_px", std::sqrt(se / double(model::kLandmarks))},
-                           {"crop", {{"size", j.face.crop.width},
-                                     {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx,
-                                                        j.face.to_crop.ty}}}},
-                           {"warnings", j.face.warnings},
-                           {"aus", aus}};
+    nlohmann::json face = {
+        {"index", b},
+        {"image", photos[j.image].path},
+        {"face_id", j.face_id},
+        {"landmarks", j.detection ? "detected" : "file"},
+        {"eye_distance_px", j.face.eye_distance_px},
+        {"landmark_rmse_px", std::sqrt(se / double(model::kLandmarks))},
+        {"crop",
+         {{"size", j.face.crop.width},
+          {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx, j.face.to_crop.ty}}}},
+        {"warnings", j.face.warnings},
+        {"aus", aus}};
     if (j.detection)
       face["detection"] = {{"box", {j.detection->x0, j.detection->y0, j.detection->x1, j.detection->y1}},
                            {"score", j.detection->score}};
     faces.push_back(face);
-    for (const auto& w : j.face.warnings) std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
+    for (const auto& w : j.face.warnings)
+      std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
   }
   nlohmann::json failures = nlohmann::json::array();
   for (size_t i : failed) {
@@ -227,8 +232,9 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     const size_t M = size_t(m.expression_shapes());
     for (size_t k = 0; k < m.au_ids.size(); ++k)
       eta.push_back(std::vector<float>(p0.eta.begin() + long(k * M), p0.eta.begin() + long((k + 1) * M)));
-    io::write_json((dir / "identity.json").string(), {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta},
-                                       {"eta_fitted", eta_fitted}, {"au_ids", m.au_ids}});
+    io::write_json(
+        (dir / "identity.json").string(),
+        {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta}, {"eta_fitted", eta_fitted}, {"au_ids", m.au_ids}});
   }
   WrittenResults w;
   w.faces = faces;

@@ -28,10 +28,10 @@ struct Job {
 
 struct PreparedInputs {
   std::vector<PhotoFaces> photos;
-  std::vector<Job> jobs;            // every usable face, in photo order
-  std::vector<size_t> failed;       // photos with an error (printed)
-  bool several_in_one = false;      // some photo gave more than one face (different people)
-  double seconds = 0;               // finding and preparing the faces
+  std::vector<Job> jobs;        // every usable face, in photo order
+  std::vector<size_t> failed;   // photos with an error (printed)
+  bool several_in_one = false;  // some photo gave more than one face (different people)
+  double seconds = 0;           // finding and preparing the faces
 };
 
 // Faces and landmarks of the inputs (photo_input.h), then the aligned crops; a photo that fails

@@ -18,7 +18,8 @@ ops::RasterOptions raster_for(const std::vector<io::Image>& photos) {
   for (const auto& p : photos)
     if (p.width != o.width || p.height != o.height)
       throw InputError("fit: all photos must have the same size (got " + std::to_string(p.width) + "x" +
-                       std::to_string(p.height) + " and " + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+                       std::to_string(p.height) + " and " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+                       ")");
   return o;
 }
 
@@ -119,7 +120,8 @@ void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
   if (s.weights[Term::AuLabel] > 0) {
     const int64_t K = objective_.model().au_count();
     if (o.au_labels.size() != size_t(B_ * K))
-      throw InputError("fit: AU labels need " + std::to_string(B_) + " x " + std::to_string(K) + " values (images x AUs)");
+      throw InputError("fit: AU labels need " + std::to_string(B_) + " x " + std::to_string(K) +
+                       " values (images x AUs)");
     objective_.au_labels().upload(o.au_labels);
   }
   if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
@@ -210,7 +212,9 @@ FitReport FaceFitter::fit(const FitOptions& o) {
              gamma = dl(r.gamma);
   const auto& l = objective_.layout();
   for (int64_t b = 0; b < B_; ++b) {
-    auto row = [&](const std::vector<float>& v, int64_t n) { return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n); };
+    auto row = [&](const std::vector<float>& v, int64_t n) {
+      return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n);
+    };
     rep.params.push_back(render::FaceParams{row(pose, ops::kPoseParams), row(beta, l.N), row(alpha, l.K),
                                             row(eta, l.K * l.M), row(delta, l.A), row(gamma, render::kLightParams)});
   }

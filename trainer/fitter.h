@@ -36,9 +36,9 @@ struct FitOptions {
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
   ops::AuProbability au_probability;
-  std::string prior_file;               // AU prior for w_au_corr (default: assets' data-free prior)
-  std::vector<float> au_labels;         // [images, K] for w_au_label: 0, 1, or 9 = not coded
-  int64_t identity_group = 0;           // w_identity: images per subject (F); 0 = all photos
+  std::string prior_file;        // AU prior for w_au_corr (default: assets' data-free prior)
+  std::vector<float> au_labels;  // [images, K] for w_au_label: 0, 1, or 9 = not coded
+  int64_t identity_group = 0;    // w_identity: images per subject (F); 0 = all photos
   // The schedule; empty = fit_stages(*this), the two stages the fields above describe.
   std::vector<Stage> stages;
   std::function<void(int step, int total, double loss)> progress;
@@ -52,7 +52,7 @@ struct FitReport {
   std::vector<render::FaceParams> params;
   double landmark_rmse_px = 0, photo_loss = 0, final_loss = 0, seconds = 0;
   int steps = 0;
-  std::vector<double> loss_history;  // one value per step: the sum of the stage's terms
+  std::vector<double> loss_history;          // one value per step: the sum of the stage's terms
   std::array<double, kTerms> final_terms{};  // each term's value at the last step
 };
 

@@ -47,7 +47,8 @@ std::vector<fs::path> subfolders(const fs::path& dir) {
 }
 
 bool is_bp4d_subject(const std::string& n) {
-  return n.size() == 4 && (n[0] == 'F' || n[0] == 'M') && std::all_of(n.begin() + 1, n.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+  return n.size() == 4 && (n[0] == 'F' || n[0] == 'M') &&
+         std::all_of(n.begin() + 1, n.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
 }
 
 bool has_subject_folders(const fs::path& dir) {
@@ -120,11 +121,14 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
   if (o.every < 1) throw InputError("import-bp4d: --every must be 1 or more");
   if (o.test_fold < -1 || o.test_fold > 2) throw InputError("import-bp4d: --test-fold must be 0, 1 or 2");
   const fs::path root(root_arg);
-  if (!io::is_folder(root)) throw InputError("import-bp4d: '" + root_arg + "' is not a folder (give BP4D's root folder)");
-  const fs::path images = !o.images.empty() ? fs::path(o.images)
-                                            : find_folder(root, {"", "BP4D-training", "BP4D_training", "2D"}, has_subject_folders);
-  const fs::path labels = !o.labels.empty() ? fs::path(o.labels)
-                                            : find_folder(root, {"AUCoding/AU_OCC", "AU_OCC", "AUCoding", ""}, has_label_files);
+  if (!io::is_folder(root))
+    throw InputError("import-bp4d: '" + root_arg + "' is not a folder (give BP4D's root folder)");
+  const fs::path images = !o.images.empty()
+                              ? fs::path(o.images)
+                              : find_folder(root, {"", "BP4D-training", "BP4D_training", "2D"}, has_subject_folders);
+  const fs::path labels = !o.labels.empty()
+                              ? fs::path(o.labels)
+                              : find_folder(root, {"AUCoding/AU_OCC", "AU_OCC", "AUCoding", ""}, has_label_files);
   if (images.empty() || !has_subject_folders(images))
     throw InputError("import-bp4d: no frame folders <subject>/<task>/ (F001/T1/...) under '" + root_arg +
                      "' or its BP4D-training folder; give them with --images DIR");
@@ -149,13 +153,15 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
       continue;
     }
     std::map<int64_t, std::string> frames;
-    for (const std::string& f : io::frame_files(seq_dir.string(), {})) frames.emplace(last_number(fs::path(f).stem().string()), f);
+    for (const std::string& f : io::frame_files(seq_dir.string(), {}))
+      frames.emplace(last_number(fs::path(f).stem().string()), f);
     std::set<int64_t> used;
     int64_t kept = 0;
     for (size_t r = 0; r < t.keys.size(); ++r) {
       const int64_t frame = last_number(t.keys[r]);
       if (frame < 0) {
-        ex.add(report, "label rows without a frame number (skipped)", lf.filename().string() + " line " + std::to_string(t.lines[r]));
+        ex.add(report, "label rows without a frame number (skipped)",
+               lf.filename().string() + " line " + std::to_string(t.lines[r]));
         continue;
       }
       const auto it = frames.find(frame);
@@ -181,9 +187,12 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
       rows.push_back(std::move(s));
     }
     const int64_t unlabelled = int64_t(frames.size()) - int64_t(used.size());
-    if (unlabelled > 0) ex.add(report, "frames without a label row (not imported)", stem + ": " + std::to_string(unlabelled), unlabelled);
+    if (unlabelled > 0)
+      ex.add(report, "frames without a label row (not imported)", stem + ": " + std::to_string(unlabelled), unlabelled);
   }
-  if (rows.empty()) throw InputError("import-bp4d: no labelled frame of '" + labels.string() + "' has its image under '" + images.string() + "'");
+  if (rows.empty())
+    throw InputError("import-bp4d: no labelled frame of '" + labels.string() + "' has its image under '" +
+                     images.string() + "'");
   ex.write(report);
   report.counts["rows"] = int64_t(rows.size());
   report.counts["subjects"] = int64_t(subjects.size());
@@ -194,28 +203,36 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
 std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptions& o, ImportReport& report) {
   report.dataset = "CelebA";
   const fs::path root(root_arg);
-  if (!io::is_folder(root)) throw InputError("import-celeba: '" + root_arg + "' is not a folder (give CelebA's root folder)");
+  if (!io::is_folder(root))
+    throw InputError("import-celeba: '" + root_arg + "' is not a folder (give CelebA's root folder)");
   auto find_file = [&](const std::string& name) -> fs::path {
     for (const char* sub : {"", "Anno", "Eval", "Img"})
       if (io::is_file(root / sub / name)) return root / sub / name;
     return {};
   };
-  auto find_images = [&](const std::string& name) { return find_folder(root, {"", "Img"}, [&](const fs::path& p) { return io::is_folder(p / name); }); };
+  auto find_images = [&](const std::string& name) {
+    return find_folder(root, {"", "Img"}, [&](const fs::path& p) { return io::is_folder(p / name); });
+  };
   fs::path images;
   bool aligned = true;
   if (o.images != "auto" && o.images != "aligned" && o.images != "wild")
     throw InputError("import-celeba: --images must be auto, aligned or wild (got '" + o.images + "')");
-  if (o.images != "wild" && !find_images("img_align_celeba").empty()) images = find_images("img_align_celeba") / "img_align_celeba";
+  if (o.images != "wild" && !find_images("img_align_celeba").empty())
+    images = find_images("img_align_celeba") / "img_align_celeba";
   if (images.empty() && o.images != "aligned" && !find_images("img_celeba").empty()) {
     images = find_images("img_celeba") / "img_celeba";
     aligned = false;
   }
   if (images.empty())
-    throw InputError("import-celeba: no " + std::string(o.images == "wild" ? "img_celeba" : o.images == "aligned" ? "img_align_celeba" : "img_align_celeba or img_celeba") +
+    throw InputError("import-celeba: no " +
+                     std::string(o.images == "wild"      ? "img_celeba"
+                                 : o.images == "aligned" ? "img_align_celeba"
+                                                         : "img_align_celeba or img_celeba") +
                      " folder in '" + root_arg + "' or its Img folder");
   const fs::path identity = find_file("identity_CelebA.txt");
   if (identity.empty())
-    throw InputError("import-celeba: identity_CelebA.txt not found in '" + root_arg + "' (or Anno/): it gives the subjects that triplets need");
+    throw InputError("import-celeba: identity_CelebA.txt not found in '" + root_arg +
+                     "' (or Anno/): it gives the subjects that triplets need");
   const fs::path landmarks = find_file(aligned ? "list_landmarks_align_celeba.txt" : "list_landmarks_celeba.txt");
   const fs::path partition = find_file("list_eval_partition.txt");
   std::map<std::string, std::vector<float>> five;
@@ -225,19 +242,23 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
     // coordinates are integers at pixel centres: +0.5 to auface's convention.
     for (size_t i = 2; i < lines.size(); ++i) {
       if (lines[i].empty()) continue;
-      if (lines[i].size() != 11) throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) + ": expected a name and 10 numbers");
+      if (lines[i].size() != 11)
+        throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) +
+                         ": expected a name and 10 numbers");
       std::vector<float> p;
       for (size_t k = 1; k < 11; ++k) {
         try {
           p.push_back(std::stof(lines[i][k]) + 0.5f);
         } catch (const std::exception&) {
-          throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) + ": '" + lines[i][k] + "' is not a number");
+          throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) + ": '" + lines[i][k] +
+                           "' is not a number");
         }
       }
       five[lines[i][0]] = p;
     }
   } else {
-    report.notes.push_back(std::string("no ") + (aligned ? "list_landmarks_align_celeba.txt" : "list_landmarks_celeba.txt") +
+    report.notes.push_back(std::string("no ") +
+                           (aligned ? "list_landmarks_align_celeba.txt" : "list_landmarks_celeba.txt") +
                            ": rows have no 5-point landmarks (`auface data landmarks` takes the largest face)");
   }
   std::map<std::string, std::string> split_of;
@@ -246,7 +267,8 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
     for (size_t i = 0; i < lines.size(); ++i) {
       if (lines[i].empty()) continue;
       if (lines[i].size() != 2 || (lines[i][1] != "0" && lines[i][1] != "1" && lines[i][1] != "2"))
-        throw InputError("'" + partition.string() + "' line " + std::to_string(i + 1) + ": expected a name and 0, 1 or 2");
+        throw InputError("'" + partition.string() + "' line " + std::to_string(i + 1) +
+                         ": expected a name and 0, 1 or 2");
       split_of[lines[i][0]] = lines[i][1] == "0" ? "train" : lines[i][1] == "1" ? "val" : "test";
     }
   } else {
@@ -259,7 +281,8 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
   for (size_t i = 0; i < lines.size(); ++i) {
     if (lines[i].empty()) continue;
     if (lines[i].size() != 2 || last_number(lines[i][1]) < 0)
-      throw InputError("'" + identity.string() + "' line " + std::to_string(i + 1) + ": expected an image name and an identity number");
+      throw InputError("'" + identity.string() + "' line " + std::to_string(i + 1) +
+                       ": expected an image name and an identity number");
     const std::string& name = lines[i][0];
     // The aligned set is also distributed as PNG (img_align_celeba_png): the listed .jpg name
     // or the same stem as .png.
@@ -275,15 +298,21 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
     s.sequence = s.subject;
     s.frame = 0;
     const auto f = five.find(name);
-    if (f != five.end()) s.landmarks5 = f->second;
-    else if (!five.empty()) ex.add(report, "images without 5-point landmarks", name);
+    if (f != five.end())
+      s.landmarks5 = f->second;
+    else if (!five.empty())
+      ex.add(report, "images without 5-point landmarks", name);
     const auto sp = split_of.find(name);
-    if (sp != split_of.end()) s.split = sp->second;
-    else if (!split_of.empty()) ex.add(report, "images without a partition (split train)", name);
+    if (sp != split_of.end())
+      s.split = sp->second;
+    else if (!split_of.empty())
+      ex.add(report, "images without a partition (split train)", name);
     subjects.insert(s.subject);
     rows.push_back(std::move(s));
   }
-  if (rows.empty()) throw InputError("import-celeba: none of the images of '" + identity.string() + "' is in '" + images.string() + "'");
+  if (rows.empty())
+    throw InputError("import-celeba: none of the images of '" + identity.string() + "' is in '" + images.string() +
+                     "'");
   ex.write(report);
   report.counts["rows"] = int64_t(rows.size());
   report.counts["subjects"] = int64_t(subjects.size());
@@ -329,8 +358,10 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
     s.sequence = rel.parent_path().empty() ? s.subject : rel.parent_path().string();
     s.frame = std::max<int64_t>(0, last_number(f.stem().string()));
     const fs::path pts = fs::path(f).replace_extension(".pts");
-    if (io::is_file(pts)) s.landmarks_file = pts.string();
-    else report.add("images without a .pts beside them");
+    if (io::is_file(pts))
+      s.landmarks_file = pts.string();
+    else
+      report.add("images without a .pts beside them");
     subjects.insert(s.subject);
     rows.push_back(std::move(s));
   }
@@ -339,8 +370,9 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
     const au::Match wanted = au::match_from_name(o.match);
     std::vector<std::string> keys;
     for (const auto& f : files) keys.push_back(f.lexically_relative(dir).string());
-    std::vector<au::Match> rules = wanted == au::Match::Auto ? std::vector<au::Match>{au::Match::Exact, au::Match::Stem, au::Match::Frame}
-                                                              : std::vector<au::Match>{wanted};
+    std::vector<au::Match> rules = wanted == au::Match::Auto
+                                       ? std::vector<au::Match>{au::Match::Exact, au::Match::Stem, au::Match::Frame}
+                                       : std::vector<au::Match>{wanted};
     std::map<std::string, size_t> index;
     au::Match used = rules.back();
     for (au::Match rule : rules) {
@@ -348,11 +380,14 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
       for (size_t r = 0; r < t.keys.size(); ++r) {
         const std::string k = au::match_key(t.keys[r], rule);
         if (!k.empty() && !index.emplace(k, r).second)
-          throw InputError("'" + o.labels + "' line " + std::to_string(t.lines[r]) + ": the row key '" + t.keys[r] + "' repeats under " +
-                           au::match_name(rule) + " matching; give --match exact or a --label-key column that names each image once");
+          throw InputError("'" + o.labels + "' line " + std::to_string(t.lines[r]) + ": the row key '" + t.keys[r] +
+                           "' repeats under " + au::match_name(rule) +
+                           " matching; give --match exact or a --label-key column that names each image once");
       }
       used = rule;
-      if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return index.count(au::match_key(k, rule)) > 0; })) break;
+      if (std::any_of(keys.begin(), keys.end(),
+                      [&](const std::string& k) { return index.count(au::match_key(k, rule)) > 0; }))
+        break;
     }
     int64_t paired = 0;
     for (size_t i = 0; i < rows.size(); ++i) {
@@ -363,12 +398,12 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
         if (t.value(it->second, k) != au::kNotCoded) rows[i].au[t.aus[k]] = t.value(it->second, k);
     }
     if (paired == 0)
-      throw InputError("import-folder: no row of '" + o.labels + "' names an image under '" + dir_arg +
-                       "' (tried " + (wanted == au::Match::Auto ? std::string("exact, stem and frame") : au::match_name(wanted)) +
+      throw InputError("import-folder: no row of '" + o.labels + "' names an image under '" + dir_arg + "' (tried " +
+                       (wanted == au::Match::Auto ? std::string("exact, stem and frame") : au::match_name(wanted)) +
                        " matching of its key column '" + t.key_column + "')");
     report.counts["rows with labels"] = paired;
-    report.notes.push_back(std::string("labels paired by ") + au::match_name(used) + " keys: " + std::to_string(paired) + " of " +
-                           std::to_string(rows.size()) + " images");
+    report.notes.push_back(std::string("labels paired by ") + au::match_name(used) +
+                           " keys: " + std::to_string(paired) + " of " + std::to_string(rows.size()) + " images");
   }
   ex.write(report);
   report.counts["rows"] = int64_t(rows.size());
@@ -376,7 +411,8 @@ std::vector<Sample> import_folder(const std::string& dir_arg, const FolderOption
   return rows;
 }
 
-std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split, ImportReport& report) {
+std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split,
+                                    ImportReport& report) {
   report.dataset = "merged";
   if (paths.size() < 2) throw InputError("data merge: give two or more manifests");
   std::vector<Manifest> in;
@@ -384,7 +420,8 @@ std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const
   for (size_t i = 0; i < paths.size(); ++i) {
     in.push_back(read_manifest(paths[i]).select(split));
     if (in.back().rows.empty())
-      throw InputError("data merge: '" + paths[i] + "' has no rows" + (split.empty() ? "" : " of split '" + split + "'"));
+      throw InputError("data merge: '" + paths[i] + "' has no rows" +
+                       (split.empty() ? "" : " of split '" + split + "'"));
     for (const auto& r : in.back().rows) users[r.subject].insert(i);
   }
   // The names that tell the inputs apart: their file stems, "_<position>" added where stems repeat.
@@ -398,7 +435,8 @@ std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const
     if (stem_count[stem] > 1) stem += "_" + std::to_string(i + 1);
     for (Sample r : in[i].rows) {
       if (users[r.subject].size() > 1) {
-        ex.add(report, "rows whose subject id another input also uses (renamed <manifest stem>/<id>)", stem + "/" + r.subject);
+        ex.add(report, "rows whose subject id another input also uses (renamed <manifest stem>/<id>)",
+               stem + "/" + r.subject);
         r.subject = stem + "/" + r.subject;
         r.sequence = stem + "/" + r.sequence;
       }
@@ -432,14 +470,21 @@ ManifestInfo describe(const Manifest& m, bool check_files) {
     for (int id : aus) {
       const auto it = r.au.find(id);
       auto& a = info.aus[id];
-      if (it == r.au.end()) a.not_coded++;
-      else if (it->second == 1) a.positive++;
-      else a.negative++;
+      if (it == r.au.end())
+        a.not_coded++;
+      else if (it->second == 1)
+        a.positive++;
+      else
+        a.negative++;
     }
-    if (!r.landmarks.empty()) info.landmarks_inline++;
-    else if (!r.landmarks_file.empty()) info.landmarks_file++;
-    else if (!r.landmarks5.empty()) info.landmarks5_only++;
-    else info.landmarks_none++;
+    if (!r.landmarks.empty())
+      info.landmarks_inline++;
+    else if (!r.landmarks_file.empty())
+      info.landmarks_file++;
+    else if (!r.landmarks5.empty())
+      info.landmarks5_only++;
+    else
+      info.landmarks_none++;
     if (check_files) {
       if (!io::is_file(r.image)) {
         info.missing_images++;

@@ -63,18 +63,21 @@ std::vector<Sample> import_folder(const std::string& dir, const FolderOptions& o
 // datasets naming people alike) is made distinct as "<manifest stem>/<id>" in every input that
 // uses it ("<stem>_<position>" where two inputs share a stem), so triplets never join two
 // people; reported.
-std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split, ImportReport& report);
+std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const std::string& split,
+                                    ImportReport& report);
 
 // What `auface data info` prints.
 struct ManifestInfo {
   int64_t rows = 0, subjects = 0, sequences = 0;
-  std::map<std::string, int64_t> splits;                   // split -> rows
-  std::map<int, std::pair<int64_t, int64_t>> folds;        // fold -> (rows, subjects)
-  struct Au { int64_t positive = 0, negative = 0, not_coded = 0; };
-  std::map<int, Au> aus;                                    // FACS number -> counts
+  std::map<std::string, int64_t> splits;             // split -> rows
+  std::map<int, std::pair<int64_t, int64_t>> folds;  // fold -> (rows, subjects)
+  struct Au {
+    int64_t positive = 0, negative = 0, not_coded = 0;
+  };
+  std::map<int, Au> aus;  // FACS number -> counts
   int64_t landmarks_inline = 0, landmarks_file = 0, landmarks5_only = 0, landmarks_none = 0;
   int64_t missing_images = 0, missing_landmark_files = 0;
-  std::vector<std::string> missing_examples;               // the first few missing paths
+  std::vector<std::string> missing_examples;  // the first few missing paths
 };
 ManifestInfo describe(const Manifest& m, bool check_files = true);
 

@@ -12,7 +12,8 @@ namespace auface::train {
 
 namespace {
 
-constexpr const char* kTermNames[kTerms] = {"img", "lmk", "G", "id", "sp_beta", "sp_alpha", "sp_delta", "au_label", "au_corr"};
+constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",        "id",     "sp_beta",
+                                            "sp_alpha", "sp_delta", "au_label", "au_corr"};
 
 // The model restricted to its landmark vertices, in the layout the assembly kernels read
 // (only mean, bases and masks are set: enough for assemble_forward/backward).
@@ -23,8 +24,10 @@ model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceMode
   d.V = L, d.Vp = Lp, d.N = N, d.M = M, d.K = K;
   const std::vector<uint32_t>& lm = m.landmarks;
   d.mean = Tensor::from<float>(ctx, model::pad_vertex_rows(m.mean, 1, V, 3, lm), {Lp, 3}, "landmark mean").slice(0, L);
-  d.id_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.id_basis, N, V, 3, lm), {N, Lp, 3}, "landmark identity basis");
-  d.exp_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.exp_basis, M, V, 3, lm), {M, Lp, 3}, "landmark expression basis");
+  d.id_basis =
+      Tensor::from<float>(ctx, model::pad_vertex_rows(m.id_basis, N, V, 3, lm), {N, Lp, 3}, "landmark identity basis");
+  d.exp_basis = Tensor::from<float>(ctx, model::pad_vertex_rows(m.exp_basis, M, V, 3, lm), {M, Lp, 3},
+                                    "landmark expression basis");
   d.au_masks = Tensor::from<float>(ctx, model::pad_vertex_rows(m.au_masks, K, V, 1, lm), {K, Lp}, "landmark AU masks");
   return d;
 }
@@ -42,8 +45,15 @@ Term term_from_name(const std::string& name) {
   throw InputError("loss term '" + name + "' is unknown (known: " + known + ")");
 }
 
-Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster, ObjectiveOptions o)
-    : ctx_(ctx), m_(m), o_(std::move(o)), B_(batch), H_(raster.height), W_(raster.width), renderer_(ctx, m, batch, raster) {
+Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster,
+                     ObjectiveOptions o)
+    : ctx_(ctx),
+      m_(m),
+      o_(std::move(o)),
+      B_(batch),
+      H_(raster.height),
+      W_(raster.width),
+      renderer_(ctx, m, batch, raster) {
   const int64_t B = B_, V = m.vertices, L = model::kLandmarks, K = m.au_count();
   const auto& dm = renderer_.device_model();
   auto f32 = [&](Shape s, const std::string& n) { return Tensor::empty(ctx, std::move(s), DType::f32, n); };
@@ -106,7 +116,7 @@ void Objective::prepare(const LossWeights& w) {
   }
   if (w[Term::AuCorr] > 0 && !corr_) {
     const au::Prior prior = o_.prior_file.empty() ? au::build_prior() : au::load_prior(o_.prior_file);
-    corr_ = std::make_unique<ops::AuCorrTables>(ops::make_au_corr_tables(ctx_, prior, m_.au_ids));
+    corr_ = std::make_unique<ops::AuCorrTables>(ops::make_au_corr_tables(ctx_, au::corr_pairs(prior, m_.au_ids)));
   }
   if (w[Term::Deformation] > 0 && !dg_) {
     dg_ = std::make_unique<ops::DgTemplate>(ops::make_dg_template(ctx_, m_));
@@ -136,15 +146,16 @@ void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficient
   if (w_lmk > 0) ops::landmark_loss(rec, r.X, lm_ids_, lm_target_, lm_w_, w_lmk, gX_, lm_img_, slot(Term::Landmark));
   ops::photometric_loss(rec, r.rgb, images_, mask_, r.rast, w_img, grgb_, slot(Term::Image), photo_scratch_);
   ops::interpolate_backward(rec, r.colors, r.X, r.rast, dm.triangles, grgb_, gcolors_, gX_, iscratch_);
-  ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals, gcolors_, g.delta, g.gamma, gN_,
-                      sscratch_);
+  ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals, gcolors_, g.delta, g.gamma,
+                      gN_, sscratch_);
   ops::normals_backward(rec, r.topology(), r.X, gN_, gX2_, nscratch_, ops::NormalFrame::CameraFromImage);
   ops::axpy(rec, 1.0f, gX2_, gX_);
   ops::project_backward(rec, x.pose, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
   ops::assemble_backward(rec, dm, x.eta, x.alpha, gS_, g.beta, g.eta, g.alpha, ascratch_);
 }
 
-void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, const LossWeights& w) {
+void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
+                       const LossWeights& w) {
   prepare(w);
   const auto& dm = renderer_.device_model();
   rec.fill(values_, 0);
@@ -157,7 +168,8 @@ void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const r
     for (int gi = 0; gi < render::kGroups; ++gi) rec.fill(g[render::Group(gi)], 0);
   }
   const auto& f = o_.au_probability;
-  if (w[Term::AuLabel] > 0) ops::au_label_loss(rec, x.alpha, labels_, f, w[Term::AuLabel], g.alpha, slot(Term::AuLabel));
+  if (w[Term::AuLabel] > 0)
+    ops::au_label_loss(rec, x.alpha, labels_, f, w[Term::AuLabel], g.alpha, slot(Term::AuLabel));
   if (w[Term::AuCorr] > 0) ops::au_corr_loss(rec, x.alpha, *corr_, f, w[Term::AuCorr], g.alpha, slot(Term::AuCorr));
   if (w[Term::Deformation] > 0)
     ops::deformation_loss(rec, dm, renderer_.topology(), *dg_, x.beta, x.eta, w[Term::Deformation], g.beta, g.eta,
@@ -165,7 +177,8 @@ void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const r
   if (w[Term::Identity] > 0)
     ops::id_consistency_loss(rec, x.beta, o_.identity_group > 0 ? o_.identity_group : B_, w[Term::Identity], g.beta,
                              slot(Term::Identity));
-  if (w[Term::SparseBeta] > 0) ops::l2_reg(rec, x.beta, w[Term::SparseBeta], g.beta, slot(Term::SparseBeta), reg_scratch_);
+  if (w[Term::SparseBeta] > 0)
+    ops::l2_reg(rec, x.beta, w[Term::SparseBeta], g.beta, slot(Term::SparseBeta), reg_scratch_);
   if (w[Term::SparseAlpha] > 0)
     ops::l2_reg(rec, x.alpha, w[Term::SparseAlpha], g.alpha, slot(Term::SparseAlpha), reg_scratch_);
   if (w[Term::SparseDelta] > 0)

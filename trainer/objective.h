@@ -48,16 +48,17 @@ struct ObjectiveOptions {
 
 class Objective {
  public:
-  Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster, ObjectiveOptions o = {});
+  Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster,
+            ObjectiveOptions o = {});
 
   const ObjectiveOptions& options() const { return o_; }
   void set_options(const ObjectiveOptions& o);
 
   // Targets, written by the caller between submissions (Tensor::upload or a loader's copy).
-  Tensor images() const { return images_; }          // f32[B,H,W,3] in [0, 1]
-  Tensor skin_mask() const { return mask_; }         // f32[B,H,W], 1 = skin (ones at first)
-  Tensor landmarks() const { return lm_target_; }    // f32[B,68,2] pixels (y down, centres at +0.5)
-  Tensor au_labels() const { return labels_; }       // f32[B,K]: 0, 1, other = not coded (9 at first)
+  Tensor images() const { return images_; }        // f32[B,H,W,3] in [0, 1]
+  Tensor skin_mask() const { return mask_; }       // f32[B,H,W], 1 = skin (ones at first)
+  Tensor landmarks() const { return lm_target_; }  // f32[B,68,2] pixels (y down, centres at +0.5)
+  Tensor au_labels() const { return labels_; }     // f32[B,K]: 0, 1, other = not coded (9 at first)
 
   // Records the terms of w with positive weight for x, and their backward into g. Throws
   // InputError for a negative or non-finite weight or a batch L_id cannot group.

@@ -43,15 +43,14 @@ std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, cons
     for (const std::string& f : files) {
       try {
         if (!folder && io::is_video_file(f)) {
-          for (io::Frame& fr : io::read_video_frames(f, frames)) add(f + "#" + std::to_string(fr.index), std::move(fr.image));
+          for (io::Frame& fr : io::read_video_frames(f, frames))
+            add(f + "#" + std::to_string(fr.index), std::move(fr.image));
         } else {
           std::string damage;
           add(f, io::read_image_rgb(f, reading.allow_truncated ? &damage : nullptr));
           if (!damage.empty()) std::cerr << "auface: warning: " << damage << "\n";
         }
-      } catch (const InputError& e) {
-        failed(f, e);
-      }
+      } catch (const InputError& e) { failed(f, e); }
     }
   }
   return out;

@@ -79,9 +79,7 @@ std::string thumbnail(const fs::path& p, int64_t side, const Box& box = {}) {
     }
     img = io::downscale(img, side);
     return "data:image/jpeg;base64," + base64(io::encode_image(img, "jpg"));
-  } catch (const Error&) {
-    return "";
-  }
+  } catch (const Error&) { return ""; }
 }
 
 // j[key] when it is there, else `fallback` (named, not a temporary: GCC 12 misreads those).
@@ -154,7 +152,8 @@ json train_section(const fs::path& file) {
     ss << c.rdbuf();
     config = ss.str().substr(0, 20000);
   }
-  return {{"kind", "train"}, {"path", file.parent_path().string()}, {"steps", kept}, {"validation", validation},
+  return {{"kind", "train"},        {"path", file.parent_path().string()},
+          {"steps", kept},          {"validation", validation},
           {"logged", steps.size()}, {"config", config}};
 }
 
@@ -187,7 +186,8 @@ json geometry_section(const fs::path& file) {
     const size_t n = err.size(), stride = std::max<size_t>(1, n / 12000 + 1);
     json flat = json::array();
     for (size_t i = 0; i < n; i += stride)
-      for (double v : {pts[i * 3], pts[i * 3 + 1], pts[i * 3 + 2], err[i] * 4.0}) flat.push_back(std::round(v * 1e4) / 1e4);
+      for (double v : {pts[i * 3], pts[i * 3 + 1], pts[i * 3 + 2], err[i] * 4.0})
+        flat.push_back(std::round(v * 1e4) / 1e4);
     maps.push_back({{"name", img["name"]}, {"points", flat}});
   }
   for (auto& img : g["images"]) img.erase("alignment");
@@ -211,9 +211,7 @@ std::vector<json> sections_for(const std::string& input) {
     try {
       const json j = read_json(f);
       return j.is_object() && j.contains("per_au") && j.contains("mean_f1");
-    } catch (const InputError&) {
-      return false;
-    }
+    } catch (const InputError&) { return false; }
   };
   if (io::is_folder(p)) {
     if (io::is_file(p / "report.json")) out.push_back(fit_section(p));
@@ -221,22 +219,27 @@ std::vector<json> sections_for(const std::string& input) {
     if (io::is_file(p / "geometry.json")) out.push_back(geometry_section(p / "geometry.json"));
     std::vector<fs::path> jsons;
     for (const auto& e : fs::directory_iterator(p))
-      if (e.path().extension() == ".json" && e.path().filename() != "report.json" && e.path().filename() != "geometry.json" &&
-          e.path().filename() != "params.json")
+      if (e.path().extension() == ".json" && e.path().filename() != "report.json" &&
+          e.path().filename() != "geometry.json" && e.path().filename() != "params.json")
         jsons.push_back(e.path());
     std::sort(jsons.begin(), jsons.end());
     for (const auto& f : jsons)
       if (is_aus(f)) out.push_back(aus_section(f));
   } else if (io::is_file(p)) {
-    if (p.filename() == "metrics.jsonl") out.push_back(train_section(p));
-    else if (p.filename() == "report.json") out.push_back(fit_section(p.parent_path()));
-    else if (p.filename() == "geometry.json") out.push_back(geometry_section(p));
-    else if (is_aus(p)) out.push_back(aus_section(p));
+    if (p.filename() == "metrics.jsonl")
+      out.push_back(train_section(p));
+    else if (p.filename() == "report.json")
+      out.push_back(fit_section(p.parent_path()));
+    else if (p.filename() == "geometry.json")
+      out.push_back(geometry_section(p));
+    else if (is_aus(p))
+      out.push_back(aus_section(p));
   } else {
     throw InputError("report: '" + input + "' does not exist");
   }
   if (out.empty())
-    throw InputError("report: '" + input + "' is no auface result (expected a folder or file with report.json, "
+    throw InputError("report: '" + input +
+                     "' is no auface result (expected a folder or file with report.json, "
                      "metrics.jsonl, geometry.json or an `eval aus --json` file)");
   return out;
 }
@@ -409,11 +412,16 @@ void replace_all(std::string& s, const std::string& key, const std::string& valu
 std::string escape_html(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
   }
   return o;
 }
@@ -432,7 +440,9 @@ std::string build_report(const std::vector<std::string>& inputs, const std::stri
   const std::string t = escape_html(title);
   replace_all(page, "@TITLE@", t);
   replace_all(page, "@TITLE@", t);
-  replace_all(page, "@GENERATED@", escape_html("auface " + std::string(AUFACE_VERSION_STRING) + ": " + std::to_string(sections.size()) + " section(s)"));
+  replace_all(page, "@GENERATED@",
+              escape_html("auface " + std::string(AUFACE_VERSION_STRING) + ": " + std::to_string(sections.size()) +
+                          " section(s)"));
   // The library and the data last: they are long and contain '@'.
   replace_all(page, "@DATA@", data);
   const size_t at = page.find("@CHARTJS@");

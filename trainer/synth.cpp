@@ -22,8 +22,8 @@ namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 const std::vector<std::vector<int>>& prototypes() {
-  static const std::vector<std::vector<int>> p = {{},        {6, 12},     {1, 2},  {4, 7, 24}, {1, 4, 15},
-                                                  {10, 15, 17}, {1, 2, 4, 7}, {14}, {6, 12, 25}};
+  static const std::vector<std::vector<int>> p = {{},           {6, 12},      {1, 2}, {4, 7, 24}, {1, 4, 15},
+                                                  {10, 15, 17}, {1, 2, 4, 7}, {14},   {6, 12, 25}};
   return p;
 }
 
@@ -36,7 +36,8 @@ std::vector<float> background(int64_t size, std::mt19937& g) {
   std::vector<float> px(size_t(size * size * 3));
   for (int64_t y = 0; y < size; ++y)
     for (int64_t x = 0; x < size; ++x) {
-      const float t = std::clamp(0.5f + ((float(x) / float(size) - 0.5f) * cx + (float(y) / float(size) - 0.5f) * cy), 0.0f, 1.0f);
+      const float t =
+          std::clamp(0.5f + ((float(x) / float(size) - 0.5f) * cx + (float(y) / float(size) - 0.5f) * cy), 0.0f, 1.0f);
       for (int c = 0; c < 3; ++c) px[size_t((y * size + x) * 3 + c)] = (1 - t) * a[c] + t * b[c] + n(g);
     }
   return px;

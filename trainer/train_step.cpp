@@ -23,20 +23,23 @@ void normalise_into(const io::Image& img, float* nchw) {
 
 FaceTrainStep::FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch,
                              int64_t size, nn::AdamWOptions optim, ObjectiveOptions objective, vk::Timing timing)
-    : ctx_(ctx), B_(batch), size_(size),
+    : ctx_(ctx),
+      B_(batch),
+      size_(size),
       net_(std::make_unique<nn::ResNet>(ctx, net, batch, size, size)),
       head_(ctx, m, size, batch),
       objective_(ctx, m, batch, square(size), std::move(objective)),
       opt_(ctx, net_->param_count(), net_->decay_end(), optim),
       rec_(ctx, vk::RecorderOptions{timing, 4096, "train step", true}) {
   if (net.outputs != head_.outputs())
-    throw InputError("train: the network has " + std::to_string(net.outputs) + " outputs, the face head of this model needs " +
-                     std::to_string(head_.outputs()));
+    throw InputError("train: the network has " + std::to_string(net.outputs) +
+                     " outputs, the face head of this model needs " + std::to_string(head_.outputs()));
 }
 
 void FaceTrainStep::set_batch(const Batch& b) {
   const int64_t n = int64_t(b.images.size()), K = objective_.model().au_count(), P = size_ * size_;
-  if (n != B_) throw InputError("train: a batch of " + std::to_string(n) + " images for a step of " + std::to_string(B_));
+  if (n != B_)
+    throw InputError("train: a batch of " + std::to_string(n) + " images for a step of " + std::to_string(B_));
   if (int64_t(b.landmarks.size()) != B_) throw InputError("train: one landmark set per image is needed");
   std::vector<float> input(size_t(B_ * 3 * P)), rgb, lms, mask, labels;
   rgb.reserve(size_t(B_ * 3 * P));
@@ -48,7 +51,8 @@ void FaceTrainStep::set_batch(const Batch& b) {
                        std::to_string(size_) + "x" + std::to_string(size_) + " RGB");
     normalise_into(img, input.data() + i * 3 * P);
     rgb.insert(rgb.end(), img.pixels.begin(), img.pixels.end());
-    if (b.landmarks[size_t(i)].size() != size_t(2 * model::kLandmarks)) throw InputError("train: every image needs 68 landmarks");
+    if (b.landmarks[size_t(i)].size() != size_t(2 * model::kLandmarks))
+      throw InputError("train: every image needs 68 landmarks");
     lms.insert(lms.end(), b.landmarks[size_t(i)].begin(), b.landmarks[size_t(i)].end());
     if (size_t(i) < b.masks.size() && !b.masks[size_t(i)].empty()) {
       if (int64_t(b.masks[size_t(i)].size()) != P) throw InputError("train: a skin mask must have size x size values");

@@ -20,10 +20,10 @@ namespace auface::train {
 
 // A batch as the objective and the network read it (crops of the network's input size).
 struct Batch {
-  std::vector<io::Image> images;               // RGB in [0, 1], size x size
-  std::vector<std::vector<float>> landmarks;   // 68 x 2 pixels in the crop
-  std::vector<std::vector<float>> masks;       // size x size skin masks ({} = all ones)
-  std::vector<std::vector<float>> au_labels;   // K per image: 0, 1, other = not coded ({} = none)
+  std::vector<io::Image> images;              // RGB in [0, 1], size x size
+  std::vector<std::vector<float>> landmarks;  // 68 x 2 pixels in the crop
+  std::vector<std::vector<float>> masks;      // size x size skin masks ({} = all ones)
+  std::vector<std::vector<float>> au_labels;  // K per image: 0, 1, other = not coded ({} = none)
 };
 
 // ImageNet normalisation (torchvision's): (rgb - mean) / std per channel, NCHW.
@@ -31,8 +31,8 @@ void normalise_into(const io::Image& img, float* nchw);
 
 struct StepResult {
   std::array<double, kTerms> terms{};
-  double loss = 0;          // their sum
-  nn::OptimStatus optim;    // after the step (skipped steps: last_ok = false)
+  double loss = 0;        // their sum
+  nn::OptimStatus optim;  // after the step (skipped steps: last_ok = false)
 };
 
 class FaceTrainStep {

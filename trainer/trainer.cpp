@@ -178,18 +178,19 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       throw InputError("train: manifest '" + file + "' has no rows of split '" + c.train_split + "'");
     try {
       samplers.emplace_back(trains.back(), sampling_from_name(s.sampling), c.batch, s.group, c.seed + 1000003ull * i);
-    } catch (const InputError& e) {
-      throw InputError("train: stage '" + s.name + "': " + e.what());
-    }
+    } catch (const InputError& e) { throw InputError("train: stage '" + s.name + "': " + e.what()); }
   }
   const fs::path run(o.out), ckdir = run / "checkpoints", metrics = run / "metrics.jsonl";
   if (!o.resume && !checkpoints(ckdir).empty())
-    throw InputError("train: '" + o.out + "' already holds checkpoints: pass --resume to continue, or choose another folder");
+    throw InputError("train: '" + o.out +
+                     "' already holds checkpoints: pass --resume to continue, or choose another folder");
 
   const nn::FaceHead probe(ctx, m, c.size, 1);
-  const nn::ResNetConfig rc = nn::resnet_config(c.arch, probe.outputs(), c.norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
+  const nn::ResNetConfig rc =
+      nn::resnet_config(c.arch, probe.outputs(), c.norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
   FaceTrainStep step(ctx, m, rc, c.batch, c.size,
-                     nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm}, c.objective);
+                     nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm},
+                     c.objective);
   step.net().init(c.seed);
   if (!c.pretrained.empty()) step.net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias"});
 
@@ -201,20 +202,24 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       try {
         const auto meta = nn::load_checkpoint(p.string(), step.net(), &step.optimizer());
         if (meta.count("run.config_hash") && meta.at("run.config_hash") != c.hash)
-          throw InputError("it was written with another config (hash " + meta.at("run.config_hash") + ", this one " + c.hash +
-                           "); resume with the config it started with");
+          throw InputError("it was written with another config (hash " + meta.at("run.config_hash") + ", this one " +
+                           c.hash + "); resume with the config it started with");
         done = std::stoll(meta.at("run.step"));
         sum.resumed_from = p.string();
         break;
       } catch (const InputError& e) {
-        if (std::string(e.what()).find("another config") != std::string::npos) throw InputError("train: " + p.string() + ": " + e.what());
-        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n", p.string().c_str(), e.what());
+        if (std::string(e.what()).find("another config") != std::string::npos)
+          throw InputError("train: " + p.string() + ": " + e.what());
+        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n",
+                     p.string().c_str(), e.what());
       } catch (const std::exception& e) {
-        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n", p.string().c_str(), e.what());
+        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n",
+                     p.string().c_str(), e.what());
       }
     }
     if (sum.resumed_from.empty()) {
-      if (!checkpoints(ckdir).empty()) throw InputError("train: no checkpoint in '" + ckdir.string() + "' could be read");
+      if (!checkpoints(ckdir).empty())
+        throw InputError("train: no checkpoint in '" + ckdir.string() + "' could be read");
       std::fprintf(stderr, "auface: no checkpoint in %s: starting from the beginning\n", ckdir.string().c_str());
       step.net().init(c.seed);
     } else {
@@ -246,9 +251,14 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
   auto save = [&](int64_t g, int si) {
     const fs::path p = ckdir / checkpoint_name(g);
     nn::save_checkpoint(p.string(), step.net(), &step.optimizer(),
-                        {{"run.step", std::to_string(g)}, {"run.stage", c.stages[size_t(si)].name},
-                         {"run.config_hash", c.hash}, {"run.seed", std::to_string(c.seed)}, {"arch", c.arch},
-                         {"run.size", std::to_string(c.size)}, {"run.norm", c.norm}, {"run.model", c.model}});
+                        {{"run.step", std::to_string(g)},
+                         {"run.stage", c.stages[size_t(si)].name},
+                         {"run.config_hash", c.hash},
+                         {"run.seed", std::to_string(c.seed)},
+                         {"arch", c.arch},
+                         {"run.size", std::to_string(c.size)},
+                         {"run.norm", c.norm},
+                         {"run.model", c.model}});
     sum.last_checkpoint = p.string();
     const auto all = checkpoints(ckdir);
     for (size_t i = size_t(c.keep); i < all.size(); ++i) fs::remove(all[i]);
@@ -258,9 +268,13 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     if (val.rows.empty()) return;
     if (gt_shapes.empty()) gt_shapes = ground_truth_shapes(ctx, val, m, c);
     const Validation v = validate(step, val, gt_shapes, m, c, lo);
-    nlohmann::json j = {{"step", g}, {"validation", true}, {"images", v.images}, {"landmark_rmse_px", v.landmark_rmse_px},
+    nlohmann::json j = {{"step", g},
+                        {"validation", true},
+                        {"images", v.images},
+                        {"landmark_rmse_px", v.landmark_rmse_px},
                         {"photometric", v.photometric}};
-    if (v.vertex_error_mm >= 0) j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
+    if (v.vertex_error_mm >= 0)
+      j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
     if (v.au_f1 >= 0) j["au_f1"] = v.au_f1;
     log << j.dump() << "\n";
     log.flush();
@@ -269,8 +283,10 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     sum.mean_face_vertex_error_mm = v.mean_face_error_mm;
     sum.val_au_f1 = v.au_f1;
     if (!o.quiet)
-      std::fprintf(stderr, "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), AU F1 %.3f\n",
-                   (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.au_f1);
+      std::fprintf(
+          stderr,
+          "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), AU F1 %.3f\n",
+          (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.au_f1);
   };
   // The batch of global step g; with prefetch, the next one loads on a worker thread while
   // this step runs (one batch ahead: memory stays bounded; batches are pure functions of
@@ -308,17 +324,24 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       const double ips = double(window_images) / std::max(1e-9, std::chrono::duration<double>(now - window).count());
       window = now;
       window_images = 0;
-      nlohmann::json j = {{"step", g}, {"stage", s.name}, {"stage_step", t + 1}, {"loss", r.loss},
-                          {"lr", r.optim.lr}, {"grad_norm", r.optim.grad_norm}, {"skipped", r.optim.skipped},
-                          {"clipped", r.optim.clipped}, {"images_per_s", ips}};
+      nlohmann::json j = {{"step", g},
+                          {"stage", s.name},
+                          {"stage_step", t + 1},
+                          {"loss", r.loss},
+                          {"lr", r.optim.lr},
+                          {"grad_norm", r.optim.grad_norm},
+                          {"skipped", r.optim.skipped},
+                          {"clipped", r.optim.clipped},
+                          {"images_per_s", ips}};
       for (int k = 0; k < kTerms; ++k)
         if (s.weights[Term(k)] > 0) j[term_name(Term(k))] = r.terms[size_t(k)];
       log << j.dump() << "\n";
       log.flush();
       if (!o.quiet)
-        std::fprintf(stderr, "\rtrain: stage %d/%zu (%s) step %lld/%d  %.1f img/s  ETA %s  loss %.5f  skipped %u   ", si + 1,
-                     c.stages.size(), s.name.c_str(), (long long)(t + 1), s.steps, ips,
-                     eta_text(double(sum.total_steps - g) * c.batch / std::max(ips, 1e-9)).c_str(), r.loss, r.optim.skipped);
+        std::fprintf(stderr, "\rtrain: stage %d/%zu (%s) step %lld/%d  %.1f img/s  ETA %s  loss %.5f  skipped %u   ",
+                     si + 1, c.stages.size(), s.name.c_str(), (long long)(t + 1), s.steps, ips,
+                     eta_text(double(sum.total_steps - g) * c.batch / std::max(ips, 1e-9)).c_str(), r.loss,
+                     r.optim.skipped);
     }
     sum.skipped = r.optim.skipped;
     const bool stage_end = t + 1 == s.steps;

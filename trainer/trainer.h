@@ -15,11 +15,11 @@
 namespace auface::train {
 
 struct RunOptions {
-  std::string out;           // RUN_DIR
+  std::string out;  // RUN_DIR
   bool resume = false;
   bool quiet = false;
-  int64_t stop_after = -1;   // stop after this global step (an interruption, for tests and budgets)
-  bool prefetch = true;      // load the next step's batch on a worker thread during this step
+  int64_t stop_after = -1;  // stop after this global step (an interruption, for tests and budgets)
+  bool prefetch = true;     // load the next step's batch on a worker thread during this step
 };
 
 struct RunSummary {

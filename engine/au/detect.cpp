@@ -58,10 +58,14 @@ std::vector<AuScore> score(const std::vector<int>& pred, const std::vector<float
     const float z = labels[i];
     if (!(z == 0.0f || z == 1.0f)) continue;
     AuScore& a = s[i % K];
-    if (pred[i] && z == 1.0f) ++a.tp;
-    else if (pred[i]) ++a.fp;
-    else if (z == 1.0f) ++a.fn;
-    else ++a.tn;
+    if (pred[i] && z == 1.0f)
+      ++a.tp;
+    else if (pred[i])
+      ++a.fp;
+    else if (z == 1.0f)
+      ++a.fn;
+    else
+      ++a.tn;
   }
   return s;
 }

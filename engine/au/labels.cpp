@@ -87,9 +87,7 @@ AuTable read_au_table(const std::string& path, Role role, const std::string& key
         double x = NAN;
         try {
           x = std::stod(cell, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
+        } catch (const std::exception&) { used = 0; }
         const bool probability = role == Role::Predictions && suffix != "_c";
         if (used == cell.size() && std::isfinite(x) && probability && x >= 0 && x <= 1) {
           v = x > threshold;
@@ -98,9 +96,9 @@ AuTable read_au_table(const std::string& path, Role role, const std::string& key
         } else if (used == cell.size() && std::isfinite(x) && x == 1) {
           v = 1;
         } else {
-          throw InputError(t.where(r) + ": " + col + " is '" + cell + "' (expected " +
-                           (role == Role::Labels ? "0, 1, 9 or empty" : (probability ? "a probability in [0, 1]" : "0 or 1")) +
-                           ")");
+          throw InputError(
+              t.where(r) + ": " + col + " is '" + cell + "' (expected " +
+              (role == Role::Labels ? "0, 1, 9 or empty" : (probability ? "a probability in [0, 1]" : "0 or 1")) + ")");
         }
       }
       a.values.push_back(v);
@@ -177,7 +175,8 @@ Evaluation evaluate(const AuTable& pred, const AuTable& lab, Match m, const std:
       if (k.empty()) continue;
       if (!index.emplace(k, r).second)
         throw InputError("'" + lab.path + "' line " + std::to_string(lab.lines[r]) + ": the row key '" + lab.keys[r] +
-                         "' repeats under " + match_name(rule) + " matching (another label row has it); use --match exact or a "
+                         "' repeats under " + match_name(rule) +
+                         " matching (another label row has it); use --match exact or a "
                          "key column that names each row once");
     }
     pairs.clear();

@@ -48,7 +48,7 @@ struct Evaluation {
   std::vector<int32_t> aus;
   std::vector<AuScore> scores;  // [aus]
   double mean_f1 = 0;
-  Match match = Match::Exact;   // the one used
+  Match match = Match::Exact;  // the one used
   int64_t matched = 0, unmatched_predictions = 0, unmatched_labels = 0, no_prediction = 0;
 };
 Evaluation evaluate(const AuTable& predictions, const AuTable& labels, Match m, const std::vector<int32_t>& aus = {},

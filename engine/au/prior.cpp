@@ -19,13 +19,14 @@ const std::vector<int>& bn_aus() {
 }
 
 const std::vector<std::pair<int, int>>& c2_pairs() {
-  static const std::vector<std::pair<int, int>> c = {{1, 2}, {4, 7}, {6, 12}, {15, 17}, {2, 6}, {2, 7}, {12, 15}, {12, 17}};
+  static const std::vector<std::pair<int, int>> c = {{1, 2}, {4, 7}, {6, 12},  {15, 17},
+                                                     {2, 6}, {2, 7}, {12, 15}, {12, 17}};
   return c;
 }
 
 bool positively_correlated(int i, int j) {
-  static const std::vector<std::pair<int, int>> pos = {{1, 2}, {4, 7}, {4, 9}, {7, 9}, {6, 12}, {9, 17},
-                                                       {15, 17}, {15, 24}, {17, 24}, {23, 24}};
+  static const std::vector<std::pair<int, int>> pos = {{1, 2},  {4, 7},   {4, 9},   {7, 9},   {6, 12},
+                                                       {9, 17}, {15, 17}, {15, 24}, {17, 24}, {23, 24}};
   for (auto [a, b] : pos)
     if ((a == i && b == j) || (a == j && b == i)) return true;
   return false;
@@ -53,8 +54,8 @@ int bit(int state, int au) { return (state >> index_of(au)) & 1; }
 // with lid tightener); 6 -> 12 (Duchenne smile); 12 -> 15, 12 -> 17 (a smile excludes lip
 // corner depression and chin raise); 15 -> 17 (they co-occur).
 const std::vector<std::pair<int, std::vector<int>>>& structure() {
-  static const std::vector<std::pair<int, std::vector<int>>> s = {
-      {1, {}}, {4, {}}, {2, {1}}, {6, {2}}, {7, {2, 4}}, {12, {6}}, {15, {12}}, {17, {12, 15}}};
+  static const std::vector<std::pair<int, std::vector<int>>> s = {{1, {}},     {4, {}},   {2, {1}},   {6, {2}},
+                                                                  {7, {2, 4}}, {12, {6}}, {15, {12}}, {17, {12, 15}}};
   return s;
 }
 
@@ -73,7 +74,8 @@ std::vector<PairTable> pair_tables(const std::vector<double>& joint) {
 void check_constraints(const std::vector<PairTable>& tables, double margin_used, const std::string& what) {
   for (const auto& t : tables) {
     double sum = t.p[0][0] + t.p[0][1] + t.p[1][0] + t.p[1][1];
-    if (std::abs(sum - 1.0) > 1e-9) throw Error(what + ": table (" + std::to_string(t.i) + "," + std::to_string(t.j) + ") does not sum to 1");
+    if (std::abs(sum - 1.0) > 1e-9)
+      throw Error(what + ": table (" + std::to_string(t.i) + "," + std::to_string(t.j) + ") does not sum to 1");
     const bool pos = positively_correlated(t.i, t.j);
     // Table 1 / Eq. 9, both directions.
     for (int dir = 0; dir < 2; ++dir) {
@@ -170,7 +172,8 @@ Prior prior_from_labels(const std::vector<std::string>& files, double smoothing)
     for (size_t k = 0; k < t.aus.size(); ++k) col[t.aus[k]] = k;
     for (int au : bn_aus())
       if (!col.count(au))
-        throw InputError("'" + file + "' has no column for AU" + std::to_string(au) + " (columns AU1 / AU01 / 1 expected)");
+        throw InputError("'" + file + "' has no column for AU" + std::to_string(au) +
+                         " (columns AU1 / AU01 / 1 expected)");
     for (size_t r = 0; r < t.keys.size(); ++r) {
       ++rows_read;
       for (auto [i, j] : c2_pairs()) {
@@ -201,15 +204,22 @@ Prior prior_from_labels(const std::vector<std::string>& files, double smoothing)
 nlohmann::json prior_to_json(const Prior& p) {
   nlohmann::json pairs = nlohmann::json::array();
   for (const auto& t : p.pairs)
-    pairs.push_back({{"i", t.i}, {"j", t.j}, {"table", {{t.p[0][0], t.p[0][1]}, {t.p[1][0], t.p[1][1]}}},
+    pairs.push_back({{"i", t.i},
+                     {"j", t.j},
+                     {"table", {{t.p[0][0], t.p[0][1]}, {t.p[1][0], t.p[1][1]}}},
                      {"relation", positively_correlated(t.i, t.j) ? "positive" : "negative"}});
-  return {{"format", "auface-au-prior"}, {"format_version", 1}, {"source", p.source},
-          {"table_layout", "table[z_i][z_j] = p_prior(z_i, z_j)"}, {"pairs", pairs}, {"model", p.extra}};
+  return {{"format", "auface-au-prior"},
+          {"format_version", 1},
+          {"source", p.source},
+          {"table_layout", "table[z_i][z_j] = p_prior(z_i, z_j)"},
+          {"pairs", pairs},
+          {"model", p.extra}};
 }
 
 Prior prior_from_json(const nlohmann::json& j, const std::string& what) {
   if (!j.is_object() || j.value("format", "") != "auface-au-prior")
-    throw InputError(what + " is not an auface AU prior (format 'auface-au-prior'); make one with 'auface prior build'");
+    throw InputError(what +
+                     " is not an auface AU prior (format 'auface-au-prior'); make one with 'auface prior build'");
   Prior p;
   p.source = j.value("source", "");
   p.extra = j.value("model", nlohmann::json::object());
@@ -224,7 +234,9 @@ Prior prior_from_json(const nlohmann::json& j, const std::string& what) {
         if (!(t.p[a][b] > 0 && t.p[a][b] < 1)) throw InputError(what + ": table entries must be in (0, 1)");
         s += t.p[a][b];
       }
-    if (std::abs(s - 1) > 1e-6) throw InputError(what + ": the table of (" + std::to_string(t.i) + ", " + std::to_string(t.j) + ") does not sum to 1");
+    if (std::abs(s - 1) > 1e-6)
+      throw InputError(what + ": the table of (" + std::to_string(t.i) + ", " + std::to_string(t.j) +
+                       ") does not sum to 1");
     p.pairs.push_back(t);
   }
   return p;
@@ -241,6 +253,23 @@ Prior load_prior(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError("'" + path + "' is not a valid AU prior: " + e.what());
   }
+}
+
+std::vector<ops::CorrPair> corr_pairs(const Prior& prior, const std::vector<int32_t>& au_ids) {
+  std::vector<ops::CorrPair> out;
+  auto index = [&](int au) -> int64_t {
+    for (size_t k = 0; k < au_ids.size(); ++k)
+      if (au_ids[k] == au) return static_cast<int64_t>(k);
+    return -1;
+  };
+  for (const auto& t : prior.pairs) {
+    const int64_t ki = index(t.i), kj = index(t.j);
+    if (ki < 0 || kj < 0) continue;  // the model lacks one of the AUs
+    const double pj1 = t.p[0][1] + t.p[1][1], pj0 = t.p[0][0] + t.p[1][0];
+    const double pi1 = t.p[1][0] + t.p[1][1], pi0 = t.p[0][0] + t.p[0][1];
+    out.push_back({ki, kj, t.p[1][1] / pj1, t.p[1][0] / pj0, t.p[1][1] / pi1, t.p[0][1] / pi0});
+  }
+  return out;
 }
 
 }  // namespace auface::au

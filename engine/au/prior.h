@@ -8,12 +8,14 @@
 #include <utility>
 #include <vector>
 
+#include "ops/au_losses.h"
+
 namespace auface::au {
 
 // The 8 AUs of the paper's network and footnote 3's pairs.
-const std::vector<int>& bn_aus();                     // 1, 2, 4, 6, 7, 12, 15, 17
-const std::vector<std::pair<int, int>>& c2_pairs();   // (1,2) (4,7) (6,12) (15,17) (2,6) (2,7) (12,15) (12,17)
-bool positively_correlated(int i, int j);             // Table 1
+const std::vector<int>& bn_aus();                    // 1, 2, 4, 6, 7, 12, 15, 17
+const std::vector<std::pair<int, int>>& c2_pairs();  // (1,2) (4,7) (6,12) (15,17) (2,6) (2,7) (12,15) (12,17)
+bool positively_correlated(int i, int j);            // Table 1
 
 struct PairTable {
   int i = 0, j = 0;
@@ -46,7 +48,11 @@ Prior prior_from_labels(const std::vector<std::string>& csv_files, double smooth
 
 nlohmann::json prior_to_json(const Prior& p);
 Prior prior_from_json(const nlohmann::json& j, const std::string& what);
-void save_prior(const Prior& p, const std::string& path);   // temporary file, then rename
+void save_prior(const Prior& p, const std::string& path);  // temporary file, then rename
 Prior load_prior(const std::string& path);
+
+// Eq. 10's pairs for a model: the prior's pairs whose two AUs are both among au_ids (the
+// model's FACS numbers, in its AU order), as indices into that order with the conditionals.
+std::vector<ops::CorrPair> corr_pairs(const Prior& prior, const std::vector<int32_t>& au_ids);
 
 }  // namespace auface::au

@@ -1,5 +1,9 @@
 #include "eval/geometry.h"
 
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
+#include <open3d/utility/Logging.h>
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -7,10 +11,6 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <open3d/geometry/PointCloud.h>
-#include <open3d/pipelines/registration/Registration.h>
-#include <open3d/pipelines/registration/TransformationEstimation.h>
-#include <open3d/utility/Logging.h>
 #include <thread>
 
 #include "error.h"
@@ -70,7 +70,8 @@ void check_landmarks(const std::vector<double>& l, const char* what) {
 // with step halving so that the true energy never rises. Converges quadratically where the
 // surfaces match, where alternating closest points with Umeyama crawls (measured: 1e-2 mm
 // left after 100 iterations on tests/test_eval.cpp's face-like surface; this: < 1e-6).
-Similarity refine_now(const SurfaceIndex& surface, const std::vector<double>& pts, int max_iterations, int* iterations) {
+Similarity refine_now(const SurfaceIndex& surface, const std::vector<double>& pts, int max_iterations,
+                      int* iterations) {
   const int64_t P = int64_t(pts.size() / 3);
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
   for (int64_t i = 0; i < P; ++i) g += Eigen::Vector3d(&pts[size_t(i) * 3]);
@@ -165,7 +166,8 @@ std::vector<double> vertex_normals(const Mesh& m) {
 std::array<double, 3> Similarity::apply(const double* p) const {
   std::array<double, 3> q{};
   for (int r = 0; r < 3; ++r)
-    q[size_t(r)] = s * (R[size_t(r * 3)] * p[0] + R[size_t(r * 3 + 1)] * p[1] + R[size_t(r * 3 + 2)] * p[2]) + t[size_t(r)];
+    q[size_t(r)] =
+        s * (R[size_t(r * 3)] * p[0] + R[size_t(r * 3 + 1)] * p[1] + R[size_t(r * 3 + 2)] * p[2]) + t[size_t(r)];
   return q;
 }
 
@@ -197,7 +199,8 @@ Similarity procrustes(const double* src, const double* dst, int64_t n) {
   Similarity a;
   const Eigen::Matrix3d sR = T.topLeftCorner<3, 3>();
   a.s = std::cbrt(sR.determinant());
-  if (!(a.s > 0) || !std::isfinite(a.s)) throw InputError("procrustes: degenerate point sets (all points coincide or are collinear)");
+  if (!(a.s > 0) || !std::isfinite(a.s))
+    throw InputError("procrustes: degenerate point sets (all points coincide or are collinear)");
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) a.R[size_t(r * 3 + c)] = sR(r, c) / a.s;
     a.t[size_t(r)] = T(r, 3);
@@ -218,8 +221,8 @@ Sphere now_crop(const std::vector<double>& l) {
 
 const char* protocol_name(Protocol p) { return p == Protocol::Now ? "now" : "bu3dfe"; }
 
-ScoreResult score(const Mesh& prediction, const std::vector<double>& pl, const Mesh& scan, const std::vector<double>& sl,
-                  const ScoreOptions& o) {
+ScoreResult score(const Mesh& prediction, const std::vector<double>& pl, const Mesh& scan,
+                  const std::vector<double>& sl, const ScoreOptions& o) {
   check_landmarks(pl, "prediction landmarks");
   check_landmarks(sl, "scan landmarks");
   if (prediction.triangle_count() == 0) throw InputError("the prediction has no triangles (a surface is needed)");
@@ -233,7 +236,8 @@ ScoreResult score(const Mesh& prediction, const std::vector<double>& pl, const M
   }
   const int64_t P = int64_t(r.points.size() / 3);
   if (P < 3)
-    throw InputError("only " + std::to_string(P) + " scan points lie within the NoW crop (" + std::to_string(crop.radius) +
+    throw InputError("only " + std::to_string(P) + " scan points lie within the NoW crop (" +
+                     std::to_string(crop.radius) +
                      " scan units around the nose): are the scan's landmarks in its frame and order?");
 
   r.landmark_alignment = procrustes(pl.data(), sl.data(), 7);
@@ -258,10 +262,9 @@ ScoreResult score(const Mesh& prediction, const std::vector<double>& pl, const M
       target.points_.emplace_back(&moved.v[size_t(i) * 3]);
       target.normals_.emplace_back(&n[size_t(i) * 3]);
     }
-    const reg::RegistrationResult icp =
-        reg::RegistrationICP(source, target, o.icp_max_distance_mm / o.unit_to_mm, Eigen::Matrix4d::Identity(),
-                             reg::TransformationEstimationPointToPlane(),
-                             reg::ICPConvergenceCriteria(1e-9, 1e-9, o.max_iterations));
+    const reg::RegistrationResult icp = reg::RegistrationICP(
+        source, target, o.icp_max_distance_mm / o.unit_to_mm, Eigen::Matrix4d::Identity(),
+        reg::TransformationEstimationPointToPlane(), reg::ICPConvergenceCriteria(1e-9, 1e-9, o.max_iterations));
     r.icp_fitness = icp.fitness_;
     r.iterations = o.max_iterations;
     // ICP moves the scan onto the prediction; the prediction's motion onto the scan is its inverse.

@@ -43,8 +43,8 @@ const char* protocol_name(Protocol p);
 
 struct ScoreOptions {
   Protocol protocol = Protocol::Now;
-  double unit_to_mm = 1;          // scan unit -> mm
-  int max_iterations = 100;       // of the refinement (NoW) or ICP (BU-3DFE)
+  double unit_to_mm = 1;            // scan unit -> mm
+  int max_iterations = 100;         // of the refinement (NoW) or ICP (BU-3DFE)
   double icp_max_distance_mm = 10;  // BU-3DFE: Open3D ICP's correspondence distance
 };
 
@@ -56,7 +56,7 @@ struct ScoreResult {
   std::vector<double> aligned;       // the prediction's vertices under `alignment` [V, 3]
   double landmark_rmse_mm = 0;       // the 7 landmarks under `alignment`
   int iterations = 0;
-  double icp_fitness = -1;           // BU-3DFE: Open3D's inlier fraction
+  double icp_fitness = -1;  // BU-3DFE: Open3D's inlier fraction
 };
 
 ScoreResult score(const Mesh& prediction, const std::vector<double>& prediction_landmarks7, const Mesh& scan,

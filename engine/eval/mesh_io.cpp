@@ -8,13 +8,13 @@
 #include <Inventor/errors/SoReadError.h>
 #include <Inventor/nodes/SoSeparator.h>
 
+#include <open3d/geometry/TriangleMesh.h>
+#include <open3d/io/TriangleMeshIO.h>
+#include <open3d/utility/Logging.h>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <open3d/geometry/TriangleMesh.h>
-#include <open3d/io/TriangleMeshIO.h>
-#include <open3d/utility/Logging.h>
 #include <sstream>
 
 #include "error.h"
@@ -171,9 +171,7 @@ std::vector<double> read_landmarks_3d(const std::string& path, int count) {
     double x = 0;
     try {
       x = std::stod(s, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
+    } catch (const std::exception&) { used = 0; }
     if (used == 0 || used != s.size() || !std::isfinite(x))
       throw InputError("'" + path + "' " + where + ": '" + s + "' is not a finite number");
     return x;
@@ -183,7 +181,8 @@ std::vector<double> read_landmarks_3d(const std::string& path, int count) {
     int k = 0;
     for (size_t at = text.find("<point"); at != std::string::npos; at = text.find("<point", at + 6), ++k) {
       const size_t close = text.find('>', at);
-      if (close == std::string::npos) throw InputError("'" + path + "' point " + std::to_string(k) + " is not closed ('>')");
+      if (close == std::string::npos)
+        throw InputError("'" + path + "' point " + std::to_string(k) + " is not closed ('>')");
       const std::string attrs = text.substr(at + 6, close - at - 6);
       for (const char axis : {'x', 'y', 'z'}) {
         size_t pos = std::string::npos;

@@ -69,8 +69,9 @@ SurfaceIndex::SurfaceIndex(const Mesh& m) {
   for (int64_t t = 0; t < T; ++t)
     for (int k = 0; k < 3; ++k) {
       const uint32_t i = m.f[size_t(t * 3 + k)];
-      if (int64_t(i) >= V) throw InputError("surface index: triangle " + std::to_string(t) + " names vertex " +
-                                            std::to_string(i) + " of " + std::to_string(V));
+      if (int64_t(i) >= V)
+        throw InputError("surface index: triangle " + std::to_string(t) + " names vertex " + std::to_string(i) +
+                         " of " + std::to_string(V));
       for (int d = 0; d < 3; ++d) {
         corners_[size_t(t * 9 + k * 3 + d)] = m.v[size_t(i) * 3 + size_t(d)];
         centroid[size_t(t * 3 + d)] += m.v[size_t(i) * 3 + size_t(d)] / 3.0;
@@ -119,11 +120,11 @@ int32_t SurfaceIndex::build(int32_t first, int32_t count, std::vector<double>& c
   }
   // Median split by centroid; ties broken by triangle index so the tree is deterministic.
   const int32_t half = count / 2;
-  std::nth_element(order_.begin() + first, order_.begin() + first + half, order_.begin() + first + count,
-                   [&](int32_t a, int32_t b) {
-                     const double ca = centroid[size_t(a) * 3 + size_t(axis)], cb = centroid[size_t(b) * 3 + size_t(axis)];
-                     return ca < cb || (ca == cb && a < b);
-                   });
+  std::nth_element(
+      order_.begin() + first, order_.begin() + first + half, order_.begin() + first + count, [&](int32_t a, int32_t b) {
+        const double ca = centroid[size_t(a) * 3 + size_t(axis)], cb = centroid[size_t(b) * 3 + size_t(axis)];
+        return ca < cb || (ca == cb && a < b);
+      });
   n.left = build(first, half, centroid);
   n.right = build(first + half, count - half, centroid);
   nodes_[size_t(id)] = n;

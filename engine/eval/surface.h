@@ -12,8 +12,8 @@
 namespace auface::eval {
 
 struct Closest {
-  double distance = 0;              // Euclidean, unsigned
-  std::array<double, 3> point{};    // on the surface
+  double distance = 0;            // Euclidean, unsigned
+  std::array<double, 3> point{};  // on the surface
   int64_t triangle = -1;
 };
 
@@ -24,7 +24,7 @@ class SurfaceIndex {
  public:
   explicit SurfaceIndex(const Mesh& m);  // keeps a copy of the mesh's triangles' corners
   Closest closest(const double* p) const;
-  Closest brute_force(const double* p) const;  // for tests: every triangle
+  Closest brute_force(const double* p) const;            // for tests: every triangle
   std::array<double, 3> normal(int64_t triangle) const;  // unit; zero for a degenerate one
   int64_t triangles() const { return int64_t(corners_.size() / 9); }
 

@@ -1,7 +1,7 @@
 #include "frontend/align.h"
 
-#include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/Imath.h>
+#include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
@@ -65,7 +65,8 @@ std::vector<double> five_points(const std::vector<float>& lm) {
 // Closed form: centre both sets, then (a, b) = sum(f . t, f x t) / sum |f|^2.
 Similarity fit_similarity(const std::vector<double>& from, const std::vector<double>& to) {
   const size_t n = from.size() / 2;
-  if (n < 2 || to.size() != from.size()) throw Error("fit_similarity: two point sets of the same size (>= 2) are needed");
+  if (n < 2 || to.size() != from.size())
+    throw Error("fit_similarity: two point sets of the same size (>= 2) are needed");
   double fx = 0, fy = 0, tx = 0, ty = 0;
   for (size_t i = 0; i < n; ++i) fx += from[2 * i], fy += from[2 * i + 1], tx += to[2 * i], ty += to[2 * i + 1];
   fx /= double(n), fy /= double(n), tx /= double(n), ty /= double(n);
@@ -94,8 +95,8 @@ Similarity crop_transform(const std::vector<float>& lm68, int64_t size) {
 std::vector<float> pose_to_photo(const std::vector<float>& pose, const Similarity& U) {
   if (pose.size() != 6) throw Error("pose_to_photo: a pose has 6 values");
   const auto t = U.apply(pose[4], pose[5]);
-  return {pose[0], pose[1], float(double(pose[2]) - U.angle()), float(double(pose[3]) * U.scale()), float(t[0]),
-          float(t[1])};
+  return {pose[0],     pose[1],    float(double(pose[2]) - U.angle()), float(double(pose[3]) * U.scale()),
+          float(t[0]), float(t[1])};
 }
 
 io::Image warp(const io::Image& src, const Similarity& T, int64_t width, int64_t height, const char* filter) {

@@ -21,7 +21,7 @@ struct Similarity {
   std::array<double, 2> apply(double x, double y) const { return {a * x - b * y + tx, b * x + a * y + ty}; }
   Similarity inverse() const;
   double scale() const;
-  double angle() const;                           // radians
+  double angle() const;                                        // radians
   std::vector<float> map(const std::vector<float>& xy) const;  // [n, 2] points
 };
 

@@ -21,8 +21,8 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kDebianModel = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
-constexpr int64_t kMaxSearchSide = 1600;   // larger photos are searched downscaled
-constexpr int64_t kUpsampleBelow = 1000;   // smaller photos with no face are searched at 2x
+constexpr int64_t kMaxSearchSide = 1600;  // larger photos are searched downscaled
+constexpr int64_t kUpsampleBelow = 1000;  // smaller photos with no face are searched at 2x
 
 // Rec. 601 luma of the stored (sRGB-encoded) values, 8 bits: what dlib's HOG and trees see.
 dlib::array2d<unsigned char> grey(const io::Image& img) {
@@ -65,8 +65,9 @@ struct FaceDetector::Impl {
 };
 
 FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Impl>()) {
-  const std::string fix = " (install the Debian package libdlib-data, or give --landmark-model FILE / "
-                          "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
+  const std::string fix =
+      " (install the Debian package libdlib-data, or give --landmark-model FILE / "
+      "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
   if (!io::is_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
   try {
     dlib::deserialize(path) >> impl_->predictor;
@@ -131,7 +132,8 @@ void check_face_rule(const std::string& which) {
 std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image) {
   check_face_rule(which);
   if (found == 0)
-    throw InputError("no face found in '" + image + "' (dlib's detector needs a roughly frontal face of at least "
+    throw InputError("no face found in '" + image +
+                     "' (dlib's detector needs a roughly frontal face of at least "
                      "about 40 px; or give --landmarks FILE for this image)");
   if (which == "largest") return {0};
   if (which == "all") {
@@ -141,7 +143,8 @@ std::vector<size_t> select_faces(size_t found, const std::string& which, const s
   }
   const size_t n = size_t(std::strtol(which.c_str(), nullptr, 10));
   if (n >= found)
-    throw InputError("--face " + which + ": '" + image + "' has " + std::to_string(found) + " face(s) (numbered from 0, largest first)");
+    throw InputError("--face " + which + ": '" + image + "' has " + std::to_string(found) +
+                     " face(s) (numbered from 0, largest first)");
   return {n};
 }
 

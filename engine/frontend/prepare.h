@@ -10,18 +10,18 @@
 namespace auface::frontend {
 
 struct PreparedFace {
-  io::Image crop;                      // size x size, RGB
-  std::vector<float> landmarks;        // [68, 2] in the crop
-  std::vector<float> mask;             // [size, size] skin mask in [0, 1] (all 1 without one)
-  Similarity to_crop, to_photo;        // photo -> crop and back
-  float eye_distance_px = 0;           // outer eye corners in the photo
-  std::vector<std::string> warnings;   // e.g. a tiny face
+  io::Image crop;                     // size x size, RGB
+  std::vector<float> landmarks;       // [68, 2] in the crop
+  std::vector<float> mask;            // [size, size] skin mask in [0, 1] (all 1 without one)
+  Similarity to_crop, to_photo;       // photo -> crop and back
+  float eye_distance_px = 0;          // outer eye corners in the photo
+  std::vector<std::string> warnings;  // e.g. a tiny face
 };
 
 struct PrepareOptions {
-  int64_t size = 224;      // crop side
-  bool align = true;       // false: the photo is used as it is (it must be size x size already)
-  bool skin_mask = true;   // false: every pixel counts in the photometric loss
+  int64_t size = 224;     // crop side
+  bool align = true;      // false: the photo is used as it is (it must be size x size already)
+  bool skin_mask = true;  // false: every pixel counts in the photometric loss
 };
 
 // Faces under this many pixels between the outer eye corners get a warning.

@@ -11,7 +11,7 @@ namespace auface::frontend {
 
 namespace {
 
-constexpr double kLumaInflation = 4.0;                  // variance factor on Y
+constexpr double kLumaInflation = 4.0;  // variance factor on Y
 constexpr double kRefitD2 = 9.0, kFullD2 = 8.0, kZeroD2 = 16.0;
 constexpr int kRefits = 3;
 

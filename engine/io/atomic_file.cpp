@@ -54,7 +54,8 @@ void write_atomically(const std::string& path, const std::function<void(std::ost
 }
 
 void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite how) {
-  write_atomically(path, [&](std::ostream& s) { s << j.dump(2) << "\n"; }, how);
+  write_atomically(
+      path, [&](std::ostream& s) { s << j.dump(2) << "\n"; }, how);
 }
 
 std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what) {

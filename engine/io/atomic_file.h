@@ -29,8 +29,8 @@ void write_atomically(const std::string& path, const std::function<void(std::ost
 // `--landmarks /dev/zero` would read forever) of at most max_bytes, else InputError naming the
 // file, what it should be (`what`, e.g. "landmark file") and the limit.
 std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what);
-inline constexpr int64_t kMaxSmallText = int64_t(16) << 20;   // landmarks, params, priors, configs: 16 MiB
-inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;    // meshes, manifests, tables: 2 GiB
+inline constexpr int64_t kMaxSmallText = int64_t(16) << 20;  // landmarks, params, priors, configs: 16 MiB
+inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;   // meshes, manifests, tables: 2 GiB
 
 // A JSON file through read_text_file (kMaxSmallText); InputError naming it when not valid JSON.
 nlohmann::json read_json_file(const std::string& path, const std::string& what);
@@ -39,7 +39,7 @@ nlohmann::json read_json_file(const std::string& path, const std::string& what);
 // name too long for the system or a folder that cannot be searched): a question that cannot
 // be answered is "no", and the caller's "not found" message names the path.
 bool path_exists(const std::filesystem::path& path);
-bool is_file(const std::filesystem::path& path);    // a regular file (or a link to one)
+bool is_file(const std::filesystem::path& path);  // a regular file (or a link to one)
 bool is_folder(const std::filesystem::path& path);
 
 // A JSON document, indented by 2, with a final newline, through write_atomically().

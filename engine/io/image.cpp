@@ -27,7 +27,8 @@ Image read_image_rgb(const std::string& path, std::string* damage) {
       int64_t(spec.width) * spec.height > kMaxImagePixels || spec.nchannels > 64)
     throw InputError("image '" + path + "' is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                      " pixels, more than auface reads (" + std::to_string(kMaxImageSide) + " a side, " +
-                     std::to_string(kMaxImagePixels / 1000000) + " megapixels): downscale it first, e.g. "
+                     std::to_string(kMaxImagePixels / 1000000) +
+                     " megapixels): downscale it first, e.g. "
                      "`ffmpeg -i IN -vf scale=iw/4:-1 OUT.png`");
   std::vector<float> raw(size_t(spec.width) * spec.height * spec.nchannels);
   const bool read = in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data());
@@ -81,7 +82,8 @@ void write_image(const std::string& path, const Image& img) {
   const std::string tmp = temp_path_for(path);
   {
     auto out = OIIO::ImageOutput::create(path);
-    if (!out) throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
+    if (!out)
+      throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
     OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
     if (!out->open(tmp, spec))
       throw InputError("cannot write '" + path + "': " + out->geterror() + " (does the folder exist, is it writable?)");
@@ -129,7 +131,8 @@ Image downscale(const Image& img, int64_t max_side) {
       for (int64_t c = 0; c < o.channels; ++c) {
         float s = 0;
         for (int64_t v = 0; v < f; ++v)
-          for (int64_t u = 0; u < f; ++u) s += img.pixels[size_t(((y * f + v) * img.width + x * f + u) * img.channels + c)];
+          for (int64_t u = 0; u < f; ++u)
+            s += img.pixels[size_t(((y * f + v) * img.width + x * f + u) * img.channels + c)];
         o.pixels[size_t((y * o.width + x) * o.channels + c)] = s / float(f * f);
       }
   return o;

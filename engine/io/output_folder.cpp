@@ -47,7 +47,8 @@ OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const
     const bool empty = fs::is_empty(dest_, ec);
     // auface's: the marker, or (written before the marker existed) one of its reports.
     bool ours = false;
-    for (const char* f : {kOutputMarker, "report.json", "geometry.json", "detections.json"}) ours |= fs::exists(dest_ / f, ec);
+    for (const char* f : {kOutputMarker, "report.json", "geometry.json", "detections.json"})
+      ours |= fs::exists(dest_ / f, ec);
     if (!empty && !ours && !overwrite)
       throw InputError(command + ": output folder '" + destination +
                        "' holds files auface did not write; it would be replaced whole: give a new or empty folder, "
@@ -58,8 +59,7 @@ OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const
       throw InputError(command + ": input '" + in + "' lies inside the output folder '" + destination +
                        "', which is replaced whole: move it or give another -o");
   fs::create_directories(dest_.parent_path(), ec);
-  if (ec)
-    throw InputError(command + ": cannot create the folder of '" + destination + "': " + ec.message());
+  if (ec) throw InputError(command + ": cannot create the folder of '" + destination + "': " + ec.message());
   tmp_ = sibling(dest_, "tmp");
   if (!fs::create_directory(tmp_, ec) || ec)
     throw InputError(command + ": cannot write beside '" + destination + "': " + (ec ? ec.message() : "exists") +

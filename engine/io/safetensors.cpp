@@ -19,7 +19,8 @@ size_t st_dtype_size(const std::string& d) {
 }
 
 StTensor st_f32(const std::vector<float>& v, Shape shape) {
-  if (shape_numel(shape) != int64_t(v.size())) throw Error("st_f32: " + std::to_string(v.size()) + " values for shape " + shape_str(shape));
+  if (shape_numel(shape) != int64_t(v.size()))
+    throw Error("st_f32: " + std::to_string(v.size()) + " values for shape " + shape_str(shape));
   StTensor t{"F32", std::move(shape), std::vector<uint8_t>(v.size() * 4)};
   std::memcpy(t.data.data(), v.data(), t.data.size());
   return t;
@@ -34,10 +35,12 @@ StTensor st_i64(int64_t value) {
 std::vector<float> SafeTensors::f32(const std::string& name, const Shape& shape) const {
   auto it = tensors.find(name);
   if (it == tensors.end())
-    throw InputError(source + ": tensor '" + name + "' " + shape_str(shape) + " is missing (is this a checkpoint of the same network?)");
+    throw InputError(source + ": tensor '" + name + "' " + shape_str(shape) +
+                     " is missing (is this a checkpoint of the same network?)");
   const StTensor& t = it->second;
   if (t.shape != shape)
-    throw InputError(source + ": tensor '" + name + "' has shape " + shape_str(t.shape) + ", the network needs " + shape_str(shape));
+    throw InputError(source + ": tensor '" + name + "' has shape " + shape_str(t.shape) + ", the network needs " +
+                     shape_str(shape));
   if (t.dtype != "F32") throw InputError(source + ": tensor '" + name + "' is " + t.dtype + ", F32 is needed");
   std::vector<float> v(t.data.size() / 4);
   std::memcpy(v.data(), t.data.data(), t.data.size());
@@ -92,9 +95,7 @@ SafeTensors read_safetensors(const std::string& path) {
   nlohmann::json header;
   try {
     header = nlohmann::json::parse(h);
-  } catch (const std::exception& e) {
-    throw bad(std::string("header is not JSON (") + e.what() + ")");
-  }
+  } catch (const std::exception& e) { throw bad(std::string("header is not JSON (") + e.what() + ")"); }
   if (!header.is_object()) throw bad("header is not a JSON object");
   const uint64_t data_size = size - 8 - n;
   SafeTensors st;
@@ -111,7 +112,8 @@ SafeTensors read_safetensors(const std::string& path) {
     }
     const auto& e = *it;
     if (!e.is_object() || !e.contains("dtype") || !e.contains("shape") || !e.contains("data_offsets") ||
-        !e["dtype"].is_string() || !e["shape"].is_array() || !e["data_offsets"].is_array() || e["data_offsets"].size() != 2)
+        !e["dtype"].is_string() || !e["shape"].is_array() || !e["data_offsets"].is_array() ||
+        e["data_offsets"].size() != 2)
       throw bad("entry '" + it.key() + "' needs dtype, shape and data_offsets [begin, end]");
     StTensor t;
     t.dtype = e["dtype"].get<std::string>();
@@ -126,7 +128,8 @@ SafeTensors read_safetensors(const std::string& path) {
     const uint64_t b = e["data_offsets"][0].get<uint64_t>(), en = e["data_offsets"][1].get<uint64_t>();
     if (b > en || en > data_size) throw bad("tensor '" + it.key() + "' lies outside the file (truncated?)");
     if (en - b != uint64_t(shape_numel(t.shape)) * es)
-      throw bad("tensor '" + it.key() + "' has " + std::to_string(en - b) + " bytes for " + t.dtype + shape_str(t.shape));
+      throw bad("tensor '" + it.key() + "' has " + std::to_string(en - b) + " bytes for " + t.dtype +
+                shape_str(t.shape));
     ranges.emplace_back(b, en);
     t.data.resize(en - b);
     f.seekg(std::streamoff(8 + n + b));

@@ -36,7 +36,8 @@ Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
   img.width = w, img.height = h, img.channels = 3;
   img.pixels.resize(size_t(w) * size_t(h) * 3);
   for (size_t i = 0; i < size_t(w) * size_t(h); ++i)
-    for (int c = 0; c < 3; ++c) img.pixels[3 * i + size_t(c)] = std::clamp(raw[i * size_t(nch) + size_t(nch >= 3 ? c : 0)], 0.0f, 1.0f);
+    for (int c = 0; c < 3; ++c)
+      img.pixels[3 * i + size_t(c)] = std::clamp(raw[i * size_t(nch) + size_t(nch >= 3 ? c : 0)], 0.0f, 1.0f);
   return img;
 }
 }  // namespace

@@ -59,7 +59,8 @@ std::vector<float> make_mask(const std::vector<float>& disp, const std::vector<u
   std::vector<float> mag(static_cast<size_t>(V));
   float peak = 0;
   for (int64_t v = 0; v < V; ++v) {
-    mag[v] = std::sqrt(disp[3 * v] * disp[3 * v] + disp[3 * v + 1] * disp[3 * v + 1] + disp[3 * v + 2] * disp[3 * v + 2]);
+    mag[v] =
+        std::sqrt(disp[3 * v] * disp[3 * v] + disp[3 * v + 1] * disp[3 * v + 1] + disp[3 * v + 2] * disp[3 * v + 2]);
     peak = std::max(peak, mag[v]);
   }
   std::vector<float> w(static_cast<size_t>(V), 0.0f);

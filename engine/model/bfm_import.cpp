@@ -41,8 +41,8 @@ Pca read_pca(const h5::File& f, const std::string& group, int64_t n_points, int 
   h5::Dims dm, db;
   p.mean = f.read_f32(g + "mean", &dm);
   if (p.mean.size() != static_cast<size_t>(3 * n_points))
-    throw InputError("'" + f.path() + "': " + g + "mean has " + std::to_string(p.mean.size()) + " values, expected 3 x " +
-                     std::to_string(n_points));
+    throw InputError("'" + f.path() + "': " + g + "mean has " + std::to_string(p.mean.size()) +
+                     " values, expected 3 x " + std::to_string(n_points));
   const auto basis = f.read_f32(g + "pcaBasis", &db);
   const auto var = f.read_f32(g + "pcaVariance");
   if (db.size() != 2 || db[0] != static_cast<uint64_t>(3 * n_points) || db[1] != var.size())
@@ -130,7 +130,8 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
   const auto cells = f.read_u32("/shape/representer/cells", &cd);
   if (cd.size() != 2 || cd[0] != 3) throw InputError("'" + path + "': /shape/representer/cells must be [3, T]");
   for (uint32_t l : bfm_lm)
-    if (l >= N) throw InputError("'" + o.landmarks + "': vertex " + std::to_string(l) + " is not below " + std::to_string(N));
+    if (l >= N)
+      throw InputError("'" + o.landmarks + "': vertex " + std::to_string(l) + " is not below " + std::to_string(N));
 
   const Pca shape = read_pca(f, "shape", N, o.identity_modes, true);
   const Pca expr = read_pca(f, "expression", N, o.expression_modes, false);
@@ -220,8 +221,9 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
     Vec3 bary(1, 0, 0);
     for (uint32_t t : tris_of[nearest]) {
       Vec3 b;
-      const Vec3 c = closest_on_triangle(q, vertex(warped, ict.triangles[3 * t]), vertex(warped, ict.triangles[3 * t + 1]),
-                                         vertex(warped, ict.triangles[3 * t + 2]), b);
+      const Vec3 c =
+          closest_on_triangle(q, vertex(warped, ict.triangles[3 * t]), vertex(warped, ict.triangles[3 * t + 1]),
+                              vertex(warped, ict.triangles[3 * t + 2]), b);
       const double d = (c - q).norm();
       if (d < best_tri) best_tri = d, tri = t, bary = b;
     }

@@ -27,7 +27,8 @@ struct Checker {
   }
   void finite(const char* name, const std::vector<float>& v) const {
     for (size_t i = 0; i < v.size(); ++i)
-      if (!std::isfinite(v[i])) fail(std::string(name) + " holds a non-finite value (NaN or Inf) at " + std::to_string(i));
+      if (!std::isfinite(v[i]))
+        fail(std::string(name) + " holds a non-finite value (NaN or Inf) at " + std::to_string(i));
   }
   void indices(const char* name, const std::vector<uint32_t>& v, int64_t limit) const {
     for (size_t i = 0; i < v.size(); ++i)
@@ -51,7 +52,8 @@ void FaceModel::validate(const std::string& what) const {
   c.size("landmarks", landmarks.size(), kLandmarks);
   c.indices("landmarks", landmarks, vertices);
   c.indices("face region", face_region, vertices);
-  if (face_region.empty()) c.fail("the face region (/regions/face) is empty: the photometric loss and the evaluation need its skin vertices");
+  if (face_region.empty())
+    c.fail("the face region (/regions/face) is empty: the photometric loss and the evaluation need its skin vertices");
   if (!source_vertex.empty()) c.size("source vertex map", source_vertex.size(), static_cast<size_t>(vertices));
   const size_t K = au_ids.size(), M = exp_names.size();
   c.size("AU names", au_names.size(), K);
@@ -72,7 +74,8 @@ void FaceModel::validate(const std::string& what) const {
   c.finite("expression basis", exp_basis);
   c.finite("AU templates", au_templates);
   c.finite("AU template weights", au_template_weights);
-  if (!std::isfinite(mask_threshold) || !std::isfinite(mask_sigma)) c.fail("the AU mask threshold and sigma must be finite");
+  if (!std::isfinite(mask_threshold) || !std::isfinite(mask_sigma))
+    c.fail("the AU mask threshold and sigma must be finite");
   c.finite("template neutral", template_neutral);
   c.finite("albedo mean", albedo_mean);
   c.finite("albedo basis", albedo_basis);
@@ -154,7 +157,8 @@ void save_model(const FaceModel& m, const std::string& path) {
 FaceModel load_model(const std::string& path) {
   h5::File f = h5::File::open(path);
   if (f.attr_string("/", "format", "") != "auface-face-model")
-    throw InputError("'" + path + "' is an HDF5 file but not an auface face model (no format='auface-face-model' "
+    throw InputError("'" + path +
+                     "' is an HDF5 file but not an auface face model (no format='auface-face-model' "
                      "attribute); import a model with 'auface model import-ict' or 'import-bfm'");
   const double vnum = f.attr_number("/", "format_version", 0);
   if (!std::isfinite(vnum) || vnum != std::floor(vnum) || std::abs(vnum) > 1e6)

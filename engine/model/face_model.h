@@ -27,23 +27,23 @@ struct FaceModel {
   std::string source, license, notes;
 
   int64_t vertices = 0;
-  std::vector<float> mean;             // [V, 3]
-  std::vector<float> id_basis;         // [N_id, V, 3], one standard deviation per mode
-  std::vector<float> id_sigma;         // [N_id]: the scale of each mode (1 when the basis is already 1 sigma)
-  std::vector<float> exp_basis;        // [M, V, 3] expression displacements (B_exp)
-  std::vector<std::string> exp_names;  // [M]
-  std::vector<uint32_t> triangles;     // [T, 3], counter-clockwise seen from outside
-  std::vector<uint32_t> source_vertex; // [V]: index of each vertex in the source model
-  std::vector<uint32_t> landmarks;     // [68] iBUG / Multi-PIE order
-  std::vector<uint32_t> face_region;   // skin vertices for the photometric loss and evaluation
+  std::vector<float> mean;              // [V, 3]
+  std::vector<float> id_basis;          // [N_id, V, 3], one standard deviation per mode
+  std::vector<float> id_sigma;          // [N_id]: the scale of each mode (1 when the basis is already 1 sigma)
+  std::vector<float> exp_basis;         // [M, V, 3] expression displacements (B_exp)
+  std::vector<std::string> exp_names;   // [M]
+  std::vector<uint32_t> triangles;      // [T, 3], counter-clockwise seen from outside
+  std::vector<uint32_t> source_vertex;  // [V]: index of each vertex in the source model
+  std::vector<uint32_t> landmarks;      // [68] iBUG / Multi-PIE order
+  std::vector<uint32_t> face_region;    // skin vertices for the photometric loss and evaluation
 
   // AU model (Sec. 3.1, Sec. 4): K AUs
-  std::vector<int32_t> au_ids;          // [K] FACS numbers
-  std::vector<std::string> au_names;    // [K]
-  std::vector<float> au_masks;          // [K, V] W_k in [0, 1]
-  std::vector<float> au_templates;      // [K, V, 3] B_au^0[k], displacement from the template neutral
-  std::vector<float> au_template_weights;  // [K, M]: B_au^0[k] = sum_m w[k, m] B_exp[m] (initial eta)
-  std::vector<float> template_neutral;  // [V, 3] B_neu^0
+  std::vector<int32_t> au_ids;               // [K] FACS numbers
+  std::vector<std::string> au_names;         // [K]
+  std::vector<float> au_masks;               // [K, V] W_k in [0, 1]
+  std::vector<float> au_templates;           // [K, V, 3] B_au^0[k], displacement from the template neutral
+  std::vector<float> au_template_weights;    // [K, M]: B_au^0[k] = sum_m w[k, m] B_exp[m] (initial eta)
+  std::vector<float> template_neutral;       // [V, 3] B_neu^0
   float mask_threshold = 0, mask_sigma = 0;  // how the masks were made (masks.h)
 
   // Albedo (Eq. 2): linear RGB in [0, 1]

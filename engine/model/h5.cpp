@@ -97,7 +97,8 @@ Dims File::dims(const std::string& dataset) const {
   hsize_t file_size = 0;
   if (plist.ok() && type.ok() && H5Pget_layout(plist) == H5D_CONTIGUOUS && H5Fget_filesize(id_, &file_size) >= 0 &&
       n * static_cast<long double>(H5Tget_size(type)) > static_cast<long double>(file_size))
-    throw InputError("'" + path_ + "': dataset '" + dataset + "' declares more data than the file holds: the file is "
+    throw InputError("'" + path_ + "': dataset '" + dataset +
+                     "' declares more data than the file holds: the file is "
                      "truncated or corrupt");
   return Dims(h.begin(), h.end());
 }
@@ -118,12 +119,12 @@ static uint64_t count(const Dims& d) {
   return n;
 }
 
-#define AUFACE_H5_WRITE(fn, T, FILETYPE, MEMTYPE)                                                  \
-  void File::fn(const std::string& dataset, const std::vector<T>& data, const Dims& dims) {        \
-    if (count(dims) != data.size())                                                                \
+#define AUFACE_H5_WRITE(fn, T, FILETYPE, MEMTYPE)                                                   \
+  void File::fn(const std::string& dataset, const std::vector<T>& data, const Dims& dims) {         \
+    if (count(dims) != data.size())                                                                 \
       throw Error("'" + path_ + "': dataset '" + dataset + "' has " + std::to_string(data.size()) + \
-                  " values for its shape");                                                        \
-    write_raw(dataset, data.data(), dims, FILETYPE, MEMTYPE);                                      \
+                  " values for its shape");                                                         \
+    write_raw(dataset, data.data(), dims, FILETYPE, MEMTYPE);                                       \
   }
 AUFACE_H5_WRITE(write_f32, float, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT)
 AUFACE_H5_WRITE(write_u32, uint32_t, H5T_STD_U32LE, H5T_NATIVE_UINT32)
@@ -157,7 +158,8 @@ void File::set_attr(const std::string& object, const std::string& name, const st
   Handle s(H5Screate(H5S_SCALAR), H5Sclose);
   Handle a(H5Acreate2(o, name.c_str(), t, s, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
   std::string padded = value.empty() ? std::string(1, '\0') : value;
-  if (!a.ok() || H5Awrite(a, t, padded.data()) < 0) throw Error("'" + path_ + "': cannot write attribute '" + name + "'");
+  if (!a.ok() || H5Awrite(a, t, padded.data()) < 0)
+    throw Error("'" + path_ + "': cannot write attribute '" + name + "'");
 }
 
 void File::set_attr(const std::string& object, const std::string& name, double value) {
@@ -184,10 +186,18 @@ std::vector<T> File::read_as(const std::string& dataset, int64_t memtype, Dims* 
   return v;
 }
 
-std::vector<float> File::read_f32(const std::string& ds, Dims* d) const { return read_as<float>(ds, H5T_NATIVE_FLOAT, d); }
-std::vector<double> File::read_f64(const std::string& ds, Dims* d) const { return read_as<double>(ds, H5T_NATIVE_DOUBLE, d); }
-std::vector<uint32_t> File::read_u32(const std::string& ds, Dims* d) const { return read_as<uint32_t>(ds, H5T_NATIVE_UINT32, d); }
-std::vector<int32_t> File::read_i32(const std::string& ds, Dims* d) const { return read_as<int32_t>(ds, H5T_NATIVE_INT32, d); }
+std::vector<float> File::read_f32(const std::string& ds, Dims* d) const {
+  return read_as<float>(ds, H5T_NATIVE_FLOAT, d);
+}
+std::vector<double> File::read_f64(const std::string& ds, Dims* d) const {
+  return read_as<double>(ds, H5T_NATIVE_DOUBLE, d);
+}
+std::vector<uint32_t> File::read_u32(const std::string& ds, Dims* d) const {
+  return read_as<uint32_t>(ds, H5T_NATIVE_UINT32, d);
+}
+std::vector<int32_t> File::read_i32(const std::string& ds, Dims* d) const {
+  return read_as<int32_t>(ds, H5T_NATIVE_INT32, d);
+}
 
 std::vector<std::string> File::read_strings(const std::string& dataset) const {
   const Dims d = dims(dataset);
@@ -199,10 +209,12 @@ std::vector<std::string> File::read_strings(const std::string& dataset) const {
   // Only fixed-length strings (what write_strings writes): a variable-length one is refused
   // before HDF5 reads its global heap, where a corrupt file crashes HDF5 itself.
   if (H5Tis_variable_str(type) != 0)
-    throw InputError("'" + path_ + "': dataset '" + dataset + "' holds variable-length strings (written by an older "
+    throw InputError("'" + path_ + "': dataset '" + dataset +
+                     "' holds variable-length strings (written by an older "
                      "auface or another tool): re-import the model");
   const size_t len = H5Tget_size(type);
-  if (len == 0 || len > (size_t(1) << 16)) throw InputError("'" + path_ + "': dataset '" + dataset + "' has a corrupt string size");
+  if (len == 0 || len > (size_t(1) << 16))
+    throw InputError("'" + path_ + "': dataset '" + dataset + "' has a corrupt string size");
   std::vector<char> buf(n * len);
   if (n && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
     throw InputError("'" + path_ + "': reading '" + dataset + "' failed (truncated or corrupt file?)");

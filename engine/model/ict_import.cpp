@@ -34,9 +34,7 @@ std::vector<ObjMesh> read_all(const std::vector<fs::path>& files) {
       for (size_t i = w; i < files.size(); i += workers) {
         try {
           out[i] = read_obj(files[i].string(), false);
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
+        } catch (...) { errors[i] = std::current_exception(); }
       }
     });
   for (auto& t : pool) t.join();
@@ -53,9 +51,12 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
   if (!io::is_folder(dir))
     throw InputError("'" + dir_arg + "' is not a folder: give the ICT-FaceKit folder (or its FaceXModel folder)");
   int64_t V = 0;
-  if (o.region == "narrow") V = 6706;
-  else if (o.region == "full") V = 9409;
-  else throw InputError("--region must be 'narrow' or 'full' (got '" + o.region + "')");
+  if (o.region == "narrow")
+    V = 6706;
+  else if (o.region == "full")
+    V = 9409;
+  else
+    throw InputError("--region must be 'narrow' or 'full' (got '" + o.region + "')");
 
   const fs::path index_file = dir / "vertex_indices.json";
   if (!io::path_exists(index_file))
@@ -106,7 +107,8 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
     displacement(meshes[i], files[i], m.id_basis);
     m.id_sigma.push_back(1.0f);  // ICT's modes are one standard deviation (sample weights from N(0, 1))
   }
-  for (size_t e = 0; e < names.size(); ++e) displacement(meshes[o.identity_modes + e], files[o.identity_modes + e], m.exp_basis);
+  for (size_t e = 0; e < names.size(); ++e)
+    displacement(meshes[o.identity_modes + e], files[o.identity_modes + e], m.exp_basis);
   m.exp_names = names;
 
   // Polygons entirely inside the region, split into triangles as fans (a, b, c), (a, c, d):
@@ -123,7 +125,8 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
     }
   }
   for (uint32_t l : landmarks)
-    if (l >= V) throw InputError("ICT landmark vertex " + std::to_string(l) + " is outside the " + o.region + " region");
+    if (l >= V)
+      throw InputError("ICT landmark vertex " + std::to_string(l) + " is outside the " + o.region + " region");
   m.landmarks = landmarks;
   for (uint32_t v = 0; v < std::min<int64_t>(V, 6706); ++v) m.face_region.push_back(v);  // the narrow face: skin
   for (uint32_t v = 0; v < V; ++v) m.source_vertex.push_back(v);
@@ -135,10 +138,12 @@ FaceModel import_ict(const std::string& dir_arg, const IctOptions& o) {
              fs::absolute(dir).string();
   const fs::path license = dir.parent_path() / "LICENSE";
   m.license = io::path_exists(license) ? read_text(license)
-                                  : "MIT License, Copyright (c) 2020 USC Institute for Creative Technologies";
-  m.notes = "AU templates from ICT's FACS table (AU23: auface's combination, see au_model.cpp); masks: core where "
-            "|template| >= " + std::to_string(o.masks.threshold) + " x max, Gaussian falloff sigma " +
-            std::to_string(o.masks.sigma) + " cm along the surface; albedo: " + m.albedo_kind;
+                                       : "MIT License, Copyright (c) 2020 USC Institute for Creative Technologies";
+  m.notes =
+      "AU templates from ICT's FACS table (AU23: auface's combination, see au_model.cpp); masks: core where "
+      "|template| >= " +
+      std::to_string(o.masks.threshold) + " x max, Gaussian falloff sigma " + std::to_string(o.masks.sigma) +
+      " cm along the surface; albedo: " + m.albedo_kind;
   m.validate("ICT import of '" + dir_arg + "'");
   return m;
 }

@@ -23,11 +23,11 @@ struct IctOptions {
 FaceModel import_ict(const std::string& dir, const IctOptions& o);
 
 struct BfmOptions {
-  std::string ict_model;        // an auface model imported from ICT (source of AU templates/masks)
-  std::string landmarks;        // 68 BFM vertex indices in iBUG order (text, one per line or spaces)
-  int identity_modes = -1;      // -1: all in the file
+  std::string ict_model;    // an auface model imported from ICT (source of AU templates/masks)
+  std::string landmarks;    // 68 BFM vertex indices in iBUG order (text, one per line or spaces)
+  int identity_modes = -1;  // -1: all in the file
   int expression_modes = -1;
-  MaskOptions masks;            // unused for transferred masks; recorded for provenance
+  MaskOptions masks;  // unused for transferred masks; recorded for provenance
 };
 // Basel Face Model 2017/2019 layout: /shape, /expression, /color groups with
 // model/{mean, pcaBasis, pcaVariance} and representer/{points, cells}.

@@ -73,8 +73,7 @@ std::vector<double> vertex_normals(const std::vector<uint32_t>& tris, const std:
   return n;
 }
 
-Eigenbasis laplacian_eigenbasis(const std::vector<uint32_t>& tris, const std::vector<float>& p, int64_t V,
-                                int count) {
+Eigenbasis laplacian_eigenbasis(const std::vector<uint32_t>& tris, const std::vector<float>& p, int64_t V, int count) {
   using Sparse = Eigen::SparseMatrix<double>;
   const int n = static_cast<int>(V);
   if (count <= 0) return {};
@@ -126,13 +125,14 @@ Eigenbasis laplacian_eigenbasis(const std::vector<uint32_t>& tris, const std::ve
     Eigen::MatrixXd Y = solver.solve(Mm * X);
     const Eigen::MatrixXd Ly = Y.transpose() * (L * Y), My = Y.transpose() * (Mm * Y);
     Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (Ly + Ly.transpose()),
-                                                                  0.5 * (My + My.transpose()));
+                                                                 0.5 * (My + My.transpose()));
     X = Y * es.eigenvectors();  // ascending eigenvalues, M-orthonormal
     previous = lambda;
     lambda = es.eigenvalues();
     if (it > 2) {
       double change = 0;
-      for (int k = 0; k < count; ++k) change = std::max(change, std::abs(lambda[k] - previous[k]) / (std::abs(lambda[k]) + 1e-9));
+      for (int k = 0; k < count; ++k)
+        change = std::max(change, std::abs(lambda[k] - previous[k]) / (std::abs(lambda[k]) + 1e-9));
       if (change < 1e-10) break;
     }
   }

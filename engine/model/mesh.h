@@ -26,7 +26,7 @@ struct Eigenbasis {
   std::vector<double> values;   // [count]
   std::vector<double> vectors;  // [count, V]
 };
-Eigenbasis laplacian_eigenbasis(const std::vector<uint32_t>& triangles, const std::vector<float>& positions,
-                                int64_t V, int count);
+Eigenbasis laplacian_eigenbasis(const std::vector<uint32_t>& triangles, const std::vector<float>& positions, int64_t V,
+                                int count);
 
 }  // namespace auface::model

@@ -10,8 +10,10 @@ void save_checkpoint(const std::string& path, const ResNet& net, const AdamW* op
     const auto m = opt->m().download<float>(), v = opt->v().download<float>();
     for (const auto& p : net.params()) {
       const int64_t n = shape_numel(p.shape);
-      st.tensors["optim.exp_avg." + p.name] = io::st_f32(std::vector<float>(m.begin() + p.offset, m.begin() + p.offset + n), p.shape);
-      st.tensors["optim.exp_avg_sq." + p.name] = io::st_f32(std::vector<float>(v.begin() + p.offset, v.begin() + p.offset + n), p.shape);
+      st.tensors["optim.exp_avg." + p.name] =
+          io::st_f32(std::vector<float>(m.begin() + p.offset, m.begin() + p.offset + n), p.shape);
+      st.tensors["optim.exp_avg_sq." + p.name] =
+          io::st_f32(std::vector<float>(v.begin() + p.offset, v.begin() + p.offset + n), p.shape);
     }
     const OptimStatus s = opt->status();
     st.metadata["optim.step"] = std::to_string(s.step);
@@ -28,7 +30,8 @@ std::map<std::string, std::string> load_checkpoint(const std::string& path, ResN
   const io::SafeTensors st = io::read_safetensors(path);
   auto meta = [&](const std::string& k) -> std::string {
     auto it = st.metadata.find(k);
-    if (it == st.metadata.end()) throw InputError(path + ": metadata '" + k + "' is missing (not a training checkpoint?)");
+    if (it == st.metadata.end())
+      throw InputError(path + ": metadata '" + k + "' is missing (not a training checkpoint?)");
     return it->second;
   };
   auto it = st.metadata.find("arch");

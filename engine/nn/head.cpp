@@ -73,15 +73,17 @@ struct HeadPush {
 
 void FaceHead::record_decode(vk::Recorder& rec, const Tensor& raw) const {
   raw.expect({B_, R_}, DType::f32);
-  rec.dispatch(rec.context().kernel("head_decode"), {raw, params_, dparams_, col_, grp_}, HeadPush{uint32_t(B_), uint32_t(R_), 0},
-               vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)), "head/decode");
+  rec.dispatch(rec.context().kernel("head_decode"), {raw, params_, dparams_, col_, grp_},
+               HeadPush{uint32_t(B_), uint32_t(R_), 0}, vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)),
+               "head/decode");
 }
 
 void FaceHead::record_backward(vk::Recorder& rec, const Tensor& raw, const Tensor& graw) const {
   raw.expect({B_, R_}, DType::f32);
   graw.expect({B_, R_}, DType::f32);
-  rec.dispatch(rec.context().kernel("head_decode"), {raw, dparams_, graw, col_, grp_}, HeadPush{uint32_t(B_), uint32_t(R_), 1},
-               vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)), "head/backward");
+  rec.dispatch(rec.context().kernel("head_decode"), {raw, dparams_, graw, col_, grp_},
+               HeadPush{uint32_t(B_), uint32_t(R_), 1}, vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)),
+               "head/backward");
 }
 
 std::vector<float> FaceHead::decode_row(const std::vector<float>& raw) const {

@@ -39,7 +39,7 @@ class FaceHead {
   void record_decode(vk::Recorder& rec, const Tensor& raw) const;
   void record_backward(vk::Recorder& rec, const Tensor& raw, const Tensor& graw) const;
 
-  const Tensor& params() const { return params_; }    // all groups, group-major (layout())
+  const Tensor& params() const { return params_; }  // all groups, group-major (layout())
   const render::CoefficientLayout& layout() const { return layout_; }
   render::Coefficients coefficients() const { return render::Coefficients::views(params_, layout_); }
   render::Coefficients gradients() const { return render::Coefficients::views(dparams_, layout_, "d "); }

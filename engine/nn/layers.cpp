@@ -18,7 +18,8 @@ uint32_t u32(int64_t v) { return static_cast<uint32_t>(v); }
 void require(const Tensor& t, const Shape& shape, const char* op, const char* what) {
   if (!t.defined()) throw Error(std::string(op) + ": tensor '" + what + "' is undefined");
   if (t.dtype() != DType::f32 || t.numel() != shape_numel(shape))
-    throw InputError(std::string(op) + ": " + what + " " + t.describe() + " must be f32 with shape " + shape_str(shape));
+    throw InputError(std::string(op) + ": " + what + " " + t.describe() + " must be f32 with shape " +
+                     shape_str(shape));
 }
 
 constexpr int64_t kFdivLimit = int64_t(1) << 21;  // fdiv() in common.glsl is exact below this
@@ -39,10 +40,10 @@ int64_t images_per_slice(const ConvShape& s, int64_t per_image) {
 ConvPush conv_push(const ConvShape& s, int64_t n_per_z) {
   const int64_t KK = s.KH * s.KW;
   auto inv = [](int64_t d) { return float(1.0 / double(d)); };
-  return ConvPush{u32(s.N),         u32(s.Cin), u32(s.H),      u32(s.W),      u32(s.Cout),
-                  u32(s.OH()),      u32(s.OW()), u32(s.KH),    u32(s.KW),     u32(s.S),
-                  u32(s.P),         u32(KK),     u32(s.Cin * KK), inv(KK),    inv(s.KW),
-                  inv(s.OW()),      inv(s.W),    inv(s.OH() * s.OW()), inv(s.H * s.W), u32(n_per_z)};
+  return ConvPush{u32(s.N),        u32(s.Cin),  u32(s.H),  u32(s.W),    u32(s.Cout), u32(s.OH()),
+                  u32(s.OW()),     u32(s.KH),   u32(s.KW), u32(s.S),    u32(s.P),    u32(KK),
+                  u32(s.Cin * KK), inv(KK),     inv(s.KW), inv(s.OW()), inv(s.W),    inv(s.OH() * s.OW()),
+                  inv(s.H * s.W),  u32(n_per_z)};
 }
 
 struct NormPush {  // shaders/norm_params.glsl
@@ -212,7 +213,8 @@ void norm_update_running(vk::Recorder& rec, const NormShape& s, const Tensor& me
                          const Tensor& running_mean, const Tensor& running_var, const Tensor& gate) {
   if (s.kind != NormKind::Batch) throw Error("norm_update_running: only batch norm has running statistics");
   for (const Tensor* t : {&mean, &invstd, &running_mean, &running_var}) require(*t, {s.C}, "batch norm", "statistics");
-  if (gate.dtype() != DType::u32 || gate.numel() < 12) throw InputError("batch norm: gate " + gate.describe() + " is not an optimizer state");
+  if (gate.dtype() != DType::u32 || gate.numel() < 12)
+    throw InputError("batch norm: gate " + gate.describe() + " is not an optimizer state");
   struct Push {
     uint32_t C;
     float count, momentum, eps;
@@ -299,7 +301,8 @@ void avgpool_backward(vk::Recorder& rec, const Tensor& dy, const Tensor& dx) {
 }
 
 void linear_forward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& b, const Tensor& y) {
-  if (x.rank() != 2 || w.rank() != 2) throw InputError("linear: x " + x.describe() + " and weight " + w.describe() + " must be matrices");
+  if (x.rank() != 2 || w.rank() != 2)
+    throw InputError("linear: x " + x.describe() + " and weight " + w.describe() + " must be matrices");
   const int64_t B = x.dim(0), in = x.dim(1), out = w.dim(0);
   require(w, {out, in}, "linear", "weight");
   require(y, {B, out}, "linear", "y");
@@ -373,7 +376,8 @@ void conv_backward(const ConvShape& s, const Vec& x, const Vec& w, const Vec& dy
               for (int64_t kw = 0; kw < s.KW; ++kw) {
                 const int64_t ih = oh * s.S - s.P + kh, iw = ow * s.S - s.P + kw;
                 if (ih < 0 || iw < 0 || ih >= s.H || iw >= s.W) continue;
-                const size_t wi = ((co * s.Cin + ci) * s.KH + kh) * s.KW + kw, xi = ((n * s.Cin + ci) * s.H + ih) * s.W + iw;
+                const size_t wi = ((co * s.Cin + ci) * s.KH + kh) * s.KW + kw,
+                             xi = ((n * s.Cin + ci) * s.H + ih) * s.W + iw;
                 dx[xi] += g * w[wi];
                 dw[wi] += g * x[xi];
               }
@@ -434,8 +438,8 @@ NormOut norm_forward(const NormShape& s, const Vec& x, const Vec& gamma, const V
   return o;
 }
 
-void norm_backward(const NormShape& s, const Vec& x, const Vec& dy, const Vec& gamma, const Vec& beta,
-                   const Vec& mean, const Vec& invstd, bool training, bool relu, Vec& dx, Vec& dgamma, Vec& dbeta) {
+void norm_backward(const NormShape& s, const Vec& x, const Vec& dy, const Vec& gamma, const Vec& beta, const Vec& mean,
+                   const Vec& invstd, bool training, bool relu, Vec& dx, Vec& dgamma, Vec& dbeta) {
   const bool batch_stats = training || s.kind == NormKind::Group;
   dx.assign(x.size(), 0.0);
   dgamma.assign(size_t(s.C), 0.0);

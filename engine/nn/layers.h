@@ -45,9 +45,9 @@ enum class NormKind { Batch, Group };
 struct NormShape {
   int64_t N = 1, C = 1, H = 1, W = 1;
   NormKind kind = NormKind::Batch;
-  int64_t groups = 32;     // group norm only; must divide C
+  int64_t groups = 32;  // group norm only; must divide C
   float eps = 1e-5f;
-  float momentum = 0.1f;   // batch norm running statistics (PyTorch's convention)
+  float momentum = 0.1f;  // batch norm running statistics (PyTorch's convention)
   int64_t units() const { return kind == NormKind::Batch ? C : N * groups; }
   Shape x_shape() const { return {N, C, H, W}; }
 };
@@ -108,8 +108,8 @@ struct NormOut {
 // running_* are the inputs' values, updated when training batch norm.
 NormOut norm_forward(const NormShape& s, const Vec& x, const Vec& gamma, const Vec& beta, Vec running_mean,
                      Vec running_var, bool training, bool relu);
-void norm_backward(const NormShape& s, const Vec& x, const Vec& dy, const Vec& gamma, const Vec& beta,
-                   const Vec& mean, const Vec& invstd, bool training, bool relu, Vec& dx, Vec& dgamma, Vec& dbeta);
+void norm_backward(const NormShape& s, const Vec& x, const Vec& dy, const Vec& gamma, const Vec& beta, const Vec& mean,
+                   const Vec& invstd, bool training, bool relu, Vec& dx, Vec& dgamma, Vec& dbeta);
 Vec maxpool_forward(const PoolShape& s, const Vec& x, std::vector<int32_t>& arg);
 Vec maxpool_backward(const PoolShape& s, const Vec& dy, const std::vector<int32_t>& arg);
 Vec avgpool_forward(int64_t planes, int64_t hw, const Vec& x);

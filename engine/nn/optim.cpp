@@ -8,8 +8,10 @@
 
 namespace auface::nn {
 
-AdamW::AdamW(vk::Context& ctx, int64_t n, int64_t decay_end, AdamWOptions o) : ctx_(&ctx), n_(n), decay_end_(decay_end), o_(o) {
-  if (n < 1 || n >= (int64_t(1) << 32)) throw InputError("AdamW: parameter count " + std::to_string(n) + " out of range");
+AdamW::AdamW(vk::Context& ctx, int64_t n, int64_t decay_end, AdamWOptions o)
+    : ctx_(&ctx), n_(n), decay_end_(decay_end), o_(o) {
+  if (n < 1 || n >= (int64_t(1) << 32))
+    throw InputError("AdamW: parameter count " + std::to_string(n) + " out of range");
   if (decay_end < 0 || decay_end > n) throw InputError("AdamW: decay_end outside the parameters");
   if (!(o.lr >= 0) || !(o.beta1 >= 0 && o.beta1 < 1) || !(o.beta2 >= 0 && o.beta2 < 1) || !(o.eps > 0) ||
       !(o.weight_decay >= 0) || !(o.max_grad_norm >= 0))
@@ -66,9 +68,10 @@ void AdamW::record(vk::Recorder& rec, const Tensor& params, const Tensor& grads)
     float beta1, beta2, eps, wd;
     uint32_t rules;
   };
-  rec.dispatch(ctx.kernel("adamw_step"), {params, grads, m_, v_, state_, rules_},
-               Step{uint32_t(n_), uint32_t(decay_end_), o_.beta1, o_.beta2, o_.eps, o_.weight_decay, has_rules_ ? 1u : 0u},
-               vk::groups_1d(ctx, vk::ceil_div(n_, 256)), "optim/adamw");
+  rec.dispatch(
+      ctx.kernel("adamw_step"), {params, grads, m_, v_, state_, rules_},
+      Step{uint32_t(n_), uint32_t(decay_end_), o_.beta1, o_.beta2, o_.eps, o_.weight_decay, has_rules_ ? 1u : 0u},
+      vk::groups_1d(ctx, vk::ceil_div(n_, 256)), "optim/adamw");
 }
 
 OptimStatus AdamW::status() const {
@@ -89,7 +92,8 @@ void AdamW::set_rules(const std::vector<ElementRule>& rules) {
     return;
   }
   if (int64_t(rules.size()) != n_)
-    throw InputError("AdamW: " + std::to_string(rules.size()) + " element rules for " + std::to_string(n_) + " parameters");
+    throw InputError("AdamW: " + std::to_string(rules.size()) + " element rules for " + std::to_string(n_) +
+                     " parameters");
   std::vector<float> packed;
   packed.reserve(rules.size() * 4);
   for (const auto& r : rules) {

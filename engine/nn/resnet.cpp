@@ -57,12 +57,18 @@ ResNetConfig resnet_config(const std::string& arch, int64_t outputs, NormKind no
   c.outputs = outputs;
   c.norm = norm;
   c.widths = {64, 128, 256, 512};
-  if (arch == "resnet18") c.blocks = {2, 2, 2, 2};
-  else if (arch == "resnet34") c.blocks = {3, 4, 6, 3};
-  else if (arch == "resnet50") c.blocks = {3, 4, 6, 3}, c.bottleneck = true;
-  else if (arch == "resnet101") c.blocks = {3, 4, 23, 3}, c.bottleneck = true;
-  else if (arch == "tiny") c.blocks = {1, 1, 1, 1}, c.widths = {8, 16, 16, 32}, c.stem = 8, c.groups = 4;
-  else throw InputError("unknown network '" + arch + "': use resnet18, resnet34, resnet50, resnet101 or tiny");
+  if (arch == "resnet18")
+    c.blocks = {2, 2, 2, 2};
+  else if (arch == "resnet34")
+    c.blocks = {3, 4, 6, 3};
+  else if (arch == "resnet50")
+    c.blocks = {3, 4, 6, 3}, c.bottleneck = true;
+  else if (arch == "resnet101")
+    c.blocks = {3, 4, 23, 3}, c.bottleneck = true;
+  else if (arch == "tiny")
+    c.blocks = {1, 1, 1, 1}, c.widths = {8, 16, 16, 32}, c.stem = 8, c.groups = 4;
+  else
+    throw InputError("unknown network '" + arch + "': use resnet18, resnet34, resnet50, resnet101 or tiny");
   if (outputs < 1) throw InputError("network outputs must be positive");
   return c;
 }
@@ -251,8 +257,16 @@ void ResNet::plan_memory(bool plan_only) {
     const int f = i, b = bwd(i);
     use(n.in, f), use(n.in2, f), use(n.out, f);
     switch (n.op) {  // what backward reads of the forward
-      case Op::Conv: case Op::Norm: case Op::Linear: use(n.in, b); slots_[n.in].saved = true; break;
-      case Op::AddRelu: use(n.out, b); slots_[n.out].saved = true; break;
+      case Op::Conv:
+      case Op::Norm:
+      case Op::Linear:
+        use(n.in, b);
+        slots_[n.in].saved = true;
+        break;
+      case Op::AddRelu:
+        use(n.out, b);
+        slots_[n.out].saved = true;
+        break;
       default: break;
     }
     if (n.saved >= 0) use(n.saved, f), use(n.saved, b), slots_[n.saved].saved = true;
@@ -281,7 +295,8 @@ void ResNet::plan_memory(bool plan_only) {
   }
   std::vector<Interval> iv;
   for (const auto& s : slots_) {
-    const uint64_t bytes = (uint64_t(shape_numel(s.shape)) * dtype_size(s.dtype) + align_bytes - 1) / align_bytes * align_bytes;
+    const uint64_t bytes =
+        (uint64_t(shape_numel(s.shape)) * dtype_size(s.dtype) + align_bytes - 1) / align_bytes * align_bytes;
     iv.push_back(Interval{bytes, s.first, s.last});
     plan_.arena_unshared += bytes;
     if (s.saved) plan_.activations_saved += bytes;
@@ -307,9 +322,7 @@ void ResNet::plan_memory(bool plan_only) {
     weights_ = Tensor::empty(ctx_, {n_params_}, DType::f32, cfg_.arch + " weights");
     grads_ = Tensor::empty(ctx_, {n_params_}, DType::f32, cfg_.arch + " gradients");
     buffer_store_ = Tensor::empty(ctx_, {std::max<int64_t>(n_buffers_, 1)}, DType::f32, cfg_.arch + " running stats");
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
+  } catch (const InputError&) { throw; } catch (const Error& e) {
     throw InputError("resnet: a training step of " + cfg_.arch + " at batch " + std::to_string(B_) + ", " +
                      std::to_string(H_) + "x" + std::to_string(W_) + " needs " + plan_.describe() +
                      "; the device could not provide it (" + e.what() + "): lower the batch size or the image size");
@@ -340,7 +353,9 @@ int ResNet::param_index(const std::string& name) const {
 }
 
 Tensor ResNet::weight_view(int i) const { return weights_.view(params_[i].offset, params_[i].shape, params_[i].name); }
-Tensor ResNet::grad_view(int i) const { return grads_.view(params_[i].offset, params_[i].shape, "d " + params_[i].name); }
+Tensor ResNet::grad_view(int i) const {
+  return grads_.view(params_[i].offset, params_[i].shape, "d " + params_[i].name);
+}
 Tensor ResNet::buffer_view(int i) const {
   return buffer_store_.view(buffers_[i].offset, buffers_[i].shape, buffers_[i].name);
 }
@@ -371,7 +386,8 @@ void ResNet::init(uint64_t seed) {
     }                                 // norm biases and the final linear layer stay zero
   }
   for (const auto& b : buffers_)
-    if (b.name.find("running_var") != std::string::npos) std::fill(buf.data() + b.offset, buf.data() + b.offset + shape_numel(b.shape), 1.0f);
+    if (b.name.find("running_var") != std::string::npos)
+      std::fill(buf.data() + b.offset, buf.data() + b.offset + shape_numel(b.shape), 1.0f);
   weights_.upload(w);
   buffer_store_.upload(buf);
   batches_tracked = 0;
@@ -420,7 +436,8 @@ void ResNet::record_backward(vk::Recorder& rec) const {
         break;
       case Op::Norm:
         norm_backward(rec, n.norm, act(n.in), act(n.gout), weight_view(n.weight), weight_view(n.bias), act(n.saved),
-                      act(n.saved2), act(n.scratch), target(n, 0), grad_view(n.weight), grad_view(n.bias), true, n.relu);
+                      act(n.saved2), act(n.scratch), target(n, 0), grad_view(n.weight), grad_view(n.bias), true,
+                      n.relu);
         break;
       case Op::MaxPool: maxpool_backward(rec, n.pool, act(n.gout), act(n.saved), target(n, 0)); break;
       case Op::AddRelu:
@@ -441,7 +458,9 @@ void ResNet::record_backward(vk::Recorder& rec) const {
 ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const std::vector<double>& targets) const {
   using V = std::vector<double>;
   const auto wf = weights_.download<float>();
-  auto P = [&](int i) { return V(wf.begin() + params_[i].offset, wf.begin() + params_[i].offset + shape_numel(params_[i].shape)); };
+  auto P = [&](int i) {
+    return V(wf.begin() + params_[i].offset, wf.begin() + params_[i].offset + shape_numel(params_[i].shape));
+  };
   std::vector<V> value(slots_.size()), grad(slots_.size());
   std::vector<std::vector<int32_t>> args(slots_.size());
   value[input_] = input;
@@ -458,7 +477,8 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
       case Op::MaxPool: value[n.out] = ref::maxpool_forward(n.pool, value[n.in], args[n.out]); break;
       case Op::AddRelu: {
         value[n.out].resize(value[n.in].size());
-        for (size_t i = 0; i < value[n.in].size(); ++i) value[n.out][i] = std::max(value[n.in][i] + value[n.in2][i], 0.0);
+        for (size_t i = 0; i < value[n.in].size(); ++i)
+          value[n.out][i] = std::max(value[n.in][i] + value[n.in2][i], 0.0);
         break;
       }
       case Op::AvgPool: {
@@ -502,7 +522,8 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
       }
       case Op::Norm: {
         V dx, dg, db;
-        ref::norm_backward(n.norm, value[n.in], gy, P(n.weight), P(n.bias), value[n.saved], value[n.saved2], true, n.relu, dx, dg, db);
+        ref::norm_backward(n.norm, value[n.in], gy, P(n.weight), P(n.bias), value[n.saved], value[n.saved2], true,
+                           n.relu, dx, dg, db);
         put(n.weight, dg);
         put(n.bias, db);
         add_to(n.in, dx);
@@ -542,10 +563,12 @@ io::SafeTensors ResNet::state_dict() const {
   io::SafeTensors st;
   const auto w = weights_.download<float>(), b = buffer_store_.download<float>();
   for (const auto& p : params_)
-    st.tensors[p.name] = io::st_f32(std::vector<float>(w.begin() + p.offset, w.begin() + p.offset + shape_numel(p.shape)), p.shape);
+    st.tensors[p.name] =
+        io::st_f32(std::vector<float>(w.begin() + p.offset, w.begin() + p.offset + shape_numel(p.shape)), p.shape);
   std::set<std::string> norms;
   for (const auto& q : buffers_) {
-    st.tensors[q.name] = io::st_f32(std::vector<float>(b.begin() + q.offset, b.begin() + q.offset + shape_numel(q.shape)), q.shape);
+    st.tensors[q.name] =
+        io::st_f32(std::vector<float>(b.begin() + q.offset, b.begin() + q.offset + shape_numel(q.shape)), q.shape);
     norms.insert(q.name.substr(0, q.name.rfind('.')));
   }
   for (const auto& n : norms) st.tensors[n + ".num_batches_tracked"] = io::st_i64(batches_tracked);

@@ -28,9 +28,9 @@ struct ResNetConfig {
   std::vector<int64_t> widths;  // per stage (bottleneck: inner width; output 4x)
   int64_t stem = 64;            // conv1's output channels
   int64_t in_channels = 3;
-  int64_t outputs = 1000;       // fc's outputs
+  int64_t outputs = 1000;  // fc's outputs
   NormKind norm = NormKind::Batch;
-  int64_t groups = 32;          // group norm only (clamped to divide each width)
+  int64_t groups = 32;  // group norm only (clamped to divide each width)
 };
 // InputError for an unknown name (lists the known ones).
 ResNetConfig resnet_config(const std::string& arch, int64_t outputs, NormKind norm = NormKind::Batch);
@@ -38,16 +38,16 @@ ResNetConfig resnet_config(const std::string& arch, int64_t outputs, NormKind no
 struct ParamInfo {
   std::string name;  // torchvision's, e.g. "layer2.0.downsample.0.weight"
   Shape shape;
-  int64_t offset;    // in the flat weight/gradient buffers (elements)
-  bool decay;        // conv and linear weights; norms and biases are not decayed
+  int64_t offset;  // in the flat weight/gradient buffers (elements)
+  bool decay;      // conv and linear weights; norms and biases are not decayed
 };
 
 struct MemoryPlan {
-  uint64_t weights = 0;      // parameters + norm running statistics
-  uint64_t gradients = 0;    // parameter gradients
-  uint64_t optimizer = 0;    // AdamW moments (2x parameters)
-  uint64_t arena = 0;        // planned peak of activations, their gradients, saved statistics, scratch
-  uint64_t arena_unshared = 0;  // the same tensors without sharing (what the planner saved)
+  uint64_t weights = 0;            // parameters + norm running statistics
+  uint64_t gradients = 0;          // parameter gradients
+  uint64_t optimizer = 0;          // AdamW moments (2x parameters)
+  uint64_t arena = 0;              // planned peak of activations, their gradients, saved statistics, scratch
+  uint64_t arena_unshared = 0;     // the same tensors without sharing (what the planner saved)
   uint64_t activations_saved = 0;  // forward tensors kept for backward (part of arena)
   uint64_t total() const { return weights + gradients + optimizer + arena; }
   int64_t tensors = 0;

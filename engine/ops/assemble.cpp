@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "kernel_limits.h"
 #include "ops/blas.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
@@ -19,7 +20,8 @@ AssemblePush push_of(const AssembleDims& d) {
   return AssemblePush{uint32_t(d.B), uint32_t(d.V), uint32_t(d.N), uint32_t(d.M), uint32_t(d.K)};
 }
 
-constexpr int64_t kMaxKM = 2048;  // shared a_mk[] in assemble.comp: M x K rounded up to 4, in floats
+// vec4 of assemble.comp's shared a_mk table per image.
+int64_t amk_vec4(const AssembleDims& d) { return d.M * ((d.K + 3) / 4); }
 
 int64_t blocks_of(const AssembleDims& d) { return model::padded_vertices(d.V) / 4; }  // 4-vertex blocks
 
@@ -28,14 +30,17 @@ int64_t blocks_of(const AssembleDims& d) { return model::padded_vertices(d.V) / 
 AssembleDims assemble_dims(const model::DeviceModel& m, const Tensor& beta) {
   if (beta.rank() != 2) throw InputError("assemble: beta " + beta.describe() + " must be [B, N]");
   AssembleDims d{beta.dim(0), m.V, m.N, m.M, m.K};
-  if (m.Vp != model::padded_vertices(m.V)) throw Error("assemble: the device model's vertex stride is not padded_vertices(V)");
+  if (m.Vp != model::padded_vertices(m.V))
+    throw Error("assemble: the device model's vertex stride is not padded_vertices(V)");
   m.id_basis.expect({m.N, m.Vp, 3}, DType::f32);
   m.exp_basis.expect({m.M, m.Vp, 3}, DType::f32);
   m.au_masks.expect({m.K, m.Vp}, DType::f32);
-  if (d.K < 1 || d.K > 64) throw InputError("assemble: the kernel handles 1 to 64 AUs (model has " + std::to_string(d.K) + ")");
-  if ((d.K + 3) / 4 * 4 * d.M > kMaxKM)
-    throw InputError("assemble: K x M = " + std::to_string(d.K * d.M) + " (K rounded up to 4) exceeds the kernel's " +
-                     std::to_string(kMaxKM));
+  if (d.K < 1 || d.K > int64_t(AUFACE_MAX_AUS))
+    throw InputError("assemble: the kernel handles 1 to " + std::to_string(AUFACE_MAX_AUS) + " AUs (model has " +
+                     std::to_string(d.K) + ")");
+  if (amk_vec4(d) > int64_t(AUFACE_ASSEMBLE_AMK_VEC4(1)))
+    throw InputError("assemble: M x ceil(K / 4) = " + std::to_string(amk_vec4(d)) + " exceeds the kernel's " +
+                     std::to_string(AUFACE_ASSEMBLE_AMK_VEC4(1)) + " (shared a_mk table)");
   if (d.B < 1 || d.B > 65535) throw InputError("assemble: batch size must be 1..65535");
   return d;
 }
@@ -50,9 +55,8 @@ void assemble_forward(vk::Recorder& rec, const model::DeviceModel& m, const Tens
   vk::Context& ctx = rec.context();
   // K specialises the kernel (its loops over AUs unroll); one pipeline per model's K.
   // Images per invocation: 4 (each basis load serves 4 images) when the batch has them and
-  // their a_mk tables fit the kernel's shared memory (320 vec4 each), else 1.
-  const int64_t amk = d.M * ((d.K + 3) / 4);
-  const uint32_t ib = d.B >= 4 && amk <= 320 ? 4 : 1;
+  // their a_mk tables fit the kernel's shared memory, else 1.
+  const uint32_t ib = d.B >= 4 && amk_vec4(d) <= int64_t(AUFACE_ASSEMBLE_AMK_VEC4(4) / 4) ? 4 : 1;
   const auto& kernel = ctx.kernel("assemble", vk::SpecConstants{}.set(0, uint32_t(d.K)).set(1, ib));
   rec.dispatch(kernel, {m.mean, m.id_basis, m.exp_basis, m.au_masks, beta, eta, alpha, S}, push_of(d),
                vk::Groups{uint32_t(vk::ceil_div(blocks_of(d), 64)), uint32_t(vk::ceil_div(d.B, ib)), 1}, "assemble");
@@ -94,7 +98,9 @@ void assemble_backward(vk::Recorder& rec, const model::DeviceModel& m, const Ten
   rec.dispatch(ctx.kernel("assemble_bwd_partial", vk::SpecConstants{}.set(0, uint32_t(d.K))),
                {m.id_basis, m.exp_basis, m.au_masks, gS, s.part_beta, s.part_G},
                PartialPush{p.B, p.V, p.N, p.M, p.K, uint32_t(s.chunk)},
-               vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(d.N, 4) + vk::ceil_div(d.M, 4), 64)), uint32_t(chunks), uint32_t(d.B)}, "assemble_bwd/partial");
+               vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(d.N, 4) + vk::ceil_div(d.M, 4), 64)), uint32_t(chunks),
+                          uint32_t(d.B)},
+               "assemble_bwd/partial");
   sum_rows(rec, s.part_beta, chunks, gbeta, "assemble_bwd/sum_beta");
   sum_rows(rec, s.part_G, chunks, s.G, "assemble_bwd/sum_G");
   rec.dispatch(ctx.kernel("assemble_bwd_coef"), {eta, alpha, s.G, geta, galpha}, p,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "kernel_limits.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -26,29 +27,11 @@ void au_label_loss(vk::Recorder& rec, const Tensor& alpha, const Tensor& labels,
                Push{uint32_t(B), uint32_t(K), f.tau, f.eps, lambda}, vk::Groups{1, 1, 1}, "au_label_loss");
 }
 
-namespace ref {
-std::vector<CorrPair> corr_pairs(const au::Prior& prior, const std::vector<int32_t>& au_ids) {
-  std::vector<CorrPair> out;
-  auto index = [&](int au) -> int64_t {
-    for (size_t k = 0; k < au_ids.size(); ++k)
-      if (au_ids[k] == au) return static_cast<int64_t>(k);
-    return -1;
-  };
-  for (const auto& t : prior.pairs) {
-    const int64_t ki = index(t.i), kj = index(t.j);
-    if (ki < 0 || kj < 0) continue;  // the model lacks one of the AUs
-    const double pj1 = t.p[0][1] + t.p[1][1], pj0 = t.p[0][0] + t.p[1][0];
-    const double pi1 = t.p[1][0] + t.p[1][1], pi0 = t.p[0][0] + t.p[0][1];
-    out.push_back({ki, kj, t.p[1][1] / pj1, t.p[1][0] / pj0, t.p[1][1] / pi1, t.p[0][1] / pi0});
-  }
-  return out;
-}
-}  // namespace ref
-
-AuCorrTables make_au_corr_tables(vk::Context& ctx, const au::Prior& prior, const std::vector<int32_t>& au_ids) {
-  if (au_ids.size() > 64) throw InputError("au_corr_loss handles at most 64 AUs");
-  const auto pairs = ref::corr_pairs(prior, au_ids);
+AuCorrTables make_au_corr_tables(vk::Context& ctx, const std::vector<CorrPair>& pairs) {
   if (pairs.empty()) throw InputError("the AU prior has no pair whose AUs are both in the model");
+  for (const auto& p : pairs)
+    if (p.ki < 0 || p.kj < 0 || p.ki >= int64_t(AUFACE_MAX_AUS) || p.kj >= int64_t(AUFACE_MAX_AUS))
+      throw InputError("au_corr_loss: AU index out of the kernel's range 0.." + std::to_string(AUFACE_MAX_AUS - 1));
   std::vector<uint32_t> idx;
   std::vector<float> cond;
   for (const auto& p : pairs) {
@@ -56,13 +39,17 @@ AuCorrTables make_au_corr_tables(vk::Context& ctx, const au::Prior& prior, const
     cond.insert(cond.end(), {float(p.a), float(p.b), float(p.c), float(p.d)});
   }
   const int64_t P = static_cast<int64_t>(pairs.size());
-  return AuCorrTables{Tensor::from<uint32_t>(ctx, idx, {P, 2}, "AU pairs"), Tensor::from<float>(ctx, cond, {P, 4}, "AU prior conditionals"), P};
+  return AuCorrTables{Tensor::from<uint32_t>(ctx, idx, {P, 2}, "AU pairs"),
+                      Tensor::from<float>(ctx, cond, {P, 4}, "AU prior conditionals"), P};
 }
 
 void au_corr_loss(vk::Recorder& rec, const Tensor& alpha, const AuCorrTables& t, const AuProbability& f, float lambda,
                   const Tensor& galpha, const Tensor& loss) {
   if (alpha.rank() != 2) throw InputError("au_corr_loss: alpha " + alpha.describe() + " must be [B, K]");
   const int64_t B = alpha.dim(0), K = alpha.dim(1);
+  if (K > int64_t(AUFACE_MAX_AUS))
+    throw InputError("au_corr_loss: the kernel handles at most " + std::to_string(AUFACE_MAX_AUS) + " AUs (alpha " +
+                     alpha.describe() + ")");
   galpha.expect({B, K}, DType::f32);
   loss.expect({1}, DType::f32);
   struct Push {
@@ -70,22 +57,25 @@ void au_corr_loss(vk::Recorder& rec, const Tensor& alpha, const AuCorrTables& t,
     float tau, eps, lambda;
   };
   rec.dispatch(rec.context().kernel("au_corr_loss"), {alpha, t.pairs, t.cond, galpha, loss},
-               Push{uint32_t(B), uint32_t(K), uint32_t(t.P), f.tau, f.eps, lambda}, vk::Groups{1, 1, 1}, "au_corr_loss");
+               Push{uint32_t(B), uint32_t(K), uint32_t(t.P), f.tau, f.eps, lambda}, vk::Groups{1, 1, 1},
+               "au_corr_loss");
 }
 
 void id_consistency_loss(vk::Recorder& rec, const Tensor& beta, int64_t F, float lambda, const Tensor& gbeta,
                          const Tensor& loss) {
   if (beta.rank() != 2) throw InputError("id_consistency_loss: beta " + beta.describe() + " must be [B, N]");
   const int64_t B = beta.dim(0), N = beta.dim(1);
-  if (F < 2 || B % F) throw InputError("id_consistency_loss: batch " + std::to_string(B) + " is not groups of F = " + std::to_string(F) + " >= 2");
+  if (F < 2 || B % F)
+    throw InputError("id_consistency_loss: batch " + std::to_string(B) + " is not groups of F = " + std::to_string(F) +
+                     " >= 2");
   gbeta.expect({B, N}, DType::f32);
   loss.expect({1}, DType::f32);
   struct Push {
     uint32_t B, N, F;
     float lambda;
   };
-  rec.dispatch(rec.context().kernel("id_consistency"), {beta, gbeta, loss}, Push{uint32_t(B), uint32_t(N), uint32_t(F), lambda},
-               vk::Groups{1, 1, 1}, "id_consistency");
+  rec.dispatch(rec.context().kernel("id_consistency"), {beta, gbeta, loss},
+               Push{uint32_t(B), uint32_t(N), uint32_t(F), lambda}, vk::Groups{1, 1, 1}, "id_consistency");
 }
 
 namespace ref {
@@ -116,7 +106,8 @@ double au_corr_loss(int64_t B, int64_t K, const std::vector<double>& alpha, cons
   for (int64_t b = 0; b < B; ++b) {
     std::vector<double> gp(static_cast<size_t>(K), 0.0);
     for (const auto& e : pairs) {
-      const double pi = std::clamp(f(alpha[b * K + e.ki]), 1e-6, 1 - 1e-6), pj = std::clamp(f(alpha[b * K + e.kj]), 1e-6, 1 - 1e-6);
+      const double pi = std::clamp(f(alpha[b * K + e.ki]), 1e-6, 1 - 1e-6),
+                   pj = std::clamp(f(alpha[b * K + e.kj]), 1e-6, 1 - 1e-6);
       const double qi = pj * e.a + (1 - pj) * e.b, qj = pi * e.c + (1 - pi) * e.d;
       loss += norm * (kl(pi, qi) + kl(pj, qj));
       const double dqi = (1 - pi) / (1 - qi) - pi / qi, dqj = (1 - pj) / (1 - qj) - pj / qj;

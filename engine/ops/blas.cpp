@@ -72,9 +72,7 @@ SumPlan sum_plan(int64_t n, bool vec4) {
 
 SumPlan sum_plan(const Tensor& x) { return sum_plan(x.numel(), vec4_ok(x) && x.numel() > 0); }
 
-int64_t sum_scratch_elements(int64_t n) {
-  return std::max(sum_plan(n, false).groups, sum_plan(n, n % 4 == 0).groups);
-}
+int64_t sum_scratch_elements(int64_t n) { return std::max(sum_plan(n, false).groups, sum_plan(n, n % 4 == 0).groups); }
 
 void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& scratch) {
   require_f32(x, "sum");
@@ -96,8 +94,7 @@ void sum(vk::Recorder& rec, const Tensor& x, const Tensor& out, const Tensor& sc
     return;
   }
   const Tensor partial = scratch.view(0, {plan.groups});
-  rec.dispatch(first, {x, partial}, Push{n, plan.chunk, plan.groups}, vk::groups_1d(ctx, plan.groups),
-               "sum/partials");
+  rec.dispatch(first, {x, partial}, Push{n, plan.chunk, plan.groups}, vk::groups_1d(ctx, plan.groups), "sum/partials");
   rec.dispatch(ctx.kernel("reduce_sum"), {partial, out}, Push{plan.groups, plan.groups, 1}, vk::Groups{1, 1, 1},
                "sum/final");
 }
@@ -117,8 +114,14 @@ void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, 
     float alpha, beta;
   };
   static_assert(sizeof(Push) == 32);
-  const Push p{static_cast<uint32_t>(M), static_cast<uint32_t>(N), static_cast<uint32_t>(K), static_cast<uint32_t>(K),
-               static_cast<uint32_t>(N), static_cast<uint32_t>(N), alpha, beta};
+  const Push p{static_cast<uint32_t>(M),
+               static_cast<uint32_t>(N),
+               static_cast<uint32_t>(K),
+               static_cast<uint32_t>(K),
+               static_cast<uint32_t>(N),
+               static_cast<uint32_t>(N),
+               alpha,
+               beta};
   const vk::Groups g{static_cast<uint32_t>(ceil_div(N, 64)), static_cast<uint32_t>(ceil_div(M, 64)), 1};
   rec.dispatch(ctx.kernel("sgemm"), {A, B, C}, p, g, "sgemm");
 }
@@ -150,10 +153,13 @@ void gemm_strided(vk::Recorder& rec, const GemmStrides& g, const Tensor& A, cons
   const int64_t la = last(g.a_z, g.a_m, g.a_k, g.M, g.K), lb = last(g.b_z, g.b_k, g.b_n, g.K, g.N),
                 lc = last(g.c_z, g.c_m, g.c_n, g.M, g.N);
   if (la >= A.numel() || lb >= B.numel() || lc >= C.numel())
-    throw InputError("gemm_strided: strides reach past " + (la >= A.numel() ? A.describe() : lb >= B.numel() ? B.describe() : C.describe()));
+    throw InputError("gemm_strided: strides reach past " + (la >= A.numel()   ? A.describe()
+                                                            : lb >= B.numel() ? B.describe()
+                                                                              : C.describe()));
   if (bias.defined()) {
     require_f32(bias, "gemm_strided");
-    if (bias.numel() < g.N) throw InputError("gemm_strided: bias " + bias.describe() + " needs " + std::to_string(g.N) + " values");
+    if (bias.numel() < g.N)
+      throw InputError("gemm_strided: bias " + bias.describe() + " needs " + std::to_string(g.N) + " values");
   }
   struct Push {
     uint32_t M, N, K, sa_m, sa_k, sb_k, sb_n, sc_m, sc_n, sa_z, sb_z, sc_z;
@@ -162,8 +168,9 @@ void gemm_strided(vk::Recorder& rec, const GemmStrides& g, const Tensor& A, cons
   };
   static_assert(sizeof(Push) == 60);
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
-  const Push p{u(g.M),   u(g.N),   u(g.K),   u(g.a_m), u(g.a_k), u(g.b_k), u(g.b_n), u(g.c_m),
-               u(g.c_n), u(g.a_z), u(g.b_z), u(g.c_z), alpha,    beta,     bias.defined() ? 1u : 0u};
+  const Push p{u(g.M),   u(g.N),   u(g.K),   u(g.a_m), u(g.a_k),
+               u(g.b_k), u(g.b_n), u(g.c_m), u(g.c_n), u(g.a_z),
+               u(g.b_z), u(g.c_z), alpha,    beta,     bias.defined() ? 1u : 0u};
   const vk::Groups grid{u(ceil_div(g.N, 64)), u(ceil_div(g.M, 64)), u(g.batches)};
   rec.dispatch(rec.context().kernel("sgemm_strided"), {A, B, C, bias.defined() ? bias : A}, p, grid, "sgemm_strided");
 }

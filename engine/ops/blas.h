@@ -34,8 +34,7 @@ SumPlan sum_plan(int64_t n, bool vec4);
 SumPlan sum_plan(const Tensor& x);
 
 // C = alpha * A B + beta * C for row-major f32 matrices A [M, K], B [K, N], C [M, N].
-void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f,
-          float beta = 0.0f);
+void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, float alpha = 1.0f, float beta = 0.0f);
 
 // out[j] = sum over r < rows, ascending, of x[r * n + j] with n = out.numel(): the column
 // sums of x viewed as [rows, n] (shaders/sum_rows.comp). Deterministic.

@@ -1,9 +1,9 @@
 #include "ops/deformation.h"
 
-#include <Eigen/Dense>
 #include <cmath>
 
 #include "ops/blas.h"
+#include "ops/ref_math.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -11,8 +11,9 @@ namespace auface::ops {
 
 namespace {
 
-using M3 = Eigen::Matrix3d;
-using V3 = Eigen::Vector3d;
+using ref::dmat3;
+using ref::dvec3;
+using ref::load3;
 
 struct DgPush {  // shaders/dg.glsl
   uint32_t B, V, T, K, M, N;
@@ -20,31 +21,25 @@ struct DgPush {  // shaders/dg.glsl
 };
 static_assert(sizeof(DgPush) == 28);
 
-M3 frame(const V3& a, const V3& b, const V3& c) {
-  const V3 e1 = b - a, e2 = c - a, n = e1.cross(e2);
-  const double len = n.norm();
-  M3 F;
-  F.col(0) = e1;
-  F.col(1) = e2;
-  F.col(2) = len > 0 ? V3(n / std::sqrt(len)) : V3::Zero();
-  return F;
+dmat3 frame(const dvec3& a, const dvec3& b, const dvec3& c) {
+  const dvec3 e1 = b - a, e2 = c - a, n = glm::cross(e1, e2);
+  const double len = glm::length(n);
+  return dmat3(e1, e2, len > 0 ? n / std::sqrt(len) : dvec3(0.0));  // columns
 }
 
-void frame_grad(const V3& a, const V3& b, const V3& c, const M3& g, V3& ga, V3& gb, V3& gc) {
-  const V3 e1 = b - a, e2 = c - a, n = e1.cross(e2);
-  const double len = n.norm();
-  V3 g1 = g.col(0), g2 = g.col(1);
+void frame_grad(const dvec3& a, const dvec3& b, const dvec3& c, const dmat3& g, dvec3& ga, dvec3& gb, dvec3& gc) {
+  const dvec3 e1 = b - a, e2 = c - a, n = glm::cross(e1, e2);
+  const double len = glm::length(n);
+  dvec3 g1 = g[0], g2 = g[1];
   if (len > 0) {
-    const V3 gn = (g.col(2) - n * (n.dot(g.col(2)) / (2 * len * len))) / std::sqrt(len);
-    g1 += e2.cross(gn);
-    g2 += gn.cross(e1);
+    const dvec3 gn = (g[2] - n * (glm::dot(n, g[2]) / (2 * len * len))) / std::sqrt(len);
+    g1 += glm::cross(e2, gn);
+    g2 += glm::cross(gn, e1);
   }
   gb = g1;
   gc = g2;
   ga = -(g1 + g2);
 }
-
-V3 at(const std::vector<double>& P, size_t v) { return V3(P[3 * v], P[3 * v + 1], P[3 * v + 2]); }
 
 }  // namespace
 
@@ -67,8 +62,8 @@ DgTemplate make_dg_template(vk::Context& ctx, const model::FaceModel& m) {
 DgScratch make_dg_scratch(vk::Context& ctx, const model::DeviceModel& dm, int64_t B) {
   const int64_t n = B * dm.K * dm.T;
   auto f = [&](Shape s, const char* name) { return Tensor::empty(ctx, std::move(s), DType::f32, name); };
-  DgScratch s{f({B, dm.V, 3}, "dg S_neu"),     f({B, dm.K, dm.V, 3}, "dg B_au"),  f({n}, "dg terms"),
-              f({n * 6, 4}, "dg vertex terms"), f({B, dm.K, dm.Vp, 3}, "dg gB_au"), f({B, dm.V, 3}, "dg gS_neu"),
+  DgScratch s{f({B, dm.V, 3}, "dg S_neu"),           f({B, dm.K, dm.V, 3}, "dg B_au"),   f({n}, "dg terms"),
+              f({n * 6, 4}, "dg vertex terms"),      f({B, dm.K, dm.Vp, 3}, "dg gB_au"), f({B, dm.V, 3}, "dg gS_neu"),
               f({sum_scratch_elements(n)}, "dg sum")};
   s.gBau.fill(0.0f);  // rows past V are never written (padded layout of the bases)
   return s;
@@ -85,10 +80,12 @@ void deformation_loss(vk::Recorder& rec, const model::DeviceModel& dm, const Ver
   geta.expect({B, dm.K, dm.M}, DType::f32);
   loss.expect({1}, DType::f32);
   s.Sneu.expect({B, dm.V, 3}, DType::f32);
-  if (tmpl.K != dm.K || tmpl.T != dm.T) throw InputError("deformation_loss: the template gradients belong to another model");
+  if (tmpl.K != dm.K || tmpl.T != dm.T)
+    throw InputError("deformation_loss: the template gradients belong to another model");
   const DgPush p{uint32_t(B), uint32_t(dm.V), uint32_t(dm.T), uint32_t(dm.K), uint32_t(dm.M), uint32_t(dm.N), lambda};
   vk::Context& ctx = rec.context();
-  if (s.gBau.numel() != B * dm.K * dm.Vp * 3) throw InputError("deformation_loss: the scratch was made for another batch");
+  if (s.gBau.numel() != B * dm.K * dm.Vp * 3)
+    throw InputError("deformation_loss: the scratch was made for another batch");
   const uint32_t vg = uint32_t(vk::ceil_div(dm.V, 256));
   rec.dispatch(ctx.kernel("dg_bau"), {dm.mean, dm.id_basis, dm.exp_basis, dm.au_masks, beta, s.Sneu, s.Bau, eta}, p,
                vk::Groups{vg, uint32_t(B), 1}, "dg/blendshapes");
@@ -107,11 +104,11 @@ std::vector<double> deformation_gradients(const std::vector<double>& src, const 
                                           const std::vector<uint32_t>& tris) {
   std::vector<double> out;
   for (size_t t = 0; t + 2 < tris.size(); t += 3) {
-    const M3 Fs = frame(at(src, tris[t]), at(src, tris[t + 1]), at(src, tris[t + 2]));
-    const M3 Fd = frame(at(dst, tris[t]), at(dst, tris[t + 1]), at(dst, tris[t + 2]));
-    const M3 G = std::abs(Fs.determinant()) < 1e-12 ? M3::Zero() : M3(Fd * Fs.inverse());
+    const dmat3 Fs = frame(load3(src, tris[t]), load3(src, tris[t + 1]), load3(src, tris[t + 2]));
+    const dmat3 Fd = frame(load3(dst, tris[t]), load3(dst, tris[t + 1]), load3(dst, tris[t + 2]));
+    const dmat3 G = std::abs(glm::determinant(Fs)) < 1e-12 ? dmat3(0.0) : Fd * glm::inverse(Fs);
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) out.push_back(G(r, c));
+      for (int c = 0; c < 3; ++c) out.push_back(G[c][r]);  // row-major
   }
   return out;
 }
@@ -119,7 +116,8 @@ std::vector<double> deformation_gradients(const std::vector<double>& src, const 
 double deformation_loss(const model::FaceModel& m, int64_t B, const std::vector<double>& beta,
                         const std::vector<double>& eta, double lambda, std::vector<double>& gbeta,
                         std::vector<double>& geta) {
-  const int64_t V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(), K = m.au_count(), T = m.triangle_count();
+  const int64_t V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(), K = m.au_count(),
+                T = m.triangle_count();
   gbeta.assign(size_t(B * N), 0.0);
   geta.assign(size_t(B * K * M), 0.0);
   std::vector<double> tsrc(m.template_neutral.begin(), m.template_neutral.end());
@@ -148,30 +146,26 @@ double deformation_loss(const model::FaceModel& m, int64_t B, const std::vector<
       const auto G0 = deformation_gradients(tsrc, tdst, m.triangles);
       for (int64_t t = 0; t < T; ++t) {
         const uint32_t i0 = m.triangles[3 * t], i1 = m.triangles[3 * t + 1], i2 = m.triangles[3 * t + 2];
-        const M3 Fs = frame(at(sneu, i0), at(sneu, i1), at(sneu, i2));
-        const M3 Fd = frame(at(dst, i0), at(dst, i1), at(dst, i2));
-        if (std::abs(Fs.determinant()) < 1e-12) continue;
-        const M3 Fsi = Fs.inverse(), G = Fd * Fsi;
-        M3 D;
+        const dmat3 Fs = frame(load3(sneu, i0), load3(sneu, i1), load3(sneu, i2));
+        const dmat3 Fd = frame(load3(dst, i0), load3(dst, i1), load3(dst, i2));
+        if (std::abs(glm::determinant(Fs)) < 1e-12) continue;
+        const dmat3 Fsi = glm::inverse(Fs), G = Fd * Fsi;
+        dmat3 D;
         for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) D(r, c) = G(r, c) - G0[t * 9 + r * 3 + c];
-        const double nrm = std::sqrt(D.squaredNorm() + 1e-12);
+          for (int c = 0; c < 3; ++c) D[c][r] = G[c][r] - G0[t * 9 + r * 3 + c];  // G0 row-major
+        const double nrm = std::sqrt(ref::frobenius(D, D) + 1e-12);
         loss += scale * nrm;
-        const M3 Gh = (scale / nrm) * D;
-        const M3 gFd = Gh * Fsi.transpose(), gFs = -G.transpose() * Gh * Fsi.transpose();
-        V3 ga, gb, gc;
-        frame_grad(at(dst, i0), at(dst, i1), at(dst, i2), gFd, ga, gb, gc);
-        for (int c = 0; c < 3; ++c) {
-          gB[3 * i0 + c] += ga[c];
-          gB[3 * i1 + c] += gb[c];
-          gB[3 * i2 + c] += gc[c];
-        }
-        frame_grad(at(sneu, i0), at(sneu, i1), at(sneu, i2), gFs, ga, gb, gc);
-        for (int c = 0; c < 3; ++c) {
-          gS[3 * i0 + c] += ga[c];
-          gS[3 * i1 + c] += gb[c];
-          gS[3 * i2 + c] += gc[c];
-        }
+        const dmat3 Gh = (scale / nrm) * D;
+        const dmat3 gFd = Gh * glm::transpose(Fsi), gFs = -glm::transpose(G) * Gh * glm::transpose(Fsi);
+        dvec3 ga, gb, gc;
+        frame_grad(load3(dst, i0), load3(dst, i1), load3(dst, i2), gFd, ga, gb, gc);
+        ref::add3(gB, i0, ga);
+        ref::add3(gB, i1, gb);
+        ref::add3(gB, i2, gc);
+        frame_grad(load3(sneu, i0), load3(sneu, i1), load3(sneu, i2), gFs, ga, gb, gc);
+        ref::add3(gS, i0, ga);
+        ref::add3(gS, i1, gb);
+        ref::add3(gS, i2, gc);
       }
       for (int64_t i = 0; i < V * 3; ++i) gS[i] += gB[i];
       for (int64_t e = 0; e < M; ++e) {

@@ -65,9 +65,7 @@ void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, c
   sum(rec, sq, loss, rest);
 }
 
-int64_t photo_scratch_elements(int64_t pixels) {
-  return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels);
-}
+int64_t photo_scratch_elements(int64_t pixels) { return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels); }
 
 void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
                       const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch) {
@@ -80,9 +78,11 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
   grad.expect({B, H, W, 3}, DType::f32);
   loss.expect({1}, DType::f32);
   if (scratch.numel() < photo_scratch_elements(n))
-    throw InputError("photometric_loss: scratch " + scratch.describe() + " needs " + std::to_string(photo_scratch_elements(n)));
+    throw InputError("photometric_loss: scratch " + scratch.describe() + " needs " +
+                     std::to_string(photo_scratch_elements(n)));
   const int64_t tn = (n + 63) / 64 * 64;
-  const Tensor terms = scratch.view(0, {n}), asum = scratch.view(tn, {1}), rest = scratch.view(tn + 64, {sum_scratch_elements(n)});
+  const Tensor terms = scratch.view(0, {n}), asum = scratch.view(tn, {1}),
+               rest = scratch.view(tn + 64, {sum_scratch_elements(n)});
   struct Push {
     uint32_t n, mode;
     float lambda;

@@ -42,6 +42,6 @@ double photometric_loss(const std::vector<double>& rendered, const std::vector<d
 double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
                      const std::vector<double>& target, const std::vector<double>& w, double lambda,
                      std::vector<double>& gX);
-}
+}  // namespace ref
 
 }  // namespace auface::ops

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "ops/ref_math.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -30,7 +31,8 @@ VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32
   }
   for (int64_t v = 0; v < V; ++v) offsets[v + 1] += offsets[v];
   std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
-  for (size_t e = 0; e < tris.size(); ++e) entries[fill[tris[e]]++] = static_cast<uint32_t>(e);  // 3 t + corner, ascending
+  for (size_t e = 0; e < tris.size(); ++e)
+    entries[fill[tris[e]]++] = static_cast<uint32_t>(e);  // 3 t + corner, ascending
   VertexTriangles topo;
   topo.V = V;
   topo.T = T;
@@ -63,46 +65,37 @@ void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tens
   s.gm.expect({p.B, p.V, 3}, DType::f32);
   s.corner.expect({p.B, p.T, 9}, DType::f32);
   vk::Context& ctx = rec.context();
-  const vk::Groups per_vertex{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, per_tri{uint32_t(vk::ceil_div(p.T, 256)), p.B, 1};
+  const vk::Groups per_vertex{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1},
+      per_tri{uint32_t(vk::ceil_div(p.T, 256)), p.B, 1};
   rec.dispatch(ctx.kernel("normals_face"), {P, topo.triangles, s.face}, p, per_tri, "normals_bwd/face");
-  rec.dispatch(ctx.kernel("normals_bwd_m"), {s.face, topo.offsets, topo.entries, gN, s.gm}, p, per_vertex, "normals_bwd/m");
+  rec.dispatch(ctx.kernel("normals_bwd_m"), {s.face, topo.offsets, topo.entries, gN, s.gm}, p, per_vertex,
+               "normals_bwd/m");
   rec.dispatch(ctx.kernel("normals_bwd_tri"), {P, topo.triangles, s.gm, s.corner}, p, per_tri, "normals_bwd/tri");
-  rec.dispatch(ctx.kernel("normals_bwd"), {topo.offsets, topo.entries, s.corner, gP}, p, per_vertex, "normals_bwd/gather");
+  rec.dispatch(ctx.kernel("normals_bwd"), {topo.offsets, topo.entries, s.corner, gP}, p, per_vertex,
+               "normals_bwd/gather");
 }
 
 namespace ref {
 
-namespace {
-struct D3 {
-  double x, y, z;
-};
-D3 sub(D3 a, D3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-D3 cross(D3 a, D3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-D3 at(const std::vector<double>& P, size_t i) { return {P[3 * i], P[3 * i + 1], P[3 * i + 2]}; }
-}  // namespace
-
 // m_v = sum of the (unnormalised, area-weighted) normals of the triangles around v.
-std::vector<double> summed_normals(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
+std::vector<double> summed_normals(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
+                                   const std::vector<double>& P) {
   std::vector<double> m(static_cast<size_t>(B * V * 3), 0.0);
   for (int64_t b = 0; b < B; ++b)
     for (size_t t = 0; t + 2 < tris.size(); t += 3) {
       const size_t o = static_cast<size_t>(b * V);
-      const D3 a = at(P, o + tris[t]), bb = at(P, o + tris[t + 1]), c = at(P, o + tris[t + 2]);
-      const D3 n = cross(sub(bb, a), sub(c, a));
-      for (int k = 0; k < 3; ++k) {
-        double* dst = &m[3 * (o + tris[t + k])];
-        dst[0] += n.x;
-        dst[1] += n.y;
-        dst[2] += n.z;
-      }
+      const dvec3 a = load3(P, o + tris[t]), bb = load3(P, o + tris[t + 1]), c = load3(P, o + tris[t + 2]);
+      const dvec3 n = glm::cross(bb - a, c - a);
+      for (int k = 0; k < 3; ++k) add3(m, o + tris[t + k], n);
     }
   return m;
 }
 
-std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P) {
+std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
+                                    const std::vector<double>& P) {
   std::vector<double> m = summed_normals(tris, B, V, P);
   for (size_t v = 0; v < m.size() / 3; ++v) {
-    const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
+    const double len = glm::length(load3(m, v));
     for (int k = 0; k < 3; ++k) m[3 * v + k] = len > 0 ? m[3 * v + k] / len : 0.0;
   }
   return m;
@@ -113,30 +106,21 @@ std::vector<double> normals_backward(const std::vector<uint32_t>& tris, int64_t 
   const std::vector<double> m = summed_normals(tris, B, V, P);
   std::vector<double> gm(m.size(), 0.0), gP(m.size(), 0.0);
   for (size_t v = 0; v < m.size() / 3; ++v) {
-    const double len = std::sqrt(m[3 * v] * m[3 * v] + m[3 * v + 1] * m[3 * v + 1] + m[3 * v + 2] * m[3 * v + 2]);
+    const double len = glm::length(load3(m, v));
     if (len <= 0) continue;
-    double n[3], g[3], dot = 0;
-    for (int k = 0; k < 3; ++k) {
-      n[k] = m[3 * v + k] / len;
-      g[k] = gN[3 * v + k];
-      dot += n[k] * g[k];
-    }
-    for (int k = 0; k < 3; ++k) gm[3 * v + k] = (g[k] - n[k] * dot) / len;
+    const dvec3 n = load3(m, v) / len, g = load3(gN, v);
+    add3(gm, v, (g - n * glm::dot(n, g)) / len);
   }
   for (int64_t b = 0; b < B; ++b)
     for (size_t t = 0; t + 2 < tris.size(); t += 3) {
       const size_t o = static_cast<size_t>(b * V);
       const size_t ia = o + tris[t], ib = o + tris[t + 1], ic = o + tris[t + 2];
-      const D3 a = at(P, ia), e1 = sub(at(P, ib), a), e2 = sub(at(P, ic), a);
-      const D3 gt = {gm[3 * ia] + gm[3 * ib] + gm[3 * ic], gm[3 * ia + 1] + gm[3 * ib + 1] + gm[3 * ic + 1],
-                     gm[3 * ia + 2] + gm[3 * ib + 2] + gm[3 * ic + 2]};
-      const D3 gb = cross(e2, gt), gc = cross(gt, e1);
-      const double g_b[3] = {gb.x, gb.y, gb.z}, g_c[3] = {gc.x, gc.y, gc.z};
-      for (int k = 0; k < 3; ++k) {
-        gP[3 * ib + k] += g_b[k];
-        gP[3 * ic + k] += g_c[k];
-        gP[3 * ia + k] -= g_b[k] + g_c[k];
-      }
+      const dvec3 a = load3(P, ia), e1 = load3(P, ib) - a, e2 = load3(P, ic) - a;
+      const dvec3 gt = load3(gm, ia) + load3(gm, ib) + load3(gm, ic);
+      const dvec3 gb = glm::cross(e2, gt), gc = glm::cross(gt, e1);
+      add3(gP, ib, gb);
+      add3(gP, ic, gc);
+      add3(gP, ia, -(gb + gc));
     }
   return gP;
 }

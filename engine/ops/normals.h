@@ -33,7 +33,8 @@ void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tens
                       const Tensor& gP, const NormalsScratch& scratch, NormalFrame frame = NormalFrame::Same);
 
 namespace ref {
-std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V, const std::vector<double>& P);
+std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
+                                    const std::vector<double>& P);
 std::vector<double> normals_backward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,
                                      const std::vector<double>& P, const std::vector<double>& gN);
 }  // namespace ref

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ops/ref_math.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -36,8 +37,8 @@ Center model_center(const std::vector<float>& mean, const std::vector<uint32_t>&
 void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& X) {
   const ProjectPush p = check_shapes(pose, S, c, "project");
   X.expect({p.B, p.V, 3}, DType::f32);
-  rec.dispatch(rec.context().kernel("project"), {pose, S, X}, p,
-               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project");
+  rec.dispatch(rec.context().kernel("project"), {pose, S, X}, p, vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1},
+               "project");
 }
 
 void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& gX,
@@ -48,8 +49,8 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, co
   gpose.expect({p.B, kPoseParams}, DType::f32);
   scratch.expect({p.B, 11}, DType::f32);
   vk::Context& ctx = rec.context();
-  rec.dispatch(ctx.kernel("project_bwd_shape"), {pose, gX, gS}, p,
-               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project_bwd/shape");
+  rec.dispatch(ctx.kernel("project_bwd_shape"), {pose, gX, gS}, p, vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1},
+               "project_bwd/shape");
   rec.dispatch(ctx.kernel("project_bwd_reduce"), {S, gX, scratch}, p, vk::Groups{11, p.B, 1}, "project_bwd/reduce");
   rec.dispatch(ctx.kernel("project_bwd_pose"), {pose, scratch, gpose}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.B, 64)), 1, 1}, "project_bwd/pose");
@@ -58,43 +59,36 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, co
 namespace ref {
 
 namespace {
-using M3 = std::array<double, 9>;
-M3 mul(const M3& a, const M3& b) {
-  M3 c{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      for (int k = 0; k < 3; ++k) c[3 * i + j] += a[3 * i + k] * b[3 * k + j];
-  return c;
-}
-M3 rx(double a) { return {1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a)}; }
-M3 ry(double a) { return {std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a)}; }
-M3 rz(double a) { return {std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1}; }
-M3 drx(double a) { return {0, 0, 0, 0, -std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a)}; }
-M3 dry(double a) { return {-std::sin(a), 0, std::cos(a), 0, 0, 0, -std::cos(a), 0, -std::sin(a)}; }
-M3 drz(double a) { return {-std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a), 0, 0, 0, 0}; }
-double frob(const M3& a, const M3& b) {
-  double s = 0;
-  for (int i = 0; i < 9; ++i) s += a[i] * b[i];
-  return s;
-}
+dmat3 rx(double a) { return from_rows(1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a)); }
+dmat3 ry(double a) { return from_rows(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a)); }
+dmat3 rz(double a) { return from_rows(std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1); }
+dmat3 drx(double a) { return from_rows(0, 0, 0, 0, -std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a)); }
+dmat3 dry(double a) { return from_rows(-std::sin(a), 0, std::cos(a), 0, 0, 0, -std::cos(a), 0, -std::sin(a)); }
+dmat3 drz(double a) { return from_rows(-std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a), 0, 0, 0, 0); }
+dmat3 rotation_matrix(double pitch, double yaw, double roll) { return rz(roll) * rx(pitch) * ry(yaw); }
 }  // namespace
 
-std::array<double, 9> rotation(double pitch, double yaw, double roll) { return mul(mul(rz(roll), rx(pitch)), ry(yaw)); }
+std::array<double, 9> rotation(double pitch, double yaw, double roll) {
+  const dmat3 R = rotation_matrix(pitch, yaw, roll);
+  std::array<double, 9> out{};  // row-major
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out[3 * r + c] = R[c][r];
+  return out;
+}
 
 std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
                                     const Center& c) {
   std::vector<double> X(static_cast<size_t>(B * V * 3));
+  const dvec3 center(c[0], c[1], c[2]);
   for (int64_t b = 0; b < B; ++b) {
     const double* q = &pose[6 * b];
-    const M3 R = rotation(q[0], q[1], q[2]);
+    const dmat3 R = rotation_matrix(q[0], q[1], q[2]);
     for (int64_t v = 0; v < V; ++v) {
-      const double s[3] = {S[(b * V + v) * 3] - c[0], S[(b * V + v) * 3 + 1] - c[1], S[(b * V + v) * 3 + 2] - c[2]};
-      double r[3];
-      for (int i = 0; i < 3; ++i) r[i] = R[3 * i] * s[0] + R[3 * i + 1] * s[1] + R[3 * i + 2] * s[2];
+      const dvec3 r = R * (load3(S, size_t(b * V + v)) - center);
       double* x = &X[(b * V + v) * 3];
-      x[0] = q[3] * r[0] + q[4];
-      x[1] = q[5] - q[3] * r[1];
-      x[2] = q[3] * r[2];
+      x[0] = q[3] * r.x + q[4];
+      x[1] = q[5] - q[3] * r.y;
+      x[2] = q[3] * r.z;
     }
   }
   return X;
@@ -105,26 +99,24 @@ void project_backward(int64_t B, int64_t V, const std::vector<double>& pose, con
                       const Center& c) {
   gS.assign(static_cast<size_t>(B * V * 3), 0.0);
   gpose.assign(static_cast<size_t>(B * 6), 0.0);
+  const dvec3 center(c[0], c[1], c[2]);
   for (int64_t b = 0; b < B; ++b) {
     const double* q = &pose[6 * b];
-    const M3 R = rotation(q[0], q[1], q[2]);
-    M3 M{};
+    const dmat3 R = rotation_matrix(q[0], q[1], q[2]);
+    dmat3 M(0.0);  // sum_v gp s^T: the gradient of sum_v gp . (R s) with respect to R
     double su = 0, sv = 0;
     for (int64_t v = 0; v < V; ++v) {
-      const double* g = &gX[(b * V + v) * 3];
-      const double gp[3] = {g[0], -g[1], g[2]};
-      const double s[3] = {S[(b * V + v) * 3] - c[0], S[(b * V + v) * 3 + 1] - c[1], S[(b * V + v) * 3 + 2] - c[2]};
-      for (int j = 0; j < 3; ++j)
-        gS[(b * V + v) * 3 + j] = q[3] * (R[j] * gp[0] + R[3 + j] * gp[1] + R[6 + j] * gp[2]);
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) M[3 * i + j] += gp[i] * s[j];
-      su += g[0];
-      sv += g[1];
+      const size_t i = size_t(b * V + v);
+      const dvec3 g = load3(gX, i), gp(g.x, -g.y, g.z), s = load3(S, i) - center;
+      add3(gS, i, q[3] * (glm::transpose(R) * gp));
+      M += glm::outerProduct(gp, s);
+      su += g.x;
+      sv += g.y;
     }
-    gpose[6 * b + 0] = q[3] * frob(M, mul(mul(rz(q[2]), drx(q[0])), ry(q[1])));
-    gpose[6 * b + 1] = q[3] * frob(M, mul(mul(rz(q[2]), rx(q[0])), dry(q[1])));
-    gpose[6 * b + 2] = q[3] * frob(M, mul(mul(drz(q[2]), rx(q[0])), ry(q[1])));
-    gpose[6 * b + 3] = frob(M, R);
+    gpose[6 * b + 0] = q[3] * frobenius(M, rz(q[2]) * drx(q[0]) * ry(q[1]));
+    gpose[6 * b + 1] = q[3] * frobenius(M, rz(q[2]) * rx(q[0]) * dry(q[1]));
+    gpose[6 * b + 2] = q[3] * frobenius(M, drz(q[2]) * rx(q[0]) * ry(q[1]));
+    gpose[6 * b + 3] = frobenius(M, R);
     gpose[6 * b + 4] = su;
     gpose[6 * b + 5] = sv;
   }

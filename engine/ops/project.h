@@ -26,8 +26,8 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, co
 
 namespace ref {
 std::array<double, 9> rotation(double pitch, double yaw, double roll);  // row-major
-std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose,
-                                    const std::vector<double>& S, const Center& c = {0, 0, 0});
+std::vector<double> project_forward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
+                                    const Center& c = {0, 0, 0});
 void project_backward(int64_t B, int64_t V, const std::vector<double>& pose, const std::vector<double>& S,
                       const std::vector<double>& gX, std::vector<double>& gS, std::vector<double>& gpose,
                       const Center& c = {0, 0, 0});

@@ -25,8 +25,8 @@ void rasterize(vk::Recorder& rec, const Tensor& X, const Tensor& triangles, cons
   triangles.expect({T, 3}, DType::u32);
   zbuf.expect({B, o.height, o.width}, DType::u64);
   rast.expect({B, o.height, o.width, 4}, DType::f32);
-  const RasterPush p{uint32_t(B), uint32_t(V), uint32_t(T), uint32_t(o.width), uint32_t(o.height),
-                     o.cull_back_faces ? 1u : 0u, 0};
+  const RasterPush p{
+      uint32_t(B), uint32_t(V), uint32_t(T), uint32_t(o.width), uint32_t(o.height), o.cull_back_faces ? 1u : 0u, 0};
   vk::Context& ctx = rec.context();
   if (!ctx.caps().buffer_int64_atomics)
     throw Error("rasterize needs 64-bit buffer atomics (shaderBufferInt64Atomics), which device '" + ctx.caps().name +
@@ -34,8 +34,9 @@ void rasterize(vk::Recorder& rec, const Tensor& X, const Tensor& triangles, cons
   // The per-pixel kernels run 256 pixels per workgroup along x (the batch along y).
   const uint64_t max_pixels = uint64_t(ctx.caps().max_workgroup_count[0]) * 256;
   if (uint64_t(o.width) * uint64_t(o.height) > max_pixels)
-    throw InputError("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is more than device '" +
-                     ctx.caps().name + "' renders in one pass (" + std::to_string(max_pixels) + " pixels, e.g. " +
+    throw InputError("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+                     " is more than device '" + ctx.caps().name + "' renders in one pass (" +
+                     std::to_string(max_pixels) + " pixels, e.g. " +
                      std::to_string(int64_t(std::sqrt(double(max_pixels)))) + " x " +
                      std::to_string(int64_t(std::sqrt(double(max_pixels)))) + "): choose a smaller --size");
   rec.fill(zbuf, 0xffffffffu, "raster/clear");
@@ -218,7 +219,8 @@ void interpolate_backward(int64_t B, int64_t V, int64_t C, const std::vector<dou
       for (int k = 0; k < 3; ++k)
         for (int d = 0; d < 2; ++d) {
           const double dD = dE[0][k][d] + dE[1][k][d] + dE[2][k][d];
-          gX[(b * V + v[k]) * 3 + d] += (gb[0] * dE[0][k][d] + gb[1] * dE[1][k][d] + gb[2] * dE[2][k][d] - gbb * dD) / D;
+          gX[(b * V + v[k]) * 3 + d] +=
+              (gb[0] * dE[0][k][d] + gb[1] * dE[1][k][d] + gb[2] * dE[2][k][d] - gbb * dD) / D;
         }
     }
 }

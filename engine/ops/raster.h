@@ -20,8 +20,7 @@ struct RasterOptions {
 // zbuf u64[B,H,W] is scratch (filled here).
 void rasterize(vk::Recorder& rec, const Tensor& X, const Tensor& triangles, const RasterOptions& o, const Tensor& zbuf,
                const Tensor& rast);
-void interpolate(vk::Recorder& rec, const Tensor& attr, const Tensor& rast, const Tensor& triangles,
-                 const Tensor& out);
+void interpolate(vk::Recorder& rec, const Tensor& attr, const Tensor& rast, const Tensor& triangles, const Tensor& out);
 
 // Backward of interpolate (shaders/interpolate_bwd.comp): g_out f32[B,H,W,C] ->
 // g_attr f32[B,V,C] (overwritten) and, through the barycentrics, gX f32[B,V,3] (u, v ADDED;

@@ -12,8 +12,8 @@ namespace auface::ops {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-constexpr double Y0 = 0.28209479177387814, Y1 = 0.4886025119029199, Y2A = 1.0925484305920792,
-                 Y20 = 0.31539156525252005, Y22 = 0.5462742152960396;
+constexpr double Y0 = 0.28209479177387814, Y1 = 0.4886025119029199, Y2A = 1.0925484305920792, Y20 = 0.31539156525252005,
+                 Y22 = 0.5462742152960396;
 constexpr double A0 = kPi, A1 = 2.0 * kPi / 3.0, A2 = kPi / 4.0;
 
 struct ShadePush {  // shaders/sh.glsl
@@ -55,8 +55,8 @@ ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t 
 }
 
 void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
-                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta,
-                    const Tensor& ggamma, const Tensor& gN, const ShadeScratch& s) {
+                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta, const Tensor& ggamma,
+                    const Tensor& gN, const ShadeScratch& s) {
   const ShadePush p = check(tmean, tbasis, delta, gamma, N);
   for (const Tensor* t : {&gC, &gN, &s.q}) t->expect({p.B, p.V, 3}, DType::f32);
   s.gT.expect({p.B, model::padded_vertices(p.V), 3}, DType::f32);
@@ -79,8 +79,14 @@ namespace ref {
 
 std::array<double, 9> sh_basis(const double n[3]) {
   const double x = n[0], y = n[1], z = n[2];
-  return {A0 * Y0,          A1 * Y1 * y,           A1 * Y1 * z,           A1 * Y1 * x,
-          A2 * Y2A * x * y, A2 * Y2A * y * z,      A2 * Y20 * (3 * z * z - 1), A2 * Y2A * x * z,
+  return {A0 * Y0,
+          A1 * Y1 * y,
+          A1 * Y1 * z,
+          A1 * Y1 * x,
+          A2 * Y2A * x * y,
+          A2 * Y2A * y * z,
+          A2 * Y20 * (3 * z * z - 1),
+          A2 * Y2A * x * z,
           A2 * Y22 * (x * x - y * y)};
 }
 

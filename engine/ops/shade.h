@@ -22,15 +22,15 @@ void shade_forward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& a
                    const Tensor& gamma, const Tensor& N, const Tensor& C);
 
 struct ShadeScratch {
-  Tensor gT, q;               // f32[B,Vp,3] (padded), f32[B,V,3]
+  Tensor gT, q;                   // f32[B,Vp,3] (padded), f32[B,V,3]
   Tensor part_delta, part_gamma;  // per-vertex-chunk partial sums [chunks, B*A], [chunks, B*27]
 };
 // A: albedo modes.
 ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t A);
 // gC f32[B,V,3] -> gdelta f32[B,A], ggamma f32[B,3,9], gN f32[B,V,3] (all overwritten).
 void shade_backward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& albedo_basis, const Tensor& delta,
-                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta,
-                    const Tensor& ggamma, const Tensor& gN, const ShadeScratch& scratch);
+                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta, const Tensor& ggamma,
+                    const Tensor& gN, const ShadeScratch& scratch);
 
 namespace ref {
 std::array<double, 9> sh_basis(const double n[3]);

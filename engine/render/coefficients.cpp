@@ -39,11 +39,15 @@ CoefficientLayout coefficient_layout(vk::Context& ctx, const model::FaceModel& m
 
 Coefficients Coefficients::views(const Tensor& flat, const CoefficientLayout& l, const std::string& prefix) {
   if (flat.dtype() != DType::f32 || flat.numel() < l.size)
-    throw Error("coefficients: " + flat.describe() + " is smaller than its layout (" + std::to_string(l.size) + " floats)");
+    throw Error("coefficients: " + flat.describe() + " is smaller than its layout (" + std::to_string(l.size) +
+                " floats)");
   auto v = [&](Group g, Shape s) { return flat.view(l.offset_of(g), std::move(s), prefix + group_name(g)); };
-  return Coefficients{v(Group::Pose, {l.B, ops::kPoseParams}),    v(Group::Beta, {l.B, l.N}),
-                      v(Group::Eta, {l.B, l.K, l.M}),             v(Group::Alpha, {l.B, l.K}),
-                      v(Group::Delta, {l.B, l.A}),                v(Group::Gamma, {l.B, 3, ops::kShCoefficients})};
+  return Coefficients{v(Group::Pose, {l.B, ops::kPoseParams}),
+                      v(Group::Beta, {l.B, l.N}),
+                      v(Group::Eta, {l.B, l.K, l.M}),
+                      v(Group::Alpha, {l.B, l.K}),
+                      v(Group::Delta, {l.B, l.A}),
+                      v(Group::Gamma, {l.B, 3, ops::kShCoefficients})};
 }
 
 const Tensor& Coefficients::operator[](Group g) const {

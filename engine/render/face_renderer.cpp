@@ -62,7 +62,8 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
   if (!j.is_object()) throw InputError("params: the JSON must be an object (see docs/render.md)");
   static const char* known[] = {"pose", "beta", "alpha", "eta", "delta", "gamma"};
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }) == std::end(known))
+    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }) ==
+        std::end(known))
       throw InputError("params: unknown key '" + it.key() + "' (known: pose, beta, alpha, eta, delta, gamma)");
   FaceParams p = default_params(m, size);
   try {
@@ -74,8 +75,9 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
         if (std::find_if(std::begin(pose_keys), std::end(pose_keys), [&](const char* k) { return it.key() == k; }) ==
             std::end(pose_keys))
           throw InputError("params: unknown key 'pose." + it.key() + "' (known: pitch, yaw, roll, scale, tx, ty)");
-      p.pose = {float(number(q, "pitch", 0) * kDeg), float(number(q, "yaw", 0) * kDeg), float(number(q, "roll", 0) * kDeg),
-                number(q, "scale", p.pose[3]), number(q, "tx", p.pose[4]), number(q, "ty", p.pose[5])};
+      p.pose = {float(number(q, "pitch", 0) * kDeg), float(number(q, "yaw", 0) * kDeg),
+                float(number(q, "roll", 0) * kDeg),  number(q, "scale", p.pose[3]),
+                number(q, "tx", p.pose[4]),          number(q, "ty", p.pose[5])};
     }
     if (j.contains("beta")) p.beta = floats(j["beta"], "beta", m.identity_modes());
     if (j.contains("alpha")) {
@@ -98,9 +100,7 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
       p.eta = floats(j["eta"], "eta", m.au_count() * m.expression_shapes());
     if (j.contains("delta")) p.delta = floats(j["delta"], "delta", m.albedo_modes());
     if (j.contains("gamma")) p.gamma = floats(j["gamma"], "gamma", 27);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("params: ") + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { throw InputError(std::string("params: ") + e.what()); }
   return p;
 }
 
@@ -108,8 +108,12 @@ nlohmann::json params_to_json(const FaceParams& p, const model::FaceModel& m) {
   nlohmann::json alpha = nlohmann::json::object();
   for (int64_t k = 0; k < m.au_count(); ++k) alpha[std::to_string(m.au_ids[k])] = p.alpha[k];
   return {{"pose",
-           {{"pitch", p.pose[0] / kDeg}, {"yaw", p.pose[1] / kDeg}, {"roll", p.pose[2] / kDeg}, {"scale", p.pose[3]},
-            {"tx", p.pose[4]}, {"ty", p.pose[5]}}},
+           {{"pitch", p.pose[0] / kDeg},
+            {"yaw", p.pose[1] / kDeg},
+            {"roll", p.pose[2] / kDeg},
+            {"scale", p.pose[3]},
+            {"tx", p.pose[4]},
+            {"ty", p.pose[5]}}},
           {"beta", p.beta},
           {"alpha", alpha},
           {"eta", p.eta},
@@ -118,8 +122,13 @@ nlohmann::json params_to_json(const FaceParams& p, const model::FaceModel& m) {
 }
 
 FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster)
-    : ctx_(ctx), model_(m), dm_(model::upload_model(ctx, m)), topo_(ops::make_vertex_triangles(ctx, m.triangles, m.vertices)),
-      raster_(raster), center_(ops::model_center(m.mean, m.landmarks)), B_(batch) {
+    : ctx_(ctx),
+      model_(m),
+      dm_(model::upload_model(ctx, m)),
+      topo_(ops::make_vertex_triangles(ctx, m.triangles, m.vertices)),
+      raster_(raster),
+      center_(ops::model_center(m.mean, m.landmarks)),
+      B_(batch) {
   const int64_t B = batch, V = dm_.V, H = raster.height, W = raster.width;
   if (batch < 1) throw InputError("FaceRenderer: the batch must hold at least one face");
   layout_ = coefficient_layout(ctx, m, B);

@@ -50,9 +50,9 @@ class FaceRenderer {
 
   // Results of the last submission.
   io::Image image(int64_t b, const std::vector<float>& background = {0, 0, 0}) const;
-  std::vector<float> coverage(int64_t b) const;          // [H, W] in {0, 1}
-  std::vector<float> shape(int64_t b) const;             // S [V, 3], model units
-  std::vector<float> landmarks_2d(int64_t b) const;      // [68, 2] pixels
+  std::vector<float> coverage(int64_t b) const;      // [H, W] in {0, 1}
+  std::vector<float> shape(int64_t b) const;         // S [V, 3], model units
+  std::vector<float> landmarks_2d(int64_t b) const;  // [68, 2] pixels
   const model::DeviceModel& device_model() const { return dm_; }
   const ops::VertexTriangles& topology() const { return topo_; }
   const ops::Center& center() const { return center_; }

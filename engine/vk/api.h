@@ -7,89 +7,88 @@
 #endif
 #include <vulkan/vulkan.h>
 
-#define AUFACE_VK_GLOBAL_FUNCS(X)            \
-  X(vkCreateInstance)                        \
-  X(vkEnumerateInstanceExtensionProperties)  \
-  X(vkEnumerateInstanceLayerProperties)      \
+#define AUFACE_VK_GLOBAL_FUNCS(X)           \
+  X(vkCreateInstance)                       \
+  X(vkEnumerateInstanceExtensionProperties) \
+  X(vkEnumerateInstanceLayerProperties)     \
   X(vkEnumerateInstanceVersion)
 
-#define AUFACE_VK_INSTANCE_FUNCS(X)          \
-  X(vkDestroyInstance)                       \
-  X(vkEnumeratePhysicalDevices)              \
-  X(vkGetPhysicalDeviceProperties)           \
-  X(vkGetPhysicalDeviceProperties2)          \
-  X(vkGetPhysicalDeviceFeatures2)            \
-  X(vkGetPhysicalDeviceMemoryProperties)     \
-  X(vkGetPhysicalDeviceQueueFamilyProperties)\
-  X(vkEnumerateDeviceExtensionProperties)    \
-  X(vkCreateDevice)                          \
+#define AUFACE_VK_INSTANCE_FUNCS(X)           \
+  X(vkDestroyInstance)                        \
+  X(vkEnumeratePhysicalDevices)               \
+  X(vkGetPhysicalDeviceProperties)            \
+  X(vkGetPhysicalDeviceProperties2)           \
+  X(vkGetPhysicalDeviceFeatures2)             \
+  X(vkGetPhysicalDeviceMemoryProperties)      \
+  X(vkGetPhysicalDeviceQueueFamilyProperties) \
+  X(vkEnumerateDeviceExtensionProperties)     \
+  X(vkCreateDevice)                           \
   X(vkGetDeviceProcAddr)
 
 // Optional instance functions (extensions): may stay null.
-#define AUFACE_VK_INSTANCE_EXT_FUNCS(X)      \
-  X(vkCreateDebugUtilsMessengerEXT)          \
-  X(vkDestroyDebugUtilsMessengerEXT)         \
+#define AUFACE_VK_INSTANCE_EXT_FUNCS(X) \
+  X(vkCreateDebugUtilsMessengerEXT)     \
+  X(vkDestroyDebugUtilsMessengerEXT)    \
   X(vkSetDebugUtilsObjectNameEXT)
 
-#define AUFACE_VK_DEVICE_FUNCS(X)            \
-  X(vkDestroyDevice)                         \
-  X(vkGetDeviceQueue)                        \
-  X(vkDeviceWaitIdle)                        \
-  X(vkQueueSubmit)                           \
-  X(vkQueueWaitIdle)                         \
-  X(vkCreateBuffer)                          \
-  X(vkDestroyBuffer)                         \
-  X(vkGetBufferMemoryRequirements)           \
-  X(vkAllocateMemory)                        \
-  X(vkFreeMemory)                            \
-  X(vkBindBufferMemory)                      \
-  X(vkMapMemory)                             \
-  X(vkUnmapMemory)                           \
-  X(vkFlushMappedMemoryRanges)               \
-  X(vkInvalidateMappedMemoryRanges)          \
-  X(vkCreateShaderModule)                    \
-  X(vkDestroyShaderModule)                   \
-  X(vkCreateDescriptorSetLayout)             \
-  X(vkDestroyDescriptorSetLayout)            \
-  X(vkCreatePipelineLayout)                  \
-  X(vkDestroyPipelineLayout)                 \
-  X(vkCreateComputePipelines)                \
-  X(vkDestroyPipeline)                       \
-  X(vkCreatePipelineCache)                   \
-  X(vkDestroyPipelineCache)                  \
-  X(vkGetPipelineCacheData)                  \
-  X(vkCreateDescriptorPool)                  \
-  X(vkDestroyDescriptorPool)                 \
-  X(vkResetDescriptorPool)                   \
-  X(vkAllocateDescriptorSets)                \
-  X(vkUpdateDescriptorSets)                  \
-  X(vkCreateCommandPool)                     \
-  X(vkDestroyCommandPool)                    \
-  X(vkAllocateCommandBuffers)                \
-  X(vkFreeCommandBuffers)                    \
-  X(vkBeginCommandBuffer)                    \
-  X(vkEndCommandBuffer)                      \
-  X(vkResetCommandBuffer)                    \
-  X(vkCmdBindPipeline)                       \
-  X(vkCmdBindDescriptorSets)                 \
-  X(vkCmdPushConstants)                      \
-  X(vkCmdDispatch)                           \
-  X(vkCmdPipelineBarrier)                    \
-  X(vkCmdCopyBuffer)                         \
-  X(vkCmdFillBuffer)                         \
-  X(vkCmdWriteTimestamp)                     \
-  X(vkCmdResetQueryPool)                     \
-  X(vkCreateQueryPool)                       \
-  X(vkDestroyQueryPool)                      \
-  X(vkGetQueryPoolResults)                   \
-  X(vkCreateFence)                           \
-  X(vkDestroyFence)                          \
-  X(vkResetFences)                           \
+#define AUFACE_VK_DEVICE_FUNCS(X)   \
+  X(vkDestroyDevice)                \
+  X(vkGetDeviceQueue)               \
+  X(vkDeviceWaitIdle)               \
+  X(vkQueueSubmit)                  \
+  X(vkQueueWaitIdle)                \
+  X(vkCreateBuffer)                 \
+  X(vkDestroyBuffer)                \
+  X(vkGetBufferMemoryRequirements)  \
+  X(vkAllocateMemory)               \
+  X(vkFreeMemory)                   \
+  X(vkBindBufferMemory)             \
+  X(vkMapMemory)                    \
+  X(vkUnmapMemory)                  \
+  X(vkFlushMappedMemoryRanges)      \
+  X(vkInvalidateMappedMemoryRanges) \
+  X(vkCreateShaderModule)           \
+  X(vkDestroyShaderModule)          \
+  X(vkCreateDescriptorSetLayout)    \
+  X(vkDestroyDescriptorSetLayout)   \
+  X(vkCreatePipelineLayout)         \
+  X(vkDestroyPipelineLayout)        \
+  X(vkCreateComputePipelines)       \
+  X(vkDestroyPipeline)              \
+  X(vkCreatePipelineCache)          \
+  X(vkDestroyPipelineCache)         \
+  X(vkGetPipelineCacheData)         \
+  X(vkCreateDescriptorPool)         \
+  X(vkDestroyDescriptorPool)        \
+  X(vkResetDescriptorPool)          \
+  X(vkAllocateDescriptorSets)       \
+  X(vkUpdateDescriptorSets)         \
+  X(vkCreateCommandPool)            \
+  X(vkDestroyCommandPool)           \
+  X(vkAllocateCommandBuffers)       \
+  X(vkFreeCommandBuffers)           \
+  X(vkBeginCommandBuffer)           \
+  X(vkEndCommandBuffer)             \
+  X(vkResetCommandBuffer)           \
+  X(vkCmdBindPipeline)              \
+  X(vkCmdBindDescriptorSets)        \
+  X(vkCmdPushConstants)             \
+  X(vkCmdDispatch)                  \
+  X(vkCmdPipelineBarrier)           \
+  X(vkCmdCopyBuffer)                \
+  X(vkCmdFillBuffer)                \
+  X(vkCmdWriteTimestamp)            \
+  X(vkCmdResetQueryPool)            \
+  X(vkCreateQueryPool)              \
+  X(vkDestroyQueryPool)             \
+  X(vkGetQueryPoolResults)          \
+  X(vkCreateFence)                  \
+  X(vkDestroyFence)                 \
+  X(vkResetFences)                  \
   X(vkWaitForFences)
 
 // Optional device functions (extensions): may stay null.
-#define AUFACE_VK_DEVICE_EXT_FUNCS(X)        \
-  X(vkCmdPushDescriptorSetKHR)
+#define AUFACE_VK_DEVICE_EXT_FUNCS(X) X(vkCmdPushDescriptorSetKHR)
 
 namespace auface::vk {
 

@@ -43,8 +43,8 @@ Buffer::Buffer(Context& ctx, uint64_t bytes, MemoryKind kind, std::string name)
   allocation_size_ = req.size;
   check(vkBindBufferMemory(dev, buffer_, memory_, 0), "vkBindBufferMemory ('" + name_ + "')");
   coherent_ = ctx.memory_type_coherent(type);
-  const bool map = ctx.memory_type_host_visible(type) &&
-                   (kind == MemoryKind::Host || (!ctx.force_staging() && caps.unified_memory));
+  const bool map =
+      ctx.memory_type_host_visible(type) && (kind == MemoryKind::Host || (!ctx.force_staging() && caps.unified_memory));
   if (map) check(vkMapMemory(dev, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory ('" + name_ + "')");
   ctx.set_name(VK_OBJECT_TYPE_BUFFER, reinterpret_cast<uint64_t>(buffer_), name_);
 }
@@ -100,8 +100,8 @@ void Buffer::download(void* dst, uint64_t bytes, uint64_t offset) const {
 
 BufferView BufferView::sub(uint64_t byte_offset, uint64_t bytes) const {
   if (byte_offset > size || bytes > size - byte_offset)
-    throw Error("view [" + std::to_string(byte_offset) + ", " + std::to_string(byte_offset + bytes) +
-                ") is outside " + describe());
+    throw Error("view [" + std::to_string(byte_offset) + ", " + std::to_string(byte_offset + bytes) + ") is outside " +
+                describe());
   return BufferView{buffer, offset + byte_offset, bytes};
 }
 

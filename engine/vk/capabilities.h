@@ -14,7 +14,7 @@ namespace auface::vk {
 
 struct Capabilities {
   // identity
-  uint32_t index = 0;  // position in vkEnumeratePhysicalDevices
+  uint32_t index = 0;                                // position in vkEnumeratePhysicalDevices
   std::string name, driver_name, driver_info, type;  // type: discrete|integrated|virtual|cpu|other
   uint32_t vendor_id = 0, device_id = 0, api_version = 0, driver_version = 0;
   std::array<uint8_t, 16> pipeline_cache_uuid{};
@@ -28,8 +28,8 @@ struct Capabilities {
   // subgroups
   uint32_t subgroup_size = 0, min_subgroup_size = 0, max_subgroup_size = 0;
   bool subgroup_basic = false, subgroup_vote = false, subgroup_arithmetic = false, subgroup_ballot = false,
-       subgroup_shuffle = false, subgroup_shuffle_relative = false, subgroup_clustered = false,
-       subgroup_quad = false, subgroup_size_control = false;
+       subgroup_shuffle = false, subgroup_shuffle_relative = false, subgroup_clustered = false, subgroup_quad = false,
+       subgroup_size_control = false;
   // timing
   bool timestamps = false;
   uint32_t timestamp_valid_bits = 0;

@@ -9,9 +9,9 @@
 #include <fstream>
 
 #include "vk/buffer.h"
-#include "vk/result.h"
 #include "vk/instance_internal.h"
 #include "vk/kernel.h"
+#include "vk/result.h"
 
 namespace auface::vk {
 
@@ -44,10 +44,10 @@ Context::~Context() {
 }
 
 void Context::create_device() {
-  DeviceQuery q = query_device(physical_, static_cast<uint32_t>(
-                                              std::find(instance_->physical_devices().begin(),
-                                                        instance_->physical_devices().end(), physical_) -
-                                              instance_->physical_devices().begin()));
+  DeviceQuery q =
+      query_device(physical_, static_cast<uint32_t>(std::find(instance_->physical_devices().begin(),
+                                                              instance_->physical_devices().end(), physical_) -
+                                                    instance_->physical_devices().begin()));
   const Capabilities& sup = q.caps;
   caps_ = sup;
   vkGetPhysicalDeviceMemoryProperties(physical_, &mem_props_);
@@ -90,7 +90,8 @@ void Context::create_device() {
   };
   link(f11);
   link(f12);
-  if (v13) link(f13);
+  if (v13)
+    link(f13);
   else if (sup.subgroup_size_control) {
     link(fsc);
     extensions.push_back(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
@@ -212,13 +213,13 @@ void Context::run_once(const std::function<void(VkCommandBuffer)>& record, const
   VkMemoryBarrier before{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr,
                          VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT,
                          VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT};
-  vkCmdPipelineBarrier(cb, work | VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before, 0,
-                       nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(cb, work | VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before, 0, nullptr,
+                       0, nullptr);
   record(cb);
   VkMemoryBarrier after{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_TRANSFER_WRITE_BIT,
                         VK_ACCESS_HOST_READ_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT};
-  vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT | work, 0, 1, &after, 0,
-                       nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT | work, 0, 1, &after, 0, nullptr,
+                       0, nullptr);
   check(vkEndCommandBuffer(cb), std::string("vkEndCommandBuffer (") + what + ")");
   check(vkResetFences(device_, 1, &once_fence_), "vkResetFences");
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
@@ -279,8 +280,10 @@ static std::string cache_dir(const ContextOptions& o) {
   std::string dir = o.pipeline_cache_dir.value_or(getenv_str("AUFACE_PIPELINE_CACHE"));
   if (dir == "off" || dir == "0") return {};
   if (dir.empty()) {
-    if (auto xdg = getenv_str("XDG_CACHE_HOME"); !xdg.empty()) dir = xdg + "/auface";
-    else if (auto home = getenv_str("HOME"); !home.empty()) dir = home + "/.cache/auface";
+    if (auto xdg = getenv_str("XDG_CACHE_HOME"); !xdg.empty())
+      dir = xdg + "/auface";
+    else if (auto home = getenv_str("HOME"); !home.empty())
+      dir = home + "/.cache/auface";
   }
   return dir;
 }

@@ -29,8 +29,8 @@ class Kernel;
 struct SpecConstants;
 
 struct ContextOptions {
-  std::optional<bool> validation;           // unset: AUFACE_VALIDATION
-  std::optional<std::string> device;        // unset: AUFACE_DEVICE
+  std::optional<bool> validation;                 // unset: AUFACE_VALIDATION
+  std::optional<std::string> device;              // unset: AUFACE_DEVICE
   std::optional<std::string> pipeline_cache_dir;  // unset: AUFACE_PIPELINE_CACHE / default
   // Treat device memory as not host-visible even on unified-memory devices, so the staging
   // path that discrete GPUs take is exercised (tests turn this on for coverage).
@@ -80,7 +80,7 @@ class Instance {
 };
 
 struct AllocationStats {
-  uint64_t allocations = 0;      // vkAllocateMemory calls so far
+  uint64_t allocations = 0;  // vkAllocateMemory calls so far
   uint64_t live_allocations = 0;
   uint64_t live_bytes = 0, peak_bytes = 0;
 };

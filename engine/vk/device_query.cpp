@@ -112,8 +112,10 @@ DeviceQuery query_device(VkPhysicalDevice pd, uint32_t index) {
     link(f11);
     link(f12);
   }
-  if (v13) link(f13);
-  else if (size_control_ext) link(fsc);
+  if (v13)
+    link(f13);
+  else if (size_control_ext)
+    link(fsc);
   const bool has_af = q.has_extension(VK_EXT_SHADER_ATOMIC_FLOAT_EXTENSION_NAME);
   const bool has_af2 = q.has_extension(VK_EXT_SHADER_ATOMIC_FLOAT_2_EXTENSION_NAME);
   if (has_af) link(fa);

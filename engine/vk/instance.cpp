@@ -7,8 +7,8 @@
 
 #include "version.h"
 #include "vk/context.h"
-#include "vk/result.h"
 #include "vk/instance_internal.h"
+#include "vk/result.h"
 
 namespace auface::vk {
 
@@ -81,8 +81,7 @@ void to_json(nlohmann::json& j, const Capabilities& c) {
 
 static VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                      VkDebugUtilsMessageTypeFlagsEXT types,
-                                                     const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                     void* user) {
+                                                     const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   const bool is_error = severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
   const bool is_validation = types & VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT;
   // Validation warnings and errors count; general (loader) messages only when they are errors;
@@ -272,8 +271,8 @@ uint32_t Instance::choose(const std::string& selector) const {
       if (!usable_reason(d).empty()) continue;
       if (best < 0 || rank(d.type) < rank(devices_[best].type)) best = static_cast<int>(d.index);
     }
-    if (best < 0) throw NoVulkan("no usable Vulkan device (auface needs Vulkan 1.2 with a compute queue):" +
-                                 device_list(devices_));
+    if (best < 0)
+      throw NoVulkan("no usable Vulkan device (auface needs Vulkan 1.2 with a compute queue):" + device_list(devices_));
     return static_cast<uint32_t>(best);
   }
   int found = -1;
@@ -289,12 +288,12 @@ uint32_t Instance::choose(const std::string& selector) const {
       }
   }
   if (found < 0)
-    throw NoVulkan("AUFACE_DEVICE / --device '" + selector +
-                   "' matches no Vulkan device; give an index or part of a name from this list:" +
-                   device_list(devices_));
+    throw NoVulkan(
+        "AUFACE_DEVICE / --device '" + selector +
+        "' matches no Vulkan device; give an index or part of a name from this list:" + device_list(devices_));
   if (auto why = usable_reason(devices_[found]); !why.empty())
-    throw NoVulkan("device " + std::to_string(found) + " (" + devices_[found].name + ") chosen by '" + selector +
-                   "' " + why);
+    throw NoVulkan("device " + std::to_string(found) + " (" + devices_[found].name + ") chosen by '" + selector + "' " +
+                   why);
   return static_cast<uint32_t>(found);
 }
 

@@ -34,8 +34,8 @@ void load_loader() {
   void* handle = dlopen(lib.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) {
     const char* why = dlerror();
-    throw NoVulkan("could not load the Vulkan loader '" + lib + "' (" + (why ? why : "unknown reason") +
-                   "). " + kInstallAdvice);
+    throw NoVulkan("could not load the Vulkan loader '" + lib + "' (" + (why ? why : "unknown reason") + "). " +
+                   kInstallAdvice);
   }
   g_get_instance_proc = reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(handle, "vkGetInstanceProcAddr"));
   if (!g_get_instance_proc) {

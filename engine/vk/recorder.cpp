@@ -3,8 +3,8 @@
 #include <algorithm>
 
 #include "vk/context.h"
-#include "vk/result.h"
 #include "vk/kernel.h"
+#include "vk/result.h"
 
 namespace auface::vk {
 
@@ -43,7 +43,8 @@ Recorder::Recorder(Context& ctx, RecorderOptions options) : ctx_(ctx), opt_(std:
     check(vkCreateFence(dev, &fi, nullptr, &fence_), "vkCreateFence (" + opt_.name + ")");
     if (opt_.timing != Timing::None) {
       if (!ctx.caps().timestamps)
-        throw Error("recorder '" + opt_.name + "': timing was requested but the device's compute queue has no timestamps");
+        throw Error("recorder '" + opt_.name +
+                    "': timing was requested but the device's compute queue has no timestamps");
       VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
       qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
       qi.queryCount = opt_.timing == Timing::PerOp ? opt_.max_timed_ops + 1 : 2;
@@ -104,7 +105,7 @@ void Recorder::begin() {
 bool Recorder::hazard(const Range& r, bool reads, bool writes) const {
   auto overlaps = [&](const Range& o) { return o.buffer == r.buffer && o.begin < r.end && r.begin < o.end; };
   if ((reads || writes) && std::any_of(written_.begin(), written_.end(), overlaps)) return true;  // RAW, WAW
-  if (writes && std::any_of(read_.begin(), read_.end(), overlaps)) return true;                    // WAR
+  if (writes && std::any_of(read_.begin(), read_.end(), overlaps)) return true;                   // WAR
   return false;
 }
 
@@ -163,8 +164,8 @@ VkDescriptorSet Recorder::allocate_set(const Kernel& k) {
   }
 }
 
-void Recorder::dispatch_raw(const Kernel& k, const BufferView* buffers, size_t n, const void* push,
-                            uint32_t push_bytes, Groups g, const std::string& label) {
+void Recorder::dispatch_raw(const Kernel& k, const BufferView* buffers, size_t n, const void* push, uint32_t push_bytes,
+                            Groups g, const std::string& label) {
   require_recording("dispatch()");
   const auto& L = k.layout();
   const Capabilities& caps = ctx_.caps();
@@ -192,9 +193,8 @@ void Recorder::dispatch_raw(const Kernel& k, const BufferView* buffers, size_t n
       throw Error(what + ": view " + v.describe() + " starts at an offset that is not a multiple of " +
                   std::to_string(caps.min_storage_buffer_offset_alignment) + " bytes (the device's storage alignment)");
     if (v.size > caps.max_storage_buffer_range)
-      throw Error(what + ": view " + v.describe() + " is " + format_bytes(v.size) +
-                  "; the device binds at most " + format_bytes(caps.max_storage_buffer_range) +
-                  " per storage buffer: split the tensor");
+      throw Error(what + ": view " + v.describe() + " is " + format_bytes(v.size) + "; the device binds at most " +
+                  format_bytes(caps.max_storage_buffer_range) + " per storage buffer: split the tensor");
     infos_[i] = VkDescriptorBufferInfo{v.buffer->handle(), v.offset, v.size};
     need_barrier = need_barrier || hazard({v.buffer->handle(), v.offset, v.offset + v.size}, !b.writeonly, !b.readonly);
   }
@@ -217,8 +217,8 @@ void Recorder::dispatch_raw(const Kernel& k, const BufferView* buffers, size_t n
   vkCmdBindPipeline(cb_, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline());
   if (n > 0) {
     if (k.push_descriptors()) {
-      vkCmdPushDescriptorSetKHR(cb_, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline_layout(), 0,
-                                static_cast<uint32_t>(n), writes_.data());
+      vkCmdPushDescriptorSetKHR(cb_, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline_layout(), 0, static_cast<uint32_t>(n),
+                                writes_.data());
     } else {
       VkDescriptorSet set = allocate_set(k);
       for (auto& w : writes_) w.dstSet = set;
@@ -261,7 +261,8 @@ void Recorder::copy(const BufferView& src, const BufferView& dst, const std::str
 void Recorder::fill(const BufferView& dst, uint32_t pattern, const std::string& label) {
   require_recording("fill()");
   check_transfer_view(dst, "fill destination");
-  if (dst.offset % 4 || dst.size % 4) throw Error("fill " + dst.describe() + ": offset and size must be multiples of 4");
+  if (dst.offset % 4 || dst.size % 4)
+    throw Error("fill " + dst.describe() + ": offset and size must be multiples of 4");
   const Range rd{dst.buffer->handle(), dst.offset, dst.offset + dst.size};
   if (opt_.auto_barriers && hazard(rd, false, true)) emit_barrier();
   track(rd, false, true);

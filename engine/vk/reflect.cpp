@@ -14,14 +14,37 @@ namespace {
 
 // SPIR-V opcodes, decorations and storage classes used here (SPIR-V 1.5 specification).
 enum : uint32_t {
-  OpName = 5, OpExecutionMode = 16, OpTypeInt = 21, OpTypeFloat = 22, OpTypeVector = 23, OpTypeMatrix = 24,
-  OpTypeArray = 28, OpTypeRuntimeArray = 29, OpTypeStruct = 30, OpTypePointer = 32, OpConstant = 43,
-  OpConstantComposite = 44, OpSpecConstant = 50, OpSpecConstantComposite = 51, OpVariable = 59,
-  OpDecorate = 71, OpMemberDecorate = 72, OpExecutionModeId = 331,
+  OpName = 5,
+  OpExecutionMode = 16,
+  OpTypeInt = 21,
+  OpTypeFloat = 22,
+  OpTypeVector = 23,
+  OpTypeMatrix = 24,
+  OpTypeArray = 28,
+  OpTypeRuntimeArray = 29,
+  OpTypeStruct = 30,
+  OpTypePointer = 32,
+  OpConstant = 43,
+  OpConstantComposite = 44,
+  OpSpecConstant = 50,
+  OpSpecConstantComposite = 51,
+  OpVariable = 59,
+  OpDecorate = 71,
+  OpMemberDecorate = 72,
+  OpExecutionModeId = 331,
 };
 enum : uint32_t {
-  DecSpecId = 1, DecBlock = 2, DecBufferBlock = 3, DecArrayStride = 6, DecMatrixStride = 7, DecBuiltIn = 11,
-  DecNonWritable = 24, DecNonReadable = 25, DecBinding = 33, DecDescriptorSet = 34, DecOffset = 35,
+  DecSpecId = 1,
+  DecBlock = 2,
+  DecBufferBlock = 3,
+  DecArrayStride = 6,
+  DecMatrixStride = 7,
+  DecBuiltIn = 11,
+  DecNonWritable = 24,
+  DecNonReadable = 25,
+  DecBinding = 33,
+  DecDescriptorSet = 34,
+  DecOffset = 35,
 };
 enum : uint32_t { ScUniformConstant = 0, ScUniform = 2, ScPushConstant = 9, ScStorageBuffer = 12 };
 enum : uint32_t { ModeLocalSize = 17, ModeLocalSizeId = 38, BuiltInWorkgroupSize = 25 };
@@ -33,8 +56,8 @@ struct Type {
 
 struct Module {
   std::unordered_map<uint32_t, Type> types;
-  std::unordered_map<uint32_t, uint32_t> constants;       // id -> value (32-bit)
-  std::unordered_map<uint32_t, uint32_t> constant_type;   // id -> result type
+  std::unordered_map<uint32_t, uint32_t> constants;      // id -> value (32-bit)
+  std::unordered_map<uint32_t, uint32_t> constant_type;  // id -> result type
   std::unordered_map<uint32_t, std::vector<uint32_t>> composites;
   std::unordered_map<uint32_t, std::string> names;
   std::unordered_map<uint32_t, std::map<uint32_t, uint32_t>> decorations;  // id -> decoration -> literal
@@ -63,9 +86,7 @@ bool has(const std::map<uint32_t, uint32_t>& m, uint32_t key) { return m.count(k
 }  // namespace
 
 KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& kernel) {
-  auto fail = [&](const std::string& why) -> Error {
-    return Error("kernel '" + kernel + "': " + why);
-  };
+  auto fail = [&](const std::string& why) -> Error { return Error("kernel '" + kernel + "': " + why); };
   if (words.size() < 5 || words[0] != 0x07230203u) throw fail("not a SPIR-V module (bad magic number)");
   Module m;
   size_t i = 5;
@@ -83,17 +104,25 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
       case OpExecutionModeId:
         if (a.size() >= 5 && a[1] == ModeLocalSizeId) m.local_size_ids = {a[2], a[3], a[4]};
         break;
-      case OpTypeInt: case OpTypeFloat: case OpTypeVector: case OpTypeMatrix: case OpTypeArray:
-      case OpTypeRuntimeArray: case OpTypeStruct: case OpTypePointer:
+      case OpTypeInt:
+      case OpTypeFloat:
+      case OpTypeVector:
+      case OpTypeMatrix:
+      case OpTypeArray:
+      case OpTypeRuntimeArray:
+      case OpTypeStruct:
+      case OpTypePointer:
         if (!a.empty()) m.types[a[0]] = Type{op, std::vector<uint32_t>(a.begin() + 1, a.end())};
         break;
-      case OpConstant: case OpSpecConstant:
+      case OpConstant:
+      case OpSpecConstant:
         if (a.size() >= 3) {
           m.constants[a[1]] = a[2];
           m.constant_type[a[1]] = a[0];
         }
         break;
-      case OpConstantComposite: case OpSpecConstantComposite:
+      case OpConstantComposite:
+      case OpSpecConstantComposite:
         if (a.size() >= 2) m.composites[a[1]] = std::vector<uint32_t>(a.begin() + 2, a.end());
         break;
       case OpVariable:
@@ -105,8 +134,7 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
       case OpMemberDecorate:
         if (a.size() >= 3) m.member_decorations[{a[0], a[1]}][a[2]] = a.size() >= 4 ? a[3] : 0;
         break;
-      default:
-        break;
+      default: break;
     }
     i += count;
   }
@@ -134,22 +162,27 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
     if (t == m.types.end()) throw fail("unknown type id " + std::to_string(type) + " in a push-constant block");
     const Type& T = t->second;
     switch (T.op) {
-      case OpTypeInt: case OpTypeFloat: return T.args.at(0) / 8;
+      case OpTypeInt:
+      case OpTypeFloat: return T.args.at(0) / 8;
       case OpTypeVector: return T.args.at(1) * size_of(T.args.at(0), 0);
       case OpTypeMatrix: return T.args.at(1) * (matrix_stride ? matrix_stride : size_of(T.args.at(0), 0));
       case OpTypeArray: {
         const uint64_t len = m.constants.at(T.args.at(1));
         auto d = m.decorations.find(type);
         const uint64_t stride = (d != m.decorations.end() && has(d->second, DecArrayStride))
-                                    ? d->second.at(DecArrayStride) : size_of(T.args.at(0), 0);
+                                    ? d->second.at(DecArrayStride)
+                                    : size_of(T.args.at(0), 0);
         return len * stride;
       }
       case OpTypeStruct: {
         uint64_t end = 0;
         for (uint32_t k = 0; k < T.args.size(); ++k) {
           auto md = m.member_decorations.find({type, k});
-          const uint32_t offset = (md != m.member_decorations.end() && has(md->second, DecOffset)) ? md->second.at(DecOffset) : 0;
-          const uint32_t ms = (md != m.member_decorations.end() && has(md->second, DecMatrixStride)) ? md->second.at(DecMatrixStride) : 0;
+          const uint32_t offset =
+              (md != m.member_decorations.end() && has(md->second, DecOffset)) ? md->second.at(DecOffset) : 0;
+          const uint32_t ms = (md != m.member_decorations.end() && has(md->second, DecMatrixStride))
+                                  ? md->second.at(DecMatrixStride)
+                                  : 0;
           end = std::max<uint64_t>(end, offset + size_of(T.args[k], ms));
         }
         return end;
@@ -193,8 +226,10 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
       b.readonly = b.readonly || all_ro;
       b.writeonly = b.writeonly || all_wo;
     }
-    if (auto n = m.names.find(v.id); n != m.names.end() && !n->second.empty()) b.name = n->second;
-    else if (auto tn = m.names.find(pointee); tn != m.names.end()) b.name = tn->second;
+    if (auto n = m.names.find(v.id); n != m.names.end() && !n->second.empty())
+      b.name = n->second;
+    else if (auto tn = m.names.find(pointee); tn != m.names.end())
+      b.name = tn->second;
     out.bindings.push_back(std::move(b));
   }
   std::sort(out.bindings.begin(), out.bindings.end(), [](auto& x, auto& y) { return x.binding < y.binding; });

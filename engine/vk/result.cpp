@@ -7,8 +7,7 @@ namespace auface::vk {
 const char* result_name(VkResult r) {
   switch (r) {
 #define AUFACE_CASE(x) \
-  case x:              \
-    return #x;
+  case x: return #x;
     AUFACE_CASE(VK_SUCCESS)
     AUFACE_CASE(VK_NOT_READY)
     AUFACE_CASE(VK_TIMEOUT)
@@ -32,8 +31,7 @@ const char* result_name(VkResult r) {
     AUFACE_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS)
     AUFACE_CASE(VK_PIPELINE_COMPILE_REQUIRED)
 #undef AUFACE_CASE
-    default:
-      return "VK_RESULT_UNKNOWN";
+    default: return "VK_RESULT_UNKNOWN";
   }
 }
 
@@ -55,10 +53,14 @@ DeviceLost::DeviceLost(const std::string& operation)
 std::string format_bytes(uint64_t bytes) {
   char buf[64];
   const double b = static_cast<double>(bytes);
-  if (bytes >= (1ull << 30)) std::snprintf(buf, sizeof buf, "%.2f GiB", b / (1ull << 30));
-  else if (bytes >= (1ull << 20)) std::snprintf(buf, sizeof buf, "%.2f MiB", b / (1ull << 20));
-  else if (bytes >= (1ull << 10)) std::snprintf(buf, sizeof buf, "%.1f KiB", b / (1ull << 10));
-  else std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(bytes));
+  if (bytes >= (1ull << 30))
+    std::snprintf(buf, sizeof buf, "%.2f GiB", b / (1ull << 30));
+  else if (bytes >= (1ull << 20))
+    std::snprintf(buf, sizeof buf, "%.2f MiB", b / (1ull << 20));
+  else if (bytes >= (1ull << 10))
+    std::snprintf(buf, sizeof buf, "%.1f KiB", b / (1ull << 10));
+  else
+    std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(bytes));
   return buf;
 }
 

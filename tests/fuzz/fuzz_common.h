@@ -16,7 +16,8 @@ namespace auface::fuzz {
 
 inline std::string input_file(const uint8_t* data, size_t size, const std::string& extension) {
   const std::string path = "/tmp/auface_fuzz_" + std::to_string(getpid()) + extension;
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data), std::streamsize(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), std::streamsize(size));
   return path;
 }
 

@@ -42,7 +42,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       render::params_from_json(j, m, 224);
     });
   if (t == "prior") return fuzz::run(data, size, ".json", [](const std::string& p) { au::load_prior(p); });
-  if (t == "safetensors") return fuzz::run(data, size, ".safetensors", [](const std::string& p) { io::read_safetensors(p); });
+  if (t == "safetensors")
+    return fuzz::run(data, size, ".safetensors", [](const std::string& p) { io::read_safetensors(p); });
   if (t == "model") return fuzz::run(data, size, ".h5", [](const std::string& p) { model::load_model(p); });
   if (t == "config") return fuzz::run(data, size, ".yaml", [](const std::string& p) { train::read_config(p); });
   if (t == "manifest") return fuzz::run(data, size, ".jsonl", [](const std::string& p) { train::read_manifest(p); });

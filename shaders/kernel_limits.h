@@ -1,0 +1,15 @@
+// Kernel limits that the shaders size their arrays by and the host checks before a dispatch.
+// One file included by both (glslang and the engine's C++), so the two cannot drift apart:
+// keep it to #defines that are valid GLSL and C++ alike.
+#ifndef AUFACE_KERNEL_LIMITS_H
+#define AUFACE_KERNEL_LIMITS_H
+
+// AUs per model: assemble.comp unrolls its loops over K (a specialisation constant) and
+// au_corr_loss.comp keeps one gradient per AU in registers.
+#define AUFACE_MAX_AUS 64u
+
+// assemble.comp's shared a_mk table (alpha_k eta_km for IB images, M x ceil(K / 4) vec4 per
+// image) in vec4: 512 per image at IB = 1, 320 per image at IB = 4.
+#define AUFACE_ASSEMBLE_AMK_VEC4(IB) (256u * (IB) + 256u)
+
+#endif
