@@ -5,7 +5,9 @@
 #include <random>
 
 #include "harness.h"
-#include "ops/blas.h"
+#include "ops/elementwise.h"
+#include "ops/gemm.h"
+#include "ops/reduce.h"
 #include "tensor.h"
 #include "vk/kernel.h"
 
@@ -105,7 +107,7 @@ std::vector<Result> reduce_bench(vk::Context& ctx, const Config& cfg) {
   const auto v = uniform_floats(n, 4, 0.0f, 1.0f);
   Tensor x = Tensor::from<float>(ctx, v, {n}, "x");
   Tensor out = Tensor::empty(ctx, {1}, DType::f32, "sum");
-  Tensor scratch = Tensor::empty(ctx, {ops::sum_scratch_elements(n)}, DType::f32, "scratch");
+  Tensor scratch = ops::make_sum_scratch(ctx, n);
   vk::Recorder rec(ctx, timed("reduce_sum"));
   rec.begin();
   ops::sum(rec, x, out, scratch);

@@ -105,8 +105,7 @@ std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
            dy = Tensor::from<float>(ctx, dyv, s.y_shape(), "dy");
     Tensor y = Tensor::empty(ctx, s.y_shape(), DType::f32, "y"), dx = Tensor::empty(ctx, s.x_shape(), DType::f32, "dx"),
            dw = Tensor::empty(ctx, s.w_shape(), DType::f32, "dw");
-    Tensor scratch =
-        Tensor::empty(ctx, {std::max<int64_t>(1, nn::conv_wgrad_scratch_elements(s))}, DType::f32, "scratch");
+    Tensor scratch = nn::make_conv_wgrad_scratch(ctx, s);
     const char* names[3] = {"conv_fwd", "conv_dgrad", "conv_wgrad"};
     for (int pass = 0; pass < 3; ++pass) {
       // The stem's input gradient (the image's) is never computed by the network.

@@ -11,7 +11,7 @@
 #include "model/device_model.h"
 #include "model/import.h"
 #include "ops/assemble.h"
-#include "ops/blas.h"
+#include "ops/elementwise.h"
 #include "ops/losses.h"
 #include "ops/normals.h"
 #include "ops/project.h"
@@ -117,7 +117,7 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
     Tensor X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
     Tensor gX = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
     Tensor gS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS"), gp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
-    Tensor scratch = Tensor::empty(ctx, {B, 11}, DType::f32, "scratch");
+    Tensor scratch = ops::make_project_scratch(ctx, B);
     const nlohmann::json sizes = {{"B", B}, {"V", V}};
     {
       vk::Recorder rec(ctx, timed("project"));
@@ -167,7 +167,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor target = Tensor::from<float>(ctx, uniform_floats(B * 68 * 2, 4, 60, 160), {B, 68, 2}, "target");
     Tensor lmi = Tensor::from<uint32_t>(ctx, fm.landmarks, {68}, "landmarks");
     Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
-    Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = f32({B, 11}, "pscratch");
+    Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = ops::make_project_scratch(ctx, B);
     const auto as = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
     const int64_t A = dm.albedo_basis.dim(0);
     const auto topo = ops::make_vertex_triangles(ctx, fm.triangles, V);
@@ -189,8 +189,9 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     ops::project_forward(rec, tp, S, center, X);
     ops::landmark_loss(rec, X, lmi, target, lmw, 1.0f, gX, il, loss);
     ops::normals_forward(rec, topo, X, Nrm, ops::NormalFrame::CameraFromImage);
-    ops::shade_forward(rec, dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm, C);
-    ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm, gC, gdelta, ggamma, gN, ss);
+    const ops::ShadeInputs in{dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm};
+    ops::shade_forward(rec, in, C);
+    ops::shade_backward(rec, in, gC, {gdelta, ggamma, gN}, ss);
     ops::normals_backward(rec, topo, X, gN, gXs, nsc, ops::NormalFrame::CameraFromImage);
     ops::axpy(rec, 1.0f, gXs, gX);
     ops::project_backward(rec, tp, S, center, gX, gS, gp, ps);

@@ -21,7 +21,9 @@ add_library(auface_engine STATIC
   vk/reflect.cpp
   vk/kernel.cpp
   vk/recorder.cpp
-  ops/blas.cpp
+  ops/elementwise.cpp
+  ops/reduce.cpp
+  ops/gemm.cpp
   ops/assemble.cpp
   ops/project.cpp
   ops/losses.cpp

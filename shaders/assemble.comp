@@ -7,8 +7,8 @@
 //   sum_m c[b,m,v] B_exp[m,v],  c[b,m,v] = sum_k (alpha[b,k] eta[b,k,m]) W[k,v],
 // and B_au is never materialised. One invocation per (block of 4 vertices, IB images):
 // x = block, y = image group. The bases are read as vec4 in the padded layout (assemble.glsl):
-// on lavapipe every load instruction is a per-lane gather, so 3 vec4 for 4 vertices instead
-// of 12 floats made this kernel 2.6x faster at B = 8 (93 -> 36 ms).
+// on lavapipe every load instruction is a per-lane gather, so 3 vec4 loads serve 4 vertices
+// (docs/render.md, "Kernel design history").
 // a[m,k] = alpha[b,k] eta[b,k,m] is staged in shared memory as vec4 over k ([m][k/4]); the
 // block's masks sit in registers as one vec4 (over its 4 vertices) per AU. K is a
 // specialisation constant (constant_id 0, = the push constant K) so the k loops unroll.

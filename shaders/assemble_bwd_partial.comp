@@ -12,12 +12,9 @@
 // part_G[c][(b K + k) M + m] at once), so each block's gS and masks are loaded once for
 // 4 rows and each B_exp[m] block once for all AUs (on lavapipe every load, uniform or not,
 // is a gather: what counts is the floats each invocation loads). Bases as vec4 in the padded
-// layout (assemble.glsl). sum_rows then adds the chunks in
-// order: deterministic. (Earlier forms, measured on lavapipe: one workgroup per output with
-// a shared-memory tree, 4x slower; one invocation per (b, k, m) output re-reading e and the
-// masks K and M times, 5-7x slower.) Dispatch: x = ceil((ceil(N/4) + ceil(M/4)) / 64), y = chunks, z = B.
-#define ASSEMBLE_OWN_PUSH
-#include "assemble.glsl"
+// layout (vertex_block.glsl). sum_rows then adds the chunks in order: deterministic
+// (docs/render.md records the slower forms this replaced). Dispatch: x = ceil((ceil(N/4) + ceil(M/4)) / 64), y = chunks, z = B.
+#include "vertex_block.glsl"
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Bid { vec4 bid[]; };    // [N,Vp,3]
 layout(std430, binding = 1) readonly buffer Bexp { vec4 bexp[]; };  // [M,Vp,3]

@@ -12,4 +12,8 @@
 // image) in vec4: 512 per image at IB = 1, 320 per image at IB = 4.
 #define AUFACE_ASSEMBLE_AMK_VEC4(IB) (256u * (IB) + 256u)
 
+// project_bwd_reduce.comp's per-image partial sums: the 9 entries of sum_v gp s^T, then
+// sum_v gx and sum_v gy (ops::make_project_scratch sizes the buffer with it).
+#define AUFACE_PROJECT_SCRATCH_PER_IMAGE 11u
+
 #endif

@@ -9,7 +9,6 @@
 // (gm per vertex), normals_bwd_tri (each triangle's three corner terms), then this kernel:
 // vertex v adds its corners' terms, visiting its triangles in CSR order (entry e = 3 t +
 // corner is also the corner term's index / 3). Deterministic, no atomics. gP is overwritten.
-// (The earlier two-pass form recomputed the face terms per incident vertex: 3x the loads.)
 // One invocation per (vertex, image).
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Off { uint off[]; };       // [V+1]

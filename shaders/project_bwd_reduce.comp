@@ -4,11 +4,12 @@
 // workgroup per (image b, quantity q), q < 9: M[b][q/3][q%3] = sum_v g'_i (S - c)_j; q = 9:
 // sum_v gu; q = 10: sum_v gv. Fixed order: invocation t adds v = t, t+256, ..., then a fixed
 // shared-memory tree. Output red[b*11 + q].
+#include "kernel_limits.h"
 #include "project.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Shape { float S[]; };  // [B,V,3]
 layout(std430, binding = 1) readonly buffer GX { float gX[]; };    // [B,V,3]
-layout(std430, binding = 2) writeonly buffer Red { float red[]; }; // [B,11]
+layout(std430, binding = 2) writeonly buffer Red { float red[]; }; // [B,AUFACE_PROJECT_SCRATCH_PER_IMAGE]
 shared float part[256];
 void main() {
   const uint b = gl_WorkGroupID.y, q = gl_WorkGroupID.x, t = gl_LocalInvocationID.x;
@@ -30,5 +31,5 @@ void main() {
     if (t < w) part[t] += part[t + w];
     barrier();
   }
-  if (t == 0u) red[b * 11u + q] = part[0];
+  if (t == 0u) red[b * AUFACE_PROJECT_SCRATCH_PER_IMAGE + q] = part[0];
 }

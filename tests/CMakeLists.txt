@@ -3,11 +3,12 @@ include(GoogleTest)
 
 add_executable(auface_tests
   vk_test.cpp
+  op_check.cpp
   test_context.cpp
   test_memory.cpp
   test_reflect.cpp
   test_recorder.cpp
-  test_blas.cpp
+  test_dense.cpp
   test_cli.cpp
   test_cli_train.cpp
   test_model.cpp

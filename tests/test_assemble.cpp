@@ -4,6 +4,7 @@
 
 #include "model/device_model.h"
 #include "model_fixtures.h"
+#include "op_check.h"
 #include "ops/assemble.h"
 #include "vk_test.h"
 
@@ -28,12 +29,6 @@ Inputs random_inputs(const model::FaceModel& m, int64_t B, uint32_t seed) {
 std::vector<float> to_f32(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
 std::vector<double> to_f64(const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); }
 
-double dot(const std::vector<double>& a, const std::vector<double>& b) {
-  double s = 0;
-  for (size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
-  return s;
-}
-
 // L = <w, S(beta, eta, alpha)>: its gradient is the backward applied to gS = w.
 TEST(AssembleRef, BackwardMatchesCentralDifferences) {
   const auto& m = test_model();
@@ -45,20 +40,18 @@ TEST(AssembleRef, BackwardMatchesCentralDifferences) {
   for (auto& x : w) x = g(rng);
   std::vector<double> gbeta, geta, galpha;
   ops::ref::assemble_backward(m, B, in.eta, in.alpha, w, gbeta, geta, galpha);
-  auto loss = [&](const Inputs& x) { return dot(w, ops::ref::assemble_forward(m, B, x.beta, x.eta, x.alpha)); };
-  const double h = 1e-5;
-  auto check = [&](std::vector<double> Inputs::*field, const std::vector<double>& grad, const char* name) {
-    for (size_t i = 0; i < grad.size(); i += std::max<size_t>(1, grad.size() / 23)) {
-      Inputs p = in, q = in;
-      (p.*field)[i] += h;
-      (q.*field)[i] -= h;
-      const double fd = (loss(p) - loss(q)) / (2 * h);
-      ASSERT_NEAR(grad[i], fd, 1e-6 * (1 + std::abs(fd))) << name << "[" << i << "]";
-    }
+  // L as a function of one field of the inputs, the others held.
+  auto loss_of = [&](std::vector<double> Inputs::*field) {
+    return [&, field](const std::vector<double>& v) {
+      Inputs x = in;
+      x.*field = v;
+      return dot(w, ops::ref::assemble_forward(m, B, x.beta, x.eta, x.alpha));
+    };
   };
-  check(&Inputs::beta, gbeta, "beta");
-  check(&Inputs::eta, geta, "eta");
-  check(&Inputs::alpha, galpha, "alpha");
+  const Fd o{1e-5, 1e-6, 0};
+  expect_gradient("beta", in.beta, gbeta, loss_of(&Inputs::beta), o);
+  expect_gradient("eta", in.eta, geta, loss_of(&Inputs::eta), o);
+  expect_gradient("alpha", in.alpha, galpha, loss_of(&Inputs::alpha), o);
 }
 
 TEST(AssembleRef, TemplateWeightsReproduceTheTemplates) {
@@ -119,12 +112,12 @@ void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t
   expect_close(r.gbeta, gbeta, 1e-5, "gbeta");
   expect_close(r.geta, geta, 1e-5, "geta");
   expect_close(r.galpha, galpha, 1e-5, "galpha");
-  // Determinism: the same inputs again give the same bits.
+  // Determinism: the same inputs again, on fresh buffers, give the same bits.
   const GpuRun r2 = run_gpu(ctx, dm, in, w);
-  EXPECT_EQ(0, std::memcmp(r.gbeta.data(), r2.gbeta.data(), r.gbeta.size() * 4));
-  EXPECT_EQ(0, std::memcmp(r.geta.data(), r2.geta.data(), r.geta.size() * 4));
-  EXPECT_EQ(0, std::memcmp(r.galpha.data(), r2.galpha.data(), r.galpha.size() * 4));
-  EXPECT_EQ(0, std::memcmp(r.S.data(), r2.S.data(), r.S.size() * 4));
+  expect_same_bits("gbeta", r.gbeta, r2.gbeta);
+  expect_same_bits("geta", r.geta, r2.geta);
+  expect_same_bits("galpha", r.galpha, r2.galpha);
+  expect_same_bits("S", r.S, r2.S);
 }
 
 TEST_F(VkTest, AssembleMatchesReferenceOnTestModel) {

@@ -5,6 +5,7 @@
 
 #include "au/detect.h"
 #include "au/prior.h"
+#include "op_check.h"
 #include "ops/au_losses.h"
 #include "vk_test.h"
 
@@ -78,16 +79,13 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
   std::vector<double> gl, gc, d;
   ops::ref::au_label_loss(alpha, labels, f, 1.3, gl);
   ops::ref::au_corr_loss(B, K, alpha, pairs, f, 0.7, gc);
+  expect_gradient("label loss", alpha, gl,
+                  [&](const std::vector<double>& x) { return ops::ref::au_label_loss(x, labels, f, 1.3, d); },
+                  {1e-6, 1e-5});
+  expect_gradient("corr loss", alpha, gc,
+                  [&](const std::vector<double>& x) { return ops::ref::au_corr_loss(B, K, x, pairs, f, 0.7, d); },
+                  {1e-6, 1e-5});
   for (size_t i = 0; i < alpha.size(); ++i) {
-    auto a = alpha, b = alpha;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fl =
-        (ops::ref::au_label_loss(a, labels, f, 1.3, d) - ops::ref::au_label_loss(b, labels, f, 1.3, d)) / 2e-6;
-    const double fc =
-        (ops::ref::au_corr_loss(B, K, a, pairs, f, 0.7, d) - ops::ref::au_corr_loss(B, K, b, pairs, f, 0.7, d)) / 2e-6;
-    ASSERT_NEAR(gl[i], fl, 1e-5 * (1 + std::abs(fl))) << i;
-    ASSERT_NEAR(gc[i], fc, 1e-5 * (1 + std::abs(fc))) << i;
     if (labels[i] == 9) { EXPECT_EQ(gl[i], 0.0) << "not-coded labels are masked out, not treated as 0"; }
   }
   const int64_t N = 5, F = 3;
@@ -97,15 +95,9 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
   std::vector<double> gb;
   ops::ref::id_consistency_loss(2 * F, N, F, beta, 0.9, gb);
   for (double x : gb) ASSERT_TRUE(std::isfinite(x));
-  for (size_t i = 2 * N; i < beta.size(); ++i) {
-    auto a = beta, b = beta;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (ops::ref::id_consistency_loss(2 * F, N, F, a, 0.9, d) -
-                       ops::ref::id_consistency_loss(2 * F, N, F, b, 0.9, d)) /
-                      2e-6;
-    ASSERT_NEAR(gb[i], fd, 1e-5 * (1 + std::abs(fd))) << i;
-  }
+  expect_gradient("beta", beta, gb,
+                  [&](const std::vector<double>& x) { return ops::ref::id_consistency_loss(2 * F, N, F, x, 0.9, d); },
+                  {1e-6, 1e-5, 1, size_t(2 * N)});
 }
 
 TEST_F(VkTest, AuLossesMatchReferenceOnTheGpu) {
@@ -210,20 +202,8 @@ TEST(DeformationRef, GradientsMatchCentralDifferences) {
   auto L = [&](const std::vector<double>& b, const std::vector<double>& e) {
     return ops::ref::deformation_loss(m, B, b, e, 1.0, d1, d2);
   };
-  for (size_t i = 0; i < beta.size(); ++i) {
-    auto a = beta, b = beta;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (L(a, eta) - L(b, eta)) / 2e-6;
-    ASSERT_NEAR(gb[i], fd, 1e-5 * (1 + std::abs(fd))) << "beta " << i;
-  }
-  for (size_t i = 0; i < eta.size(); i += 5) {
-    auto a = eta, b = eta;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (L(beta, a) - L(beta, b)) / 2e-6;
-    ASSERT_NEAR(ge[i], fd, 1e-5 * (1 + std::abs(fd))) << "eta " << i;
-  }
+  expect_gradient("beta", beta, gb, [&](const std::vector<double>& x) { return L(x, eta); }, {1e-6, 1e-5});
+  expect_gradient("eta", eta, ge, [&](const std::vector<double>& x) { return L(beta, x); }, {1e-6, 1e-5, 5});
 }
 
 TEST(DeformationRef, ZeroForTheTemplatesAndInvariantToRigidMotion) {
@@ -285,20 +265,17 @@ TEST_F(VkTest, DeformationLossMatchesReferenceAndIsDeterministic) {
   rec.begin();
   rec.fill(gb, 0);
   rec.fill(ge, 0);
-  ops::deformation_loss(rec, dm, topo, tmpl, tb, te, 2.0f, gb, ge, loss, scratch);
+  ops::deformation_loss(rec, {dm, topo, tmpl}, tb, te, 2.0f, gb, ge, loss, scratch);
   rec.end();
   rec.run();
   std::vector<double> rb, re;
   const double L = ops::ref::deformation_loss(m, B, beta, eta, 2.0, rb, re);
   EXPECT_NEAR(loss.download<float>()[0], L, 1e-4 * L);
   const auto gbv = gb.download<float>(), gev = ge.download<float>();
-  double sb = 0, se = 0;
-  for (double x : rb) sb = std::max(sb, std::abs(x));
-  for (double x : re) se = std::max(se, std::abs(x));
-  for (size_t i = 0; i < gbv.size(); ++i) ASSERT_NEAR(gbv[i], rb[i], 1e-3 * sb) << "gbeta " << i;
-  for (size_t i = 0; i < gev.size(); ++i) ASSERT_NEAR(gev[i], re[i], 1e-3 * se) << "geta " << i;
+  expect_close(gbv, rb, 1e-3, "gbeta");
+  expect_close(gev, re, 1e-3, "geta");
   rec.run();
-  EXPECT_EQ(0, std::memcmp(ge.download<float>().data(), gev.data(), gev.size() * 4));
+  expect_same_bits("geta", gev, ge.download<float>());
 }
 
 }  // namespace

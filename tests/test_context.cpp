@@ -1,7 +1,7 @@
 // Instance, device choice, capability table, validation layer.
 #include <cstring>
 
-#include "ops/blas.h"
+#include "ops/elementwise.h"
 #include "vk/result.h"
 #include "vk_test.h"
 

@@ -5,6 +5,7 @@
 
 #include "model/device_model.h"
 #include "model_fixtures.h"
+#include "op_check.h"
 #include "ops/assemble.h"
 #include "ops/losses.h"
 #include "ops/project.h"
@@ -25,15 +26,9 @@ TEST(LandmarkRef, GradientMatchesCentralDifferences) {
   std::vector<double> g;
   ops::ref::landmark_loss(B, V, X, lm, target, w, 0.7, g);
   std::vector<double> dummy;
-  for (size_t i = 0; i < X.size(); ++i) {
-    auto a = X, b = X;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (ops::ref::landmark_loss(B, V, a, lm, target, w, 0.7, dummy) -
-                       ops::ref::landmark_loss(B, V, b, lm, target, w, 0.7, dummy)) /
-                      2e-6;
-    ASSERT_NEAR(g[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
-  }
+  expect_gradient("X", X, g, [&](const std::vector<double>& x) {
+    return ops::ref::landmark_loss(B, V, x, lm, target, w, 0.7, dummy);
+  });
 }
 
 TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
@@ -64,8 +59,7 @@ TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
   for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(g[i], g0[i] + g_ref[i], 1e-5 * (1 + std::abs(g_ref[i]))) << i;
   tg.upload(f32(g0));
   rec.run();
-  const auto again = tg.download<float>();
-  EXPECT_EQ(0, std::memcmp(g.data(), again.data(), g.size() * 4));
+  expect_same_bits("grad", g, tg.download<float>());
 }
 
 }  // namespace
@@ -91,22 +85,17 @@ TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
   std::vector<double> g_ref;
   const double L_ref = ops::ref::photometric_loss(I, T, mask, rast, 2.0, g_ref);
   std::vector<double> dummy;
-  for (int64_t i = 3; i < 3 * n; i += 5) {
-    auto a = I, b = I;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (ops::ref::photometric_loss(a, T, mask, rast, 2.0, dummy) -
-                       ops::ref::photometric_loss(b, T, mask, rast, 2.0, dummy)) /
-                      2e-6;
-    ASSERT_NEAR(g_ref[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
-  }
+  Fd o{1e-6, 1e-6, 5, 3};
+  expect_gradient(
+      "I", I, g_ref,
+      [&](const std::vector<double>& x) { return ops::ref::photometric_loss(x, T, mask, rast, 2.0, dummy); }, o);
   Tensor tI = Tensor::from<float>(ctx(), f32(I), {B, H, W, 3}, "rendered");
   Tensor tT = Tensor::from<float>(ctx(), f32(T), {B, H, W, 3}, "target");
   Tensor tM = Tensor::from<float>(ctx(), f32(mask), {B, H, W}, "mask");
   Tensor tR = Tensor::from<float>(ctx(), f32(rast), {B, H, W, 4}, "rast");
   Tensor tg = Tensor::empty(ctx(), {B, H, W, 3}, DType::f32, "grad");
   Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
-  Tensor scratch = Tensor::empty(ctx(), {ops::photo_scratch_elements(n)}, DType::f32, "scratch");
+  Tensor scratch = ops::make_photo_scratch(ctx(), n);
   vk::Recorder rec(ctx());
   rec.begin();
   ops::photometric_loss(rec, tI, tT, tM, tR, 2.0f, tg, loss, scratch);

@@ -1,7 +1,8 @@
 // Buffers, staging, arena, tensors and their checks.
 #include <numeric>
 
-#include "ops/blas.h"
+#include "ops/elementwise.h"
+#include "ops/reduce.h"
 #include "vk_test.h"
 
 namespace auface::test {

@@ -5,32 +5,13 @@
 #include <functional>
 
 #include "nn/layers.h"
+#include "op_check.h"
 #include "vk_test.h"
 
 namespace auface::test {
 namespace {
 
 using nn::ref::Vec;
-
-double dot(const Vec& a, const Vec& b) {
-  double s = 0;
-  for (size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
-  return s;
-}
-
-// Central differences of a scalar function at up to ~40 coordinates of x against `grad`.
-void fd_check(const Vec& x, const Vec& grad, const std::function<double(const Vec&)>& f, const char* name,
-              double tol = 1e-6) {
-  ASSERT_EQ(x.size(), grad.size()) << name;
-  const double h = 1e-6;
-  for (size_t i = 0; i < x.size(); i += std::max<size_t>(1, x.size() / 40)) {
-    Vec p = x, q = x;
-    p[i] += h;
-    q[i] -= h;
-    const double fd = (f(p) - f(q)) / (2 * h);
-    ASSERT_NEAR(grad[i], fd, tol * (1 + std::abs(fd))) << name << "[" << i << "]";
-  }
-}
 
 Tensor up(vk::Context& c, const Vec& v, Shape s, const char* name) {
   return Tensor::from<float>(c, to_f32(v), std::move(s), name);
@@ -46,9 +27,6 @@ void run(vk::Context& c, const std::function<void(vk::Recorder&)>& body) {
   body(rec);
   rec.end();
   rec.run();
-}
-bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
 
 const nn::ConvShape kConvShapes[] = {
@@ -66,10 +44,10 @@ TEST(ConvRef, BackwardMatchesCentralDifferences) {
     const Vec r = randn_f32(size_t(shape_numel(s.y_shape())), 3, 1.0);
     Vec dx, dw;
     nn::ref::conv_backward(s, x, w, r, dx, dw);
-    fd_check(
-        x, dx, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, v, w)); }, "conv dx");
-    fd_check(
-        w, dw, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, x, v)); }, "conv dw");
+    expect_gradient("conv dx", x, dx, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, v, w)); },
+                    {1e-6, 1e-6, 0});
+    expect_gradient("conv dw", w, dw, [&](const Vec& v) { return dot(r, nn::ref::conv_forward(s, x, v)); },
+                    {1e-6, 1e-6, 0});
   }
 }
 
@@ -87,7 +65,7 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
            tdy = up(ctx(), dy, s.y_shape(), "dy");
     Tensor ty = zeros(ctx(), s.y_shape(), "y"), tdx = zeros(ctx(), s.x_shape(), "dx"),
            tdw = zeros(ctx(), s.w_shape(), "dw");
-    Tensor scratch = zeros(ctx(), {std::max<int64_t>(1, nn::conv_wgrad_scratch_elements(s))}, "scratch");
+    Tensor scratch = nn::make_conv_wgrad_scratch(ctx(), s);
     auto step = [&] {
       run(ctx(), [&](vk::Recorder& rec) {
         nn::conv_forward(rec, s, tx, tw, ty);
@@ -103,7 +81,7 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
     expect_close(a[1], rdx, 1e-5, "dx");
     expect_close(a[2], rdw, 1e-5, "dw");
     const auto b = step();
-    for (int i = 0; i < 3; ++i) EXPECT_TRUE(same_bits(a[i], b[i])) << "output " << i << " differs between runs";
+    for (int i = 0; i < 3; ++i) expect_same_bits(("output " + std::to_string(i)).c_str(), a[i], b[i]);
   }
 }
 
@@ -146,12 +124,9 @@ TEST(NormRef, BackwardMatchesCentralDifferences) {
     const auto o = nn::ref::norm_forward(s, x, gam, bet, rm, rv, c.training, c.relu);
     Vec dx, dg, db;
     nn::ref::norm_backward(s, x, r, gam, bet, o.mean, o.invstd, c.training, c.relu, dx, dg, db);
-    fd_check(
-        x, dx, [&](const Vec& v) { return f(v, gam, bet); }, "norm dx", 1e-5);
-    fd_check(
-        gam, dg, [&](const Vec& v) { return f(x, v, bet); }, "norm dgamma", 1e-5);
-    fd_check(
-        bet, db, [&](const Vec& v) { return f(x, gam, v); }, "norm dbeta", 1e-5);
+    expect_gradient("norm dx", x, dx, [&](const Vec& v) { return f(v, gam, bet); }, {1e-6, 1e-5, 0});
+    expect_gradient("norm dgamma", gam, dg, [&](const Vec& v) { return f(x, v, bet); }, {1e-6, 1e-5, 0});
+    expect_gradient("norm dbeta", bet, db, [&](const Vec& v) { return f(x, gam, v); }, {1e-6, 1e-5, 0});
   }
 }
 
@@ -177,8 +152,9 @@ TEST_F(VkTest, NormMatchesReferenceAndRepeatsBitExactly) {
       Tensor y = zeros(ctx(), s.x_shape(), "y"), dx = zeros(ctx(), s.x_shape(), "dx"), dg = zeros(ctx(), {s.C}, "dg"),
              db = zeros(ctx(), {s.C}, "db"), sums = zeros(ctx(), {2 * s.units()}, "sums");
       run(ctx(), [&](vk::Recorder& rec) {
-        nn::norm_forward(rec, s, tx, tg, tb, trm, trv, mean, invstd, y, c.training, c.relu);
-        nn::norm_backward(rec, s, tx, tdy, tg, tb, mean, invstd, sums, dx, dg, db, c.training, c.relu);
+        const nn::NormTensors t{tx, tg, tb, mean, invstd};
+        nn::norm_forward(rec, s, t, trm, trv, y, {c.training, c.relu});
+        nn::norm_backward(rec, s, t, tdy, sums, dx, dg, db, {c.training, c.relu});
       });
       return std::vector<std::vector<float>>{y.download<float>(),   dx.download<float>(),  dg.download<float>(),
                                              db.download<float>(),  trm.download<float>(), trv.download<float>(),
@@ -193,7 +169,7 @@ TEST_F(VkTest, NormMatchesReferenceAndRepeatsBitExactly) {
     expect_close(a[5], want.running_var, 1e-5, "running_var");
     expect_close(a[6], want.mean, 1e-5, "mean");
     const auto b = step();
-    for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(same_bits(a[i], b[i])) << "output " << i;
+    for (size_t i = 0; i < a.size(); ++i) expect_same_bits(("output " + std::to_string(i)).c_str(), a[i], b[i]);
   }
 }
 
@@ -203,13 +179,12 @@ TEST(PoolRef, BackwardMatchesCentralDifferences) {
   std::vector<int32_t> arg;
   nn::ref::maxpool_forward(s, x, arg);
   const Vec dx = nn::ref::maxpool_backward(s, r, arg);
-  fd_check(
-      x, dx,
-      [&](const Vec& v) {
-        std::vector<int32_t> a;
-        return dot(r, nn::ref::maxpool_forward(s, v, a));
-      },
-      "maxpool dx");
+  expect_gradient("maxpool dx", x, dx,
+                  [&](const Vec& v) {
+                    std::vector<int32_t> a;
+                    return dot(r, nn::ref::maxpool_forward(s, v, a));
+                  },
+                  {1e-6, 1e-6, 0});
 }
 
 TEST_F(VkTest, PoolingMatchesReferenceAndRepeatsBitExactly) {
@@ -244,7 +219,7 @@ TEST_F(VkTest, PoolingMatchesReferenceAndRepeatsBitExactly) {
     for (int64_t i = 0; i < nx; ++i) rdavg[i] = x[size_t(i / (s.H * s.W))] / double(s.H * s.W);
     expect_close(a[3], rdavg, 1e-6, "avgpool dx");
     const auto b = step();
-    for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(same_bits(a[i], b[i])) << "output " << i;
+    for (size_t i = 0; i < a.size(); ++i) expect_same_bits(("output " + std::to_string(i)).c_str(), a[i], b[i]);
   }
 }
 
@@ -254,12 +229,12 @@ TEST(LinearRef, BackwardMatchesCentralDifferences) {
             r = randn_f32(B * out, 18, 1.0);
   Vec dx, dw, db;
   nn::ref::linear_backward(B, in, out, x, w, r, dx, dw, db);
-  fd_check(
-      x, dx, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, v, w, b)); }, "linear dx");
-  fd_check(
-      w, dw, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, v, b)); }, "linear dw");
-  fd_check(
-      b, db, [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, w, v)); }, "linear db");
+  expect_gradient("linear dx", x, dx,
+                  [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, v, w, b)); }, {1e-6, 1e-6, 0});
+  expect_gradient("linear dw", w, dw,
+                  [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, v, b)); }, {1e-6, 1e-6, 0});
+  expect_gradient("linear db", b, db,
+                  [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, w, v)); }, {1e-6, 1e-6, 0});
 }
 
 TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {
@@ -288,7 +263,7 @@ TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {
     expect_close(a[2], rdw, 1e-5, "dw");
     expect_close(a[3], rdb, 1e-5, "db");
     const auto c = step();
-    for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(same_bits(a[i], c[i])) << "output " << i;
+    for (size_t i = 0; i < a.size(); ++i) expect_same_bits(("output " + std::to_string(i)).c_str(), a[i], c[i]);
   }
 }
 

@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "model_fixtures.h"
+#include "op_check.h"
 #include "ops/normals.h"
 #include "vk_test.h"
 
@@ -41,18 +42,9 @@ TEST(NormalsRef, BackwardMatchesCentralDifferences) {
   for (auto& x : w) x = g(rng);
   const auto gP = ops::ref::normals_backward(m.triangles, B, m.vertices, P, w);
   auto loss = [&](const std::vector<double>& X) {
-    const auto N = ops::ref::normals_forward(m.triangles, B, m.vertices, X);
-    double l = 0;
-    for (size_t i = 0; i < N.size(); ++i) l += w[i] * N[i];
-    return l;
+    return dot(w, ops::ref::normals_forward(m.triangles, B, m.vertices, X));
   };
-  for (size_t i = 0; i < P.size(); i += 37) {
-    auto a = P, b = P;
-    a[i] += 1e-6;
-    b[i] -= 1e-6;
-    const double fd = (loss(a) - loss(b)) / 2e-6;
-    ASSERT_NEAR(gP[i], fd, 1e-5 * (1 + std::abs(fd))) << i;
-  }
+  EXPECT_GT(expect_gradient("P", P, gP, loss, {1e-6, 1e-5, 37}), 10u);
 }
 
 TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
@@ -79,13 +71,9 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   const auto N_ref = ops::ref::normals_forward(m.triangles, B, V, P);
   const auto gP_ref = ops::ref::normals_backward(m.triangles, B, V, P, gN);
   const auto N = tN.download<float>(), gP = tgP.download<float>();
-  double scale = 0;
-  for (double x : gP_ref) scale = std::max(scale, std::abs(x));
-  for (size_t i = 0; i < N.size(); ++i) ASSERT_NEAR(N[i], N_ref[i], 1e-5) << i;
-  for (size_t i = 0; i < gP.size(); ++i) ASSERT_NEAR(gP[i], gP_ref[i], 1e-4 * scale) << i;
-  rec.run();
-  const auto again = tgP.download<float>();
-  EXPECT_EQ(0, std::memcmp(gP.data(), again.data(), gP.size() * 4));
+  expect_close(N, N_ref, 1e-5, "N");  // unit normals: scale 1
+  expect_close(gP, gP_ref, 1e-4, "gP");
+  expect_rerun_identical(rec, {&tN, &tgP});
   // The camera-from-image frame: out = F n, so the backward is the plain one applied to F gN.
   rec.begin();
   ops::normals_backward(rec, topo, tP, tgN, tgP, scratch, ops::NormalFrame::CameraFromImage);
@@ -98,7 +86,7 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   }
   const auto flipped_ref = ops::ref::normals_backward(m.triangles, B, V, P, FgN);
   const auto flipped = tgP.download<float>();
-  for (size_t i = 0; i < flipped.size(); ++i) ASSERT_NEAR(flipped[i], flipped_ref[i], 1e-4 * scale) << i;
+  expect_close(flipped, flipped_ref, 1e-4, "gP (camera frame)");
 }
 
 // Normals computed from image-space positions (y mirrored) come back in the camera frame:

@@ -317,7 +317,7 @@ TEST_F(VkTest, L2RegularizerMatchesItsFormula) {
   Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {B, n}, "beta");
   Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {B, n}, "gbeta");
   Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
-  Tensor scratch = Tensor::empty(ctx(), {ops::l2_reg_scratch_elements(B * n)}, DType::f32, "scratch");
+  Tensor scratch = ops::make_l2_reg_scratch(ctx(), B * n);
   vk::Recorder rec(ctx());
   rec.begin();
   ops::l2_reg(rec, tx, 0.5f, tg, loss, scratch);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "op_check.h"
 #include "ops/project.h"
 #include "vk_test.h"
 
@@ -57,26 +58,10 @@ TEST(ProjectRef, BackwardMatchesCentralDifferences) {
   std::vector<double> gS, gpose;
   ops::ref::project_backward(B, V, pose, S, w, gS, gpose, c);
   auto loss = [&](const std::vector<double>& p, const std::vector<double>& s) {
-    const auto X = ops::ref::project_forward(B, V, p, s, c);
-    double l = 0;
-    for (size_t i = 0; i < X.size(); ++i) l += w[i] * X[i];
-    return l;
+    return dot(w, ops::ref::project_forward(B, V, p, s, c));
   };
-  const double h = 1e-6;
-  for (size_t i = 0; i < pose.size(); ++i) {
-    auto a = pose, b = pose;
-    a[i] += h;
-    b[i] -= h;
-    const double fd = (loss(a, S) - loss(b, S)) / (2 * h);
-    EXPECT_NEAR(gpose[i], fd, 1e-6 * (1 + std::abs(fd))) << "pose[" << i << "]";
-  }
-  for (size_t i = 0; i < S.size(); i += 5) {
-    auto a = S, b = S;
-    a[i] += h;
-    b[i] -= h;
-    const double fd = (loss(pose, a) - loss(pose, b)) / (2 * h);
-    EXPECT_NEAR(gS[i], fd, 1e-6 * (1 + std::abs(fd))) << "S[" << i << "]";
-  }
+  expect_gradient("pose", pose, gpose, [&](const std::vector<double>& p) { return loss(p, S); });
+  expect_gradient("S", S, gS, [&](const std::vector<double>& s) { return loss(pose, s); }, {1e-6, 1e-6, 5});
 }
 
 TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
@@ -91,7 +76,7 @@ TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
   Tensor tgX = Tensor::from<float>(ctx(), f32(gX), {B, V, 3}, "gX");
   Tensor tgS = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gS");
   Tensor tgp = Tensor::empty(ctx(), {B, 6}, DType::f32, "gpose");
-  Tensor scratch = Tensor::empty(ctx(), {B, 11}, DType::f32, "scratch");
+  Tensor scratch = ops::make_project_scratch(ctx(), B);
   const ops::Center c = {0.25f, 1.5f, 9.0f};
   vk::Recorder rec(ctx());
   rec.begin();
@@ -105,10 +90,7 @@ TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
   expect_close(tX.download<float>(), X, 1e-6, "X");
   expect_close(tgS.download<float>(), gS, 1e-6, "gS");
   expect_close(tgp.download<float>(), gpose, 2e-5, "gpose");
-  const auto first = tgp.download<float>();
-  rec.run();
-  const auto second = tgp.download<float>();
-  EXPECT_EQ(0, std::memcmp(first.data(), second.data(), first.size() * 4));
+  expect_rerun_identical(rec, {&tX, &tgS, &tgp});
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "model_fixtures.h"
+#include "op_check.h"
 #include "ops/project.h"
 #include "ops/raster.h"
 #include "vk_test.h"
@@ -78,7 +79,7 @@ TEST_F(VkTest, RasterizeAndInterpolateMatchReference) {
   EXPECT_LE(mismatched, P / 200) << "triangle ids differ on " << mismatched << " of " << P << " pixels";
   // Deterministic: the same inputs give the same bits.
   const auto again = render(ctx(), X, B, V, m.triangles, o, attr, C);
-  EXPECT_EQ(0, std::memcmp(got.rast.data(), again.rast.data(), got.rast.size() * 4));
+  expect_same_bits("rast", got.rast, again.rast);
 }
 
 TEST_F(VkTest, BackFacesAreCulledAndNearestSurfaceWins) {
@@ -152,30 +153,14 @@ TEST(InterpolateRef, BackwardMatchesCentralDifferences) {
   std::vector<double> ga, gx;
   ops::ref::interpolate_backward(s.B, s.V, s.C, s.attr, s.X, s.rast, m.triangles, s.o, s.w, ga, gx);
   auto loss = [&](const std::vector<double>& attr, const std::vector<double>& X) {
-    const auto out = ops::ref::interpolate_at(s.B, s.V, s.C, attr, X, s.rast, m.triangles, s.o);
-    double l = 0;
-    for (size_t i = 0; i < out.size(); ++i) l += s.w[i] * out[i];
-    return l;
+    return dot(s.w, ops::ref::interpolate_at(s.B, s.V, s.C, attr, X, s.rast, m.triangles, s.o));
   };
-  const double h = 1e-5;
-  int checked = 0;
-  for (size_t i = 0; i < s.X.size(); i += 7) {
-    if (i % 3 == 2) continue;  // depth has no gradient here
-    auto a = s.X, b = s.X;
-    a[i] += h;
-    b[i] -= h;
-    const double fd = (loss(s.attr, a) - loss(s.attr, b)) / (2 * h);
-    ASSERT_NEAR(gx[i], fd, 1e-5 * (1 + std::abs(fd))) << "X[" << i << "]";
-    checked += fd != 0;
-  }
-  EXPECT_GT(checked, 20);
-  for (size_t i = 0; i < s.attr.size(); i += 11) {
-    auto a = s.attr, b = s.attr;
-    a[i] += h;
-    b[i] -= h;
-    const double fd = (loss(a, s.X) - loss(b, s.X)) / (2 * h);
-    ASSERT_NEAR(ga[i], fd, 1e-6 * (1 + std::abs(fd))) << "attr[" << i << "]";
-  }
+  Fd ox{1e-5, 1e-5, 7};
+  ox.skip = [](size_t i) { return i % 3 == 2; };  // depth has no gradient here
+  EXPECT_GT(expect_gradient(
+                "X", s.X, gx, [&](const std::vector<double>& X) { return loss(s.attr, X); }, ox),
+            20u);
+  expect_gradient("attr", s.attr, ga, [&](const std::vector<double>& a) { return loss(a, s.X); }, {1e-5, 1e-6, 11});
 }
 
 TEST_F(VkTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
@@ -196,7 +181,7 @@ TEST_F(VkTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
   rec.begin();
   rec.fill(gx, 0);
   ops::rasterize(rec, tX, tT, s.o, z, r);
-  ops::interpolate_backward(rec, a, tX, r, tT, g, ga, gx, scratch);
+  ops::interpolate_backward(rec, {a, tX, r, tT}, g, ga, gx, scratch);
   rec.end();
   rec.run();
   // Reference on the GPU's own visibility (edge pixels may legitimately differ from double).
@@ -205,14 +190,10 @@ TEST_F(VkTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
   std::vector<double> ga_ref, gx_ref;
   ops::ref::interpolate_backward(B, V, C, s.attr, s.X, rast_gpu, m.triangles, s.o, s.w, ga_ref, gx_ref);
   const auto ga_gpu = ga.download<float>(), gx_gpu = gx.download<float>();
-  double sa = 0, sx = 0;
-  for (double v : ga_ref) sa = std::max(sa, std::abs(v));
-  for (double v : gx_ref) sx = std::max(sx, std::abs(v));
-  for (size_t i = 0; i < ga_gpu.size(); ++i) ASSERT_NEAR(ga_gpu[i], ga_ref[i], 1e-5 * sa) << "g_attr " << i;
-  for (size_t i = 0; i < gx_gpu.size(); ++i) ASSERT_NEAR(gx_gpu[i], gx_ref[i], 1e-4 * sx) << "gX " << i;
+  expect_close(ga_gpu, ga_ref, 1e-5, "g_attr");
+  expect_close(gx_gpu, gx_ref, 1e-4, "gX");
   rec.run();
-  const auto again = gx.download<float>();
-  EXPECT_EQ(0, std::memcmp(again.data(), gx_gpu.data(), again.size() * 4)) << "bit-identical gradients";
+  expect_same_bits("gX", gx_gpu, gx.download<float>());
 }
 
 }  // namespace

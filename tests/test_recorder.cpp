@@ -2,7 +2,7 @@
 #include <chrono>
 #include <cstring>
 
-#include "ops/blas.h"
+#include "ops/elementwise.h"
 #include "vk_test.h"
 
 namespace auface::test {

@@ -4,6 +4,7 @@
 
 #include "model/device_model.h"
 #include "model_fixtures.h"
+#include "op_check.h"
 #include "ops/shade.h"
 #include "vk_test.h"
 
@@ -62,24 +63,16 @@ TEST(ShadeRef, BackwardMatchesCentralDifferences) {
   Case c = make_case(m, 2, 1);
   std::vector<double> gd, gg, gn;
   ops::ref::shade_backward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N, c.gC, gd, gg, gn);
-  auto loss = [&](const Case& x) {
-    const auto C = ops::ref::shade_forward(x.B, x.V, x.A, m.albedo_mean, m.albedo_basis, x.delta, x.gamma, x.N);
-    double l = 0;
-    for (size_t i = 0; i < C.size(); ++i) l += c.gC[i] * C[i];
-    return l;
+  auto loss_of = [&](std::vector<double> Case::*field) {
+    return [&, field](const std::vector<double>& v) {
+      Case x = c;
+      x.*field = v;
+      return dot(c.gC, ops::ref::shade_forward(x.B, x.V, x.A, m.albedo_mean, m.albedo_basis, x.delta, x.gamma, x.N));
+    };
   };
-  auto check = [&](std::vector<double> Case::*field, const std::vector<double>& grad, const char* name, size_t step) {
-    for (size_t i = 0; i < grad.size(); i += step) {
-      Case a = c, b = c;
-      (a.*field)[i] += 1e-6;
-      (b.*field)[i] -= 1e-6;
-      const double fd = (loss(a) - loss(b)) / 2e-6;
-      ASSERT_NEAR(grad[i], fd, 1e-5 * (1 + std::abs(fd))) << name << "[" << i << "]";
-    }
-  };
-  check(&Case::delta, gd, "delta", 1);
-  check(&Case::gamma, gg, "gamma", 1);
-  check(&Case::N, gn, "N", 29);
+  expect_gradient("delta", c.delta, gd, loss_of(&Case::delta), {1e-6, 1e-5});
+  expect_gradient("gamma", c.gamma, gg, loss_of(&Case::gamma), {1e-6, 1e-5});
+  expect_gradient("N", c.N, gn, loss_of(&Case::N), {1e-6, 1e-5, 29});
 }
 
 TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
@@ -100,8 +93,8 @@ TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
   const auto scratch = ops::make_shade_scratch(ctx(), c.B, c.V, c.A);
   vk::Recorder rec(ctx());
   rec.begin();
-  ops::shade_forward(rec, tm, tb, td, tg, tN, tC);
-  ops::shade_backward(rec, tm, tb, td, tg, tN, tgC, tgd, tgg, tgN, scratch);
+  ops::shade_forward(rec, {tm, tb, td, tg, tN}, tC);
+  ops::shade_backward(rec, {tm, tb, td, tg, tN}, tgC, {tgd, tgg, tgN}, scratch);
   rec.end();
   rec.run();
   const auto C = ops::ref::shade_forward(c.B, c.V, c.A, m.albedo_mean, m.albedo_basis, c.delta, c.gamma, c.N);
@@ -111,10 +104,7 @@ TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
   expect_close(tgd.download<float>(), gd, 1e-5, "gdelta");
   expect_close(tgg.download<float>(), gg, 1e-5, "ggamma");
   expect_close(tgN.download<float>(), gn, 1e-5, "gN");
-  const auto first = tgg.download<float>();
-  rec.run();
-  const auto second = tgg.download<float>();
-  EXPECT_EQ(0, std::memcmp(first.data(), second.data(), first.size() * 4));
+  expect_rerun_identical(rec, {&tC, &tgd, &tgg, &tgN});
 }
 
 }  // namespace

@@ -12,7 +12,7 @@ rank_of() {  # layer name -> rank ("" for a path that is not a layer)
     au | render | frontend | eval) echo 6 ;; nn) echo 7 ;; trainer) echo 8 ;; *) echo "" ;;
   esac
 }
-layer_of_include() {  # "ops/blas.h" -> ops, "tensor.h" -> tensor, "error.h" -> error
+layer_of_include() {  # "ops/gemm.h" -> ops, "tensor.h" -> tensor, "error.h" -> error
   case "$1" in
     */*) echo "${1%%/*}" ;;
     tensor.h) echo tensor ;; error.h) echo error ;; version.h) echo error ;;

@@ -27,19 +27,102 @@ namespace auface::cli {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+struct FitCommand {
+  DeviceOptions dev;
+  std::string model, out;
+  std::vector<std::string> images;
+  FaceFinding find;
+  InputReading reading{{1, 100}};
+  frontend::PrepareOptions prep;
+  bool no_align = false, no_skin = false;
+  train::FitOptions fit;
+  bool quiet = false, overwrite = false;
+};
+
+// The whole command once its options are parsed: faces found, fitted, every output written.
+int run_fit(FitCommand& o) {
+  if (o.model.empty()) {
+    const char* env = std::getenv("AUFACE_MODEL");
+    if (!env || !*env)
+      throw InputError(
+          "fit: no face model: give --model FILE or set AUFACE_MODEL (tools/setup.sh writes "
+          "build/models/ict_narrow.h5)");
+    o.model = env;
+  }
+  o.prep.align = !o.no_align;
+  o.prep.skin_mask = !o.no_skin;
+  // The destination is checked first and written as one transaction (io/output_folder.h).
+  std::vector<std::string> inputs = o.images;
+  inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
+  inputs.push_back(o.model);
+  io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
+  const model::FaceModel m = model::load_model(o.model);
+
+  // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
+  const PreparedInputs in = prepare_inputs(o.images, o.reading, o.find, o.prep, "fit");
+  const auto& jobs = in.jobs;
+  // 2. The fit, all faces in one batch. Faces of one photo are different people.
+  std::vector<io::Image> crops;
+  std::vector<std::vector<float>> lms;
+  std::vector<float> masks;
+  for (const Job& j : jobs) {
+    crops.push_back(j.face.crop);
+    lms.push_back(j.face.landmarks);
+    masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
+  }
+  o.fit.share_identity = !in.several_in_one;
+  vk::Context ctx(context_options(o.dev));
+  train::FaceFitter fitter(ctx, m, crops, lms, masks);
+  auto last = std::chrono::steady_clock::now();
+  if (!o.quiet)
+    o.fit.progress = [&](int step, int total, double loss) {
+      const auto now = std::chrono::steady_clock::now();
+      if (step == total || std::chrono::duration<double>(now - last).count() > 0.5) {
+        std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", crops.size(), step, total, loss);
+        last = now;
+      }
+    };
+  const train::FitReport rep = fitter.fit(o.fit);
+  if (!o.quiet) std::fprintf(stderr, "\n");
+
+  // 3. Every output, each written whole.
+  const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(),
+                                              o.fit.au_probability, o.fit.share_identity, o.fit.fit_eta);
+  const double rmse = w.landmark_rmse_px;
+  nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
+  for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
+  const nlohmann::json report = {
+      {"images", o.images},
+      {"faces", w.faces},
+      {"failures", w.failures},
+      {"shared_identity", o.fit.share_identity && jobs.size() > 1},
+      {"landmark_rmse_px", rmse},
+      {"landmark_rmse_crop_px", rep.landmark_rmse_px},
+      {"photometric_loss", rep.photo_loss},
+      {"final_loss", rep.final_loss},
+      {"final_terms", terms},
+      {"steps", rep.steps},
+      {"landmark_steps", o.fit.landmark_steps},
+      {"photo_steps", o.fit.photo_steps},
+      {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
+      {"prepare_seconds", in.seconds},
+      {"seconds", rep.seconds},
+      {"device", ctx.caps().name},
+      {"loss_history", rep.loss_history}};
+  io::write_json((out.path() / "report.json").string(), report);
+  out.commit();
+  std::printf(
+      "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
+      jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o.out.c_str());
+  return in.failed.empty() ? 0 : 2;
+}
+
+}  // namespace
+
 void register_fit(CLI::App& app, Action& action) {
-  struct Opt {
-    DeviceOptions dev;
-    std::string model, out;
-    std::vector<std::string> images;
-    FaceFinding find;
-    InputReading reading{{1, 100}};
-    frontend::PrepareOptions prep;
-    bool no_align = false, no_skin = false;
-    train::FitOptions fit;
-    bool quiet = false, overwrite = false;
-  };
-  auto o = std::make_shared<Opt>();
+  auto o = std::make_shared<FitCommand>();
   CLI::App* sub = app.add_subcommand(
       "fit", "Fit pose, identity, AUs, albedo and light to photos (faces found by dlib, or --landmarks)");
   add_device_options(*sub, o->dev);
@@ -93,84 +176,7 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
   sub->add_flag("--quiet", o->quiet, "No progress output");
-  sub->callback([o, &action] {
-    action = [o] {
-      if (o->model.empty()) {
-        const char* env = std::getenv("AUFACE_MODEL");
-        if (!env || !*env)
-          throw InputError(
-              "fit: no face model: give --model FILE or set AUFACE_MODEL (tools/setup.sh writes "
-              "build/models/ict_narrow.h5)");
-        o->model = env;
-      }
-      o->prep.align = !o->no_align;
-      o->prep.skin_mask = !o->no_skin;
-      // The destination is checked first and written as one transaction (io/output_folder.h).
-      std::vector<std::string> inputs = o->images;
-      inputs.insert(inputs.end(), o->find.landmark_files.begin(), o->find.landmark_files.end());
-      inputs.push_back(o->model);
-      io::OutputFolder out(o->out, o->overwrite, inputs, "fit");
-      const model::FaceModel m = model::load_model(o->model);
-
-      // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
-      const PreparedInputs in = prepare_inputs(o->images, o->reading, o->find, o->prep, "fit");
-      const auto& jobs = in.jobs;
-      // 2. The fit, all faces in one batch. Faces of one photo are different people.
-      std::vector<io::Image> crops;
-      std::vector<std::vector<float>> lms;
-      std::vector<float> masks;
-      for (const Job& j : jobs) {
-        crops.push_back(j.face.crop);
-        lms.push_back(j.face.landmarks);
-        masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
-      }
-      o->fit.share_identity = !in.several_in_one;
-      vk::Context ctx(context_options(o->dev));
-      train::FaceFitter fitter(ctx, m, crops, lms, masks);
-      auto last = std::chrono::steady_clock::now();
-      if (!o->quiet)
-        o->fit.progress = [&](int step, int total, double loss) {
-          const auto now = std::chrono::steady_clock::now();
-          if (step == total || std::chrono::duration<double>(now - last).count() > 0.5) {
-            std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", crops.size(), step, total, loss);
-            last = now;
-          }
-        };
-      const train::FitReport rep = fitter.fit(o->fit);
-      if (!o->quiet) std::fprintf(stderr, "\n");
-
-      // 3. Every output, each written whole.
-      const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(),
-                                                  o->fit.au_probability, o->fit.share_identity, o->fit.fit_eta);
-      const double rmse = w.landmark_rmse_px;
-      nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
-      for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
-      const nlohmann::json report = {
-          {"images", o->images},
-          {"faces", w.faces},
-          {"failures", w.failures},
-          {"shared_identity", o->fit.share_identity && jobs.size() > 1},
-          {"landmark_rmse_px", rmse},
-          {"landmark_rmse_crop_px", rep.landmark_rmse_px},
-          {"photometric_loss", rep.photo_loss},
-          {"final_loss", rep.final_loss},
-          {"final_terms", terms},
-          {"steps", rep.steps},
-          {"landmark_steps", o->fit.landmark_steps},
-          {"photo_steps", o->fit.photo_steps},
-          {"au_probability", {{"tau", o->fit.au_probability.tau}, {"epsilon", o->fit.au_probability.eps}}},
-          {"prepare_seconds", in.seconds},
-          {"seconds", rep.seconds},
-          {"device", ctx.caps().name},
-          {"loss_history", rep.loss_history}};
-      io::write_json((out.path() / "report.json").string(), report);
-      out.commit();
-      std::printf(
-          "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
-          jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o->out.c_str());
-      return in.failed.empty() ? 0 : 2;
-    };
-  });
+  sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
 }
 
 }  // namespace auface::cli

@@ -3,7 +3,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "ops/blas.h"
+#include "ops/reduce.h"
 #include "vk/context.h"
 
 namespace auface::train {

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "au/prior.h"
-#include "ops/blas.h"
+#include "ops/elementwise.h"
 #include "ops/losses.h"
 #include "ops/project.h"
 #include "vk/context.h"
@@ -78,9 +78,9 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   gN_ = f32({B, V, 3}, "gN");
   gcolors_ = f32({B, V, 3}, "gcolors");
   grgb_ = f32({B, H_, W_, 3}, "grgb");
-  photo_scratch_ = f32({ops::photo_scratch_elements(B * H_ * W_)}, "photo scratch");
-  reg_scratch_ = f32({ops::l2_reg_scratch_elements(B * std::max({dm.N, dm.K, dm.A, int64_t(1)}))}, "reg scratch");
-  pscratch_ = f32({B, 11}, "project scratch");
+  photo_scratch_ = ops::make_photo_scratch(ctx, B * H_ * W_);
+  reg_scratch_ = ops::make_l2_reg_scratch(ctx, B * std::max({dm.N, dm.K, dm.A, int64_t(1)}));
+  pscratch_ = ops::make_project_scratch(ctx, B);
   nscratch_ = ops::make_normals_scratch(ctx, B, renderer_.topology());
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
   sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);
@@ -145,9 +145,9 @@ void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficient
   rec.fill(gX_, 0);
   if (w_lmk > 0) ops::landmark_loss(rec, r.X, lm_ids_, lm_target_, lm_w_, w_lmk, gX_, lm_img_, slot(Term::Landmark));
   ops::photometric_loss(rec, r.rgb, images_, mask_, r.rast, w_img, grgb_, slot(Term::Image), photo_scratch_);
-  ops::interpolate_backward(rec, r.colors, r.X, r.rast, dm.triangles, grgb_, gcolors_, gX_, iscratch_);
-  ops::shade_backward(rec, dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals, gcolors_, g.delta, g.gamma,
-                      gN_, sscratch_);
+  ops::interpolate_backward(rec, {r.colors, r.X, r.rast, dm.triangles}, grgb_, gcolors_, gX_, iscratch_);
+  ops::shade_backward(rec, {dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals}, gcolors_,
+                      {g.delta, g.gamma, gN_}, sscratch_);
   ops::normals_backward(rec, r.topology(), r.X, gN_, gX2_, nscratch_, ops::NormalFrame::CameraFromImage);
   ops::axpy(rec, 1.0f, gX2_, gX_);
   ops::project_backward(rec, x.pose, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
@@ -172,7 +172,7 @@ void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const r
     ops::au_label_loss(rec, x.alpha, labels_, f, w[Term::AuLabel], g.alpha, slot(Term::AuLabel));
   if (w[Term::AuCorr] > 0) ops::au_corr_loss(rec, x.alpha, *corr_, f, w[Term::AuCorr], g.alpha, slot(Term::AuCorr));
   if (w[Term::Deformation] > 0)
-    ops::deformation_loss(rec, dm, renderer_.topology(), *dg_, x.beta, x.eta, w[Term::Deformation], g.beta, g.eta,
+    ops::deformation_loss(rec, {dm, renderer_.topology(), *dg_}, x.beta, x.eta, w[Term::Deformation], g.beta, g.eta,
                           slot(Term::Deformation), *dg_scratch_);
   if (w[Term::Identity] > 0)
     ops::id_consistency_loss(rec, x.beta, o_.identity_group > 0 ? o_.identity_group : B_, w[Term::Identity], g.beta,

@@ -114,13 +114,9 @@ Vec3 closest_on_triangle(const Vec3& q, const Vec3& a, const Vec3& b, const Vec3
   return bary = Vec3(1 - v - w, v, w), a + v * ab + w * ac;
 }
 
-}  // namespace
-
-FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
-  const FaceModel ict = load_model(o.ict_model);
-  if (ict.au_count() == 0) throw InputError("'" + o.ict_model + "' has no AUs to transfer");
-  const std::vector<uint32_t> bfm_lm = read_index_file(o.landmarks);
-
+// The BFM's own parts: mean (shape + expression mean), identity and expression PCA,
+// triangles, colour (or the ICT-style albedo when the file has none), the given landmarks.
+FaceModel read_bfm(const std::string& path, const BfmOptions& o, const std::vector<uint32_t>& bfm_lm) {
   h5::File f = h5::File::open(path);
   h5::Dims pd;
   const auto points = f.read_f32("/shape/representer/points", &pd);
@@ -162,7 +158,18 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
     build_albedo(m, a);
   }
 
-  // 1. Similarity (Umeyama) from ICT landmarks to BFM landmarks.
+  return m;
+}
+
+// ICT's mean face carried onto the BFM mean: a similarity (Umeyama) from ICT's landmarks to
+// the BFM's, then a thin-plate spline (kernel |r|) from the mapped landmarks to the BFM's.
+struct IctOnBfm {
+  Eigen::Matrix3d sR;  // scale x rotation
+  Vec3 tr;
+  double scale;               // of the similarity: ICT units -> BFM units
+  std::vector<float> warped;  // ICT's mean face after similarity + warp, [V_ict, 3]
+};
+IctOnBfm warp_ict_onto(const FaceModel& ict, const FaceModel& m, const std::vector<uint32_t>& bfm_lm) {
   Eigen::Matrix<double, 3, kLandmarks> P, Q;
   for (int i = 0; i < kLandmarks; ++i) {
     P.col(i) = vertex(ict.mean, ict.landmarks[i]);
@@ -197,11 +204,21 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
     const Vec3 y = warp(sR * vertex(ict.mean, static_cast<uint32_t>(v)) + tr);
     for (int c = 0; c < 3; ++c) warped[3 * v + c] = static_cast<float>(y[c]);
   }
+  return IctOnBfm{sR, tr, scale, std::move(warped)};
+}
+
+// For each BFM vertex: the closest point on the warped ICT surface (near the nearest ICT
+// vertex's triangles) and its barycentric blend of ICT's AU masks and templates; vertices
+// farther than 1 ICT unit stay outside the face region with no AUs.
+void transfer_aus(const FaceModel& ict, const IctOnBfm& map, FaceModel& m) {
+  const int64_t N = m.vertices;
+  const Eigen::Matrix3d& sR = map.sR;
+  const double scale = map.scale;
+  const std::vector<float>& warped = map.warped;
   std::vector<std::vector<uint32_t>> tris_of(static_cast<size_t>(ict.vertices));
   for (size_t t = 0; t < ict.triangles.size() / 3; ++t)
     for (int c = 0; c < 3; ++c) tris_of[ict.triangles[3 * t + c]].push_back(static_cast<uint32_t>(t));
 
-  // 3. Closest point and barycentric transfer.
   const int64_t K = ict.au_count();
   const double max_dist = 1.0 * scale;  // 1 ICT unit (cm) expressed in BFM units
   m.au_ids = ict.au_ids;
@@ -245,9 +262,11 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
   m.template_neutral = m.mean;
   m.mask_threshold = ict.mask_threshold;
   m.mask_sigma = static_cast<float>(ict.mask_sigma * scale);
+}
 
-  // Initial eta: least-squares fit of each template by the expression basis (ridge 1e-6).
-  const int64_t M = expr.modes;
+// Initial eta: least-squares fit of each template by the expression basis (ridge 1e-6).
+void fit_template_weights(FaceModel& m) {
+  const int64_t N = m.vertices, K = m.au_count(), M = m.expression_shapes();
   m.au_template_weights.assign(static_cast<size_t>(K * M), 0.0f);
   if (M > 0) {
     Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic>> B(m.exp_basis.data(), 3 * N, M);
@@ -261,6 +280,19 @@ FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
       for (int64_t j = 0; j < M; ++j) m.au_template_weights[k * M + j] = static_cast<float>(w[j]);
     }
   }
+}
+
+}  // namespace
+
+FaceModel import_bfm(const std::string& path, const BfmOptions& o) {
+  const FaceModel ict = load_model(o.ict_model);
+  if (ict.au_count() == 0) throw InputError("'" + o.ict_model + "' has no AUs to transfer");
+  const std::vector<uint32_t> bfm_lm = read_index_file(o.landmarks);
+  FaceModel m = read_bfm(path, o, bfm_lm);
+  const IctOnBfm w = warp_ict_onto(ict, m, bfm_lm);
+  const double scale = w.scale;
+  transfer_aus(ict, w, m);
+  fit_template_weights(m);
   m.source = "Basel Face Model file " + path + "; AU templates and masks from " + o.ict_model + " (" + ict.source +
              ") by landmark similarity + thin-plate warp + closest point";
   m.license = "Basel Face Model: the licence you obtained it under (University of Basel); ICT-FaceKit parts: " +

@@ -3,7 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "ops/blas.h"
+#include "ops/gemm.h"
+#include "ops/reduce.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -143,6 +144,10 @@ int64_t conv_wgrad_scratch_elements(const ConvShape& s) {
   return splits == 1 ? 0 : splits * s.Cout * s.Cin * s.KH * s.KW;
 }
 
+Tensor make_conv_wgrad_scratch(vk::Context& ctx, const ConvShape& s) {
+  return Tensor::empty(ctx, {std::max<int64_t>(1, conv_wgrad_scratch_elements(s))}, DType::f32, "conv wgrad splits");
+}
+
 void conv_backward_weight(vk::Recorder& rec, const ConvShape& s, const Tensor& dy, const Tensor& x, const Tensor& dw,
                           const Tensor& scratch) {
   check_conv(s);
@@ -178,9 +183,10 @@ void check_norm(const NormShape& s) {
     throw InputError("batch norm needs more than one value per channel in training (N H W = 1); use group norm");
 }
 
-void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& gamma, const Tensor& beta,
-                  const Tensor& running_mean, const Tensor& running_var, const Tensor& mean, const Tensor& invstd,
-                  const Tensor& y, bool training, bool relu, bool update_running) {
+void norm_forward(vk::Recorder& rec, const NormShape& s, const NormTensors& t, const Tensor& running_mean,
+                  const Tensor& running_var, const Tensor& y, const NormMode& mode) {
+  const Tensor &x = t.x, &gamma = t.gamma, &beta = t.beta, &mean = t.mean, &invstd = t.invstd;
+  const bool training = mode.training, relu = mode.relu, update_running = mode.update_running;
   check_norm(s);
   const char* op = s.kind == NormKind::Batch ? "batch norm" : "group norm";
   require(x, s.x_shape(), op, "x");
@@ -224,9 +230,10 @@ void norm_update_running(vk::Recorder& rec, const NormShape& s, const Tensor& me
                "batch norm/running");
 }
 
-void norm_backward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& dy, const Tensor& gamma,
-                   const Tensor& beta, const Tensor& mean, const Tensor& invstd, const Tensor& sums, const Tensor& dx,
-                   const Tensor& dgamma, const Tensor& dbeta, bool training, bool relu) {
+void norm_backward(vk::Recorder& rec, const NormShape& s, const NormTensors& t, const Tensor& dy, const Tensor& sums,
+                   const Tensor& dx, const Tensor& dgamma, const Tensor& dbeta, const NormMode& mode) {
+  const Tensor &x = t.x, &gamma = t.gamma, &beta = t.beta, &mean = t.mean, &invstd = t.invstd;
+  const bool training = mode.training, relu = mode.relu;
   check_norm(s);
   const char* op = s.kind == NormKind::Batch ? "batch norm backward" : "group norm backward";
   require(x, s.x_shape(), op, "x");

@@ -33,9 +33,11 @@ void conv_forward(vk::Recorder& rec, const ConvShape& s, const Tensor& x, const 
 // dx from dy [N,Cout,OH,OW] and w.
 void conv_backward_input(vk::Recorder& rec, const ConvShape& s, const Tensor& dy, const Tensor& w, const Tensor& dx);
 // dw from dy and x. Split over images for parallelism, the splits summed in fixed order:
-// `scratch` needs conv_wgrad_scratch_elements(s) floats (0: none needed, pass any tensor).
+// scratch from make_conv_wgrad_scratch(s); ResNet's memory plan sizes its arena slot with
+// conv_wgrad_scratch_elements (0: none needed, pass any tensor).
 int64_t conv_wgrad_splits(const ConvShape& s);
 int64_t conv_wgrad_scratch_elements(const ConvShape& s);
+Tensor make_conv_wgrad_scratch(vk::Context& ctx, const ConvShape& s);
 void conv_backward_weight(vk::Recorder& rec, const ConvShape& s, const Tensor& dy, const Tensor& x, const Tensor& dw,
                           const Tensor& scratch);
 
@@ -56,17 +58,29 @@ void check_norm(const NormShape& s);
 // update_running is false: see norm_update_running); otherwise batch norm uses the running
 // statistics. Group norm always uses the batch's (running_* unused: pass any tensor).
 // mean, invstd f32[units] are written for backward.
-void norm_forward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& gamma, const Tensor& beta,
-                  const Tensor& running_mean, const Tensor& running_var, const Tensor& mean, const Tensor& invstd,
-                  const Tensor& y, bool training, bool relu, bool update_running = true);
+// One layer's tensors as forward and backward share them: x [N,C,H,W], gamma and beta [C],
+// and the per-unit statistics mean, invstd that a forward writes and the backward reads.
+struct NormTensors {
+  const Tensor& x;
+  const Tensor& gamma;
+  const Tensor& beta;
+  const Tensor& mean;
+  const Tensor& invstd;
+};
+struct NormMode {
+  bool training = false;
+  bool relu = false;           // y = max(norm(x), 0)
+  bool update_running = true;  // forward only
+};
+void norm_forward(vk::Recorder& rec, const NormShape& s, const NormTensors& t, const Tensor& running_mean,
+                  const Tensor& running_var, const Tensor& y, const NormMode& mode);
 // Batch norm's running statistics from a training forward's saved mean/invstd, applied only
 // when gate (an AdamW state, nn/optim.h) says the step's gradient was finite.
 void norm_update_running(vk::Recorder& rec, const NormShape& s, const Tensor& mean, const Tensor& invstd,
                          const Tensor& running_mean, const Tensor& running_var, const Tensor& gate);
 // sums f32[2 * units] scratch. dx, dgamma, dbeta overwritten.
-void norm_backward(vk::Recorder& rec, const NormShape& s, const Tensor& x, const Tensor& dy, const Tensor& gamma,
-                   const Tensor& beta, const Tensor& mean, const Tensor& invstd, const Tensor& sums, const Tensor& dx,
-                   const Tensor& dgamma, const Tensor& dbeta, bool training, bool relu);
+void norm_backward(vk::Recorder& rec, const NormShape& s, const NormTensors& t, const Tensor& dy, const Tensor& sums,
+                   const Tensor& dx, const Tensor& dgamma, const Tensor& dbeta, const NormMode& mode);
 
 // Elementwise (same element counts): y = max(x, 0); y = max(a + b, 0); y = a + b;
 // dx = y > 0 ? dy : 0; y += x.

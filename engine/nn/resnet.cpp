@@ -217,11 +217,18 @@ void ResNet::use(int s, int at) {
 }
 
 void ResNet::plan_memory(bool plan_only) {
-  const int L = int(nodes_.size()), end = 2 * L;
-  auto bwd = [&](int i) { return 2 * L - 1 - i; };
-  // Gradient slots: one per activation that needs one (not the input). The first writer in
-  // backward order (the last consumer in forward order) overwrites; later ones go through a
-  // temporary and accumulate.
+  plan_gradients();
+  plan_lifetimes();
+  const uint64_t align_bytes = layout_parameters();
+  const std::vector<uint64_t> offsets = place_activations(align_bytes);
+  if (!plan_only) allocate(offsets);
+}
+
+// Gradient slots: one per activation that needs one (not the input). The first writer in
+// backward order (the last consumer in forward order) overwrites; later ones go through a
+// temporary and accumulate. Convolutions get their weight-gradient split scratch.
+void ResNet::plan_gradients() {
+  const int L = int(nodes_.size());
   std::vector<int> grad_of(slots_.size(), -1);
   for (int i = L - 1; i >= 0; --i) {
     Node& n = nodes_[i];
@@ -248,7 +255,13 @@ void ResNet::plan_memory(bool plan_only) {
       if (e > 0) n.scratch = slot({e}, n.name + " wgrad splits");
     }
   }
-  // Lifetimes over the schedule: forward node i at i, backward node i at 2L - 1 - i.
+}
+
+// Lifetimes over the schedule: forward node i at i, backward node i at 2L - 1 - i; what the
+// backward reads of the forward is marked saved.
+void ResNet::plan_lifetimes() {
+  const int L = int(nodes_.size()), end = 2 * L;
+  auto bwd = [&](int i) { return 2 * L - 1 - i; };
   use(input_, 0), use(input_, end);
   use(output_, 0), use(output_, end);
   use(output_grad_, 0), use(output_grad_, end);
@@ -276,7 +289,11 @@ void ResNet::plan_memory(bool plan_only) {
     use(n.gout, b);
     use(n.gin, b), use(n.gin2, b), use(n.tmp, b), use(n.tmp2, b);
   }
-  // Parameters: decayed weights first (AdamW decays [0, decay_end)), each aligned for binding.
+}
+
+// Parameters: decayed weights first (AdamW decays [0, decay_end)), each aligned for binding;
+// then the running statistics. Returns the binding alignment in bytes.
+uint64_t ResNet::layout_parameters() {
   const uint64_t align_bytes = std::max<uint64_t>(256, ctx_.caps().min_storage_buffer_offset_alignment);
   const int64_t align = int64_t(align_bytes / 4);
   auto round = [&](int64_t n) { return (n + align - 1) / align * align; };
@@ -293,6 +310,11 @@ void ResNet::plan_memory(bool plan_only) {
     b.offset = n_buffers_;
     n_buffers_ += round(shape_numel(b.shape));
   }
+  return align_bytes;
+}
+
+// Activation slots placed in one arena by their lifetimes; returns each slot's byte offset.
+std::vector<uint64_t> ResNet::place_activations(uint64_t align_bytes) {
   std::vector<Interval> iv;
   for (const auto& s : slots_) {
     const uint64_t bytes =
@@ -306,8 +328,13 @@ void ResNet::plan_memory(bool plan_only) {
   plan_.weights = uint64_t(n_params_ + n_buffers_) * 4;
   plan_.gradients = uint64_t(n_params_) * 4;
   plan_.optimizer = 2 * uint64_t(n_params_) * 4;
-  if (plan_only) return;
+  std::vector<uint64_t> offsets;
+  for (const auto& v : iv) offsets.push_back(v.offset);
+  return offsets;
+}
 
+// The device buffers: the activation arena, weights, gradients, running statistics.
+void ResNet::allocate(const std::vector<uint64_t>& offsets) {
   const uint64_t range = ctx_.caps().max_storage_buffer_range;
   for (const auto& s : slots_) {
     const uint64_t bytes = uint64_t(shape_numel(s.shape)) * dtype_size(s.dtype);
@@ -330,7 +357,7 @@ void ResNet::plan_memory(bool plan_only) {
   vk::BufferView whole{arena, 0, plan_.arena};
   for (size_t i = 0; i < slots_.size(); ++i) {
     Slot& s = slots_[i];
-    s.t = Tensor::wrap(whole.sub(iv[i].offset, uint64_t(shape_numel(s.shape)) * dtype_size(s.dtype)), s.shape, s.dtype,
+    s.t = Tensor::wrap(whole.sub(offsets[i], uint64_t(shape_numel(s.shape)) * dtype_size(s.dtype)), s.shape, s.dtype,
                        s.name);
   }
   std::vector<uint32_t> ok(12, 0u);
@@ -405,8 +432,8 @@ void ResNet::record_forward(vk::Recorder& rec, bool training) const {
       case Op::Norm: {
         const Tensor rm = n.running_mean >= 0 ? buffer_view(n.running_mean) : act(n.saved);
         const Tensor rv = n.running_var >= 0 ? buffer_view(n.running_var) : act(n.saved2);
-        norm_forward(rec, n.norm, act(n.in), weight_view(n.weight), weight_view(n.bias), rm, rv, act(n.saved),
-                     act(n.saved2), act(n.out), training, n.relu, false);
+        norm_forward(rec, n.norm, {act(n.in), weight_view(n.weight), weight_view(n.bias), act(n.saved), act(n.saved2)},
+                     rm, rv, act(n.out), {training, n.relu, false});
         break;
       }
       case Op::MaxPool: maxpool_forward(rec, n.pool, act(n.in), act(n.out), act(n.saved)); break;
@@ -435,9 +462,9 @@ void ResNet::record_backward(vk::Recorder& rec) const {
         if (want_in) conv_backward_input(rec, n.conv, act(n.gout), weight_view(n.weight), target(n, 0));
         break;
       case Op::Norm:
-        norm_backward(rec, n.norm, act(n.in), act(n.gout), weight_view(n.weight), weight_view(n.bias), act(n.saved),
-                      act(n.saved2), act(n.scratch), target(n, 0), grad_view(n.weight), grad_view(n.bias), true,
-                      n.relu);
+        norm_backward(rec, n.norm, {act(n.in), weight_view(n.weight), weight_view(n.bias), act(n.saved), act(n.saved2)},
+                      act(n.gout), act(n.scratch), target(n, 0), grad_view(n.weight), grad_view(n.bias),
+                      {true, n.relu});
         break;
       case Op::MaxPool: maxpool_backward(rec, n.pool, act(n.gout), act(n.saved), target(n, 0)); break;
       case Op::AddRelu:

@@ -134,7 +134,12 @@ class ResNet {
   int conv(const std::string& name, int x, int64_t cout, int64_t k, int64_t stride, int64_t pad);
   int norm(const std::string& name, int x, bool relu);
   void build();
-  void plan_memory(bool plan_only);
+  void plan_memory(bool plan_only);  // the steps below, in order
+  void plan_gradients();
+  void plan_lifetimes();
+  uint64_t layout_parameters();
+  std::vector<uint64_t> place_activations(uint64_t align_bytes);
+  void allocate(const std::vector<uint64_t>& offsets);
   void use(int s, int at);
   Tensor target(const Node& n, int which) const;
   const Tensor& act(int slot) const { return slots_[slot].t; }

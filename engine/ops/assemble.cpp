@@ -3,7 +3,7 @@
 #include <algorithm>
 
 #include "kernel_limits.h"
-#include "ops/blas.h"
+#include "ops/reduce.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "ops/blas.h"
+#include "ops/reduce.h"
 #include "ops/ref_math.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
@@ -69,9 +69,11 @@ DgScratch make_dg_scratch(vk::Context& ctx, const model::DeviceModel& dm, int64_
   return s;
 }
 
-void deformation_loss(vk::Recorder& rec, const model::DeviceModel& dm, const VertexTriangles& topo,
-                      const DgTemplate& tmpl, const Tensor& beta, const Tensor& eta, float lambda, const Tensor& gbeta,
-                      const Tensor& geta, const Tensor& loss, const DgScratch& s) {
+void deformation_loss(vk::Recorder& rec, const DgModel& model, const Tensor& beta, const Tensor& eta, float lambda,
+                      const Tensor& gbeta, const Tensor& geta, const Tensor& loss, const DgScratch& s) {
+  const model::DeviceModel& dm = model.dm;
+  const VertexTriangles& topo = model.topo;
+  const DgTemplate& tmpl = model.tmpl;
   if (beta.rank() != 2) throw InputError("deformation_loss: beta " + beta.describe() + " must be [B, N]");
   const int64_t B = beta.dim(0);
   beta.expect({B, dm.N}, DType::f32);

@@ -26,9 +26,14 @@ struct DgScratch {
 };
 DgScratch make_dg_scratch(vk::Context& ctx, const model::DeviceModel& dm, int64_t B);
 
-void deformation_loss(vk::Recorder& rec, const model::DeviceModel& dm, const VertexTriangles& topo,
-                      const DgTemplate& tmpl, const Tensor& beta, const Tensor& eta, float lambda, const Tensor& gbeta,
-                      const Tensor& geta, const Tensor& loss, const DgScratch& s);
+// The model side of the term: the bases and masks, the vertex-triangle table, the templates' gradients.
+struct DgModel {
+  const model::DeviceModel& dm;
+  const VertexTriangles& topo;
+  const DgTemplate& tmpl;
+};
+void deformation_loss(vk::Recorder& rec, const DgModel& model, const Tensor& beta, const Tensor& eta, float lambda,
+                      const Tensor& gbeta, const Tensor& geta, const Tensor& loss, const DgScratch& s);
 
 namespace ref {
 // Deformation gradients of `deformed` against `source` per triangle (row-major 3x3).

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "ops/blas.h"
+#include "ops/reduce.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -40,8 +40,20 @@ void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, 
                Push{uint32_t(B), uint32_t(V), uint32_t(L), lambda}, vk::Groups{1, 1, 1}, "landmark_loss");
 }
 
+namespace {
 // The squares, padded to 64 elements so the sum's scratch view stays aligned, then the sum's scratch.
 int64_t l2_reg_scratch_elements(int64_t numel) { return (numel + 63) / 64 * 64 + sum_scratch_elements(numel); }
+// The per-pixel terms (padded to 64), the mask sum (padded to 64), then the sum's scratch.
+int64_t photo_scratch_elements(int64_t pixels) { return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels); }
+}  // namespace
+
+Tensor make_l2_reg_scratch(vk::Context& ctx, int64_t numel) {
+  return Tensor::empty(ctx, {l2_reg_scratch_elements(numel)}, DType::f32, "l2_reg scratch");
+}
+
+Tensor make_photo_scratch(vk::Context& ctx, int64_t pixels) {
+  return Tensor::empty(ctx, {photo_scratch_elements(pixels)}, DType::f32, "photometric_loss scratch");
+}
 
 void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, const Tensor& loss,
             const Tensor& scratch) {
@@ -51,7 +63,8 @@ void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, c
   loss.expect({1}, DType::f32);
   const int64_t n = x.numel();
   if (scratch.numel() < l2_reg_scratch_elements(n))
-    throw InputError("l2_reg: scratch " + scratch.describe() + " needs " + std::to_string(l2_reg_scratch_elements(n)));
+    throw InputError("l2_reg: scratch " + scratch.describe() + " is too small: make it with make_l2_reg_scratch(" +
+                     std::to_string(n) + ")");
   const int64_t sq_n = (n + 63) / 64 * 64;
   const Tensor sq = scratch.view(0, {n});
   const Tensor rest = scratch.view(sq_n, {sum_scratch_elements(n)});
@@ -65,8 +78,6 @@ void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, c
   sum(rec, sq, loss, rest);
 }
 
-int64_t photo_scratch_elements(int64_t pixels) { return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels); }
-
 void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
                       const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch) {
   if (rendered.rank() != 4) throw InputError("photometric_loss: " + rendered.describe() + " must be [B, H, W, 3]");
@@ -78,8 +89,8 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
   grad.expect({B, H, W, 3}, DType::f32);
   loss.expect({1}, DType::f32);
   if (scratch.numel() < photo_scratch_elements(n))
-    throw InputError("photometric_loss: scratch " + scratch.describe() + " needs " +
-                     std::to_string(photo_scratch_elements(n)));
+    throw InputError("photometric_loss: scratch " + scratch.describe() +
+                     " is too small: make it with make_photo_scratch(" + std::to_string(n) + ")");
   const int64_t tn = (n + 63) / 64 * 64;
   const Tensor terms = scratch.view(0, {n}), asum = scratch.view(tn, {1}),
                rest = scratch.view(tn + 64, {sum_scratch_elements(n)});

@@ -22,16 +22,16 @@ void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, 
                    const Tensor& weights, float lambda, const Tensor& gX, const Tensor& img_loss, const Tensor& loss);
 
 // Eq. 16 term lambda / B * |x|^2 for x f32[B, n] (squared, like Deep3DFaceRecon: a gradient
-// at zero); g accumulated; loss f32[1]; scratch f32[l2_reg_scratch_elements(numel)].
-int64_t l2_reg_scratch_elements(int64_t numel);
+// at zero); g accumulated; loss f32[1]; scratch from make_l2_reg_scratch(x.numel()).
+Tensor make_l2_reg_scratch(vk::Context& ctx, int64_t numel);
 void l2_reg(vk::Recorder& rec, const Tensor& x, float lambda, const Tensor& g, const Tensor& loss,
             const Tensor& scratch);
 
 // Eq. 13 (shaders/photo_loss.comp): lambda sum_p A_p |I_hat - I|_p / max(sum_p A_p, 1) with
 // A = mask x coverage (rast's triangle id > 0) and Deep3DFaceRecon's per-pixel norm
 // sqrt(|d|^2 + 1e-8). rendered, target f32[B,H,W,3], mask f32[B,H,W], rast f32[B,H,W,4];
-// grad f32[B,H,W,3] overwritten; loss f32[1]; scratch f32[photo_scratch_elements(B*H*W)].
-int64_t photo_scratch_elements(int64_t pixels);
+// grad f32[B,H,W,3] overwritten; loss f32[1]; scratch from make_photo_scratch(B*H*W).
+Tensor make_photo_scratch(vk::Context& ctx, int64_t pixels);
 void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& target, const Tensor& mask,
                       const Tensor& rast, float lambda, const Tensor& grad, const Tensor& loss, const Tensor& scratch);
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "kernel_limits.h"
 #include "ops/ref_math.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
@@ -15,6 +16,8 @@ struct ProjectPush {  // shaders/project.glsl
   float cx, cy, cz;
 };
 static_assert(sizeof(ProjectPush) == 20);
+
+constexpr int64_t kScratchPerImage = AUFACE_PROJECT_SCRATCH_PER_IMAGE;
 
 ProjectPush check_shapes(const Tensor& pose, const Tensor& S, const Center& c, const char* op) {
   if (S.rank() != 3) throw InputError(std::string(op) + ": shape " + S.describe() + " must be [B, V, 3]");
@@ -47,13 +50,17 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, co
   gX.expect({p.B, p.V, 3}, DType::f32);
   gS.expect({p.B, p.V, 3}, DType::f32);
   gpose.expect({p.B, kPoseParams}, DType::f32);
-  scratch.expect({p.B, 11}, DType::f32);
+  scratch.expect({p.B, kScratchPerImage}, DType::f32);
   vk::Context& ctx = rec.context();
   rec.dispatch(ctx.kernel("project_bwd_shape"), {pose, gX, gS}, p, vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1},
                "project_bwd/shape");
   rec.dispatch(ctx.kernel("project_bwd_reduce"), {S, gX, scratch}, p, vk::Groups{11, p.B, 1}, "project_bwd/reduce");
   rec.dispatch(ctx.kernel("project_bwd_pose"), {pose, scratch, gpose}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.B, 64)), 1, 1}, "project_bwd/pose");
+}
+
+Tensor make_project_scratch(vk::Context& ctx, int64_t B) {
+  return Tensor::empty(ctx, {B, kScratchPerImage}, DType::f32, "project scratch");
 }
 
 namespace ref {

@@ -20,7 +20,9 @@ Center model_center(const std::vector<float>& mean, const std::vector<uint32_t>&
 
 // pose f32[B,6], S f32[B,V,3] -> X f32[B,V,3].
 void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& X);
-// gX f32[B,V,3] -> gS f32[B,V,3], gpose f32[B,6]; scratch f32[B,11].
+// gX f32[B,V,3] -> gS f32[B,V,3], gpose f32[B,6] (both overwritten); scratch from
+// make_project_scratch(B): per image, the 9 entries of sum_v gp s^T and the two translation sums.
+Tensor make_project_scratch(vk::Context& ctx, int64_t B);
 void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& S, const Center& c, const Tensor& gX,
                       const Tensor& gS, const Tensor& gpose, const Tensor& scratch);
 

@@ -65,9 +65,9 @@ InterpolateScratch make_interpolate_scratch(vk::Context& ctx, int64_t B, int64_t
                             Tensor::empty(ctx, {B, V, 2}, DType::i64, "interpolate gX (fixed point)")};
 }
 
-void interpolate_backward(vk::Recorder& rec, const Tensor& attr, const Tensor& X, const Tensor& rast,
-                          const Tensor& triangles, const Tensor& g_out, const Tensor& g_attr, const Tensor& gX,
-                          const InterpolateScratch& s) {
+void interpolate_backward(vk::Recorder& rec, const InterpolateInputs& in, const Tensor& g_out, const Tensor& g_attr,
+                          const Tensor& gX, const InterpolateScratch& s) {
+  const Tensor &attr = in.attr, &X = in.X, &rast = in.rast, &triangles = in.triangles;
   if (attr.rank() != 3 || rast.rank() != 4) throw InputError("interpolate_backward: attr [B,V,C] and rast [B,H,W,4]");
   const int64_t B = attr.dim(0), V = attr.dim(1), C = attr.dim(2), H = rast.dim(1), W = rast.dim(2);
   const int64_t T = triangles.numel() / 3;

@@ -30,9 +30,15 @@ struct InterpolateScratch {
   Tensor attr_fx, x_fx;
 };
 InterpolateScratch make_interpolate_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t C);
-void interpolate_backward(vk::Recorder& rec, const Tensor& attr, const Tensor& X, const Tensor& rast,
-                          const Tensor& triangles, const Tensor& g_out, const Tensor& g_attr, const Tensor& gX,
-                          const InterpolateScratch& scratch);
+// What the forward read: attr f32[B,V,C], X f32[B,V,3], rast f32[B,H,W,4], triangles u32[T,3].
+struct InterpolateInputs {
+  const Tensor& attr;
+  const Tensor& X;
+  const Tensor& rast;
+  const Tensor& triangles;
+};
+void interpolate_backward(vk::Recorder& rec, const InterpolateInputs& in, const Tensor& g_out, const Tensor& g_attr,
+                          const Tensor& gX, const InterpolateScratch& scratch);
 
 namespace ref {
 // Per pixel: the covering triangle with the largest depth (ties: lower id); rast as above.

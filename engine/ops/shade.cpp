@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "model/device_model.h"
-#include "ops/blas.h"
+#include "ops/reduce.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 
@@ -37,8 +37,8 @@ ShadePush check(const Tensor& tmean, const Tensor& tbasis, const Tensor& delta, 
 
 std::array<float, kShCoefficients> neutral_sh() { return {float(1.0 / (A0 * Y0)), 0, 0, 0, 0, 0, 0, 0, 0}; }
 
-void shade_forward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
-                   const Tensor& gamma, const Tensor& N, const Tensor& C) {
+void shade_forward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& C) {
+  const Tensor &tmean = in.albedo_mean, &tbasis = in.albedo_basis, &delta = in.delta, &gamma = in.gamma, &N = in.N;
   const ShadePush p = check(tmean, tbasis, delta, gamma, N);
   C.expect({p.B, p.V, 3}, DType::f32);
   rec.dispatch(rec.context().kernel("shade"), {tmean, tbasis, delta, gamma, N, C}, p,
@@ -54,9 +54,10 @@ ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t 
                       Tensor::empty(ctx, {chunks, B * 27}, DType::f32, "shade partial ggamma")};
 }
 
-void shade_backward(vk::Recorder& rec, const Tensor& tmean, const Tensor& tbasis, const Tensor& delta,
-                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta, const Tensor& ggamma,
-                    const Tensor& gN, const ShadeScratch& s) {
+void shade_backward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& gC, const ShadeGrads& g,
+                    const ShadeScratch& s) {
+  const Tensor &tmean = in.albedo_mean, &tbasis = in.albedo_basis, &delta = in.delta, &gamma = in.gamma, &N = in.N;
+  const Tensor &gdelta = g.gdelta, &ggamma = g.ggamma, &gN = g.gN;
   const ShadePush p = check(tmean, tbasis, delta, gamma, N);
   for (const Tensor* t : {&gC, &gN, &s.q}) t->expect({p.B, p.V, 3}, DType::f32);
   s.gT.expect({p.B, model::padded_vertices(p.V), 3}, DType::f32);

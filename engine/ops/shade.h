@@ -18,8 +18,14 @@ std::array<float, kShCoefficients> neutral_sh();
 // albedo_mean f32[V,3], albedo_basis f32[A,Vp,3] (the device model's padded vertex stride,
 // model::padded_vertices(V), zero rows past V), delta f32[B,A], gamma f32[B,3,9],
 // N f32[B,V,3] -> C f32[B,V,3].
-void shade_forward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& albedo_basis, const Tensor& delta,
-                   const Tensor& gamma, const Tensor& N, const Tensor& C);
+struct ShadeInputs {
+  const Tensor& albedo_mean;
+  const Tensor& albedo_basis;
+  const Tensor& delta;
+  const Tensor& gamma;
+  const Tensor& N;
+};
+void shade_forward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& C);
 
 struct ShadeScratch {
   Tensor gT, q;                   // f32[B,Vp,3] (padded), f32[B,V,3]
@@ -28,9 +34,13 @@ struct ShadeScratch {
 // A: albedo modes.
 ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t A);
 // gC f32[B,V,3] -> gdelta f32[B,A], ggamma f32[B,3,9], gN f32[B,V,3] (all overwritten).
-void shade_backward(vk::Recorder& rec, const Tensor& albedo_mean, const Tensor& albedo_basis, const Tensor& delta,
-                    const Tensor& gamma, const Tensor& N, const Tensor& gC, const Tensor& gdelta, const Tensor& ggamma,
-                    const Tensor& gN, const ShadeScratch& scratch);
+struct ShadeGrads {
+  const Tensor& gdelta;
+  const Tensor& ggamma;
+  const Tensor& gN;
+};
+void shade_backward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& gC, const ShadeGrads& g,
+                    const ShadeScratch& scratch);
 
 namespace ref {
 std::array<double, 9> sh_basis(const double n[3]);

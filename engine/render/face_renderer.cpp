@@ -167,7 +167,7 @@ void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {
   ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
   ops::project_forward(rec, c.pose, S, center_, X);
   ops::normals_forward(rec, topo_, X, normals, ops::NormalFrame::CameraFromImage);
-  ops::shade_forward(rec, dm_.albedo_mean, dm_.albedo_basis, c.delta, c.gamma, normals, colors);
+  ops::shade_forward(rec, {dm_.albedo_mean, dm_.albedo_basis, c.delta, c.gamma, normals}, colors);
   ops::rasterize(rec, X, dm_.triangles, raster_, zbuf, rast);
   ops::interpolate(rec, colors, rast, dm_.triangles, rgb);
 }

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "version.h"
-#include "vk/context.h"
+#include "vk/instance.h"
 #include "vk/instance_internal.h"
 #include "vk/result.h"
 

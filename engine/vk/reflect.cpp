@@ -83,11 +83,15 @@ std::string read_string(std::span<const uint32_t> w) {
 
 bool has(const std::map<uint32_t, uint32_t>& m, uint32_t key) { return m.count(key) != 0; }
 
-}  // namespace
+// Errors name the kernel.
+struct Fail {
+  const std::string& kernel;
+  Error operator()(const std::string& why) const { return Error("kernel '" + kernel + "': " + why); }
+};
 
-KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& kernel) {
-  auto fail = [&](const std::string& why) -> Error { return Error("kernel '" + kernel + "': " + why); };
-  if (words.size() < 5 || words[0] != 0x07230203u) throw fail("not a SPIR-V module (bad magic number)");
+// Reads the instructions reflection needs (names, execution modes, types, constants,
+// variables, decorations) into a Module.
+Module parse_module(std::span<const uint32_t> words, const Fail& fail) {
   Module m;
   size_t i = 5;
   while (i < words.size()) {
@@ -139,9 +143,13 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
     i += count;
   }
 
-  KernelLayout out;
+  return m;
+}
+
+// Workgroup size, and which axes come from specialisation constants: either LocalSizeId or
+// the WorkgroupSize built-in.
+void workgroup_size(const Module& m, KernelLayout& out) {
   out.local_size = m.local_size;
-  // Workgroup size from specialisation constants: either LocalSizeId or the WorkgroupSize built-in.
   auto spec_of = [&](uint32_t id, uint32_t axis) {
     if (auto c = m.constants.find(id); c != m.constants.end()) out.local_size[axis] = c->second;
     if (auto d = m.decorations.find(id); d != m.decorations.end() && has(d->second, DecSpecId))
@@ -155,47 +163,49 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
       continue;
     for (uint32_t k = 0; k < 3 && k < parts.size(); ++k) spec_of(parts[k], k);
   }
+}
 
-  // Byte size of a type as laid out in a block (offsets and strides come from decorations).
-  std::function<uint64_t(uint32_t, uint32_t)> size_of = [&](uint32_t type, uint32_t matrix_stride) -> uint64_t {
-    auto t = m.types.find(type);
-    if (t == m.types.end()) throw fail("unknown type id " + std::to_string(type) + " in a push-constant block");
-    const Type& T = t->second;
-    switch (T.op) {
-      case OpTypeInt:
-      case OpTypeFloat: return T.args.at(0) / 8;
-      case OpTypeVector: return T.args.at(1) * size_of(T.args.at(0), 0);
-      case OpTypeMatrix: return T.args.at(1) * (matrix_stride ? matrix_stride : size_of(T.args.at(0), 0));
-      case OpTypeArray: {
-        const uint64_t len = m.constants.at(T.args.at(1));
-        auto d = m.decorations.find(type);
-        const uint64_t stride = (d != m.decorations.end() && has(d->second, DecArrayStride))
-                                    ? d->second.at(DecArrayStride)
-                                    : size_of(T.args.at(0), 0);
-        return len * stride;
-      }
-      case OpTypeStruct: {
-        uint64_t end = 0;
-        for (uint32_t k = 0; k < T.args.size(); ++k) {
-          auto md = m.member_decorations.find({type, k});
-          const uint32_t offset =
-              (md != m.member_decorations.end() && has(md->second, DecOffset)) ? md->second.at(DecOffset) : 0;
-          const uint32_t ms = (md != m.member_decorations.end() && has(md->second, DecMatrixStride))
-                                  ? md->second.at(DecMatrixStride)
-                                  : 0;
-          end = std::max<uint64_t>(end, offset + size_of(T.args[k], ms));
-        }
-        return end;
-      }
-      default: throw fail("unsupported type in a push-constant block (opcode " + std::to_string(T.op) + ")");
+// Byte size of a type as laid out in a block (offsets and strides come from decorations).
+uint64_t block_size(const Module& m, const Fail& fail, uint32_t type, uint32_t matrix_stride) {
+  auto t = m.types.find(type);
+  if (t == m.types.end()) throw fail("unknown type id " + std::to_string(type) + " in a push-constant block");
+  const Type& T = t->second;
+  switch (T.op) {
+    case OpTypeInt:
+    case OpTypeFloat: return T.args.at(0) / 8;
+    case OpTypeVector: return T.args.at(1) * block_size(m, fail, T.args.at(0), 0);
+    case OpTypeMatrix: return T.args.at(1) * (matrix_stride ? matrix_stride : block_size(m, fail, T.args.at(0), 0));
+    case OpTypeArray: {
+      const uint64_t len = m.constants.at(T.args.at(1));
+      auto d = m.decorations.find(type);
+      const uint64_t stride = (d != m.decorations.end() && has(d->second, DecArrayStride))
+                                  ? d->second.at(DecArrayStride)
+                                  : block_size(m, fail, T.args.at(0), 0);
+      return len * stride;
     }
-  };
+    case OpTypeStruct: {
+      uint64_t end = 0;
+      for (uint32_t k = 0; k < T.args.size(); ++k) {
+        auto md = m.member_decorations.find({type, k});
+        const uint32_t offset =
+            (md != m.member_decorations.end() && has(md->second, DecOffset)) ? md->second.at(DecOffset) : 0;
+        const uint32_t ms =
+            (md != m.member_decorations.end() && has(md->second, DecMatrixStride)) ? md->second.at(DecMatrixStride) : 0;
+        end = std::max<uint64_t>(end, offset + block_size(m, fail, T.args[k], ms));
+      }
+      return end;
+    }
+    default: throw fail("unsupported type in a push-constant block (opcode " + std::to_string(T.op) + ")");
+  }
+}
 
+// The push-constant block's size and the storage-buffer bindings (set 0, numbered 0..n-1).
+void bindings(const Module& m, const Fail& fail, KernelLayout& out) {
   std::set<uint32_t> seen;
   for (const auto& v : m.variables) {
     if (v.storage == ScPushConstant) {
       const uint32_t pointee = m.types.at(v.pointer_type).args.at(1);
-      out.push_constant_bytes = static_cast<uint32_t>(size_of(pointee, 0));
+      out.push_constant_bytes = static_cast<uint32_t>(block_size(m, fail, pointee, 0));
       continue;
     }
     if (v.storage != ScStorageBuffer && v.storage != ScUniform && v.storage != ScUniformConstant) continue;
@@ -236,6 +246,17 @@ KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& k
   for (uint32_t k = 0; k < out.bindings.size(); ++k)
     if (out.bindings[k].binding != k)
       throw fail("bindings must be numbered 0..n-1 without gaps (missing binding " + std::to_string(k) + ")");
+}
+
+}  // namespace
+
+KernelLayout reflect_spirv(std::span<const uint32_t> words, const std::string& kernel) {
+  const Fail fail{kernel};
+  if (words.size() < 5 || words[0] != 0x07230203u) throw fail("not a SPIR-V module (bad magic number)");
+  const Module m = parse_module(words, fail);
+  KernelLayout out;
+  workgroup_size(m, out);
+  bindings(m, fail, out);
   return out;
 }
 

@@ -2,7 +2,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "ops/blas.h"
+#include "ops/elementwise.h"
+#include "ops/gemm.h"
+#include "ops/reduce.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -10,7 +12,7 @@ namespace {
 
 float run_sum(vk::Context& c, const Tensor& x) {
   Tensor out = Tensor::empty(c, {1}, DType::f32, "sum");
-  Tensor scratch = Tensor::empty(c, {ops::sum_scratch_elements(x.numel())}, DType::f32, "scratch");
+  Tensor scratch = ops::make_sum_scratch(c, x.numel());
   vk::Recorder rec(c);
   rec.begin();
   ops::sum(rec, x, out, scratch);
