@@ -48,7 +48,8 @@ stages:
     lr_floor: 0.1
     terms: {img: 1.92, lmk: 1.6e-3, G: 1.0e-2, au_label: 0.1, sp_beta: 1.0e-4, sp_alpha: 1.0e-4, sp_delta: 1.7e-3}
   - name: au-prior                   # stage 3: CelebA + two BP4D folds; L_au-corr in, L_au-label out
-    sampling: plain
+    sampling: mixed                  # each batch half CelebA, half BP4D (the share is ours)
+    mix: {celeba: 0.5, bp4d: 0.5}    # the rows' source: the merged manifests' file stems
     train: ../data/celeba-bp4d.jsonl  # auface data merge celeba.jsonl bp4d.jsonl --split train -o ...
     steps: 170000
     lr: 5.0e-5                       # ours

@@ -15,10 +15,10 @@
 namespace auface::test {
 
 struct Fd {
-  double h = 1e-6;                  // central-difference step
-  double tol = 1e-6;                // |grad - fd| <= tol (1 + |fd|)
-  size_t stride = 1;                // every stride-th coordinate (0: about 40 spread over x)
-  size_t first = 0;                 // starting at this one
+  double h = 1e-6;                   // central-difference step
+  double tol = 1e-6;                 // |grad - fd| <= tol (1 + |fd|)
+  size_t stride = 1;                 // every stride-th coordinate (0: about 40 spread over x)
+  size_t first = 0;                  // starting at this one
   std::function<bool(size_t)> skip;  // coordinates with no gradient by construction
 };
 

@@ -169,7 +169,12 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
   const fs::path out = work() / "run";
   ASSERT_EQ(run(train_cmd(out)).status, 0);
   const fs::path synth = work() / "synth" / "images";
-  const std::string imgs = (synth / "s005_f00.png").string() + " " + (synth / "s005_f01.png").string();
+  // The held-out subject's first two frames (synth writes a share of its images as JPEG).
+  auto image_of = [&](const std::string& stem) {
+    return fs::exists(synth / (stem + ".png")) ? (synth / (stem + ".png")).string()
+                                               : (synth / (stem + ".jpg")).string();
+  };
+  const std::string imgs = image_of("s005_f00") + " " + image_of("s005_f01");
   const std::string lms = (synth / "s005_f00.pts").string() + " " + (synth / "s005_f01.pts").string();
   const std::string ck = (out / "checkpoints" / "step_00000008.safetensors").string();
   for (const std::string refine : {"0", "5"}) {

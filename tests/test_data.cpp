@@ -3,6 +3,7 @@
 // that agree with their ground truth, and configs that fail with the key named.
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -50,6 +51,11 @@ TEST_F(VkTest, SynthRowsAgreeWithTheirGroundTruth) {
   std::set<std::string> val_subjects, train_subjects;
   for (const auto& r : m.rows) (r.split == "val" ? val_subjects : train_subjects).insert(r.subject);
   for (const auto& s : val_subjects) EXPECT_FALSE(train_subjects.count(s)) << "subject-exclusive split";
+  // The JPEG augmentation: a share of the images are JPEG files (and readable as such).
+  int jpeg = 0;
+  for (const auto& r : m.rows) jpeg += fs::path(r.image).extension() == ".jpg";
+  EXPECT_GT(jpeg, 0);
+  EXPECT_LT(jpeg, 24);
   // Render a row's stored parameters again: its landmark file is what they project to.
   const auto& row = m.rows[5];
   std::ifstream in(row.params);
@@ -145,6 +151,77 @@ TEST(Sampler, IsAFunctionOfSeedAndIndexAndTripletsShareASubject) {
   EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 21, 3, 1), InputError);    // more than the rows
 }
 
+// Mixed batches: each batch takes its share of same-subject groups from each source, every
+// source cycling through its own epochs; a share of a source no row has is an error.
+TEST(Sampler, MixedBatchesTakeTheirShareFromEachSource) {
+  train::Manifest m;
+  for (int s = 0; s < 9; ++s)
+    for (int f = 0; f < 3; ++f) {
+      train::Sample r;
+      r.source = s < 3 ? "small" : "large";
+      r.subject = r.source + std::to_string(s);
+      r.image = r.subject + "_" + std::to_string(f);
+      m.rows.push_back(r);
+    }
+  const std::map<std::string, double> mix = {{"small", 1.0}, {"large", 2.0}};
+  const train::Sampler a(m, train::Sampling::Mixed, 9, 3, 4, mix), b(m, train::Sampling::Mixed, 9, 3, 4, mix);
+  EXPECT_EQ(a.batches_per_epoch(), 3) << "the large source's 6 subjects, 2 per batch";
+  std::set<std::string> small_seen;
+  for (int64_t i = 0; i < 6; ++i) {
+    const auto x = a.batch(i);
+    EXPECT_EQ(x, b.batch(i));
+    ASSERT_EQ(x.size(), 9u);
+    int small = 0;
+    for (int g = 0; g < 3; ++g) {
+      const auto& first = m.rows[x[size_t(g * 3)]];
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(m.rows[x[size_t(g * 3 + k)]].subject, first.subject) << "one subject";
+      small += first.source == "small";
+      if (first.source == "small") small_seen.insert(first.subject);
+    }
+    EXPECT_EQ(small, 1) << "a third of each batch from the small source (batch " << i << ")";
+  }
+  EXPECT_EQ(small_seen.size(), 3u) << "the small source cycles through all its subjects";
+  // Plain rows mixed by source (group 1).
+  const train::Sampler p(m, train::Sampling::Mixed, 4, 1, 4, {{"small", 1.0}, {"large", 1.0}});
+  int small = 0;
+  for (size_t r : p.batch(0)) small += m.rows[r].source == "small";
+  EXPECT_EQ(small, 2);
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Mixed, 9, 3, 4, {{"celeba", 1.0}}), InputError);  // no such rows
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Mixed, 9, 3, 4), InputError);       // mixed needs shares
+  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 9, 3, 4, mix), InputError);  // shares need mixed
+}
+
+// A missing and a corrupt image: with a `skipped` list the batch keeps its size, each bad row
+// replaced by the next readable row of its group, and both are named; without it, an error.
+TEST(Loader, UnreadableImagesAreReplacedInTheirGroupAndCounted) {
+  const train::Manifest full = train::read_manifest((synth_set() / "manifest.jsonl").string());
+  train::Manifest m = full.select("train");
+  ASSERT_GE(m.rows.size(), 8u);
+  m.rows.resize(6);  // two groups of 3 rows, as a sampler hands them over
+  const fs::path d = fresh_dir("unreadable");
+  write_text(d / "corrupt.png", "not a png at all");
+  m.rows[1].image = (d / "missing.png").string();
+  m.rows[3].image = (d / "corrupt.png").string();
+  const std::vector<size_t> rows = {0, 1, 2, 3, 4, 5};
+  train::LoadOptions lo;
+  lo.size = 32;
+  lo.group = 3;
+  EXPECT_THROW(train::load_batch(m, rows, test_model(), lo), InputError);
+  std::vector<std::string> skipped;
+  const train::Batch b = train::load_batch(m, rows, test_model(), lo, &skipped);
+  ASSERT_EQ(b.images.size(), 6u);
+  ASSERT_EQ(skipped.size(), 2u);
+  EXPECT_NE(skipped[0].find("missing.png"), std::string::npos) << skipped[0];
+  EXPECT_NE(skipped[1].find("corrupt.png"), std::string::npos) << skipped[1];
+  EXPECT_EQ(b.images[1].pixels, b.images[2].pixels) << "row 1 takes the next readable row of its group";
+  EXPECT_EQ(b.images[3].pixels, b.images[4].pixels) << "row 3 takes row 4, not a row of the other group";
+  EXPECT_NE(b.images[0].pixels, b.images[2].pixels);
+  // A group with nothing readable cannot be filled.
+  m.rows[4].image = m.rows[5].image = (d / "missing.png").string();
+  skipped.clear();
+  EXPECT_THROW(train::load_batch(m, rows, test_model(), lo, &skipped), InputError);
+}
+
 // Configs: each bad key is named; nothing else is needed to see the error.
 TEST(TrainConfig, ErrorsNameTheKey) {
   const fs::path d = fresh_dir("config");
@@ -172,6 +249,17 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   expect_error("data: {train: m.jsonl}\nbatch: 4\nstages:\n  - {steps: 5, sampling: triplets, terms: {id: 1}}\n",
                "group");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {id: 1}}\n", "triplets");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, sampling: mixed, terms: {img: 1}}\n", "mix");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, mix: {a: 1}, terms: {img: 1}}\n", "mix");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, sampling: mixed, mix: {a: -1}, terms: {img: 1}}\n",
+               "stages[0].mix.a");
+  {
+    write_text(d / "mixed.yaml",
+               "data: {train: m.jsonl}\nbatch: 6\nstages:\n  - {steps: 5, sampling: mixed, group: 3, mix: {celeba: 1, "
+               "bp4d: 2}, terms: {img: 1, id: 1}}\n");
+    const auto mc = train::read_config((d / "mixed.yaml").string());
+    EXPECT_EQ(mc.stages[0].mix.at("bp4d"), 2.0);
+  }
   expect_error("data: {train: m.jsonl}\nnetwork: {size: 8}\nstages:\n  - {steps: 5, terms: {img: 1}}\n",
                "network.size");
   expect_error("data: [1, 2]\n", "'data'");

@@ -184,8 +184,8 @@ TEST(Importers, FolderTakesSubjectsLandmarksAndLabels) {
   EXPECT_THROW(import_folder((root / "imgs").string(), o, r3), InputError) << "labels that name no image";
 }
 
-// Two datasets into one: paths still resolve from the new folder, a split filter, and a subject
-// id both use kept apart.
+// Two datasets into one: paths still resolve from the new folder, a split filter, a subject id
+// both use kept apart, and each row's source.
 TEST(Importers, MergeJoinsManifestsAndKeepsSubjectsApart) {
   const fs::path root = fresh_dir("merge");
   auto manifest = [&](const std::string& name, const std::vector<std::pair<std::string, std::string>>& subject_split) {
@@ -215,6 +215,8 @@ TEST(Importers, MergeJoinsManifestsAndKeepsSubjectsApart) {
   write_manifest((root / "mix.jsonl").string(), rows);
   const Manifest back = read_manifest((root / "mix.jsonl").string());
   EXPECT_EQ(back.rows[2].image, (root / "bp4d" / "i0.png").string());
+  EXPECT_EQ(rows[0].source, "m_1") << "each row keeps its input as its source (mixed sampling's key)";
+  EXPECT_EQ(back.rows[2].source, "m_2");
   ImportReport r2;
   EXPECT_THROW(merge_manifests({a}, "", r2), InputError);
 }

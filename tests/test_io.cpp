@@ -52,6 +52,23 @@ TEST(Io, ReadsSixteenBitGreyAlphaAndAppliesTheExifOrientation) {
   }
 }
 
+// The blur of the synthetic set's augmentation: a flat image stays flat, an impulse spreads
+// into a symmetric kernel that keeps the total.
+TEST(Io, GaussianBlurKeepsFlatImagesAndTheTotal) {
+  io::Image flat{9, 7, 3, std::vector<float>(9 * 7 * 3, 0.25f)};
+  for (float v : io::gaussian_blur(flat, 1.2).pixels) EXPECT_NEAR(v, 0.25f, 1e-6f);
+  io::Image dot{15, 15, 1, std::vector<float>(15 * 15, 0.0f)};
+  dot.pixels[7 * 15 + 7] = 1.0f;
+  const io::Image b = io::gaussian_blur(dot, 1.0);
+  double total = 0;
+  for (float v : b.pixels) total += v;
+  EXPECT_NEAR(total, 1.0, 1e-5);
+  EXPECT_NEAR(b.pixels[7 * 15 + 6], b.pixels[7 * 15 + 8], 1e-7);
+  EXPECT_NEAR(b.pixels[6 * 15 + 7], b.pixels[7 * 15 + 6], 1e-7);
+  EXPECT_LT(b.pixels[7 * 15 + 7], 0.2f);
+  EXPECT_EQ(io::gaussian_blur(dot, 0.0).pixels, dot.pixels);
+}
+
 TEST(Io, BadImagesGiveClearErrors) {
   std::ofstream(tmp("junk.png")) << "not a png";
   try {

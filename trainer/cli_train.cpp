@@ -42,10 +42,12 @@ void register_train(CLI::App& app, Action& action) {
         vk::Context ctx(context_options(o->dev));
         const train::RunSummary s = train::run_training(
             ctx, cfg, train::RunOptions{o->out, o->resume, o->quiet, o->stop_after, !o->no_prefetch});
-        std::printf("train: %lld/%lld steps (%.1f images/s on %s, %lld skipped)%s%s; last checkpoint %s\n",
-                    (long long)s.steps, (long long)s.total_steps, s.images_per_s, ctx.caps().name.c_str(),
-                    (long long)s.skipped, s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(),
-                    s.last_checkpoint.c_str());
+        std::printf(
+            "train: %lld/%lld steps (%.1f images/s on %s, %lld skipped, %lld unreadable images)%s%s; last "
+            "checkpoint %s\n",
+            (long long)s.steps, (long long)s.total_steps, s.images_per_s, ctx.caps().name.c_str(), (long long)s.skipped,
+            (long long)s.skipped_rows, s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(),
+            s.last_checkpoint.c_str());
         if (s.val_vertex_error_mm >= 0)
           std::printf("validation: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f mm), AU F1 %.3f\n",
                       s.val_landmark_rmse_px, s.val_vertex_error_mm, s.mean_face_vertex_error_mm, s.val_au_f1);
@@ -74,6 +76,12 @@ void register_train(CLI::App& app, Action& action) {
     c->add_option("--val-share", o->synth.val_share, "Share of subjects in the validation split")
         ->check(CLI::Range(0.0, 0.99));
     c->add_option("--max-yaw", o->synth.max_yaw_deg, "Largest head turn in degrees")->check(CLI::Range(0.0, 80.0));
+    c->add_option("--blur-share", o->synth.blur_share, "Share of images blurred (Gaussian, sigma 0.3 to --max-blur)")
+        ->check(CLI::Range(0.0, 1.0));
+    c->add_option("--max-blur", o->synth.max_blur_px, "Largest blur sigma in pixels")->check(CLI::Range(0.3, 10.0));
+    c->add_option("--jpeg-share", o->synth.jpeg_share, "Share of images written as JPEG (quality --jpeg-min to 90)")
+        ->check(CLI::Range(0.0, 1.0));
+    c->add_option("--jpeg-min", o->synth.jpeg_quality_min, "Lowest JPEG quality")->check(CLI::Range(5, 90));
     add_device_options(*c, o->dev);
     c->callback([o, &action] {
       action = [o] {

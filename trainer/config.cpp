@@ -182,7 +182,20 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     if (!(s.lr > 0) || !(s.lr_floor >= 0 && s.lr_floor <= 1))
       throw InputError("config: '" + n.key("lr") + "' must be > 0 and 'lr_floor' in [0, 1]");
     s.sampling = n.get<std::string>("sampling", "plain");
-    s.group = n.get<int64_t>("group", 3);
+    s.group = n.get<int64_t>("group", s.sampling == "mixed" ? 1 : 3);
+    if (n.has("mix")) {
+      const Node mixn = n.child("mix");
+      const YAML::Node raw = n.raw("mix");
+      for (const auto& kv : raw) {
+        if (!kv.first.IsScalar())
+          throw InputError("config: '" + n.key("mix") + "' has a key that is not a plain source name");
+        const std::string src = kv.first.Scalar();
+        const double w = mixn.get<double>(src, 0.0);
+        if (!(w > 0) || !std::isfinite(w)) throw InputError("config: '" + mixn.key(src) + "' must be a share > 0");
+        s.mix[src] = w;
+      }
+      mixn.check_all_known();
+    }
     s.manifest = resolve(dir, n.get<std::string>("train", ""));
     if (!s.manifest.empty() && !io::path_exists(s.manifest))
       throw InputError("config: manifest '" + s.manifest + "' of '" + n.key("train") + "' does not exist");
@@ -197,13 +210,20 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     }
     terms.check_all_known();
     n.check_all_known();
-    if (s.sampling != "plain" && s.sampling != "triplets" && s.sampling != "labelled")
-      throw InputError("config: '" + n.key("sampling") + "' must be plain, triplets or labelled");
+    if (s.sampling != "plain" && s.sampling != "triplets" && s.sampling != "labelled" && s.sampling != "mixed")
+      throw InputError("config: '" + n.key("sampling") + "' must be plain, triplets, labelled or mixed");
     if (s.sampling == "triplets" && (s.group < 2 || c.batch % s.group))
       throw InputError("config: '" + n.key("group") + "' must be >= 2 and divide the batch of " +
                        std::to_string(c.batch));
-    if (s.weights[Term::Identity] > 0 && s.sampling != "triplets")
-      throw InputError("config: '" + terms.key("id") + "' needs sampling: triplets (groups of one subject)");
+    if (s.sampling == "mixed" && (s.group < 1 || c.batch % s.group))
+      throw InputError("config: '" + n.key("group") + "' must be >= 1 and divide the batch of " +
+                       std::to_string(c.batch));
+    if ((s.sampling == "mixed") != !s.mix.empty())
+      throw InputError("config: '" + n.key("mix") + "' (a share per source) goes with sampling: mixed, and only there");
+    const bool grouped = s.sampling == "triplets" || (s.sampling == "mixed" && s.group >= 2);
+    if (s.weights[Term::Identity] > 0 && !grouped)
+      throw InputError("config: '" + terms.key("id") +
+                       "' needs groups of one subject (sampling: triplets, or mixed with group >= 2)");
     c.stages.push_back(s);
   }
   top.check_all_known();

@@ -36,7 +36,7 @@ std::string relative(const fs::path& dir, const std::string& p) {
 Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
   if (!j.is_object()) throw InputError("a row must be a JSON object");
   static const char* known[] = {"image", "subject", "sequence", "frame", "landmarks", "landmarks5",
-                                "mask",  "au",      "params",   "split", "fold"};
+                                "mask",  "au",      "params",   "split", "fold",      "source"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::none_of(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }))
       throw InputError("unknown key '" + it.key() + "'");
@@ -86,6 +86,7 @@ Sample parse_row(const nlohmann::json& j, const fs::path& dir) {
   }
   s.split = j.value("split", std::string("train"));
   s.fold = j.value("fold", -1);
+  s.source = j.value("source", std::string());
   return s;
 }
 
@@ -156,6 +157,7 @@ void write_manifest(const std::string& path, const std::vector<Sample>& rows) {
       }
       j["split"] = s.split;
       if (s.fold >= 0) j["fold"] = s.fold;
+      if (!s.source.empty()) j["source"] = s.source;
       out << j.dump() << "\n";
     }
   });
@@ -165,55 +167,118 @@ Sampling sampling_from_name(const std::string& s) {
   if (s == "plain") return Sampling::Plain;
   if (s == "triplets") return Sampling::Triplets;
   if (s == "labelled") return Sampling::Labelled;
-  throw InputError("sampling '" + s + "' is unknown (plain, triplets, labelled)");
+  if (s == "mixed") return Sampling::Mixed;
+  throw InputError("sampling '" + s + "' is unknown (plain, triplets, labelled, mixed)");
 }
 
-Sampler::Sampler(const Manifest& m, Sampling kind, int64_t batch, int64_t group, uint64_t seed)
-    : kind_(kind), batch_(batch), group_(group), seed_(seed) {
-  if (batch < 1) throw InputError("sampler: the batch must be >= 1");
-  if (kind == Sampling::Triplets) {
-    if (group < 2 || batch % group)
-      throw InputError("sampler: triplet batches need a group >= 2 dividing the batch of " + std::to_string(batch));
-    std::map<std::string, std::vector<size_t>> by;
-    for (size_t i = 0; i < m.rows.size(); ++i) by[m.rows[i].subject].push_back(i);
-    for (auto& [s, rows] : by)
-      if (int64_t(rows.size()) >= group) subjects_.push_back(rows);
-    if (int64_t(subjects_.size()) < batch / group)
-      throw InputError("sampler: " + std::to_string(subjects_.size()) + " subjects with >= " + std::to_string(group) +
-                       " images; a batch needs " + std::to_string(batch / group));
-    return;
+namespace {
+
+// Units of a pool: each row alone (group 1), or each subject's rows when it has >= group.
+std::vector<std::vector<size_t>> units_of(const Manifest& m, const std::vector<size_t>& rows, int64_t group) {
+  std::vector<std::vector<size_t>> units;
+  if (group <= 1) {
+    for (size_t r : rows) units.push_back({r});
+    return units;
   }
-  for (size_t i = 0; i < m.rows.size(); ++i)
-    if (kind == Sampling::Plain || !m.rows[i].au.empty()) pool_.push_back(i);
-  if (int64_t(pool_.size()) < batch)
-    throw InputError("sampler: " + std::to_string(pool_.size()) + (kind == Sampling::Labelled ? " AU-labelled" : "") +
-                     " rows for a batch of " + std::to_string(batch));
+  std::map<std::string, std::vector<size_t>> by;
+  for (size_t r : rows) by[m.rows[r].subject].push_back(r);
+  for (auto& [s, rs] : by)
+    if (int64_t(rs.size()) >= group) units.push_back(rs);
+  return units;
+}
+
+// Largest-remainder split of `total` by `shares` (each >= 0, sum > 0).
+std::vector<int64_t> apportion(int64_t total, const std::vector<double>& shares) {
+  double sum = 0;
+  for (double w : shares) sum += w;
+  std::vector<int64_t> n(shares.size());
+  std::vector<std::pair<double, size_t>> rest;
+  int64_t given = 0;
+  for (size_t i = 0; i < shares.size(); ++i) {
+    const double exact = double(total) * shares[i] / sum;
+    n[i] = int64_t(std::floor(exact));
+    given += n[i];
+    rest.push_back({-(exact - double(n[i])), i});  // largest remainder first, then by order
+  }
+  std::sort(rest.begin(), rest.end());
+  for (size_t k = 0; given < total; ++k, ++given) ++n[rest[k % rest.size()].second];
+  return n;
+}
+
+}  // namespace
+
+Sampler::Sampler(const Manifest& m, Sampling kind, int64_t batch, int64_t group, uint64_t seed,
+                 const std::map<std::string, double>& mix_shares)
+    : batch_(batch), group_(kind == Sampling::Triplets || kind == Sampling::Mixed ? group : 1) {
+  if (batch < 1) throw InputError("sampler: the batch must be >= 1");
+  if (kind == Sampling::Triplets && group < 2)
+    throw InputError("sampler: triplet batches need a group >= 2 (got " + std::to_string(group) + ")");
+  if (group_ < 1 || batch % group_)
+    throw InputError("sampler: the group of " + std::to_string(group_) + " must divide the batch of " +
+                     std::to_string(batch));
+  const int64_t groups = batch / group_;
+  if (kind != Sampling::Mixed) {
+    if (!mix_shares.empty()) throw InputError("sampler: shares per source need sampling: mixed");
+    std::vector<size_t> rows;
+    for (size_t i = 0; i < m.rows.size(); ++i)
+      if (kind != Sampling::Labelled || !m.rows[i].au.empty()) rows.push_back(i);
+    pools_.push_back(
+        Pool{kind == Sampling::Labelled ? "AU-labelled rows" : "rows", units_of(m, rows, group_), groups, seed});
+  } else {
+    if (mix_shares.empty()) throw InputError("sampler: mixed sampling needs a share per source (mix: {name: share})");
+    std::vector<double> shares;
+    for (const auto& [src, w] : mix_shares) {
+      if (!(w > 0) || !std::isfinite(w))
+        throw InputError("sampler: the share of source '" + src + "' must be a positive number");
+      shares.push_back(w);
+    }
+    const std::vector<int64_t> quota = apportion(groups, shares);
+    size_t k = 0;
+    for (const auto& [src, w] : mix_shares) {
+      std::vector<size_t> rows;
+      for (size_t i = 0; i < m.rows.size(); ++i)
+        if (m.rows[i].source == src) rows.push_back(i);
+      if (rows.empty())
+        throw InputError("sampler: no row of the manifest has source '" + src +
+                         "' (auface data merge writes each row's source: the input manifest's file stem)");
+      if (quota[k] > 0)
+        pools_.push_back(Pool{"rows of source '" + src + "'", units_of(m, rows, group_), quota[k], mix(seed, 1 + k)});
+      ++k;
+    }
+  }
+  for (const Pool& p : pools_)
+    if (int64_t(p.units.size()) < p.quota)
+      throw InputError("sampler: " + std::to_string(p.units.size()) +
+                       (group_ > 1 ? " subjects with >= " + std::to_string(group_) + " images among the " : " ") +
+                       p.name + "; a batch needs " + std::to_string(p.quota));
 }
 
 int64_t Sampler::batches_per_epoch() const {
-  if (kind_ == Sampling::Triplets) return int64_t(subjects_.size()) / (batch_ / group_);
-  return int64_t(pool_.size()) / batch_;
+  int64_t most = 1;
+  for (const Pool& p : pools_) most = std::max(most, int64_t(p.units.size()) / p.quota);
+  return most;
 }
 
 std::vector<size_t> Sampler::batch(int64_t index) const {
-  const int64_t per = batches_per_epoch(), epoch = index / per, in = index % per;
   std::vector<size_t> out;
-  if (kind_ == Sampling::Triplets) {
-    const auto order = permutation(subjects_.size(), mix(seed_, uint64_t(epoch)));
-    const int64_t groups = batch_ / group_;
-    for (int64_t g = 0; g < groups; ++g) {
-      const size_t s = order[size_t(in * groups + g)];
-      const auto pick = permutation(subjects_[s].size(), mix(mix(seed_, uint64_t(epoch)), s + 1));
-      for (int64_t k = 0; k < group_; ++k) out.push_back(subjects_[s][pick[size_t(k)]]);
+  for (const Pool& p : pools_) {
+    const int64_t per = int64_t(p.units.size()) / p.quota, epoch = index / per, in = index % per;
+    const auto order = permutation(p.units.size(), mix(p.seed, uint64_t(epoch)));
+    for (int64_t g = 0; g < p.quota; ++g) {
+      const size_t u = order[size_t(in * p.quota + g)];
+      if (group_ <= 1) {
+        out.push_back(p.units[u][0]);
+        continue;
+      }
+      const auto pick = permutation(p.units[u].size(), mix(mix(p.seed, uint64_t(epoch)), u + 1));
+      for (int64_t k = 0; k < group_; ++k) out.push_back(p.units[u][pick[size_t(k)]]);
     }
-    return out;
   }
-  const auto order = permutation(pool_.size(), mix(seed_, uint64_t(epoch)));
-  for (int64_t k = 0; k < batch_; ++k) out.push_back(pool_[order[size_t(in * batch_ + k)]]);
   return out;
 }
 
-Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o) {
+Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o,
+                 std::vector<std::string>* skipped) {
   frontend::PrepareOptions po;
   po.size = o.size;
   po.align = o.align;
@@ -260,16 +325,30 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
       });
     for (auto& th : pool) th.join();
   }
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = 0; i < n; ++i)
     if (failures[i]) std::rethrow_exception(failures[i]);
-    if (!errors[i].empty()) throw InputError(errors[i]);
+  // Each unreadable row takes the next readable row of its group (in order, wrapping).
+  std::vector<size_t> use(n);
+  const size_t g = o.group > 1 && n % size_t(o.group) == 0 ? size_t(o.group) : n;
+  for (size_t i = 0; i < n; ++i) {
+    use[i] = i;
+    if (errors[i].empty()) continue;
+    if (!skipped) throw InputError(errors[i]);
+    skipped->push_back(errors[i]);
+    const size_t g0 = i / g * g;
+    size_t k = 1;
+    while (k < g && !errors[g0 + (i - g0 + k) % g].empty()) ++k;
+    if (k == g)
+      throw InputError("no readable image in a group of " + std::to_string(g) + " rows of " + m.path + " (" +
+                       errors[i] + ")");
+    use[i] = g0 + (i - g0 + k) % g;
   }
   Batch b;
   for (size_t i = 0; i < n; ++i) {
-    b.images.push_back(std::move(faces[i].crop));
-    b.landmarks.push_back(std::move(faces[i].landmarks));
-    b.masks.push_back(std::move(faces[i].mask));
-    b.au_labels.push_back(std::move(labels[i]));
+    b.images.push_back(faces[use[i]].crop);
+    b.landmarks.push_back(faces[use[i]].landmarks);
+    b.masks.push_back(faces[use[i]].mask);
+    b.au_labels.push_back(labels[use[i]]);
   }
   return b;
 }

@@ -9,7 +9,8 @@
 //    which say which detected face is meant: `auface data landmarks`),
 //    "au": {"1": 0, "12": 1, "4": 9} (FACS number -> 0 / 1; 9 or absent = not coded),
 //    "params": "params/s000_f01.json" (optional ground truth, the render schema),
-//    "split": "train" | "val" | "test", "fold": 0 (optional)}
+//    "split": "train" | "val" | "test", "fold": 0 (optional),
+//    "source": "celeba" (optional: the dataset a merged row came from; mixed sampling's key)}
 #include <cstdint>
 #include <map>
 #include <string>
@@ -30,6 +31,7 @@ struct Sample {
   std::map<int, int> au;  // FACS number -> 0 / 1 (coded entries only)
   std::string split = "train";
   int fold = -1;
+  std::string source;  // {} for a manifest that is one dataset
 };
 
 struct Manifest {
@@ -47,22 +49,34 @@ void write_manifest(const std::string& path, const std::vector<Sample>& rows);
 // Batches as a pure function of (seed, batch index): a resumed run continues the exact
 // sequence by its step number. Plain: a fresh permutation of the rows each epoch. Triplets:
 // groups of F images of one subject (the identity-consistency term), subjects permuted each
-// epoch. Labelled: plain, over the rows with at least one coded AU.
-enum class Sampling { Plain, Triplets, Labelled };
-Sampling sampling_from_name(const std::string& s);  // "plain" | "triplets" | "labelled"
+// epoch. Labelled: plain, over the rows with at least one coded AU. Mixed: each batch takes a
+// fixed share from each source (the rows' "source", e.g. CelebA and BP4D in stage 3), in
+// groups of F images of one subject when group >= 2; each source cycles through its own
+// epochs, so a small source repeats while a large one is still on its first pass.
+enum class Sampling { Plain, Triplets, Labelled, Mixed };
+Sampling sampling_from_name(const std::string& s);  // "plain" | "triplets" | "labelled" | "mixed"
 
 class Sampler {
  public:
-  Sampler(const Manifest& m, Sampling kind, int64_t batch, int64_t group, uint64_t seed);
+  // mix: source -> share of each batch (Mixed only; shares are normalised, and each source's
+  // number of groups per batch is its share of batch / group by largest remainders).
+  Sampler(const Manifest& m, Sampling kind, int64_t batch, int64_t group, uint64_t seed,
+          const std::map<std::string, double>& mix = {});
   std::vector<size_t> batch(int64_t index) const;  // row indices into the manifest
-  int64_t batches_per_epoch() const;
+  int64_t batches_per_epoch() const;               // of the pool that takes longest to go through
+  int64_t group() const { return group_; }         // consecutive rows of one subject (1: none)
 
  private:
-  Sampling kind_;
+  // Units drawn without replacement each epoch: single rows, or a subject's rows (>= group)
+  // from which `group` are picked; `quota` units per batch.
+  struct Pool {
+    std::string name;
+    std::vector<std::vector<size_t>> units;
+    int64_t quota = 0;
+    uint64_t seed = 0;
+  };
   int64_t batch_, group_;
-  uint64_t seed_;
-  std::vector<size_t> pool_;                   // plain / labelled: the rows drawn from
-  std::vector<std::vector<size_t>> subjects_;  // triplets: rows per subject (>= group)
+  std::vector<Pool> pools_;
 };
 
 struct LoadOptions {
@@ -70,12 +84,18 @@ struct LoadOptions {
   bool align = true;      // 5-point similarity crop from the landmarks (the front end's)
   bool skin_mask = true;  // the front end's skin mask (else the row's mask, else ones)
   int threads = 0;        // decoding threads (0: the machine's cores, at most one per row)
+  int64_t group = 1;      // rows per subject group in the batch (the sampler's group)
 };
 
 // The rows as the training step takes them; labels in the model's AU order (9 = not coded).
 // Rows are decoded and prepared on `threads` threads; the batch is the same for any count
-// (each row is a pure function of its file), and the error of a bad row is that of the first
-// bad row in order.
-Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o);
+// (each row is a pure function of its file). Without `skipped`, a bad row is an InputError
+// (that of the first bad row in order). With it, a bad row is replaced by the next readable
+// row of its group (in group order, wrapping; a plain batch is one group), so the batch keeps
+// its size and its same-subject groups, and its message is added to `skipped`; a group with
+// no readable row is an InputError. Rows that could not be read (missing, corrupt, no
+// landmarks) are named with their error.
+Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o,
+                 std::vector<std::string>* skipped = nullptr);
 
 }  // namespace auface::train

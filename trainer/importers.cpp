@@ -434,6 +434,7 @@ std::vector<Sample> merge_manifests(const std::vector<std::string>& paths, const
     std::string stem = fs::path(paths[i]).stem().string();
     if (stem_count[stem] > 1) stem += "_" + std::to_string(i + 1);
     for (Sample r : in[i].rows) {
+      if (r.source.empty()) r.source = stem;  // mixed sampling draws shares by source
       if (users[r.subject].size() > 1) {
         ex.add(report, "rows whose subject id another input also uses (renamed <manifest stem>/<id>)",
                stem + "/" + r.subject);

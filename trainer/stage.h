@@ -3,6 +3,7 @@
 // trains, how long, and its learning-rate schedule. The fit's coarse-to-fine schedule is two
 // stages of this kind (landmarks, then photometric); the trainer's three stages are others.
 #include <cmath>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -19,10 +20,12 @@ struct Stage {
   float lr = 0.01f;
   // Cosine schedule over the stage from lr down to lr * lr_floor (1 = constant).
   float lr_floor = 0.05f;
-  // Training: how batches are drawn (trainer/dataset.h Sampling: plain, triplets, labelled)
-  // and the images per subject of a triplet batch (F of Eq. 4).
+  // Training: how batches are drawn (trainer/dataset.h Sampling: plain, triplets, labelled,
+  // mixed), the images per subject of a group (F of Eq. 4; triplets, and mixed when >= 2),
+  // and for mixed, each source's share of a batch.
   std::string sampling = "plain";
   int64_t group = 3;
+  std::map<std::string, double> mix;
   std::string manifest;  // training rows of this stage ({} = the config's data.train)
   float lr_at(int i) const {
     const double c = 0.5 * (1.0 + std::cos(3.14159265358979323846 * double(i) / double(std::max(1, steps))));

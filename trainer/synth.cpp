@@ -115,24 +115,29 @@ SynthReport synthesize(vk::Context& ctx, const model::FaceModel& m, const std::s
       io::Image img = r.image(f);
       const auto cov = r.coverage(f);
       const auto bg = background(o.size, g);
-      const float sigma = 0.005f + 0.015f * u(g);
-      std::normal_distribution<float> noise(0, sigma);
       for (size_t i = 0; i < cov.size(); ++i)
-        for (int c = 0; c < 3; ++c) {
-          float& v = img.pixels[3 * i + size_t(c)];
-          v = std::clamp((cov[i] > 0 ? v : bg[3 * i + size_t(c)]) + noise(g), 0.0f, 1.0f);
-        }
+        for (int c = 0; c < 3; ++c)
+          if (cov[i] <= 0) img.pixels[3 * i + size_t(c)] = bg[3 * i + size_t(c)];
+      // The draws are made for every image (the random stream does not depend on the shares).
+      const double blur = u(g) < o.blur_share ? 0.3 + (o.max_blur_px - 0.3) * u(g) : 0.0;
+      const float sigma = 0.005f + 0.015f * u(g);
+      const bool jpeg = u(g) < o.jpeg_share;
+      const int quality = o.jpeg_quality_min + int(std::lround((90 - o.jpeg_quality_min) * u(g)));
+      if (blur > 0) img = io::gaussian_blur(img, blur);
+      std::normal_distribution<float> noise(0, sigma);
+      for (float& v : img.pixels) v = std::clamp(v + noise(g), 0.0f, 1.0f);
+      const std::string ext = jpeg ? ".jpg" : ".png";
       Sample row;
-      row.image = (root / "images" / (std::string(stem) + ".png")).string();
+      row.image = (root / "images" / (std::string(stem) + ext)).string();
       row.landmarks_file = (root / "images" / (std::string(stem) + ".pts")).string();
       row.params = (root / "params" / (std::string(stem) + ".json")).string();
-      io::write_image(row.image, img);
+      io::write_image(row.image, img, jpeg ? quality : 0);
       io::write_pts(row.landmarks_file, r.landmarks_2d(f));
       io::write_json(row.params, render::params_to_json(frames[size_t(f)], m));
       row.subject = row.sequence = subject;
       row.frame = f;
       row.split = s >= o.subjects - val_subjects ? "val" : "train";
-      csv += "images/" + std::string(stem) + ".png";
+      csv += "images/" + std::string(stem) + ext;
       for (int32_t id : m.au_ids) {
         const bool on = std::find(active[size_t(f)].begin(), active[size_t(f)].end(), id) != active[size_t(f)].end();
         const bool unknown = u(g) < o.unknown_share;

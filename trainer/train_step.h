@@ -24,6 +24,7 @@ struct Batch {
   std::vector<std::vector<float>> landmarks;  // 68 x 2 pixels in the crop
   std::vector<std::vector<float>> masks;      // size x size skin masks ({} = all ones)
   std::vector<std::vector<float>> au_labels;  // K per image: 0, 1, other = not coded ({} = none)
+  std::vector<std::string> skipped;           // rows replaced because they could not be read
 };
 
 // ImageNet normalisation (torchvision's): (rgb - mean) / std per channel, NCHW.

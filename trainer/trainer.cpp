@@ -177,7 +177,8 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     if (trains.back().rows.empty())
       throw InputError("train: manifest '" + file + "' has no rows of split '" + c.train_split + "'");
     try {
-      samplers.emplace_back(trains.back(), sampling_from_name(s.sampling), c.batch, s.group, c.seed + 1000003ull * i);
+      samplers.emplace_back(trains.back(), sampling_from_name(s.sampling), c.batch, s.group, c.seed + 1000003ull * i,
+                            s.mix);
     } catch (const InputError& e) { throw InputError("train: stage '" + s.name + "': " + e.what()); }
   }
   const fs::path run(o.out), ckdir = run / "checkpoints", metrics = run / "metrics.jsonl";
@@ -237,7 +238,8 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
   const LoadOptions lo{c.size, c.align, c.skin_mask};
   const auto t0 = Clock::now();
   auto window = t0;
-  int64_t window_images = 0, steps_run = 0;
+  int64_t window_images = 0, steps_run = 0, rows_loaded = 0;
+  std::string last_unreadable;
   int current = -1;
   // Global step g (1-based) -> stage and step within it.
   auto locate = [&](int64_t g, int& si, int64_t& t) {
@@ -295,7 +297,12 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     int si = 0;
     int64_t t = 0;
     locate(g, si, t);
-    return load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lo);
+    LoadOptions lg = lo;
+    lg.group = samplers[size_t(si)].group();
+    std::vector<std::string> skipped;
+    Batch b = load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lg, &skipped);
+    b.skipped = std::move(skipped);
+    return b;
   };
   std::future<Batch> next;
   if (o.prefetch && done + 1 <= sum.total_steps) next = std::async(std::launch::async, batch_of, done + 1);
@@ -314,6 +321,18 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       step.record(s.weights);
       current = si;
     }
+    // Unreadable rows were replaced within their group (load_batch); each is reported once
+    // per occurrence, and a dataset that is mostly unreadable stops the run.
+    rows_loaded += c.batch;
+    for (const std::string& why : batch.skipped) {
+      ++sum.skipped_rows;
+      last_unreadable = why;
+      if (!o.quiet) std::fprintf(stderr, "\ntrain: warning: skipped an unreadable image: %s\n", why.c_str());
+    }
+    if (sum.skipped_rows * 2 > rows_loaded && rows_loaded >= 4 * c.batch)
+      throw InputError("train: " + std::to_string(sum.skipped_rows) + " of the " + std::to_string(rows_loaded) +
+                       " images loaded so far could not be read (last: " + last_unreadable +
+                       "): the dataset is mostly unreadable; `auface data info MANIFEST` lists missing files");
     step.set_batch(batch);
     step.optimizer().set_lr(s.lr_at(int(t)));
     const StepResult r = step.run();
@@ -331,6 +350,7 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
                           {"lr", r.optim.lr},
                           {"grad_norm", r.optim.grad_norm},
                           {"skipped", r.optim.skipped},
+                          {"unreadable_images", sum.skipped_rows},
                           {"clipped", r.optim.clipped},
                           {"images_per_s", ips}};
       for (int k = 0; k < kTerms; ++k)

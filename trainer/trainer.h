@@ -23,7 +23,8 @@ struct RunOptions {
 };
 
 struct RunSummary {
-  int64_t steps = 0, skipped = 0, total_steps = 0;
+  int64_t steps = 0, skipped = 0, total_steps = 0;  // skipped: steps with a non-finite gradient
+  int64_t skipped_rows = 0;                         // unreadable images replaced in their batch
   double seconds = 0, images_per_s = 0;
   std::string last_checkpoint, resumed_from;
   double val_landmark_rmse_px = -1, val_vertex_error_mm = -1, val_au_f1 = -1, mean_face_vertex_error_mm = -1;

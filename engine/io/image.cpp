@@ -75,7 +75,7 @@ Image read_image_rgb(const std::string& path, std::string* damage) {
   return img;
 }
 
-void write_image(const std::string& path, const Image& img) {
+void write_image(const std::string& path, const Image& img, int jpeg_quality) {
   if (img.pixels.size() != size_t(img.width * img.height * img.channels) || img.width <= 0 || img.height <= 0)
     throw Error("write_image('" + path + "'): the pixel buffer does not match " + std::to_string(img.width) + "x" +
                 std::to_string(img.height) + "x" + std::to_string(img.channels));
@@ -85,6 +85,7 @@ void write_image(const std::string& path, const Image& img) {
     if (!out)
       throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
     OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
+    if (jpeg_quality > 0) spec.attribute("Compression", "jpeg:" + std::to_string(std::clamp(jpeg_quality, 1, 100)));
     if (!out->open(tmp, spec))
       throw InputError("cannot write '" + path + "': " + out->geterror() + " (does the folder exist, is it writable?)");
     std::vector<float> clamped(img.pixels.size());
@@ -118,6 +119,35 @@ std::vector<unsigned char> encode_image(const Image& img, const std::string& for
   ok = out->close() && ok;
   if (!ok) throw Error("encode_image: " + out->geterror());
   return vec.buffer();
+}
+
+Image gaussian_blur(const Image& img, double sigma) {
+  if (!(sigma > 0)) return img;
+  const int r = std::max(1, int(std::ceil(3 * sigma)));
+  std::vector<float> k(size_t(2 * r + 1));
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[size_t(i + r)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (float& w : k) w = float(w / sum);
+  const int64_t W = img.width, H = img.height, C = img.channels;
+  // One pass along x (dx = 1) or y (dx = 0) from src into dst.
+  auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, bool along_x) {
+    for (int64_t y = 0; y < H; ++y)
+      for (int64_t x = 0; x < W; ++x)
+        for (int64_t c = 0; c < C; ++c) {
+          float acc = 0;
+          for (int i = -r; i <= r; ++i) {
+            const int64_t xx = along_x ? std::clamp<int64_t>(x + i, 0, W - 1) : x;
+            const int64_t yy = along_x ? y : std::clamp<int64_t>(y + i, 0, H - 1);
+            acc += k[size_t(i + r)] * src[size_t((yy * W + xx) * C + c)];
+          }
+          dst[size_t((y * W + x) * C + c)] = acc;
+        }
+  };
+  Image out = img;
+  std::vector<float> tmp(img.pixels.size());
+  pass(img.pixels, tmp, true);
+  pass(tmp, out.pixels, false);
+  return out;
 }
 
 Image downscale(const Image& img, int64_t max_side) {

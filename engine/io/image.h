@@ -23,8 +23,11 @@ inline constexpr int64_t kMaxImagePixels = 50000000;
 // returned (the rest as the decoder left it: black or grey) and *damage says what was wrong
 // (empty when nothing was).
 Image read_image_rgb(const std::string& path, std::string* damage = nullptr);
-// Writes through a temporary file in the same folder, renamed into place.
-void write_image(const std::string& path, const Image& img);
+// Writes through a temporary file in the same folder, renamed into place. jpeg_quality
+// (1-100) applies to .jpg files (0: OpenImageIO's default).
+void write_image(const std::string& path, const Image& img, int jpeg_quality = 0);
+// A separable Gaussian blur of standard deviation sigma pixels (edges clamped).
+Image gaussian_blur(const Image& img, double sigma);
 // The image as file bytes in memory ("png" or "jpg", 8 bits), e.g. to inline in HTML.
 std::vector<unsigned char> encode_image(const Image& img, const std::string& format);
 // Box-filtered by an integer factor so that the longer side is at most max_side.
