@@ -38,6 +38,7 @@ add_library(auface_engine STATIC
   io/csv.cpp
   io/output_folder.cpp
   render/face_renderer.cpp
+  render/face_params.cpp
   render/coefficients.cpp
   au/prior.cpp
   au/detect.cpp

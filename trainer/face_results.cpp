@@ -31,7 +31,7 @@ model::FaceModel grey_model(const model::FaceModel& m) {
 // A fixed light for the shape picture: ambient plus a key light from the camera's upper left.
 std::vector<float> shape_light() {
   const float y0 = ops::neutral_sh()[0];
-  std::vector<float> g(27, 0.0f);
+  std::vector<float> g(render::kLightParams, 0.0f);
   for (int c = 0; c < 3; ++c) {
     g[size_t(c * 9 + 0)] = 0.45f * y0;
     g[size_t(c * 9 + 1)] = 0.25f * y0;   // (1,-1): y, from above

@@ -4,7 +4,7 @@
 #include <cstring>
 
 #include "render/coefficients.h"
-#include "render/face_renderer.h"
+#include "render/face_params.h"
 #include "vk/context.h"
 #include "vk/kernel.h"
 

@@ -51,7 +51,7 @@ ShadeScratch make_shade_scratch(vk::Context& ctx, int64_t B, int64_t V, int64_t 
   return ShadeScratch{Tensor::empty(ctx, {B, model::padded_vertices(V), 3}, DType::f32, "shade gT"),
                       Tensor::empty(ctx, {B, V, 3}, DType::f32, "shade q"),
                       Tensor::empty(ctx, {chunks, std::max<int64_t>(B * A, 1)}, DType::f32, "shade partial gdelta"),
-                      Tensor::empty(ctx, {chunks, B * 27}, DType::f32, "shade partial ggamma")};
+                      Tensor::empty(ctx, {chunks, B * kLightCoefficients}, DType::f32, "shade partial ggamma")};
 }
 
 void shade_backward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& gC, const ShadeGrads& g,
@@ -66,7 +66,7 @@ void shade_backward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& gC, 
   vk::Context& ctx = rec.context();
   rec.dispatch(ctx.kernel("shade_bwd_vertex"), {tmean, tbasis, delta, gamma, N, gC, s.gT, s.q, gN}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "shade_bwd/vertex");  // 64 blocks per group
-  const int64_t chunks = s.part_gamma.dim(0), BA = int64_t(p.B) * p.A, BG = int64_t(p.B) * 27;
+  const int64_t chunks = s.part_gamma.dim(0), BA = int64_t(p.B) * p.A, BG = int64_t(p.B) * kLightCoefficients;
   if (s.part_delta.numel() < chunks * BA || s.part_gamma.numel() != chunks * BG)
     throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");
   rec.dispatch(ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
@@ -128,7 +128,7 @@ void shade_backward(int64_t B, int64_t V, int64_t A, const std::vector<float>& t
                     std::vector<double>& gN) {
   const auto T = albedo(B, V, A, tmean, tbasis, delta);
   gdelta.assign(static_cast<size_t>(B * A), 0.0);
-  ggamma.assign(static_cast<size_t>(B * 27), 0.0);
+  ggamma.assign(static_cast<size_t>(B * kLightCoefficients), 0.0);
   gN.assign(static_cast<size_t>(B * V * 3), 0.0);
   for (int64_t b = 0; b < B; ++b)
     for (int64_t v = 0; v < V; ++v) {

@@ -12,6 +12,7 @@
 namespace auface::ops {
 
 inline constexpr int kShCoefficients = 9;
+inline constexpr int kLightCoefficients = 3 * kShCoefficients;  // gamma per image: 9 per colour channel
 // gamma giving uniform white light of irradiance 1 (diffuse colour = albedo).
 std::array<float, kShCoefficients> neutral_sh();
 

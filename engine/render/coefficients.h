@@ -15,7 +15,7 @@
 
 namespace auface::render {
 
-inline constexpr int kLightParams = 3 * ops::kShCoefficients;  // gamma: 9 SH coefficients per colour channel
+inline constexpr int kLightParams = ops::kLightCoefficients;  // gamma: 9 SH coefficients per colour channel
 
 enum class Group : int { Pose, Beta, Eta, Alpha, Delta, Gamma };
 inline constexpr int kGroups = 6;
