@@ -21,6 +21,25 @@ namespace auface::bench {
 
 namespace {
 
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// A host-clock result from the per-run times: in ms, or with `images` > 0 in images/s.
+Result host_result(const std::string& kernel, nlohmann::json sizes, const std::vector<double>& ns,
+                   const std::string& check, double images = 0) {
+  Result r;
+  r.kernel = kernel;
+  r.sizes = std::move(sizes);
+  r.wall_ns = stats_of(ns);
+  r.gpu_ns = r.wall_ns;
+  r.metric = images > 0 ? "images/s" : "ms";
+  r.metric_value = images > 0 ? images / (r.wall_ns.median * 1e-9) : r.wall_ns.median * 1e-6;
+  r.verified = true;
+  r.check = check;
+  return r;
+}
+
 std::vector<Result> loader_bench(vk::Context& ctx, const Config& cfg) {
   const model::FaceModel m = model::make_test_model();
   const std::filesystem::path dir =
@@ -46,16 +65,10 @@ std::vector<Result> loader_bench(vk::Context& ctx, const Config& cfg) {
       if (first.empty()) first = b.images[0].pixels;
       require(b.images[0].pixels == first, "loader: the batch differs between runs or thread counts");
     }
-    Result r;
-    r.kernel = "loader_" + std::to_string(threads) + "t";
-    r.sizes = {{"images", rows.size()}, {"source_px", so.size}, {"size", 224}, {"threads", threads}};
-    r.wall_ns = stats_of(ns);
-    r.gpu_ns = r.wall_ns;
-    r.metric = "images/s";
-    r.metric_value = double(rows.size()) / (r.wall_ns.median * 1e-9);
-    r.verified = true;
-    r.check = "every row loaded; the first crop bit-identical across runs and thread counts";
-    out.push_back(r);
+    out.push_back(host_result("loader_" + std::to_string(threads) + "t",
+                              {{"images", rows.size()}, {"source_px", so.size}, {"size", 224}, {"threads", threads}},
+                              ns, "every row loaded; the first crop bit-identical across runs and thread counts",
+                              double(rows.size())));
   }
   std::error_code ec;
   std::filesystem::remove_all(dir, ec);
@@ -83,34 +96,8 @@ std::vector<Result> synth_bench(vk::Context& ctx, const Config& cfg) {
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
   }
-  Result r;
-  r.kernel = "synth";
-  r.sizes = {{"images", images}, {"size", so.size}};
-  r.wall_ns = stats_of(ns);
-  r.gpu_ns = r.wall_ns;
-  r.metric = "images/s";
-  r.metric_value = double(images) / (r.wall_ns.median * 1e-9);
-  r.verified = true;
-  r.check = "the manifest lists every image";
-  return {r};
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-Result host_result(const std::string& kernel, nlohmann::json sizes, const std::vector<double>& ns,
-                   const std::string& check) {
-  Result r;
-  r.kernel = kernel;
-  r.sizes = std::move(sizes);
-  r.wall_ns = stats_of(ns);
-  r.gpu_ns = r.wall_ns;
-  r.metric = "ms";
-  r.metric_value = r.wall_ns.median * 1e-6;
-  r.verified = true;
-  r.check = check;
-  return r;
+  return {host_result("synth", {{"images", images}, {"size", so.size}}, ns, "the manifest lists every image",
+                      double(images))};
 }
 
 // One photo from file to fitted face, per step: loading the landmark model (once per process),

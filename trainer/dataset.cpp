@@ -343,13 +343,23 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
                        errors[i] + ")");
     use[i] = g0 + (i - g0 + k) % g;
   }
+  // Replacements copy their source row first; every readable row is then moved into place.
   Batch b;
-  for (size_t i = 0; i < n; ++i) {
-    b.images.push_back(faces[use[i]].crop);
-    b.landmarks.push_back(faces[use[i]].landmarks);
-    b.masks.push_back(faces[use[i]].mask);
-    b.au_labels.push_back(labels[use[i]]);
-  }
+  b.images.resize(n), b.landmarks.resize(n), b.masks.resize(n), b.au_labels.resize(n);
+  for (size_t i = 0; i < n; ++i)
+    if (use[i] != i) {
+      b.images[i] = faces[use[i]].crop;
+      b.landmarks[i] = faces[use[i]].landmarks;
+      b.masks[i] = faces[use[i]].mask;
+      b.au_labels[i] = labels[use[i]];
+    }
+  for (size_t i = 0; i < n; ++i)
+    if (use[i] == i) {
+      b.images[i] = std::move(faces[i].crop);
+      b.landmarks[i] = std::move(faces[i].landmarks);
+      b.masks[i] = std::move(faces[i].mask);
+      b.au_labels[i] = std::move(labels[i]);
+    }
   return b;
 }
 
