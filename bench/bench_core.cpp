@@ -190,7 +190,8 @@ const std::vector<Benchmark>& benchmarks() {
       {"copy_vec4", "shader copy, vec4 loads and stores (bandwidth ceiling)", copy_bench},
       {"axpy_vec4", "y += a x, vec4 (bandwidth, read 2 write 1)", axpy_bench},
       {"reduce_sum", "deterministic two-pass sum (fixed order, bit-identical runs)", reduce_bench},
-      {"sgemm", "64x64-tiled SGEMM with 4x4 register blocking", sgemm_bench},
+      {"sgemm", "64x64-tiled SGEMM (GPU build: 4x4 register blocks; cpu build: 8x8 by subgroup broadcast)",
+       sgemm_bench},
       {"fma_peak", "8 independent vec4 multiply-add chains per invocation (arithmetic ceiling)", fma_bench},
   };
   return all;

@@ -48,6 +48,9 @@ struct Benchmark {
   std::string name;
   std::string description;
   std::function<std::vector<Result>(vk::Context&, const Config&)> run;
+  // In the plain `auface-bench` run (about a minute on lavapipe): the ceilings and the
+  // fitting step. `--all` runs every benchmark, `--filter` searches them all.
+  bool standard = false;
 };
 const std::vector<Benchmark>& benchmarks();       // device ceilings (bench_core.cpp)
 const std::vector<Benchmark>& op_benchmarks();    // the face ops (bench_ops.cpp)

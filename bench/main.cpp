@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("auface-bench ") + AUFACE_VERSION_STRING);
   bench::Config cfg;
   std::string json_path, filter, device;
-  bool list = false;
+  bool list = false, all_benchmarks = false;
   app.add_option("--json", json_path, "Also write the results as JSON to this file");
   app.add_option("--filter", filter,
                  "Run only the benchmark of this name, or if none has it, those whose name contains it");
@@ -27,7 +27,10 @@ int main(int argc, char** argv) {
   app.add_option("--batch", cfg.batches,
                  "Batch sizes of the face-op benchmarks (assemble, project, chain, step), e.g. --batch 1 8")
       ->check(CLI::Range(int64_t(1), int64_t(65535)));
-  app.add_flag("--list", list, "List the benchmarks and exit");
+  app.add_flag("--list", list, "List the benchmarks and exit (* = in the plain run)");
+  app.add_flag("--all", all_benchmarks,
+               "Run every benchmark (the plain run: the device ceilings and one fitting step, about a minute on "
+               "lavapipe)");
   std::string model_path;
   bool torch = false;
   app.add_flag("--torch", torch, "Also time the same math in PyTorch on the CPU (needs --model, python3-torch)");
@@ -42,8 +45,13 @@ int main(int argc, char** argv) {
   for (const auto& b : bench::nn_benchmarks()) all.push_back(b);
   for (const auto& b : bench::eval_benchmarks()) all.push_back(b);
   for (const auto& b : bench::data_benchmarks()) all.push_back(b);
+  // The plain run: every ceiling and the fitting step at B = 1 (unless --batch says otherwise).
+  for (auto& b : all)
+    b.standard = b.name == "dispatch_overhead" || b.name == "copy_vec4" || b.name == "axpy_vec4" ||
+                 b.name == "reduce_sum" || b.name == "sgemm" || b.name == "fma_peak" || b.name == "step";
   if (list) {
-    for (const auto& b : all) std::printf("%-20s %s\n", b.name.c_str(), b.description.c_str());
+    for (const auto& b : all)
+      std::printf("%-20s %s %s\n", b.name.c_str(), b.standard ? "*" : " ", b.description.c_str());
     return 0;
   }
   if (!model_path.empty()) setenv("AUFACE_BENCH_MODEL", model_path.c_str(), 1);
@@ -53,16 +61,26 @@ int main(int argc, char** argv) {
     if (!device.empty()) opt.device = device;
     vk::Context ctx(opt);
     const auto& caps = ctx.caps();
-    std::printf("device: %s (%s, %s), Vulkan %s\n", caps.name.c_str(), caps.type.c_str(), caps.driver_info.c_str(),
-                caps.api_version_string().c_str());
+    std::printf("device: %s (%s, %s), Vulkan %s, %s kernels\n", caps.name.c_str(), caps.type.c_str(),
+                caps.driver_info.c_str(), caps.api_version_string().c_str(), ctx.kernel_variant().c_str());
+    const bool plain = filter.empty() && !all_benchmarks;
+    if (plain && cfg.batches.empty()) cfg.batches = {1};
+    std::vector<const bench::Benchmark*> chosen;
+    const bool exact = std::any_of(all.begin(), all.end(), [&](const auto& b) { return b.name == filter; });
+    for (const auto& b : all) {
+      if (plain ? !b.standard
+                : !filter.empty() && (exact ? b.name != filter : b.name.find(filter) == std::string::npos))
+        continue;
+      chosen.push_back(&b);
+    }
+    if (chosen.empty()) throw InputError("--filter '" + filter + "' matches no benchmark (see --list)");
     std::printf("%-30s %-28s %11s %11s %11s %11s %14s\n", "kernel", "size", "gpu med us", "gpu min us", "gpu max us",
                 "wall med us", "metric");
     nlohmann::json results = nlohmann::json::array();
     int failures = 0, ran = 0;
-    const bool exact = std::any_of(all.begin(), all.end(), [&](const auto& b) { return b.name == filter; });
-    for (const auto& b : all) {
-      if (!filter.empty() && (exact ? b.name != filter : b.name.find(filter) == std::string::npos)) continue;
-      ++ran;
+    for (const bench::Benchmark* bp : chosen) {
+      const bench::Benchmark& b = *bp;
+      std::fprintf(stderr, "[%d/%zu] %s\n", ++ran, chosen.size(), b.name.c_str());
       try {
         for (const auto& r : b.run(ctx, cfg)) {
           std::string size = r.sizes.dump();
@@ -90,7 +108,6 @@ int main(int argc, char** argv) {
         results.push_back({{"kernel", b.name}, {"benchmark", b.name}, {"verified", false}, {"error", e.what()}});
       }
     }
-    if (ran == 0) throw InputError("--filter '" + filter + "' matches no benchmark (see --list)");
     if (!json_path.empty()) {
       nlohmann::json j;
       j["auface_version"] = AUFACE_VERSION_STRING;
@@ -100,8 +117,10 @@ int main(int argc, char** argv) {
                      {"driver_info", caps.driver_info},
                      {"api_version", caps.api_version_string()},
                      {"vendor_id", caps.vendor_id},
-                     {"device_id", caps.device_id}};
-      j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup}, {"quick", cfg.quick}, {"batches", cfg.batches}};
+                     {"device_id", caps.device_id},
+                     {"kernel_variant", ctx.kernel_variant()}};
+      j["config"] = {{"reps", cfg.reps},       {"warmup", cfg.warmup}, {"quick", cfg.quick},
+                     {"batches", cfg.batches}, {"filter", filter},     {"all", all_benchmarks}};
       j["results"] = results;
       io::write_atomically(json_path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
       std::printf("wrote %s\n", json_path.c_str());

@@ -2,6 +2,9 @@
 # embeds the words into the target as C++ arrays, plus a registry that maps kernel names
 # (the file name without .comp) to the words. Binaries need no shader files at run time.
 # A GLSL error fails the build; glslangValidator prints "ERROR: <file>:<line>: ...".
+# A shader whose text contains the line `// auface-variant: cpu` is compiled a second time
+# with -DAUFACE_GEMM_CPU into the kernel "<name>@cpu", which vk::Context picks on CPU devices
+# (vk/context.h, "Kernel variants").
 set(AUFACE_CMAKE_DIR ${CMAKE_CURRENT_LIST_DIR})
 
 function(auface_embed_shaders target shader_dir)
@@ -37,6 +40,30 @@ function(auface_embed_shaders target shader_dir)
     list(APPEND sources ${cpp})
     string(APPEND decls "extern const uint32_t auface_spv_${name}[];\nextern const size_t auface_spv_${name}_words;\n")
     string(APPEND entries "    {\"${name}\", auface_spv_${name}, auface_spv_${name}_words},\n")
+    file(STRINGS ${comp} variant_marker REGEX "^// auface-variant: cpu$")
+    if(variant_marker)
+      set(vname ${name}_at_cpu)
+      set(vspv ${gen_dir}/${vname}.spv)
+      set(vcpp ${gen_dir}/${vname}.spv.cpp)
+      add_custom_command(
+        OUTPUT ${vspv}
+        COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.2 -I${shader_dir} -DAUFACE_GEMM_CPU
+                --depfile ${vspv}.d -o ${vspv} ${comp}
+        DEPENDS ${comp}
+        DEPFILE ${vspv}.d
+        COMMENT "glslang ${name}.comp (cpu variant)"
+        VERBATIM)
+      add_custom_command(
+        OUTPUT ${vcpp}
+        COMMAND ${CMAKE_COMMAND} -DIN=${vspv} -DOUT=${vcpp} -DNAME=${vname}
+                -P ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
+        DEPENDS ${vspv} ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
+        COMMENT "embed ${vname}.spv"
+        VERBATIM)
+      list(APPEND sources ${vcpp})
+      string(APPEND decls "extern const uint32_t auface_spv_${vname}[];\nextern const size_t auface_spv_${vname}_words;\n")
+      string(APPEND entries "    {\"${name}@cpu\", auface_spv_${vname}, auface_spv_${vname}_words},\n")
+    endif()
   endforeach()
   set(registry ${gen_dir}/spirv_registry.cpp)
   file(CONFIGURE OUTPUT ${registry} CONTENT

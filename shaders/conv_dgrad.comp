@@ -1,4 +1,5 @@
 #version 450
+// auface-variant: cpu
 #extension GL_GOOGLE_include_directive : require
 // Input gradient of conv_fwd as an implicit GEMM, split into S x S sub-pixel phases so that
 // no work is spent on taps that cannot reach a pixel (with stride 2, three quarters of them).
@@ -10,7 +11,7 @@
 // (0 outside), m = (ph + P) div S. Overwrites dx (a phase without taps writes zeros).
 // Fixed-order sums: deterministic.
 // Dispatch: x = ceil(n_per_z ceil(H/S) ceil(W/S) / 64), y = ceil(Cin / 64), z = slices S^2.
-layout(local_size_x = 256) in;
+
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
 layout(std430, binding = 2) writeonly buffer DX { float dx[]; };
@@ -40,6 +41,7 @@ float load_b(uint k, uint col) {
   return dy[dybase + co * p.OH * p.OW + uint(oh) * p.OW + uint(ow)];
 }
 #include "gemm_core.glsl"
+layout(local_size_x = GEMM_THREADS) in;
 
 void main() {
   const uint phases = p.S * p.S;
@@ -68,17 +70,17 @@ void main() {
   col_i = int(i);
   col_j = int(q - i * Wp);
   dybase = n * p.Cout * p.OH * p.OW;
-  float acc[4][4];
+  float acc[GEMM_RI][GEMM_CJ];
   gemm_zero(acc);
   gemm_accumulate(row0, col0, 0u, p.Cout * taps, acc);
   const uint HW = p.H * p.W;
-  for (uint jj = 0u; jj < 4u; ++jj) {
+  for (uint jj = 0u; jj < GEMM_CJ; ++jj) {
     const uint c = gemm_col(col0, jj);
     if (c >= cols) continue;
     const uint cn = n0 + fdiv(c, inv_per), cq = c - (cn - n0) * per;
     const uint ci_ = fdiv(cq, inv_wp), cj = cq - ci_ * Wp;
     const uint pix = (ph + p.S * ci_) * p.W + pw + p.S * cj;
-    for (uint ii = 0u; ii < 4u; ++ii) {
+    for (uint ii = 0u; ii < GEMM_RI; ++ii) {
       const uint r = gemm_row(row0, ii);
       if (r < p.Cin) dx[(cn * p.Cin + r) * HW + pix] = acc[ii][jj];
     }

@@ -1,11 +1,12 @@
 #version 450
+// auface-variant: cpu
 #extension GL_GOOGLE_include_directive : require
 // 2-D convolution (cross-correlation, no bias) as an implicit GEMM, NCHW activations, OIHW
 // weights: Y[Cout, (n, oh, ow)] = W[Cout, Cin*KH*KW] col[Cin*KH*KW, (n, oh, ow)] with
 //   col[(ci, kh, kw), (n, oh, ow)] = x[n, ci, oh*S - P + kh, ow*S - P + kw] (0 outside),
 // the batch folded into the columns. The im2col matrix is never stored: B-tile loads gather
 // from x. Dispatch: x = ceil(n_per_z * OH*OW / 64), y = ceil(Cout / 64), z = image slices.
-layout(local_size_x = 256) in;
+
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
 layout(std430, binding = 2) writeonly buffer Y { float y[]; };
@@ -27,6 +28,7 @@ float load_b(uint k, uint col) {
   return x[xbase + ci * p.H * p.W + uint(ih) * p.W + uint(iw)];
 }
 #include "gemm_core.glsl"
+layout(local_size_x = GEMM_THREADS) in;
 
 void main() {
   const uint P = p.OH * p.OW;
@@ -41,14 +43,14 @@ void main() {
   xbase = n * p.Cin * p.H * p.W;
   col_ih0 = int(oh * p.S) - int(p.PAD);
   col_iw0 = int(ow * p.S) - int(p.PAD);
-  float acc[4][4];
+  float acc[GEMM_RI][GEMM_CJ];
   gemm_zero(acc);
   gemm_accumulate(row0, col0, 0u, p.CKK, acc);
-  for (uint j = 0u; j < 4u; ++j) {
+  for (uint j = 0u; j < GEMM_CJ; ++j) {
     const uint c = gemm_col(col0, j);
     if (c >= cols) continue;
     const uint cn = n0 + fdiv(c, p.inv_p), cq = c - (cn - n0) * P;
-    for (uint i = 0u; i < 4u; ++i) {
+    for (uint i = 0u; i < GEMM_RI; ++i) {
       const uint r = gemm_row(row0, i);
       if (r < p.Cout) y[(cn * p.Cout + r) * P + cq] = acc[i][j];
     }

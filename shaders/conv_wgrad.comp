@@ -1,11 +1,12 @@
 #version 450
+// auface-variant: cpu
 #extension GL_GOOGLE_include_directive : require
 // Weight gradient of conv_fwd as an implicit GEMM whose depth runs over (image, output pixel):
 //   dW[Cout, Cin*KH*KW] = sum_{(n, q)} dy[n, :, q] col[:, (n, q)]^T.
 // Split-K for parallelism: split z sums images [z n_per_z, (z + 1) n_per_z) into partial[z]
 // (the host then sums the splits in fixed order with sum_rows): deterministic.
 // Dispatch: x = ceil(CKK / 64), y = ceil(Cout / 64), z = splits.
-layout(local_size_x = 256) in;
+
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer X { float x[]; };
 layout(std430, binding = 2) writeonly buffer DW { float dw[]; };
@@ -33,6 +34,7 @@ float load_b(uint k, uint col) {  // B[k = (image, pixel), col = (ci, kh, kw)]
   return x[(((n0 + n) * p.Cin + col_ci) * p.H + uint(ih)) * p.W + uint(iw)];
 }
 #include "gemm_core.glsl"
+layout(local_size_x = GEMM_THREADS) in;
 
 void main() {
   const uint split = gl_WorkGroupID.z;
@@ -46,13 +48,13 @@ void main() {
   col_kw = int(r - kh * p.KW);
   n0 = split * p.n_per_z;
   const uint n1 = min(n0 + p.n_per_z, p.N);
-  float acc[4][4];
+  float acc[GEMM_RI][GEMM_CJ];
   gemm_zero(acc);
   gemm_accumulate(row0, col0, 0u, (n1 - n0) * p.OH * p.OW, acc);
-  for (uint i = 0u; i < 4u; ++i) {
+  for (uint i = 0u; i < GEMM_RI; ++i) {
     const uint rr = gemm_row(row0, i);
     if (rr >= p.Cout) continue;
-    for (uint j = 0u; j < 4u; ++j) {
+    for (uint j = 0u; j < GEMM_CJ; ++j) {
       const uint c = gemm_col(col0, j);
       if (c < p.CKK) dw[(split * p.Cout + rr) * p.CKK + c] = acc[i][j];
     }

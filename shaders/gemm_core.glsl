@@ -1,23 +1,75 @@
-// Tiled GEMM core shared by sgemm_strided, conv_fwd, conv_dgrad and conv_wgrad.
-// A workgroup of 256 invocations computes a 64 x 64 tile of C = A B; each invocation holds a
-// 4 x 4 register block (rows ty + 16 i, columns tx + 16 j). 16-deep slices of A and B are
-// staged in shared memory. The includer defines, before including this file:
+// Tiled GEMM core shared by sgemm, sgemm_strided, conv_fwd, conv_dgrad and conv_wgrad: a
+// workgroup computes a 64 x 64 tile of C = A B from 16-deep slices of A and B staged in
+// shared memory, depth in fixed ascending order (deterministic). Two builds of every includer:
+//   GPU (default): 256 invocations, each a 4 x 4 register block (rows ty + 16 i, columns
+//     tx + 16 j), operands read from shared memory one float at a time.
+//   CPU (AUFACE_GEMM_CPU, the `cpu` variant the host picks on CPU devices with 8-wide
+//     subgroups, e.g. lavapipe on AVX2): 64 invocations = 8 subgroups of 8; subgroup s owns
+//     rows 8 s .. 8 s + 7, lane l owns columns 8 l .. 8 l + 7, an 8 x 8 block. Each step of
+//     depth reads one A value per lane (row 8 s + l) and broadcasts it to the subgroup, and
+//     two vec4 of B: 64 FMAs per three shared-memory reads instead of 16 per eight. On
+//     llvmpipe every memory access is a per-lane loop, so reads per FMA set the speed
+//     (docs/render.md, "GEMM on lavapipe").
+// The includer defines, before including this file:
 //   float load_a(uint row, uint k);   // A[row, k], 0 outside the matrix
 //   float load_b(uint k, uint col);   // B[k, col], 0 outside the matrix
-// Staging is laid out so that each invocation always loads the same B column
-// (col0 + tid % 64) and the same A depth offset (tid % 16): includers that decode a column
-// (a pixel) or a depth index expensively may precompute it once per invocation.
-// Index decoding uses fdiv() from common.glsl (include it first).
+// and declares `layout(local_size_x = GEMM_THREADS) in;` after it. Staging is laid out so
+// that each invocation always loads the same B column (col0 + tid % 64) and the same A depth
+// offset (tid % 16) in both builds: includers that decode a column (a pixel) or a depth index
+// expensively may precompute it once per invocation. The accumulator block is
+// float acc[GEMM_RI][GEMM_CJ]; element (i, j) belongs to row gemm_row(row0, i) and column
+// gemm_col(col0, j). Index decoding uses fdiv() from common.glsl (include it first).
 #ifndef AUFACE_GEMM_CORE_GLSL
 #define AUFACE_GEMM_CORE_GLSL
 
 const uint GEMM_TM = 64u, GEMM_TN = 64u, GEMM_TK = 16u;
+
+#ifdef AUFACE_GEMM_CPU
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_ballot : require
+#define GEMM_THREADS 64
+#define GEMM_RI 8u
+#define GEMM_CJ 8u
+shared vec4 gemm_Bs[GEMM_TK][GEMM_TN / 4u];  // B[k0 + k, col0 + 4 q .. + 3]
+
+void gemm_accumulate(uint row0, uint col0, uint k_begin, uint k_end, inout float acc[GEMM_RI][GEMM_CJ]) {
+  const uint tid = gl_LocalInvocationID.x;
+  const uint arow = row0 + gl_SubgroupID * 8u + gl_SubgroupInvocationID, bcol = 2u * gl_SubgroupInvocationID;
+  for (uint k0 = k_begin; k0 < k_end; k0 += GEMM_TK) {
+    for (uint l = 0u; l < GEMM_TK; ++l) {
+      const uint gk = k0 + l;  // e = tid + 64 l: bk = e / 64 = l, bn = e % 64 = tid
+      gemm_Bs[l][tid / 4u][tid % 4u] = gk < k_end ? load_b(gk, col0 + tid) : 0.0;
+    }
+    barrier();
+    for (uint k = 0u; k < GEMM_TK; ++k) {
+      const uint gk = k0 + k;
+      const float av = gk < k_end ? load_a(arow, gk) : 0.0;  // read directly: no other lane needs it
+      const vec4 b0 = gemm_Bs[k][bcol], b1 = gemm_Bs[k][bcol + 1u];
+#define AUFACE_GEMM_ROW(R)                                      \
+  {                                                             \
+    const float s = subgroupBroadcast(av, R);                   \
+    for (uint j = 0u; j < 4u; ++j) acc[R][j] += s * b0[j];      \
+    for (uint j = 0u; j < 4u; ++j) acc[R][4u + j] += s * b1[j]; \
+  }
+      AUFACE_GEMM_ROW(0u) AUFACE_GEMM_ROW(1u) AUFACE_GEMM_ROW(2u) AUFACE_GEMM_ROW(3u)
+      AUFACE_GEMM_ROW(4u) AUFACE_GEMM_ROW(5u) AUFACE_GEMM_ROW(6u) AUFACE_GEMM_ROW(7u)
+#undef AUFACE_GEMM_ROW
+    }
+    barrier();
+  }
+}
+
+uint gemm_row(uint row0, uint i) { return row0 + gl_SubgroupID * 8u + i; }
+uint gemm_col(uint col0, uint j) { return col0 + 8u * gl_SubgroupInvocationID + j; }
+
+#else
+#define GEMM_THREADS 256
+#define GEMM_RI 4u
+#define GEMM_CJ 4u
 shared float gemm_As[GEMM_TK][GEMM_TM + 1u];
 shared float gemm_Bs[GEMM_TK][GEMM_TN];
 
-// acc += A[row0 .. +64, k_begin .. k_end) B[k_begin .. k_end, col0 .. +64), depth in
-// fixed ascending order (deterministic).
-void gemm_accumulate(uint row0, uint col0, uint k_begin, uint k_end, inout float acc[4][4]) {
+void gemm_accumulate(uint row0, uint col0, uint k_begin, uint k_end, inout float acc[GEMM_RI][GEMM_CJ]) {
   const uint tid = gl_LocalInvocationID.x;
   const uint tx = tid % 16u, ty = tid / 16u;
   const uint ak = tid % GEMM_TK, bn = tid % GEMM_TN;
@@ -42,12 +94,13 @@ void gemm_accumulate(uint row0, uint col0, uint k_begin, uint k_end, inout float
   }
 }
 
-void gemm_zero(out float acc[4][4]) {
-  for (uint i = 0u; i < 4u; ++i)
-    for (uint j = 0u; j < 4u; ++j) acc[i][j] = 0.0;
-}
-
 uint gemm_row(uint row0, uint i) { return row0 + gl_LocalInvocationID.x / 16u + 16u * i; }
 uint gemm_col(uint col0, uint j) { return col0 + gl_LocalInvocationID.x % 16u + 16u * j; }
+#endif
+
+void gemm_zero(out float acc[GEMM_RI][GEMM_CJ]) {
+  for (uint i = 0u; i < GEMM_RI; ++i)
+    for (uint j = 0u; j < GEMM_CJ; ++j) acc[i][j] = 0.0;
+}
 
 #endif

@@ -40,7 +40,7 @@ void run_bench_json(const std::string& args, const std::string& name, nlohmann::
 TEST(Bench, QuickRunWritesVerifiedJson) {
   if (kBench.empty()) GTEST_SKIP() << "auface-bench not built (AUFACE_BUILD_BENCH=OFF)";
   nlohmann::json j;
-  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --reps 2 --warmup 1", "auface_bench_quick.json", j));
+  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --all --reps 2 --warmup 1", "auface_bench_quick.json", j));
   EXPECT_FALSE(j["device"]["name"].get<std::string>().empty());
   EXPECT_FALSE(j["device"]["driver_info"].get<std::string>().empty());
   std::set<std::string> kernels;
@@ -60,6 +60,18 @@ TEST(Bench, QuickRunWritesVerifiedJson) {
   for (const char* k : {"dispatch_overhead/empty", "copy_vec4", "axpy_vec4", "reduce_sum", "sgemm", "fma_peak",
                         "conv vs sgemm (median fwd)", "tiny training step", "resnet50 step memory: total"})
     EXPECT_TRUE(kernels.count(k)) << "missing " << k;
+}
+
+TEST(Bench, PlainRunIsTheCeilingsAndTheFittingStep) {
+  if (kBench.empty()) GTEST_SKIP();
+  nlohmann::json j;
+  ASSERT_NO_FATAL_FAILURE(run_bench_json("--quick --reps 1 --warmup 0", "auface_bench_plain.json", j));
+  std::set<std::string> benchmarks;
+  for (const auto& res : j["results"]) benchmarks.insert(res["benchmark"].get<std::string>());
+  const std::set<std::string> want = {"dispatch_overhead", "copy_vec4", "axpy_vec4", "reduce_sum", "sgemm",
+                                      "fma_peak",          "step"};
+  EXPECT_EQ(benchmarks, want);
+  EXPECT_FALSE(j["device"]["kernel_variant"].get<std::string>().empty());
 }
 
 TEST(Bench, FilterThatMatchesNothingIsAUsageError) {

@@ -42,6 +42,26 @@ TEST_F(VkTest, LavapipeFactsFromLavapipeMd) {
   EXPECT_FALSE(c.subgroup_clustered);
 }
 
+TEST_F(VkTest, KernelVariantFollowsTheDeviceClass) {
+  // auto: the cpu build on a CPU device with 8-wide subgroups (lavapipe on AVX2), else gpu.
+  const auto& caps = ctx().caps();
+  const bool cpu = caps.type == "cpu" && caps.subgroup_size == 8 && caps.subgroup_ballot;
+  EXPECT_EQ(ctx().kernel_variant(), cpu ? "cpu" : "gpu");
+  EXPECT_EQ(ctx().kernel("conv_fwd").name(), cpu ? "conv_fwd@cpu" : "conv_fwd");
+  EXPECT_EQ(ctx().kernel("axpy").name(), "axpy");  // one build only
+  EXPECT_EQ(gpu_variant_context().kernel_variant(), "gpu");
+  EXPECT_EQ(gpu_variant_context().kernel("sgemm").name(), "sgemm");
+  vk::ContextOptions o;
+  o.pipeline_cache_dir = "off";
+  o.kernel_variant = "fast";
+  try {
+    vk::Context bad(o);
+    ADD_FAILURE() << "an unknown kernel variant was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not one of auto, gpu, cpu"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(VkTest, UnknownDeviceNameListsTheDevices) {
   vk::ContextOptions o;
   o.validation = true;

@@ -108,18 +108,19 @@ TEST_F(VkTest, SumIsDeterministicAcrossRuns) {
   EXPECT_EQ(ba, bb);
 }
 
-TEST_F(VkTest, GemmMatchesCpu) {
+// Aligned shapes take the cpu build's vec4 kernel, the others the staged core (ops::gemm).
+void check_gemm(vk::Context& ctx) {
   struct Case {
     int64_t M, N, K;
     float alpha, beta;
   };
-  for (const Case& c :
-       {Case{1, 1, 1, 1, 0}, Case{65, 33, 17, 1, 0}, Case{128, 128, 128, 0.5f, 2.0f}, Case{100, 70, 300, -1, 1}}) {
+  for (const Case& c : {Case{1, 1, 1, 1, 0}, Case{65, 33, 17, 1, 0}, Case{68, 36, 20, 1, 0},
+                        Case{128, 128, 128, 0.5f, 2.0f}, Case{100, 70, 300, -1, 1}}) {
     auto av = random_floats(c.M * c.K, 1), bv = random_floats(c.K * c.N, 2), cv = random_floats(c.M * c.N, 3);
-    Tensor A = Tensor::from<float>(ctx(), av, {c.M, c.K}, "A");
-    Tensor B = Tensor::from<float>(ctx(), bv, {c.K, c.N}, "B");
-    Tensor C = Tensor::from<float>(ctx(), cv, {c.M, c.N}, "C");
-    vk::Recorder rec(ctx());
+    Tensor A = Tensor::from<float>(ctx, av, {c.M, c.K}, "A");
+    Tensor B = Tensor::from<float>(ctx, bv, {c.K, c.N}, "B");
+    Tensor C = Tensor::from<float>(ctx, cv, {c.M, c.N}, "C");
+    vk::Recorder rec(ctx);
     rec.begin();
     ops::gemm(rec, A, B, C, c.alpha, c.beta);
     rec.end();
@@ -137,6 +138,13 @@ TEST_F(VkTest, GemmMatchesCpu) {
         ASSERT_NEAR(got[i * c.N + j], want, tol) << c.M << "x" << c.N << "x" << c.K << " at " << i << "," << j;
       }
   }
+}
+
+TEST_F(VkTest, GemmMatchesCpu) { check_gemm(ctx()); }
+
+TEST_F(VkTest, GemmGpuBuildMatchesCpu) {
+  check_gemm(gpu_variant_context());
+  expect_no_validation_messages(gpu_variant_context());
 }
 
 TEST_F(VkTest, GemmRejectsShapesThatDoNotChain) {

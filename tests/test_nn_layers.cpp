@@ -51,7 +51,7 @@ TEST(ConvRef, BackwardMatchesCentralDifferences) {
   }
 }
 
-TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
+void check_conv(vk::Context& c) {
   std::vector<nn::ConvShape> shapes(std::begin(kConvShapes), std::end(kConvShapes));
   shapes.push_back({3, 70, 9, 9, 66, 3, 3, 1, 1});    // tiles: channels beyond 64, pixels not a multiple of 64
   shapes.push_back({1, 17, 12, 12, 80, 3, 3, 2, 1});  // one image: no split-K
@@ -61,13 +61,11 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
     const Vec x = randn_f32(size_t(shape_numel(s.x_shape())), seed++, 1.0);
     const Vec w = randn_f32(size_t(shape_numel(s.w_shape())), seed++, 0.3);
     const Vec dy = randn_f32(size_t(shape_numel(s.y_shape())), seed++, 1.0);
-    Tensor tx = up(ctx(), x, s.x_shape(), "x"), tw = up(ctx(), w, s.w_shape(), "w"),
-           tdy = up(ctx(), dy, s.y_shape(), "dy");
-    Tensor ty = zeros(ctx(), s.y_shape(), "y"), tdx = zeros(ctx(), s.x_shape(), "dx"),
-           tdw = zeros(ctx(), s.w_shape(), "dw");
-    Tensor scratch = nn::make_conv_wgrad_scratch(ctx(), s);
+    Tensor tx = up(c, x, s.x_shape(), "x"), tw = up(c, w, s.w_shape(), "w"), tdy = up(c, dy, s.y_shape(), "dy");
+    Tensor ty = zeros(c, s.y_shape(), "y"), tdx = zeros(c, s.x_shape(), "dx"), tdw = zeros(c, s.w_shape(), "dw");
+    Tensor scratch = nn::make_conv_wgrad_scratch(c, s);
     auto step = [&] {
-      run(ctx(), [&](vk::Recorder& rec) {
+      run(c, [&](vk::Recorder& rec) {
         nn::conv_forward(rec, s, tx, tw, ty);
         nn::conv_backward_input(rec, s, tdy, tw, tdx);
         nn::conv_backward_weight(rec, s, tdy, tx, tdw, scratch);
@@ -83,6 +81,13 @@ TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) {
     const auto b = step();
     for (int i = 0; i < 3; ++i) expect_same_bits(("output " + std::to_string(i)).c_str(), a[i], b[i]);
   }
+}
+
+TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) { check_conv(ctx()); }
+
+TEST_F(VkTest, ConvGpuBuildMatchesReferenceAndRepeatsBitExactly) {
+  check_conv(gpu_variant_context());
+  expect_no_validation_messages(gpu_variant_context());
 }
 
 TEST_F(VkTest, ConvRejectsWrongShapes) {

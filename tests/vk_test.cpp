@@ -15,6 +15,18 @@ vk::Context& shared_context() {
   return *ctx;
 }
 
+vk::Context& gpu_variant_context() {
+  static vk::Context* ctx = [] {
+    vk::ContextOptions o;
+    o.validation = true;
+    o.print_validation = false;
+    o.pipeline_cache_dir = "off";
+    o.kernel_variant = "gpu";
+    return new vk::Context(o);
+  }();
+  return *ctx;
+}
+
 void expect_no_validation_messages(vk::Context& ctx) {
   for (const auto& m : ctx.instance().take_messages())
     ADD_FAILURE() << "Vulkan validation " << m.severity << " [" << m.id << "]: " << m.text;

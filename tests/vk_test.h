@@ -14,6 +14,9 @@
 namespace auface::test {
 
 vk::Context& shared_context();
+// A second context on the same device with the GPU build of the two-build kernels
+// (vk/context.h, "Kernel variants"), so lavapipe runs also check what GPUs run.
+vk::Context& gpu_variant_context();
 // Fails the current test for each validation message collected on `ctx` since the last call.
 void expect_no_validation_messages(vk::Context& ctx);
 

@@ -36,6 +36,11 @@ void gemm(vk::Recorder& rec, const Tensor& A, const Tensor& B, const Tensor& C, 
                alpha,
                beta};
   const vk::Groups g{static_cast<uint32_t>(ceil_div(N, 64)), static_cast<uint32_t>(ceil_div(M, 64)), 1};
+  if (ctx.kernel_variant() == "cpu" && (K % 4 != 0 || N % 4 != 0 || !vec4_ok(A) || !vec4_ok(B))) {
+    // The cpu build of sgemm reads rows as vec4; other shapes and offsets take the staged core.
+    gemm_strided(rec, GemmStrides{M, N, K, K, 1, N, 1, N, 1}, A, B, C, Tensor(), alpha, beta);
+    return;
+  }
   rec.dispatch(ctx.kernel("sgemm"), {A, B, C}, p, g, "sgemm");
 }
 

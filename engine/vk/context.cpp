@@ -12,6 +12,7 @@
 #include "vk/instance_internal.h"
 #include "vk/kernel.h"
 #include "vk/result.h"
+#include "vk/spirv_registry.h"
 
 namespace auface::vk {
 
@@ -28,7 +29,26 @@ Context::Context(const ContextOptions& options) : options_(options) {
   const uint32_t index = instance_->choose(options.device.value_or(getenv_str("AUFACE_DEVICE")));
   physical_ = instance_->physical_devices()[index];
   create_device();
+  choose_kernel_variant();
   load_pipeline_cache();
+}
+
+void Context::choose_kernel_variant() {
+  const std::string want = options_.kernel_variant.value_or(getenv_str("AUFACE_KERNEL_VARIANT"));
+  // The cpu build's subgroup s owns rows 8 s .. 8 s + 7 and broadcasts within 8 lanes.
+  const bool cpu_ok = caps_.subgroup_size == 8 && caps_.subgroup_basic && caps_.subgroup_ballot &&
+                      (!caps_.subgroup_size_control || (caps_.min_subgroup_size == 8 && caps_.max_subgroup_size == 8));
+  if (want.empty() || want == "auto")
+    kernel_variant_ = caps_.type == "cpu" && cpu_ok ? "cpu" : "gpu";
+  else if (want == "gpu")
+    kernel_variant_ = "gpu";
+  else if (want == "cpu") {
+    if (!cpu_ok)
+      throw Error("kernel variant 'cpu' needs 8-wide subgroups with broadcast; " + caps_.name + " has " +
+                  std::to_string(caps_.subgroup_size) + "-wide subgroups (use AUFACE_KERNEL_VARIANT=auto or gpu)");
+    kernel_variant_ = "cpu";
+  } else
+    throw Error("AUFACE_KERNEL_VARIANT / kernel variant '" + want + "' is not one of auto, gpu, cpu");
 }
 
 Context::~Context() {
@@ -185,10 +205,12 @@ AllocationStats Context::allocation_stats() const {
 const Kernel& Context::kernel(const std::string& name) { return kernel(name, SpecConstants{}); }
 
 const Kernel& Context::kernel(const std::string& name, const SpecConstants& spec) {
-  const std::string key = name + spec.key();
+  std::string resolved = name;
+  if (kernel_variant_ != "gpu" && has_spirv(name + "@" + kernel_variant_)) resolved = name + "@" + kernel_variant_;
+  const std::string key = resolved + spec.key();
   std::lock_guard lock(kernel_mutex_);
   auto it = kernels_.find(key);
-  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(*this, name, spec)).first;
+  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(*this, resolved, spec)).first;
   return *it->second;
 }
 

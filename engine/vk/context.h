@@ -9,6 +9,14 @@
 //   AUFACE_PIPELINE_CACHE   directory for the pipeline cache, or "off";
 //                           default $XDG_CACHE_HOME/auface or ~/.cache/auface
 //   AUFACE_VULKAN_LIBRARY   path of the Vulkan loader to open (default libvulkan.so.1)
+//   AUFACE_KERNEL_VARIANT   auto (default), gpu or cpu: which build of the kernels that have two
+//
+// Kernel variants: a shader marked `// auface-variant: cpu` (the GEMM-core includers: sgemm,
+// sgemm_strided, conv_*) is also built for CPU devices, whose compilers (llvmpipe) run each
+// invocation group as one SIMD vector and make every memory access a per-lane loop
+// (shaders/gemm_core.glsl). `auto` picks the cpu build on a CPU device with 8-wide subgroups
+// and subgroup broadcasts, the gpu build elsewhere; kernel(name) then resolves to "name@cpu".
+// Both builds compute the same sums in the same order of depth, not the same bits.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -38,6 +46,7 @@ struct ContextOptions {
   bool force_staging = false;
   // Print validation messages to stderr as they arrive (they are always collected).
   bool print_validation = true;
+  std::optional<std::string> kernel_variant;  // unset: AUFACE_KERNEL_VARIANT (auto|gpu|cpu)
 };
 
 struct AllocationStats {
@@ -60,6 +69,8 @@ class Context {
   VkQueue queue() const { return queue_; }
   bool force_staging() const { return options_.force_staging; }
   bool validation() const { return instance_->validation(); }
+  // "cpu" when the kernels' CPU builds are used, "gpu" otherwise (see "Kernel variants").
+  const std::string& kernel_variant() const { return kernel_variant_; }
 
   // Memory type index for a buffer's requirements: device-local first for `device_local`,
   // host-visible+coherent (cached preferred) otherwise. UINT32_MAX if none.
@@ -91,6 +102,7 @@ class Context {
 
  private:
   void create_device();
+  void choose_kernel_variant();
   void load_pipeline_cache();
   void save_pipeline_cache();
 
@@ -105,6 +117,7 @@ class Context {
   VkFence once_fence_ = VK_NULL_HANDLE;
   VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
   std::string pipeline_cache_file_;
+  std::string kernel_variant_ = "gpu";
   std::mutex queue_mutex_, kernel_mutex_, staging_mutex_;
   std::unique_ptr<Buffer> staging_;
   std::map<std::string, std::unique_ptr<Kernel>> kernels_;

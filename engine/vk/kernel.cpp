@@ -17,6 +17,12 @@ std::span<const uint32_t> find_spirv(std::string_view name) {
               "); kernels are the files shaders/<name>.comp compiled into the library");
 }
 
+bool has_spirv(std::string_view name) {
+  for (const auto& b : spirv_registry())
+    if (name == b.name) return true;
+  return false;
+}
+
 std::string SpecConstants::key() const {
   auto v = values;
   std::sort(v.begin(), v.end());

@@ -17,5 +17,6 @@ struct SpirvBlob {
 const std::vector<SpirvBlob>& spirv_registry();
 // The words of kernel `name`; throws auface::Error listing the known kernels if absent.
 std::span<const uint32_t> find_spirv(std::string_view name);
+bool has_spirv(std::string_view name);
 
 }  // namespace auface::vk
