@@ -83,7 +83,7 @@ double conv_dw(const nn::ConvShape& s, const std::vector<float>& dy, const std::
 }
 
 nlohmann::json shape_json(const nn::ConvShape& s) {
-  return {{"N", s.N}, {"Cin", s.Cin}, {"HW", s.H}, {"Cout", s.Cout}, {"k", s.KH}, {"s", s.S}};
+  return {{"N", s.N}, {"Cin", s.Cin}, {"HW", s.H}, {"Cout", s.Cout}, {"k", s.KH}, {"s", s.S}, {"p", s.P}};
 }
 
 std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
@@ -186,8 +186,8 @@ std::vector<Result> conv_bench(vk::Context& ctx, const Config& cfg) {
 }
 
 std::vector<Result> resnet_step_bench(vk::Context& ctx, const Config& cfg) {
-  const std::string arch = cfg.quick ? "tiny" : "resnet18";
-  const int64_t B = cfg.quick ? 2 : 8, size = cfg.quick ? 32 : 224, outputs = 257;
+  const std::string arch = !cfg.arch.empty() ? cfg.arch : cfg.quick ? "tiny" : "resnet18";
+  const int64_t B = cfg.batches_or({2}, {8}).front(), size = cfg.quick ? 32 : 224, outputs = 257;
   nn::ResNet net(ctx, nn::resnet_config(arch, outputs), B, size, size);
   net.init(1);
   nn::AdamW opt(ctx, net.param_count(), net.decay_end(), nn::AdamWOptions{1e-4f});
@@ -246,11 +246,11 @@ std::vector<Result> resnet_step_bench(vk::Context& ctx, const Config& cfg) {
   mem.verified = true;
   mem.check = net.plan().describe();
   out.push_back(mem);
-  if (torch_requested() && !cfg.quick) {
-    const auto j = run_python_peer(
-        "torch_nn.py",
-        "--step " + std::to_string(B) + "," + std::to_string(size) + " --reps " + std::to_string(std::min(cfg.reps, 5)),
-        "python3-torch");
+  if (torch_requested() && !cfg.quick && (arch == "resnet18" || arch == "resnet50")) {
+    const auto j = run_python_peer("torch_nn.py",
+                                   "--step " + std::to_string(B) + "," + std::to_string(size) + " --arch " + arch +
+                                       " --reps " + std::to_string(std::min(cfg.reps, 5)),
+                                   "python3-torch");
     Result t;
     t.kernel = "torch/" + r.kernel;
     t.sizes = {{"torch", j["config"]["torch"]}, {"threads", j["config"]["threads"]}};
@@ -313,7 +313,8 @@ const std::vector<Benchmark>& nn_benchmarks() {
   static const std::vector<Benchmark> all = {
       {"conv", "convolution fwd / input grad / weight grad at ResNet-18 shapes (batch 8; 224 and 64 inputs) vs sgemm",
        conv_bench},
-      {"resnet_step", "one ResNet-18 training step (batch 8, 224x224: forward, MSE, backward, AdamW)",
+      {"resnet_step",
+       "one ResNet-18 training step (batch 8, 224x224: forward, MSE, backward, AdamW); --arch, --batch pick others",
        resnet_step_bench},
       {"resnet50_memory", "planned device memory of a ResNet-50 training step at batch 30, 224x224",
        resnet50_memory_bench},

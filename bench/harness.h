@@ -16,6 +16,7 @@ struct Config {
   int warmup = 3;
   int reps = 10;
   bool quick = false;            // small sizes: a smoke run (tests use it)
+  std::string arch;              // --arch: resnet_step's network (empty: resnet18, or tiny with --quick)
   std::vector<int64_t> batches;  // --batch: the face-op benchmarks' batch sizes (empty: their defaults)
   // The batch sizes to run: --batch if given, else the quick or the full default list.
   std::vector<int64_t> batches_or(std::vector<int64_t> quick_default, std::vector<int64_t> full_default) const {

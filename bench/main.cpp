@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   app.add_option("--batch", cfg.batches,
                  "Batch sizes of the face-op benchmarks (assemble, project, chain, step), e.g. --batch 1 8")
       ->check(CLI::Range(int64_t(1), int64_t(65535)));
+  app.add_option("--arch", cfg.arch, "Network of resnet_step (tiny, resnet18, resnet34, resnet50; its batch: --batch)");
   app.add_flag("--list", list, "List the benchmarks and exit (* = in the plain run)");
   app.add_flag("--all", all_benchmarks,
                "Run every benchmark (the plain run: the device ceilings and one fitting step, about a minute on "
@@ -119,8 +120,8 @@ int main(int argc, char** argv) {
                      {"vendor_id", caps.vendor_id},
                      {"device_id", caps.device_id},
                      {"kernel_variant", ctx.kernel_variant()}};
-      j["config"] = {{"reps", cfg.reps},       {"warmup", cfg.warmup}, {"quick", cfg.quick},
-                     {"batches", cfg.batches}, {"filter", filter},     {"all", all_benchmarks}};
+      j["config"] = {{"reps", cfg.reps}, {"warmup", cfg.warmup},  {"quick", cfg.quick}, {"batches", cfg.batches},
+                     {"filter", filter}, {"all", all_benchmarks}, {"arch", cfg.arch}};
       j["results"] = results;
       io::write_atomically(json_path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
       std::printf("wrote %s\n", json_path.c_str());

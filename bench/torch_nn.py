@@ -4,7 +4,10 @@ harness (warm-up, then the median of --reps runs):
 
   --convs JSON    list of [N, Cin, H, W, Cout, K, S, P]: forward, input-gradient and
                   weight-gradient GFLOP/s of F.conv2d (oneDNN on x86)
-  --step B,H      one ResNet-18 training step (forward, MSE, backward, AdamW) at batch B, HxH
+  --step B,H      one ResNet training step (forward, MSE, backward, AdamW) at batch B, HxH
+                  (--arch resnet18 or resnet50)
+  --device D      cpu (default) or cuda: where the tensors live (cuda timings synchronise
+                  before the clock is read, cuDNN fp32 with TF32 off, as auface computes)
   --memory B,H    ResNet-50 training-step memory at batch B, HxH: parameters, gradients and
                   AdamW state, plus the bytes autograd saves for backward, measured with
                   torch.autograd.graph.saved_tensors_hooks over one forward (distinct
@@ -24,13 +27,18 @@ except ImportError as e:
     sys.exit(3)
 
 
+SYNC = lambda: None
+
+
 def timed(fn, warmup, reps):
     for _ in range(warmup):
         fn()
+    SYNC()
     ts = []
     for _ in range(reps):
         t0 = time.perf_counter_ns()
         fn()
+        SYNC()
         ts.append(time.perf_counter_ns() - t0)
     return {"median": statistics.median(ts), "min": min(ts), "max": max(ts)}
 
@@ -105,16 +113,29 @@ def main():
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    ap.add_argument("--arch", default="resnet18", choices=["resnet18", "resnet50"])
     a = ap.parse_args()
+    global SYNC
+    if a.device == "cuda":
+        if not torch.cuda.is_available():
+            print("torch_nn.py: --device cuda, but this PyTorch sees no CUDA device", file=sys.stderr)
+            sys.exit(3)
+        torch.backends.cuda.matmul.allow_tf32 = False
+        torch.backends.cudnn.allow_tf32 = False
+        torch.backends.cudnn.benchmark = True
+        SYNC = torch.cuda.synchronize
+    dev = torch.device(a.device)
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
-    out = {"config": {"torch": torch.__version__, "threads": torch.get_num_threads(),
+    out = {"config": {"torch": torch.__version__, "threads": torch.get_num_threads(), "device": a.device,
+                      "device_name": torch.cuda.get_device_name() if a.device == "cuda" else "cpu",
                       "mkldnn": torch.backends.mkldnn.is_available()}}
     if a.convs:
         res = []
         for n, cin, h, w, cout, k, s, p in json.loads(a.convs):
-            x = torch.randn(n, cin, h, w, requires_grad=True)
-            wt = torch.randn(cout, cin, k, k, requires_grad=True)
+            x = torch.randn(n, cin, h, w, device=dev, requires_grad=True)
+            wt = torch.randn(cout, cin, k, k, device=dev, requires_grad=True)
             y = F.conv2d(x, wt, stride=s, padding=p)
             dy = torch.randn_like(y)
             flops = 2.0 * y.numel() * cin * k * k
@@ -131,14 +152,15 @@ def main():
         out["convs"] = res
     if a.step:
         b, h = map(int, a.step.split(","))
-        net = ResNet(Basic, [2, 2, 2, 2], a.outputs)
+        net = (ResNet(Basic, [2, 2, 2, 2], a.outputs) if a.arch == "resnet18"
+               else ResNet(Bottleneck, [3, 4, 6, 3], a.outputs)).to(dev)
         opt = torch.optim.AdamW(net.parameters(), lr=1e-4)
-        x, t = torch.randn(b, 3, h, h), torch.randn(b, a.outputs)
+        x, t = torch.randn(b, 3, h, h, device=dev), torch.randn(b, a.outputs, device=dev)
         def step():
             opt.zero_grad(set_to_none=True)
             F.mse_loss(net(x), t).backward()
             opt.step()
-        out["step"] = {"batch": b, "size": h, "wall_ns": timed(step, a.warmup, a.reps)}
+        out["step"] = {"arch": a.arch, "batch": b, "size": h, "wall_ns": timed(step, a.warmup, a.reps)}
     if a.memory:
         b, h = map(int, a.memory.split(","))
         net = ResNet(Bottleneck, [3, 4, 6, 3], a.outputs)

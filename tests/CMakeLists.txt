@@ -49,3 +49,9 @@ gtest_discover_tests(auface_tests
 # the C++ sources match .clang-format (clang-format 14, installed by tools/setup.sh).
 add_test(NAME Conventions.Layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh)
 add_test(NAME Conventions.Format COMMAND bash ${PROJECT_SOURCE_DIR}/tools/format.sh --check)
+if(TARGET auface-bench)
+  # The prepared GPU benchmark at small sizes: it runs here and its JSON is complete.
+  add_test(NAME Bench.GpuScriptQuick
+           COMMAND env AUFACE_BENCH_BIN=$<TARGET_FILE:auface-bench> AUFACE_BIN=$<TARGET_FILE:auface>
+                   bash ${PROJECT_SOURCE_DIR}/bench/gpu.sh ${CMAKE_CURRENT_BINARY_DIR}/gpu_sh_quick --quick)
+endif()
