@@ -7,6 +7,31 @@
 # (vk/context.h, "Kernel variants").
 set(AUFACE_CMAKE_DIR ${CMAKE_CURRENT_LIST_DIR})
 
+# One SPIR-V build of `comp` under the C symbol `sym` and registry key `key`, with `defines`
+# (a list of -D flags); appends to the caller's sources, decls and entries.
+macro(auface_shader_build comp sym key defines what)
+  set(_spv ${gen_dir}/${sym}.spv)
+  set(_cpp ${gen_dir}/${sym}.spv.cpp)
+  add_custom_command(
+    OUTPUT ${_spv}
+    COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.2 -I${shader_dir} ${defines}
+            --depfile ${_spv}.d -o ${_spv} ${comp}
+    DEPENDS ${comp}
+    DEPFILE ${_spv}.d
+    COMMENT "glslang ${what}"
+    VERBATIM)
+  add_custom_command(
+    OUTPUT ${_cpp}
+    COMMAND ${CMAKE_COMMAND} -DIN=${_spv} -DOUT=${_cpp} -DNAME=${sym}
+            -P ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
+    DEPENDS ${_spv} ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
+    COMMENT "embed ${sym}.spv"
+    VERBATIM)
+  list(APPEND sources ${_cpp})
+  string(APPEND decls "extern const uint32_t auface_spv_${sym}[];\nextern const size_t auface_spv_${sym}_words;\n")
+  string(APPEND entries "    {\"${key}\", auface_spv_${sym}, auface_spv_${sym}_words},\n")
+endmacro()
+
 function(auface_embed_shaders target shader_dir)
   file(GLOB comps CONFIGURE_DEPENDS ${shader_dir}/*.comp)
   list(SORT comps)
@@ -20,49 +45,10 @@ function(auface_embed_shaders target shader_dir)
     if(NOT name MATCHES "^[a-z][a-z0-9_]*$")
       message(FATAL_ERROR "shader file name '${name}.comp' must be lower_snake_case")
     endif()
-    set(spv ${gen_dir}/${name}.spv)
-    set(cpp ${gen_dir}/${name}.spv.cpp)
-    add_custom_command(
-      OUTPUT ${spv}
-      COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.2 -I${shader_dir}
-              --depfile ${spv}.d -o ${spv} ${comp}
-      DEPENDS ${comp}
-      DEPFILE ${spv}.d
-      COMMENT "glslang ${name}.comp"
-      VERBATIM)
-    add_custom_command(
-      OUTPUT ${cpp}
-      COMMAND ${CMAKE_COMMAND} -DIN=${spv} -DOUT=${cpp} -DNAME=${name}
-              -P ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
-      DEPENDS ${spv} ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
-      COMMENT "embed ${name}.spv"
-      VERBATIM)
-    list(APPEND sources ${cpp})
-    string(APPEND decls "extern const uint32_t auface_spv_${name}[];\nextern const size_t auface_spv_${name}_words;\n")
-    string(APPEND entries "    {\"${name}\", auface_spv_${name}, auface_spv_${name}_words},\n")
+    auface_shader_build(${comp} ${name} ${name} "" "${name}.comp")
     file(STRINGS ${comp} variant_marker REGEX "^// auface-variant: cpu$")
     if(variant_marker)
-      set(vname ${name}_at_cpu)
-      set(vspv ${gen_dir}/${vname}.spv)
-      set(vcpp ${gen_dir}/${vname}.spv.cpp)
-      add_custom_command(
-        OUTPUT ${vspv}
-        COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.2 -I${shader_dir} -DAUFACE_GEMM_CPU
-                --depfile ${vspv}.d -o ${vspv} ${comp}
-        DEPENDS ${comp}
-        DEPFILE ${vspv}.d
-        COMMENT "glslang ${name}.comp (cpu variant)"
-        VERBATIM)
-      add_custom_command(
-        OUTPUT ${vcpp}
-        COMMAND ${CMAKE_COMMAND} -DIN=${vspv} -DOUT=${vcpp} -DNAME=${vname}
-                -P ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
-        DEPENDS ${vspv} ${AUFACE_CMAKE_DIR}/EmbedSpirv.cmake
-        COMMENT "embed ${vname}.spv"
-        VERBATIM)
-      list(APPEND sources ${vcpp})
-      string(APPEND decls "extern const uint32_t auface_spv_${vname}[];\nextern const size_t auface_spv_${vname}_words;\n")
-      string(APPEND entries "    {\"${name}@cpu\", auface_spv_${vname}, auface_spv_${vname}_words},\n")
+      auface_shader_build(${comp} ${name}_at_cpu ${name}@cpu "-DAUFACE_GEMM_CPU" "${name}.comp (cpu build)")
     endif()
   endforeach()
   set(registry ${gen_dir}/spirv_registry.cpp)
