@@ -1,6 +1,8 @@
 // The differentiable ops on a face model, forward and backward, with each op's floor from
 // bytes moved and flops against this device's measured ceilings (copy_vec4 bandwidth,
 // fma_peak arithmetic) and the ratio measured / floor.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -254,6 +256,71 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
   return std::nullopt;
 }
 
+// A whole fit as `auface fit` runs it after loading (fitter built, both stages, the final
+// render), of a 224 x 224 render of the bench model turned 17 degrees with an AU 12 smile
+// (the ICT model: $AUFACE_BENCH_MODEL), median of --reps, with each stage's median. Wall
+// time: the fit is many submissions. A fresh process adds model loading and pipeline
+// creation (bench/gpu.sh times whole processes).
+std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const int64_t size = cfg.quick ? 64 : 224;
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer target(ctx, fm, 1, ro);
+  render::FaceParams p = render::default_params(fm, size);
+  p.pose[1] = 0.3f;
+  if (const int au12 = fm.au_index(12); au12 >= 0) p.alpha[size_t(au12)] = 0.8f;
+  target.render({p});
+  const io::Image photo = target.image(0, {0.2f, 0.3f, 0.4f});
+  const std::vector<float> lm = target.landmarks_2d(0), cov = target.coverage(0);
+  train::FitOptions o;
+  if (cfg.quick) o.landmark_steps = o.photo_steps = 20;
+  std::vector<double> total, rmse;
+  std::map<std::string, std::vector<double>> per_stage;
+  std::vector<std::string> order;
+  for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    train::FaceFitter fitter(ctx, fm, {photo}, {lm}, cov);
+    const train::FitReport rep = fitter.fit(o);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (i < cfg.warmup) continue;
+    total.push_back(s);
+    rmse.push_back(rep.landmark_rmse_px);
+    for (const auto& [name, sec] : rep.stage_seconds) {
+      if (!per_stage.count(name)) order.push_back(name);
+      per_stage[name].push_back(sec);
+    }
+  }
+  const double worst = *std::max_element(rmse.begin(), rmse.end());
+  require(cfg.quick || worst < 0.5, "fit: landmark RMSE " + std::to_string(worst) + " px (the test bar is 0.5)");
+  auto stats = [](std::vector<double> seconds) {
+    for (double& x : seconds) x *= 1e9;
+    return stats_of(seconds);
+  };
+  std::vector<Result> out;
+  Result r;
+  r.kernel = "fit (both stages, fitter built)";
+  r.sizes = {{"size", size}, {"V", fm.vertices}, {"steps", o.landmark_steps + o.photo_steps}};
+  r.wall_ns = r.gpu_ns = stats(total);
+  r.metric = "s";
+  r.metric_value = r.wall_ns.median / 1e9;
+  r.verified = true;
+  r.check = "landmark RMSE of every timed fit below 0.5 px (worst " + std::to_string(worst) + " px)";
+  out.push_back(r);
+  for (const auto& name : order) {
+    Result st;
+    st.kernel = "fit / stage " + name;
+    st.sizes = r.sizes;
+    st.wall_ns = st.gpu_ns = stats(per_stage[name]);
+    st.metric = "s";
+    st.metric_value = st.wall_ns.median / 1e9;
+    st.verified = true;
+    st.check = "part of the fit above";
+    out.push_back(st);
+  }
+  return out;
+}
+
 // One full fitting step (render, landmark + photometric losses, every backward, Adam) at
 // 224 x 224 for B = 1, 8 and 30 images, with per-operation GPU times from timestamps after every operation
 // (on lavapipe those timestamps drain the pipeline, so the per-op sum exceeds the plain step).
@@ -415,6 +482,7 @@ const std::vector<Benchmark>& op_benchmarks() {
       {"assemble", "shape assembly (Eq. 3, 5, 6) forward/backward; model from $AUFACE_BENCH_MODEL", assemble_bench},
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
       {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
+      {"fit", "a whole fit of one 224 x 224 render (both stages, as auface fit runs them), per-stage split", fit_bench},
       {"train_step",
        "one face training step (ResNet-18 at 224, B = 3, stage 1 terms) and its split network / renderer / losses",
        train_step_bench},

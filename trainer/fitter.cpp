@@ -171,6 +171,7 @@ FitReport FaceFitter::fit(const FitOptions& o) {
   int t = 0;
   for (const Stage& s : stages) {
     if (s.steps <= 0) continue;
+    const auto ts = std::chrono::steady_clock::now();
     prepare(o, s);
     rec.begin();
     record_step(rec, s, o);
@@ -187,6 +188,8 @@ FitReport FaceFitter::fit(const FitOptions& o) {
       rep.loss_history.push_back(loss);
       if (o.progress) o.progress(t, total, loss);
     }
+    rep.stage_seconds.emplace_back(s.name,
+                                   std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count());
   }
   // Final forward pass for the report (exact landmark error without the weights).
   render::FaceRenderer& r = objective_.renderer();

@@ -9,6 +9,8 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "io/image.h"
@@ -52,8 +54,9 @@ struct FitReport {
   std::vector<render::FaceParams> params;
   double landmark_rmse_px = 0, photo_loss = 0, final_loss = 0, seconds = 0;
   int steps = 0;
-  std::vector<double> loss_history;          // one value per step: the sum of the stage's terms
-  std::array<double, kTerms> final_terms{};  // each term's value at the last step
+  std::vector<double> loss_history;                           // one value per step: the sum of the stage's terms
+  std::array<double, kTerms> final_terms{};                   // each term's value at the last step
+  std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
 };
 
 class FaceFitter {
