@@ -3,7 +3,7 @@
 # (the file name without .comp) to the words. Binaries need no shader files at run time.
 # A GLSL error fails the build; glslangValidator prints "ERROR: <file>:<line>: ...".
 # A shader whose text contains the line `// auface-variant: cpu` is compiled a second time
-# with -DAUFACE_GEMM_CPU into the kernel "<name>@cpu", which vk::Context picks on CPU devices
+# with -DAUFACE_CPU_BUILD into the kernel "<name>@cpu", which vk::Context picks on CPU devices
 # (vk/context.h, "Kernel variants").
 set(AUFACE_CMAKE_DIR ${CMAKE_CURRENT_LIST_DIR})
 
@@ -48,7 +48,7 @@ function(auface_embed_shaders target shader_dir)
     auface_shader_build(${comp} ${name} ${name} "" "${name}.comp")
     file(STRINGS ${comp} variant_marker REGEX "^// auface-variant: cpu$")
     if(variant_marker)
-      auface_shader_build(${comp} ${name}_at_cpu ${name}@cpu "-DAUFACE_GEMM_CPU" "${name}.comp (cpu build)")
+      auface_shader_build(${comp} ${name}_at_cpu ${name}@cpu "-DAUFACE_CPU_BUILD" "${name}.comp (cpu build)")
     endif()
   endforeach()
   set(registry ${gen_dir}/spirv_registry.cpp)

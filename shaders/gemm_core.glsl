@@ -3,7 +3,7 @@
 // shared memory, depth in fixed ascending order (deterministic). Two builds of every includer:
 //   GPU (default): 256 invocations, each a 4 x 4 register block (rows ty + 16 i, columns
 //     tx + 16 j), operands read from shared memory one float at a time.
-//   CPU (AUFACE_GEMM_CPU, the `cpu` variant the host picks on CPU devices with 8-wide
+//   CPU (AUFACE_CPU_BUILD, the `cpu` variant the host picks on CPU devices with 8-wide
 //     subgroups, e.g. lavapipe on AVX2): 64 invocations = 8 subgroups of 8; subgroup s owns
 //     rows 8 s .. 8 s + 7, lane l owns columns 8 l .. 8 l + 7, an 8 x 8 block. Each step of
 //     depth reads one A value per lane (row 8 s + l) and broadcasts it to the subgroup, and
@@ -24,7 +24,7 @@
 
 const uint GEMM_TM = 64u, GEMM_TN = 64u, GEMM_TK = 16u;
 
-#ifdef AUFACE_GEMM_CPU
+#ifdef AUFACE_CPU_BUILD
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_ballot : require
 #define GEMM_THREADS 64

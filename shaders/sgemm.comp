@@ -5,12 +5,12 @@
 // 4 x 4 block (rows ty + 16 i, columns tx + 16 j) from 16-deep slices of A and B staged in
 // shared memory. Tiling plus register blocking is what pays on lavapipe and on GPUs alike.
 // Dispatch: x = ceil(N / 64), y = ceil(M / 64), both builds.
-// The cpu build (AUFACE_GEMM_CPU; shaders/gemm_core.glsl says why) stages nothing: 8
+// The cpu build (AUFACE_CPU_BUILD; shaders/gemm_core.glsl says why) stages nothing: 8
 // subgroups of 8 lanes; subgroup s owns rows 8 s .. + 7 of the tile, lane l reads row 8 s + l
 // of A as vec4 along K and broadcasts it, and owns columns 8 l .. + 7 of B (two vec4 per
 // depth). It needs K and N to be multiples of 4 (ops::gemm sends other shapes to
 // sgemm_strided). 13 GFLOP/s against 6.9 for the staged core on llvmpipe (docs/render.md).
-#ifdef AUFACE_GEMM_CPU
+#ifdef AUFACE_CPU_BUILD
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_ballot : require
 layout(local_size_x = 64) in;
