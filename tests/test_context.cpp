@@ -48,6 +48,9 @@ TEST_F(VkTest, KernelVariantFollowsTheDeviceClass) {
   const bool cpu = caps.type == "cpu" && caps.subgroup_size == 8 && caps.subgroup_ballot;
   EXPECT_EQ(ctx().kernel_variant(), cpu ? "cpu" : "gpu");
   EXPECT_EQ(ctx().kernel("conv_fwd").name(), cpu ? "conv_fwd@cpu" : "conv_fwd");
+  // The builds differ in shape, not only in name: 64 invocations with 8 x 8 blocks vs 256.
+  EXPECT_EQ(ctx().kernel("conv_fwd").invocations_per_group(), cpu ? 64u : 256u);
+  EXPECT_EQ(gpu_variant_context().kernel("conv_fwd").invocations_per_group(), 256u);
   EXPECT_EQ(ctx().kernel("axpy").name(), "axpy");  // one build only
   EXPECT_EQ(gpu_variant_context().kernel_variant(), "gpu");
   EXPECT_EQ(gpu_variant_context().kernel("sgemm").name(), "sgemm");
