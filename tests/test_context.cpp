@@ -60,7 +60,7 @@ TEST_F(VkTest, KernelVariantFollowsTheDeviceClass) {
   try {
     vk::Context bad(o);
     ADD_FAILURE() << "an unknown kernel variant was accepted";
-  } catch (const Error& e) {
+  } catch (const InputError& e) {  // bad usage: exit status 2 in the CLI
     EXPECT_NE(std::string(e.what()).find("not one of auto, gpu, cpu"), std::string::npos) << e.what();
   }
 }

@@ -24,12 +24,21 @@ static bool env_flag(const char* name) {
 }
 
 Context::Context(const ContextOptions& options) : options_(options) {
+  // An unknown variant is refused before any Vulkan object exists (nothing to release).
+  const std::string variant = options.kernel_variant.value_or(getenv_str("AUFACE_KERNEL_VARIANT"));
+  if (!variant.empty() && variant != "auto" && variant != "gpu" && variant != "cpu")
+    throw InputError("AUFACE_KERNEL_VARIANT / kernel variant '" + variant + "' is not one of auto, gpu, cpu");
   const bool validation = options.validation.value_or(env_flag("AUFACE_VALIDATION"));
   instance_ = std::make_shared<Instance>(validation, options.print_validation);
   const uint32_t index = instance_->choose(options.device.value_or(getenv_str("AUFACE_DEVICE")));
   physical_ = instance_->physical_devices()[index];
   create_device();
-  choose_kernel_variant();
+  try {
+    choose_kernel_variant();
+  } catch (...) {
+    release();  // a throwing constructor runs no destructor
+    throw;
+  }
   load_pipeline_cache();
 }
 
@@ -42,16 +51,17 @@ void Context::choose_kernel_variant() {
     kernel_variant_ = caps_.type == "cpu" && cpu_ok ? "cpu" : "gpu";
   else if (want == "gpu")
     kernel_variant_ = "gpu";
-  else if (want == "cpu") {
+  else {  // "cpu" (the constructor refused anything else)
     if (!cpu_ok)
-      throw Error("kernel variant 'cpu' needs 8-wide subgroups with broadcast; " + caps_.name + " has " +
-                  std::to_string(caps_.subgroup_size) + "-wide subgroups (use AUFACE_KERNEL_VARIANT=auto or gpu)");
+      throw InputError("kernel variant 'cpu' needs 8-wide subgroups with broadcast; " + caps_.name + " has " +
+                       std::to_string(caps_.subgroup_size) + "-wide subgroups (use AUFACE_KERNEL_VARIANT=auto or gpu)");
     kernel_variant_ = "cpu";
-  } else
-    throw Error("AUFACE_KERNEL_VARIANT / kernel variant '" + want + "' is not one of auto, gpu, cpu");
+  }
 }
 
-Context::~Context() {
+Context::~Context() { release(); }
+
+void Context::release() {
   if (!device_) return;
   vkDeviceWaitIdle(device_);
   kernels_.clear();
@@ -61,6 +71,7 @@ Context::~Context() {
   if (once_fence_) vkDestroyFence(device_, once_fence_, nullptr);
   if (once_pool_) vkDestroyCommandPool(device_, once_pool_, nullptr);
   vkDestroyDevice(device_, nullptr);
+  device_ = VK_NULL_HANDLE;
 }
 
 void Context::create_device() {

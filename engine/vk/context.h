@@ -103,6 +103,7 @@ class Context {
  private:
   void create_device();
   void choose_kernel_variant();
+  void release();  // destroys what create_device made (the destructor; idempotent)
   void load_pipeline_cache();
   void save_pipeline_cache();
 
