@@ -256,6 +256,23 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
   return std::nullopt;
 }
 
+// A photo to fit: the bench model rendered at size x size, turned 17 degrees (and smiling with
+// AU 12 at 0.8 when `smile`), with its landmarks and coverage.
+struct FitTarget {
+  io::Image photo;
+  std::vector<float> landmarks, coverage;
+};
+FitTarget render_fit_target(vk::Context& ctx, const model::FaceModel& fm, int64_t size, bool smile) {
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer target(ctx, fm, 1, ro);
+  render::FaceParams p = render::default_params(fm, size);
+  p.pose[1] = 0.3f;
+  if (const int au12 = fm.au_index(12); smile && au12 >= 0) p.alpha[size_t(au12)] = 0.8f;
+  target.render({p});
+  return {smile ? target.image(0, {0.2f, 0.3f, 0.4f}) : target.image(0), target.landmarks_2d(0), target.coverage(0)};
+}
+
 // A whole fit as `auface fit` runs it after loading (fitter built, both stages, the final
 // render), of a 224 x 224 render of the bench model turned 17 degrees with an AU 12 smile
 // (the ICT model: $AUFACE_BENCH_MODEL), median of --reps, with each stage's median. Wall
@@ -264,15 +281,7 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
 std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
   const auto& fm = bench_model();
   const int64_t size = cfg.quick ? 64 : 224;
-  ops::RasterOptions ro;
-  ro.width = ro.height = size;
-  render::FaceRenderer target(ctx, fm, 1, ro);
-  render::FaceParams p = render::default_params(fm, size);
-  p.pose[1] = 0.3f;
-  if (const int au12 = fm.au_index(12); au12 >= 0) p.alpha[size_t(au12)] = 0.8f;
-  target.render({p});
-  const io::Image photo = target.image(0, {0.2f, 0.3f, 0.4f});
-  const std::vector<float> lm = target.landmarks_2d(0), cov = target.coverage(0);
+  const FitTarget t = render_fit_target(ctx, fm, size, true);
   train::FitOptions o;
   if (cfg.quick) o.landmark_steps = o.photo_steps = 20;
   std::vector<double> total, rmse;
@@ -280,7 +289,7 @@ std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
   std::vector<std::string> order;
   for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    train::FaceFitter fitter(ctx, fm, {photo}, {lm}, cov);
+    train::FaceFitter fitter(ctx, fm, {t.photo}, {t.landmarks}, t.coverage);
     const train::FitReport rep = fitter.fit(o);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (i < cfg.warmup) continue;
@@ -327,14 +336,9 @@ std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
 std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   const auto& fm = bench_model();
   const int64_t size = cfg.quick ? 64 : 224;
-  ops::RasterOptions ro;
-  ro.width = ro.height = size;
-  render::FaceRenderer target(ctx, fm, 1, ro);
-  render::FaceParams p = render::default_params(fm, size);
-  p.pose[1] = 0.3f;
-  target.render({p});
-  const io::Image photo = target.image(0);
-  const std::vector<float> lm = target.landmarks_2d(0), cov = target.coverage(0);
+  const FitTarget target = render_fit_target(ctx, fm, size, false);
+  const io::Image& photo = target.photo;
+  const std::vector<float>&lm = target.landmarks, &cov = target.coverage;
   std::vector<Result> out;
   for (int64_t B : cfg.batches_or({1}, {1, 8, 30})) {
     std::vector<float> mask;
