@@ -11,7 +11,6 @@
 // (0 outside), m = (ph + P) div S. Overwrites dx (a phase without taps writes zeros).
 // Fixed-order sums: deterministic.
 // Dispatch: x = ceil(n_per_z ceil(H/S) ceil(W/S) / 64), y = ceil(Cin / 64), z = slices S^2.
-
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
 layout(std430, binding = 2) writeonly buffer DX { float dx[]; };

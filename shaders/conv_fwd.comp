@@ -6,7 +6,6 @@
 //   col[(ci, kh, kw), (n, oh, ow)] = x[n, ci, oh*S - P + kh, ow*S - P + kw] (0 outside),
 // the batch folded into the columns. The im2col matrix is never stored: B-tile loads gather
 // from x. Dispatch: x = ceil(n_per_z * OH*OW / 64), y = ceil(Cout / 64), z = image slices.
-
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
 layout(std430, binding = 2) writeonly buffer Y { float y[]; };

@@ -6,7 +6,6 @@
 // Split-K for parallelism: split z sums images [z n_per_z, (z + 1) n_per_z) into partial[z]
 // (the host then sums the splits in fixed order with sum_rows): deterministic.
 // Dispatch: x = ceil(CKK / 64), y = ceil(Cout / 64), z = splits.
-
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer X { float x[]; };
 layout(std430, binding = 2) writeonly buffer DW { float dw[]; };

@@ -1,22 +1,23 @@
-// Tiled GEMM core shared by sgemm, sgemm_strided, conv_fwd, conv_dgrad and conv_wgrad: a
-// workgroup computes a 64 x 64 tile of C = A B from 16-deep slices of A and B staged in
-// shared memory, depth in fixed ascending order (deterministic). Two builds of every includer:
+// Tiled GEMM core shared by sgemm_strided, conv_fwd, conv_dgrad and conv_wgrad: a workgroup
+// computes a 64 x 64 tile of C = A B in 16-deep slices, depth in fixed ascending order
+// (deterministic). Two builds of every includer:
 //   GPU (default): 256 invocations, each a 4 x 4 register block (rows ty + 16 i, columns
-//     tx + 16 j), operands read from shared memory one float at a time.
+//     tx + 16 j); A and B staged in shared memory and read back one float at a time.
 //   CPU (AUFACE_CPU_BUILD, the `cpu` variant the host picks on CPU devices with 8-wide
 //     subgroups, e.g. lavapipe on AVX2): 64 invocations = 8 subgroups of 8; subgroup s owns
-//     rows 8 s .. 8 s + 7, lane l owns columns 8 l .. 8 l + 7, an 8 x 8 block. Each step of
-//     depth reads one A value per lane (row 8 s + l) and broadcasts it to the subgroup, and
-//     two vec4 of B: 64 FMAs per three shared-memory reads instead of 16 per eight. On
-//     llvmpipe every memory access is a per-lane loop, so reads per FMA set the speed
-//     (docs/render.md, "GEMM on lavapipe").
+//     rows 8 s .. 8 s + 7, lane l owns columns 8 l .. 8 l + 7, an 8 x 8 block. Only B is
+//     staged; per depth each lane reads its own A row's value directly and broadcasts it to
+//     the subgroup (gemm_broadcast.glsl), and reads two vec4 of B: 64 FMAs per three reads
+//     instead of 16 per eight. On llvmpipe every memory access is a per-lane loop, so reads
+//     per FMA set the speed (docs/render.md, "GEMM on lavapipe").
 // The includer defines, before including this file:
 //   float load_a(uint row, uint k);   // A[row, k], 0 outside the matrix
 //   float load_b(uint k, uint col);   // B[k, col], 0 outside the matrix
-// and declares `layout(local_size_x = GEMM_THREADS) in;` after it. Staging is laid out so
-// that each invocation always loads the same B column (col0 + tid % 64) and the same A depth
-// offset (tid % 16) in both builds: includers that decode a column (a pixel) or a depth index
-// expensively may precompute it once per invocation. The accumulator block is
+// and declares `layout(local_size_x = GEMM_THREADS) in;` after it. In both builds each
+// invocation stages the same B column (col0 + tid % 64) on every slice, so includers that
+// decode a column (a pixel) expensively may precompute it once per invocation; the GPU build
+// also stages the same A depth offset (tid % 16), the CPU build reads A at row
+// gemm_row(row0, 0) + lane for every depth. The accumulator block is
 // float acc[GEMM_RI][GEMM_CJ]; element (i, j) belongs to row gemm_row(row0, i) and column
 // gemm_col(col0, j). Index decoding uses fdiv() from common.glsl (include it first).
 #ifndef AUFACE_GEMM_CORE_GLSL
@@ -25,8 +26,7 @@
 const uint GEMM_TM = 64u, GEMM_TN = 64u, GEMM_TK = 16u;
 
 #ifdef AUFACE_CPU_BUILD
-#extension GL_KHR_shader_subgroup_basic : require
-#extension GL_KHR_shader_subgroup_ballot : require
+#include "gemm_broadcast.glsl"
 #define GEMM_THREADS 64
 #define GEMM_RI 8u
 #define GEMM_CJ 8u
@@ -44,16 +44,7 @@ void gemm_accumulate(uint row0, uint col0, uint k_begin, uint k_end, inout float
     for (uint k = 0u; k < GEMM_TK; ++k) {
       const uint gk = k0 + k;
       const float av = gk < k_end ? load_a(arow, gk) : 0.0;  // read directly: no other lane needs it
-      const vec4 b0 = gemm_Bs[k][bcol], b1 = gemm_Bs[k][bcol + 1u];
-#define AUFACE_GEMM_ROW(R)                                      \
-  {                                                             \
-    const float s = subgroupBroadcast(av, R);                   \
-    for (uint j = 0u; j < 4u; ++j) acc[R][j] += s * b0[j];      \
-    for (uint j = 0u; j < 4u; ++j) acc[R][4u + j] += s * b1[j]; \
-  }
-      AUFACE_GEMM_ROW(0u) AUFACE_GEMM_ROW(1u) AUFACE_GEMM_ROW(2u) AUFACE_GEMM_ROW(3u)
-      AUFACE_GEMM_ROW(4u) AUFACE_GEMM_ROW(5u) AUFACE_GEMM_ROW(6u) AUFACE_GEMM_ROW(7u)
-#undef AUFACE_GEMM_ROW
+      GEMM_BROADCAST_FMA(acc, av, gemm_Bs[k][bcol], gemm_Bs[k][bcol + 1u]);
     }
     barrier();
   }

@@ -3,16 +3,16 @@
 // C = alpha * A B + beta * C, row-major: A is M x K (row stride lda), B is K x N (ldb),
 // C is M x N (ldc). Tiles of 64 x 64 per workgroup, 16 x 16 invocations, each computing a
 // 4 x 4 block (rows ty + 16 i, columns tx + 16 j) from 16-deep slices of A and B staged in
-// shared memory. Tiling plus register blocking is what pays on lavapipe and on GPUs alike.
+// shared memory (the GPU build).
 // Dispatch: x = ceil(N / 64), y = ceil(M / 64), both builds.
 // The cpu build (AUFACE_CPU_BUILD; shaders/gemm_core.glsl says why) stages nothing: 8
 // subgroups of 8 lanes; subgroup s owns rows 8 s .. + 7 of the tile, lane l reads row 8 s + l
 // of A as vec4 along K and broadcasts it, and owns columns 8 l .. + 7 of B (two vec4 per
 // depth). It needs K and N to be multiples of 4 (ops::gemm sends other shapes to
-// sgemm_strided). 13 GFLOP/s against 6.9 for the staged core on llvmpipe (docs/render.md).
+// sgemm_strided). 11-14 GFLOP/s against 6.9 for the staged core on llvmpipe (docs/render.md).
 #ifdef AUFACE_CPU_BUILD
-#extension GL_KHR_shader_subgroup_basic : require
-#extension GL_KHR_shader_subgroup_ballot : require
+#extension GL_GOOGLE_include_directive : require
+#include "gemm_broadcast.glsl"
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer A { vec4 a4[]; };
 layout(std430, binding = 1) readonly buffer B { vec4 b4[]; };
@@ -32,17 +32,7 @@ void main() {
     const vec4 av4 = a4[arow + k4];
     for (uint kk = 0u; kk < 4u; ++kk) {
       const uint brow = (4u * k4 + kk) * ldb4;
-      const vec4 b0 = b4[brow + b0i], b1 = b4[brow + b1i];
-      const float av = av4[kk];
-#define AUFACE_SGEMM_ROW(R)                                     \
-  {                                                             \
-    const float s = subgroupBroadcast(av, R);                   \
-    for (uint j = 0u; j < 4u; ++j) acc[R][j] += s * b0[j];      \
-    for (uint j = 0u; j < 4u; ++j) acc[R][4u + j] += s * b1[j]; \
-  }
-      AUFACE_SGEMM_ROW(0u) AUFACE_SGEMM_ROW(1u) AUFACE_SGEMM_ROW(2u) AUFACE_SGEMM_ROW(3u)
-      AUFACE_SGEMM_ROW(4u) AUFACE_SGEMM_ROW(5u) AUFACE_SGEMM_ROW(6u) AUFACE_SGEMM_ROW(7u)
-#undef AUFACE_SGEMM_ROW
+      GEMM_BROADCAST_FMA(acc, av4[kk], b4[brow + b0i], b4[brow + b1i]);
     }
   }
   for (uint i = 0u; i < 8u; ++i) {

@@ -6,7 +6,6 @@
 // with element (m, k) of A at a[z sa_z + m sa_m + k sa_k] (likewise B, C). Any transpose is a
 // choice of strides: the linear layer's forward and both backward products use it.
 // Dispatch: x = ceil(N / 64), y = ceil(M / 64), z = batches.
-
 layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
 layout(std430, binding = 2) buffer C { float c[]; };

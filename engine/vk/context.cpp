@@ -34,7 +34,7 @@ Context::Context(const ContextOptions& options) : options_(options) {
   physical_ = instance_->physical_devices()[index];
   create_device();
   try {
-    choose_kernel_variant();
+    choose_kernel_variant(variant);
   } catch (...) {
     release();  // a throwing constructor runs no destructor
     throw;
@@ -42,8 +42,7 @@ Context::Context(const ContextOptions& options) : options_(options) {
   load_pipeline_cache();
 }
 
-void Context::choose_kernel_variant() {
-  const std::string want = options_.kernel_variant.value_or(getenv_str("AUFACE_KERNEL_VARIANT"));
+void Context::choose_kernel_variant(const std::string& want) {
   // The cpu build's subgroup s owns rows 8 s .. 8 s + 7 and broadcasts within 8 lanes.
   const bool cpu_ok = caps_.subgroup_size == 8 && caps_.subgroup_basic && caps_.subgroup_ballot &&
                       (!caps_.subgroup_size_control || (caps_.min_subgroup_size == 8 && caps_.max_subgroup_size == 8));
@@ -216,12 +215,15 @@ AllocationStats Context::allocation_stats() const {
 const Kernel& Context::kernel(const std::string& name) { return kernel(name, SpecConstants{}); }
 
 const Kernel& Context::kernel(const std::string& name, const SpecConstants& spec) {
-  std::string resolved = name;
-  if (kernel_variant_ != "gpu" && has_spirv(name + "@" + kernel_variant_)) resolved = name + "@" + kernel_variant_;
-  const std::string key = resolved + spec.key();
+  // Keyed by the requested name: the build is resolved once, when the pipeline is made.
+  const std::string key = name + spec.key();
   std::lock_guard lock(kernel_mutex_);
   auto it = kernels_.find(key);
-  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(*this, resolved, spec)).first;
+  if (it == kernels_.end()) {
+    const std::string variant = name + "@" + kernel_variant_;
+    const std::string& resolved = kernel_variant_ != "gpu" && has_spirv(variant) ? variant : name;
+    it = kernels_.emplace(key, std::make_unique<Kernel>(*this, resolved, spec)).first;
+  }
   return *it->second;
 }
 

@@ -102,8 +102,8 @@ class Context {
 
  private:
   void create_device();
-  void choose_kernel_variant();
-  void release();  // destroys what create_device made (the destructor; idempotent)
+  void choose_kernel_variant(const std::string& want);  // want: auto (or empty), gpu, cpu
+  void release();                                       // destroys what create_device made (the destructor; idempotent)
   void load_pipeline_cache();
   void save_pipeline_cache();
 
