@@ -295,9 +295,10 @@ std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
     if (i < cfg.warmup) continue;
     total.push_back(s);
     rmse.push_back(rep.landmark_rmse_px);
-    for (const auto& [name, sec] : rep.stage_seconds) {
+    for (const auto& st : rep.stages) {
+      const std::string name = st.name + " (" + st.solver + ")";
       if (!per_stage.count(name)) order.push_back(name);
-      per_stage[name].push_back(sec);
+      per_stage[name].push_back(st.seconds);
     }
   }
   const double worst = *std::max_element(rmse.begin(), rmse.end());

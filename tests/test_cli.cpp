@@ -229,7 +229,12 @@ TEST(CliFit, FitsARenderedFaceAndWritesTheResults) {
                         "aus.csv", "report.json"})
     EXPECT_TRUE(std::ifstream(out + "/" + f).good()) << f;
   const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
-  EXPECT_EQ(rep["steps"].get<int>(), 100);
+  // The landmark stage is solved by gauss-newton: a few iterations (at most 60), then 40 photometric steps.
+  ASSERT_EQ(rep["stages"].size(), 2u);
+  EXPECT_EQ(rep["stages"][0]["solver"], "gauss-newton");
+  EXPECT_LE(rep["stages"][0]["steps"].get<int>(), 60);
+  EXPECT_EQ(rep["stages"][1]["steps"].get<int>(), 40);
+  EXPECT_EQ(rep["steps"].get<int>(), rep["stages"][0]["steps"].get<int>() + 40);
   EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 2.0);
   EXPECT_EQ(rep["faces"][0]["landmarks"], "file");
   const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));

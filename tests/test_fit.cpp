@@ -144,32 +144,36 @@ TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
 
 // The quality bars on the real model: random identity within +-2 sigma, a few AUs,
 // yaw within +-30 degrees, 224 x 224, fitted from the mean face.
+Target ict_target(vk::Context& ctx, const model::FaceModel& m) {
+  const int64_t size = 224;
+  Target t;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1, 1);
+  t.gt = render::default_params(m, size);
+  for (size_t i = 0; i < t.gt.beta.size(); ++i) t.gt.beta[i] = (i < 20 ? 1.5f : 0.5f) * u(rng);
+  t.gt.alpha[m.au_index(12)] = 0.8f;
+  t.gt.alpha[m.au_index(1)] = 0.6f;
+  t.gt.alpha[m.au_index(6)] = 0.4f;
+  t.gt.pose[1] = float(25.0 * 3.14159265 / 180);
+  t.gt.pose[0] = 0.08f;
+  ops::RasterOptions o;
+  o.width = o.height = size;
+  render::FaceRenderer r(ctx, m, 1, o);
+  r.render({t.gt});
+  t.image = r.image(0, {0.2f, 0.3f, 0.4f});
+  t.landmarks = r.landmarks_2d(0);
+  t.coverage = r.coverage(0);
+  t.shape = r.shape(0);
+  return t;
+}
+
 TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
-  const int64_t size = 224;
-  Target t;
-  {
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<float> u(-1, 1);
-    t.gt = render::default_params(m, size);
-    for (size_t i = 0; i < t.gt.beta.size(); ++i) t.gt.beta[i] = (i < 20 ? 1.5f : 0.5f) * u(rng);
-    t.gt.alpha[m.au_index(12)] = 0.8f;
-    t.gt.alpha[m.au_index(1)] = 0.6f;
-    t.gt.alpha[m.au_index(6)] = 0.4f;
-    t.gt.pose[1] = float(25.0 * 3.14159265 / 180);
-    t.gt.pose[0] = 0.08f;
-    ops::RasterOptions o;
-    o.width = o.height = size;
-    render::FaceRenderer r(ctx(), m, 1, o);
-    r.render({t.gt});
-    t.image = r.image(0, {0.2f, 0.3f, 0.4f});
-    t.landmarks = r.landmarks_2d(0);
-    t.coverage = r.coverage(0);
-    t.shape = r.shape(0);
-  }
+  const Target t = ict_target(ctx(), m);
   train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  const train::FitOptions o;  // the defaults of `auface fit`
+  train::FitOptions o;  // the defaults of `auface fit`, but for the landmarks' noise: these are exact
+  o.landmark_sigma_px = 0.5f;
   const auto rep = fitter.fit(o);
   const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
   const double psnr = masked_psnr(fitted, t.image, t.coverage);
@@ -182,7 +186,27 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
       rep.steps, rep.seconds, rep.landmark_rmse_px, psnr, err_mm, 10.0 * aligned_error(m.mean, t.shape));
   EXPECT_LT(rep.landmark_rmse_px, 0.5);
   EXPECT_GT(psnr, 30.0);
-  EXPECT_LT(err_mm, 0.75);  // measured 0.53 mm with non-negative alpha and w_beta 1e-4 (0.95 before)
+  EXPECT_LT(err_mm, 0.75);  // measured 0.46 mm (gauss-newton + 120 steps; 0.53 with 200 + 250 adam steps)
+}
+
+// The same face with the landmarks a detector gives (Gaussian noise, 1.5 px per coordinate) and
+// the defaults as they are: the landmark stage's identity prior keeps the shape as good as the
+// slow first-order schedule kept it (1.28 mm both, measured), where a weak prior doubles it.
+TEST_F(VkTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  const Target t = ict_target(ctx(), m);
+  std::vector<float> lm = t.landmarks;
+  std::mt19937 rng(99);
+  std::normal_distribution<float> noise(0.0f, 1.5f);
+  for (auto& v : lm) v += noise(rng);
+  train::FaceFitter fitter(ctx(), m, {t.image}, {lm}, t.coverage);
+  const auto rep = fitter.fit(train::FitOptions{});
+  const double err_mm = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
+  RecordProperty("vertex_error_mm", std::to_string(err_mm));
+  std::printf("noisy-landmark ICT fit: vertex error %.3f mm, landmark RMSE %.2f px\n", err_mm, rep.landmark_rmse_px);
+  EXPECT_LT(err_mm, 1.5);
+  for (float b : rep.params[0].beta) ASSERT_LE(std::abs(b), 3.0f) << "beta_bound";
 }
 
 }  // namespace

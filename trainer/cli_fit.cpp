@@ -93,6 +93,9 @@ int run_fit(FitCommand& o) {
   const double rmse = w.landmark_rmse_px;
   nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
   for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
+  nlohmann::json stages = nlohmann::json::array();
+  for (const auto& st : rep.stages)
+    stages.push_back({{"name", st.name}, {"solver", st.solver}, {"steps", st.steps}, {"seconds", st.seconds}});
   const nlohmann::json report = {
       {"images", o.images},
       {"faces", w.faces},
@@ -106,6 +109,7 @@ int run_fit(FitCommand& o) {
       {"steps", rep.steps},
       {"landmark_steps", o.fit.landmark_steps},
       {"photo_steps", o.fit.photo_steps},
+      {"stages", stages},
       {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
       {"prepare_seconds", in.seconds},
       {"seconds", rep.seconds},
@@ -149,8 +153,13 @@ void register_fit(CLI::App& app, Action& action) {
       ->check(CLI::Range(64, 1024));
   sub->add_flag("--no-align", o->no_align, "Fit the photos as they are (no crop; they must have one size)");
   sub->add_flag("--no-skin-mask", o->no_skin, "Let every covered pixel count in the photometric loss");
-  sub->add_option("--landmark-steps", o->fit.landmark_steps, "Steps of the landmark stage")
+  sub->add_option("--landmark-steps", o->fit.landmark_steps,
+                  "Steps of the landmark stage (gauss-newton: at most this many iterations; it stops when converged)")
       ->check(CLI::Range(0, 100000));
+  sub->add_option("--landmark-solver", o->fit.landmark_solver,
+                  "Landmark stage: gauss-newton (CPU, a few iterations), adam (GPU steps), or auto (gauss-newton "
+                  "unless --fit-eta or an AU term asks for adam)")
+      ->check(CLI::IsMember({"auto", "gauss-newton", "adam"}));
   sub->add_option("--photo-steps", o->fit.photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
   sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(positive());
   sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
@@ -162,6 +171,13 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--alpha-min", o->fit.alpha_lower,
                   "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
   sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
+      ->check(positive());
+  sub->add_option("--landmark-sigma", o->fit.landmark_sigma_px,
+                  "Noise of the landmarks, pixels of the fitted crop (sets the landmark stage's identity prior; "
+                  "default 1.5 for a detector at --size 224, about 0.5 for exact landmarks)")
+      ->check(non_negative());
+  sub->add_option("--beta-bound", o->fit.beta_bound,
+                  "Bound on every identity coefficient, in standard deviations (default 3)")
       ->check(positive());
   sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")
       ->check(CLI::IsMember({"uniform", "deep3d"}));

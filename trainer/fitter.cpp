@@ -3,7 +3,9 @@
 #include <chrono>
 #include <cmath>
 
+#include "ops/losses.h"
 #include "ops/reduce.h"
+#include "trainer/landmark_solver.h"
 #include "vk/context.h"
 
 namespace auface::train {
@@ -47,6 +49,19 @@ std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c,
 
 }  // namespace
 
+std::string gauss_newton_refusal(const Stage& s) {
+  for (int t = 0; t < kTerms; ++t) {
+    const Term term = Term(t);
+    if (s.weights[term] > 0 && term != Term::Landmark && term != Term::SparseBeta && term != Term::SparseAlpha)
+      return "stage '" + s.name +
+             "': the gauss-newton solver takes the landmark and L_sp (beta, alpha) terms only, not '" +
+             term_name(term) + "' (use the adam solver)";
+  }
+  if (s.trains(render::Group::Eta))
+    return "stage '" + s.name + "': the gauss-newton solver does not fit eta (use the adam solver)";
+  return {};
+}
+
 std::vector<Stage> fit_stages(const FitOptions& o) {
   using render::Group;
   LossWeights w;
@@ -60,6 +75,17 @@ std::vector<Stage> fit_stages(const FitOptions& o) {
   Stage lm{"landmarks", w, {Group::Pose, Group::Beta, Group::Alpha}, o.landmark_steps, o.lr, 0.05f};
   if (o.fit_eta) lm.train.push_back(Group::Eta);
   Stage photo = lm;
+  // The landmark stage is a MAP estimate of the identity: with landmark noise sigma (pixels,
+  // per coordinate) and the unit-variance prior on beta, the posterior's weight on |beta|^2 is
+  // sigma^2 w_landmark / 68 in this objective's units (docs/fit.md). w_beta stays the floor.
+  if (!(o.landmark_sigma_px >= 0)) throw InputError("fit: the landmark noise sigma must be >= 0 pixels");
+  const double sigma2 = double(o.landmark_sigma_px) * o.landmark_sigma_px;
+  lm.weights[Term::SparseBeta] = std::max(o.w_beta, float(sigma2 * o.w_landmark / double(model::kLandmarks)));
+  if (o.landmark_solver != "auto" && o.landmark_solver != "adam" && o.landmark_solver != "gauss-newton")
+    throw InputError("fit: landmark solver '" + o.landmark_solver + "' is unknown (auto, adam, gauss-newton)");
+  const std::string unfit = gauss_newton_refusal(lm);
+  if (o.landmark_solver == "gauss-newton" && !unfit.empty()) throw InputError("fit: " + unfit);
+  lm.solver = o.landmark_solver == "adam" || !unfit.empty() ? "adam" : "gauss-newton";
   photo.name = "photometric";
   photo.weights[Term::Image] = o.w_photo;
   photo.weights[Term::SparseDelta] = o.w_delta;
@@ -125,6 +151,7 @@ void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
     objective_.au_labels().upload(o.au_labels);
   }
   if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
   // One rule per element of the coefficient buffer: groups the stage does not train are frozen.
   using render::Group;
   const auto& l = objective_.layout();
@@ -137,6 +164,7 @@ void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
       nn::ElementRule& e = rules[size_t(l.offset_of(g) + i)];
       e.lr_scale = g == Group::Pose ? pose_lr_pattern_[size_t(i % w)] : 1.0f;  // radians, pixels per model unit, pixels
       if (g == Group::Alpha) e.lower = o.alpha_lower, e.upper = o.alpha_upper;
+      if (g == Group::Beta) e.lower = -o.beta_bound, e.upper = o.beta_bound;
     }
   }
   opt_.set_rules(rules);
@@ -161,6 +189,58 @@ void FaceFitter::record_step(vk::Recorder& rec, const Stage& s, const FitOptions
   opt_.record(rec, r.coefficient_buffer(), grad_);
 }
 
+std::vector<render::FaceParams> FaceFitter::current_params() {
+  render::FaceRenderer& r = objective_.renderer();
+  const auto dl = [](const Tensor& x) { return x.download<float>(); };
+  const auto pose = dl(r.pose), beta = dl(r.beta), alpha = dl(r.alpha), eta = dl(r.eta), delta = dl(r.delta),
+             gamma = dl(r.gamma);
+  const auto& l = objective_.layout();
+  std::vector<render::FaceParams> out;
+  for (int64_t b = 0; b < B_; ++b) {
+    auto row = [&](const std::vector<float>& v, int64_t n) {
+      return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n);
+    };
+    out.push_back(render::FaceParams{row(pose, ops::kPoseParams), row(beta, l.N), row(alpha, l.K), row(eta, l.K * l.M),
+                                     row(delta, l.A), row(gamma, render::kLightParams)});
+  }
+  return out;
+}
+
+// The landmark stage on the CPU (trainer/landmark_solver.h): same terms, same parameters.
+int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport& rep) {
+  if (const std::string why = gauss_newton_refusal(s); !why.empty()) throw InputError(why);
+  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  LandmarkProblem p;
+  p.targets = objective_.landmarks().download<float>();
+  p.landmark_weights = ops::landmark_weights(o.landmark_weights);
+  p.center = objective_.renderer().center();
+  p.w_landmark = s.weights[Term::Landmark];
+  p.w_beta = s.weights[Term::SparseBeta];
+  p.w_alpha = s.weights[Term::SparseAlpha];
+  p.alpha_lower = o.alpha_lower;
+  p.alpha_upper = o.alpha_upper;
+  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
+  p.beta_lower = -o.beta_bound, p.beta_upper = o.beta_bound;
+  p.share_identity = o.share_identity;
+  p.train_pose = s.trains(render::Group::Pose);
+  p.train_beta = s.trains(render::Group::Beta);
+  p.train_alpha = s.trains(render::Group::Alpha);
+  std::vector<render::FaceParams> params = current_params();
+  LandmarkSolveOptions so;
+  so.max_iterations = s.steps;
+  const LandmarkSolveReport lr = solve_landmarks(objective_.model(), p, params, so);
+  for (int64_t b = 0; b < B_; ++b) objective_.renderer().set_params(b, params[size_t(b)]);
+  // One history entry per accepted iteration (the start itself when none lowered the energy).
+  const size_t h0 = rep.loss_history.size();
+  rep.loss_history.insert(rep.loss_history.end(), lr.energy.begin() + 1, lr.energy.end());
+  if (lr.energy.size() == 1) rep.loss_history.push_back(lr.energy[0]);
+  rep.final_terms = {};
+  rep.final_terms[size_t(Term::Landmark)] = lr.landmark;
+  rep.final_terms[size_t(Term::SparseBeta)] = lr.sp_beta;
+  rep.final_terms[size_t(Term::SparseAlpha)] = lr.sp_alpha;
+  return int(rep.loss_history.size() - h0);
+}
+
 FitReport FaceFitter::fit(const FitOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   FitReport rep;
@@ -169,15 +249,30 @@ FitReport FaceFitter::fit(const FitOptions& o) {
   for (const auto& s : stages) total += s.steps;
   vk::Recorder rec(ctx_, vk::RecorderOptions{vk::Timing::None, 4096, "fit", true});
   int t = 0;
+  int shown = 0;  // steps shown in the progress (a gauss-newton stage counts as its step budget)
   for (const Stage& s : stages) {
     if (s.steps <= 0) continue;
     const auto ts = std::chrono::steady_clock::now();
+    const size_t h0 = rep.loss_history.size();
+    const auto stage_done = [&] {
+      rep.stages.push_back({s.name, s.solver, int(rep.loss_history.size() - h0),
+                            std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count()});
+    };
+    if (s.solver == "gauss-newton") {
+      t += run_gauss_newton(o, s, rep);
+      shown += s.steps;
+      if (o.progress) o.progress(shown, total, rep.loss_history.back());
+      stage_done();
+      continue;
+    }
+    if (s.solver != "adam")
+      throw InputError("stage '" + s.name + "': solver '" + s.solver + "' is unknown (adam, gauss-newton)");
     prepare(o, s);
     rec.begin();
     record_step(rec, s, o);
     rec.end();
     for (int i = 0; i < s.steps; ++i) {
-      ++t;
+      ++t, ++shown;
       if (i > 0) opt_.set_lr(s.lr_at(i));
       rec.run();
       // The loss terms (a few dozen bytes) are the only read-back per step.
@@ -186,10 +281,9 @@ FitReport FaceFitter::fit(const FitOptions& o) {
       if (!std::isfinite(loss))
         throw Error("fit diverged at step " + std::to_string(t) + " of stage '" + s.name + "' (loss is not finite)");
       rep.loss_history.push_back(loss);
-      if (o.progress) o.progress(t, total, loss);
+      if (o.progress) o.progress(shown, total, loss);
     }
-    rep.stage_seconds.emplace_back(s.name,
-                                   std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count());
+    stage_done();
   }
   // Final forward pass for the report (exact landmark error without the weights).
   render::FaceRenderer& r = objective_.renderer();
@@ -210,17 +304,7 @@ FitReport FaceFitter::fit(const FitOptions& o) {
     }
   }
   rep.landmark_rmse_px = std::sqrt(se / double(B_ * model::kLandmarks));
-  const auto dl = [](const Tensor& x) { return x.download<float>(); };
-  const auto pose = dl(r.pose), beta = dl(r.beta), alpha = dl(r.alpha), eta = dl(r.eta), delta = dl(r.delta),
-             gamma = dl(r.gamma);
-  const auto& l = objective_.layout();
-  for (int64_t b = 0; b < B_; ++b) {
-    auto row = [&](const std::vector<float>& v, int64_t n) {
-      return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n);
-    };
-    rep.params.push_back(render::FaceParams{row(pose, ops::kPoseParams), row(beta, l.N), row(alpha, l.K),
-                                            row(eta, l.K * l.M), row(delta, l.A), row(gamma, render::kLightParams)});
-  }
+  rep.params = current_params();
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }

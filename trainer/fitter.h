@@ -21,20 +21,32 @@
 namespace auface::train {
 
 struct FitOptions {
-  int landmark_steps = 200, photo_steps = 250;
+  int landmark_steps = 200, photo_steps = 120;
   // Loss weights. The landmark term is the weighted mean squared error in pixels^2 (about
   // Deep3DFaceRecon's 1.6e-3 at 224 x 224); the photometric term the mean colour distance.
   float w_landmark = 3e-2f;
   float w_photo = 1.0f;
   float w_beta = 1e-4f, w_alpha = 1e-4f, w_delta = 1e-3f;  // L_sp (Eq. 16)
+  // The landmarks' noise (standard deviation per coordinate, pixels of the fitted image): it
+  // sets the identity prior of the landmark stage (fit_stages). 1.5 px suits a detector such as
+  // dlib's on a 224 crop; exact landmarks (renders) are better served by 0.5 or less.
+  float landmark_sigma_px = 1.5f;
   std::string landmark_weights = "deep3d";
   bool fit_eta = false;
   bool share_identity = true;  // one beta (and eta, with fit_eta) for all photos (of one person)
   float lr = 0.01f;
+  // The landmark stage's solver: "gauss-newton" (trainer/landmark_solver.h; a handful of CPU
+  // iterations), "adam" (GPU steps at lr), or "auto": gauss-newton unless the stage has terms
+  // or groups it does not take (the AU terms, fit_eta), then adam.
+  std::string landmark_solver = "auto";
   // Bounds on the AU coefficients alpha (projected Adam). alpha_k is the intensity of AU k in
   // units of its template motion, so it is kept non-negative: a negative value would be the
   // opposite motion, which no AU describes (docs/au.md has the measurements).
   float alpha_lower = 0.0f, alpha_upper = std::numeric_limits<float>::max();
+  // Bound on every identity coefficient, in standard deviations of the model's population
+  // (|beta_n| <= beta_bound; the model's bases are one sigma per mode). Noisy landmarks of a
+  // real photo otherwise pull some modes to 5-7 sigma: faces no population holds (docs/fit.md).
+  float beta_bound = 3.0f;
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
   ops::AuProbability au_probability;
@@ -46,6 +58,8 @@ struct FitOptions {
   std::function<void(int step, int total, double loss)> progress;
 };
 
+// Why the gauss-newton solver cannot run stage s ({} when it can).
+std::string gauss_newton_refusal(const Stage& s);
 // The default coarse-to-fine schedule of `o` as stage data.
 std::vector<Stage> fit_stages(const FitOptions& o);
 ObjectiveOptions objective_options(const FitOptions& o);
@@ -53,10 +67,15 @@ ObjectiveOptions objective_options(const FitOptions& o);
 struct FitReport {
   std::vector<render::FaceParams> params;
   double landmark_rmse_px = 0, photo_loss = 0, final_loss = 0, seconds = 0;
-  int steps = 0;
-  std::vector<double> loss_history;                           // one value per step: the sum of the stage's terms
-  std::array<double, kTerms> final_terms{};                   // each term's value at the last step
-  std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
+  int steps = 0;                     // entries of loss_history: adam steps plus accepted gauss-newton iterations
+  std::vector<double> loss_history;  // one value per step: the sum of the stage's terms
+  std::array<double, kTerms> final_terms{};  // each term's value at the last step
+  struct StageRun {
+    std::string name, solver;
+    int steps = 0;       // its entries in loss_history (adam: steps; gauss-newton: accepted iterations)
+    double seconds = 0;  // wall time
+  };
+  std::vector<StageRun> stages;  // in order
 };
 
 class FaceFitter {
@@ -73,8 +92,12 @@ class FaceFitter {
   // public for the benchmark. Call prepare(o, stage) first (targets, options, rules).
   void prepare(const FitOptions& o, const Stage& s);
   void record_step(vk::Recorder& rec, const Stage& s, const FitOptions& o);
+  // The parameters the fit holds now, one per photo (a device read-back).
+  std::vector<render::FaceParams> current_params();
 
  private:
+  int run_gauss_newton(const FitOptions& o, const Stage& s, FitReport& rep);
+
   vk::Context& ctx_;
   int64_t B_;
   Objective objective_;

@@ -119,6 +119,7 @@ json fit_section(const fs::path& dir) {
           {"failures", field(r, "failures", json::array())},
           {"loss_history", field(r, "loss_history", json::array())},
           {"landmark_steps", r.value("landmark_steps", 0)},
+          {"stages", field(r, "stages", json::array())},
           {"final_terms", field(r, "final_terms", json::object())},
           {"landmark_rmse_px", r.value("landmark_rmse_px", -1.0)},
           {"seconds", r.value("seconds", 0.0)}};
@@ -320,8 +321,9 @@ const render = {
        " px, " + fmt(s.seconds, 1) + " s");
     if (s.loss_history.length) {
       const pts = s.loss_history.map((y, i) => ({x: i + 1, y: y}));
-      chart(box, "line", undefined, [{label: "loss (landmark stage to step " + s.landmark_steps + ", then photometric)", data: pts}],
-            "step", "loss", true);
+      const split = s.stages.length ? s.stages.map(t => t.name + " (" + t.solver + "): " + t.steps).join(", then ")
+                                    : "landmark stage to step " + s.landmark_steps + ", then photometric";
+      chart(box, "line", undefined, [{label: "loss (" + split + ")", data: pts}], "step", "loss", true);
     }
     const aus = s.faces.length ? s.faces[0].aus.map(a => "AU" + a.au) : [];
     if (aus.length) chart(box, "bar", aus, s.faces.slice(0, 8).map(f => ({label: "face " + f.index, data: f.aus.map(a => a.probability)})),

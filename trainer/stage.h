@@ -27,6 +27,10 @@ struct Stage {
   int64_t group = 3;
   std::map<std::string, double> mix;
   std::string manifest;  // training rows of this stage ({} = the config's data.train)
+  // How a fit steps the stage: "adam" (the recorded GPU step, resubmitted `steps` times) or
+  // "gauss-newton" (trainer/landmark_solver.h, on the CPU: the landmark and L_sp terms only,
+  // pose / beta / alpha; `steps` caps its iterations). Training uses adam.
+  std::string solver = "adam";
   float lr_at(int i) const {
     const double c = 0.5 * (1.0 + std::cos(3.14159265358979323846 * double(i) / double(std::max(1, steps))));
     return float(double(lr) * (double(lr_floor) + (1.0 - double(lr_floor)) * c));
