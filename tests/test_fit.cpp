@@ -72,6 +72,24 @@ double aligned_error(const std::vector<float>& a, const std::vector<float>& b) {
   return e / n;
 }
 
+// A renderer on another renderer's device model (no second upload) draws the same pixels, and
+// a device model of another model is refused.
+TEST_F(VkTest, RendererOnASharedDeviceModelDrawsTheSame) {
+  const auto& m = test_model();
+  const Target t = make_target(ctx(), m, 48, 3);
+  ops::RasterOptions o;
+  o.width = o.height = 48;
+  render::FaceRenderer own(ctx(), m, 1, o);
+  render::FaceRenderer shared(ctx(), m, model::share_device_model(own.device_model()), 1, o);
+  own.render({t.gt});
+  shared.render({t.gt});
+  EXPECT_EQ(own.image(0).pixels, shared.image(0).pixels);
+  EXPECT_EQ(own.shape(0), shared.shape(0));
+  model::FaceModel other = m;
+  other.albedo_basis.clear();
+  EXPECT_THROW(render::FaceRenderer(ctx(), other, model::share_device_model(own.device_model()), 1, o), InputError);
+}
+
 TEST_F(VkTest, FitRecoversARenderedFace) {
   const auto& m = test_model();
   const int64_t size = 96;

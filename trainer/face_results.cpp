@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "au/detect.h"
 #include "frontend/align.h"
@@ -135,7 +136,12 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
   const model::FaceModel grey = grey_model(m);
   ops::RasterOptions ro;
   ro.width = ro.height = P;
-  render::FaceRenderer shaper(ctx, grey, int64_t(jobs.size()), ro), picture(ctx, m, int64_t(jobs.size()), ro);
+  // Both share the fit's model on the device; the shape picture's has a grey albedo (its
+  // delta is zero, so the mean albedo is all it reads).
+  model::DeviceModel grey_dm = model::share_device_model(rr.device_model());
+  grey_dm.albedo_mean = Tensor::from<float>(ctx, grey.albedo_mean, {grey.vertices, 3}, "grey albedo");
+  render::FaceRenderer shaper(ctx, grey, std::move(grey_dm), int64_t(jobs.size()), ro),
+      picture(ctx, m, model::share_device_model(rr.device_model()), int64_t(jobs.size()), ro);
   std::vector<render::FaceParams> shape_params, picture_params;
   for (const auto& p : estimates) {
     render::FaceParams q = p;

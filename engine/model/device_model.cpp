@@ -66,4 +66,14 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   return d;
 }
 
+DeviceModel share_device_model(const DeviceModel& d) {
+  DeviceModel s;
+  s.V = d.V, s.Vp = d.Vp, s.N = d.N, s.M = d.M, s.K = d.K, s.T = d.T, s.A = d.A;
+  s.mean = d.mean, s.id_basis = d.id_basis, s.id_sigma = d.id_sigma, s.exp_basis = d.exp_basis;
+  s.au_masks = d.au_masks, s.au_templates = d.au_templates, s.au_template_weights = d.au_template_weights;
+  s.template_neutral = d.template_neutral, s.triangles = d.triangles, s.landmarks = d.landmarks;
+  s.face_region = d.face_region, s.albedo_mean = d.albedo_mean, s.albedo_basis = d.albedo_basis;
+  return s;
+}
+
 }  // namespace auface::model

@@ -22,6 +22,10 @@ struct DeviceModel {
 };
 
 DeviceModel upload_model(vk::Context& ctx, const FaceModel& m);
+// A second handle on d's tensors (no copy, no upload: the tensors keep d's memory alive), e.g.
+// for another renderer of the same model; replace a tensor in it to vary one part (the
+// albedo of a grey shape picture).
+DeviceModel share_device_model(const DeviceModel& d);
 
 // V rounded up to a multiple of 4 (the bases' vertex stride on the device).
 constexpr int64_t padded_vertices(int64_t V) { return (V + 3) & ~int64_t(3); }

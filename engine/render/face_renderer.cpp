@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "ops/assemble.h"
 #include "vk/context.h"
@@ -9,15 +10,22 @@
 namespace auface::render {
 
 FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster)
+    : FaceRenderer(ctx, m, model::upload_model(ctx, m), batch, raster) {}
+
+FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::DeviceModel dm, int64_t batch,
+                           ops::RasterOptions raster)
     : ctx_(ctx),
       model_(m),
-      dm_(model::upload_model(ctx, m)),
+      dm_(std::move(dm)),
       topo_(ops::make_vertex_triangles(ctx, m.triangles, m.vertices)),
       raster_(raster),
       center_(ops::model_center(m.mean, m.landmarks)),
       B_(batch) {
   const int64_t B = batch, V = dm_.V, H = raster.height, W = raster.width;
   if (batch < 1) throw InputError("FaceRenderer: the batch must hold at least one face");
+  if (dm_.V != m.vertices || dm_.N != m.identity_modes() || dm_.M != m.expression_shapes() || dm_.K != m.au_count() ||
+      dm_.A != m.albedo_modes() || dm_.T != m.triangle_count())
+    throw InputError("FaceRenderer: the device model is not model '" + m.name + "' (its sizes differ)");
   layout_ = coefficient_layout(ctx, m, B);
   flat_ = Tensor::empty(ctx, {layout_.size}, DType::f32, "coefficients");
   flat_.fill(0.0f);  // the padding between groups too

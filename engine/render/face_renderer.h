@@ -21,6 +21,10 @@ namespace auface::render {
 class FaceRenderer {
  public:
   FaceRenderer(vk::Context& ctx, const model::FaceModel& m, int64_t batch, ops::RasterOptions raster);
+  // With a model already on the device (e.g. model::share_device_model of another renderer's):
+  // no second upload. Its sizes must be m's (InputError otherwise).
+  FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::DeviceModel dm, int64_t batch,
+               ops::RasterOptions raster);
   void set_params(int64_t b, const FaceParams& p);  // host upload (before the submission)
   // Records the chain from the renderer's own coefficients, or from another buffer's views
   // (the fit's, the network head's) with the same batch; reads back nothing.
