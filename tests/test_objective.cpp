@@ -446,6 +446,18 @@ TEST_F(VkTest, LandmarkSolverFreezesSeparatesAndRefuses) {
   EXPECT_EQ(y[0].beta, x[1].beta);
   EXPECT_EQ(y[0].pose, x[1].pose);
 
+  // A start outside the bounds is projected and solved from there.
+  p.share_identity = true, p.beta_lower = -1, p.beta_upper = 1;
+  x = start;
+  x[0].beta[0] = x[1].beta[0] = 5.0f;
+  x[0].alpha[0] = -2.0f;
+  const auto rep = train::solve_landmarks(m, p, x);
+  EXPECT_GT(rep.energy.size(), 1u);
+  for (const auto& q : x) {
+    for (float b : q.beta) EXPECT_LE(std::abs(b), 1.0f);
+    for (float a : q.alpha) EXPECT_GE(a, 0.0f);
+  }
+
   train::FitOptions o;
   EXPECT_EQ(train::fit_stages(o)[0].solver, "gauss-newton");
   o.w_au_corr = 1e-3f;

@@ -126,6 +126,15 @@ class Solver {
   std::vector<double> solve_group(std::vector<render::FaceParams>& params, const std::vector<int64_t>& group,
                                   const LandmarkSolveOptions& o, int& iterations) const {
     const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), G = int64_t(group.size());
+    // A start outside the bounds (a network's prediction, say) is projected onto them first:
+    // the steps are clamped, so from outside no step could be compared with the start.
+    for (int64_t b : group) {
+      render::FaceParams& q = params[size_t(b)];
+      if (p_.train_alpha)
+        for (float& a : q.alpha) a = float(std::clamp(double(a), p_.alpha_lower, p_.alpha_upper));
+      if (p_.train_beta)
+        for (float& x : q.beta) x = float(std::clamp(double(x), p_.beta_lower, p_.beta_upper));
+    }
     std::vector<std::vector<MatrixXd>> dS;
     for (int64_t b : group) dS.push_back(shape_jacobian(to_double(params[size_t(b)].eta)));
     const double wb = reg_beta_weight(G), wa = p_.w_alpha / double(B_);
