@@ -460,6 +460,14 @@ TEST_F(VkTest, LandmarkSolverFreezesSeparatesAndRefuses) {
 
   train::FitOptions o;
   EXPECT_EQ(train::fit_stages(o)[0].solver, "gauss-newton");
+  // The landmark stage's identity prior is the MAP weight of its noise; the image stage keeps w_beta.
+  EXPECT_FLOAT_EQ(train::fit_stages(o)[0].weights[Term::SparseBeta], 1.5f * 1.5f * 3e-2f / 68);
+  EXPECT_FLOAT_EQ(train::fit_stages(o)[1].weights[Term::SparseBeta], 1e-4f);
+  o.landmark_sigma_px = 0;
+  EXPECT_FLOAT_EQ(train::fit_stages(o)[0].weights[Term::SparseBeta], 1e-4f);
+  o.landmark_sigma_px = -1;
+  EXPECT_THROW(train::fit_stages(o), InputError);
+  o.landmark_sigma_px = 1.5f;
   o.w_au_corr = 1e-3f;
   EXPECT_EQ(train::fit_stages(o)[0].solver, "adam");
   o.landmark_solver = "gauss-newton";
