@@ -47,6 +47,11 @@ std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c,
   return {0, 0, 0, float(s), float(tx - s * sx), float(ty - s * sy)};
 }
 
+void check_bounds(const FitOptions& o) {
+  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
+}
+
 }  // namespace
 
 std::string gauss_newton_refusal(const Stage& s) {
@@ -150,8 +155,7 @@ void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
                        " values (images x AUs)");
     objective_.au_labels().upload(o.au_labels);
   }
-  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
-  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
+  check_bounds(o);
   // One rule per element of the coefficient buffer: groups the stage does not train are frozen.
   using render::Group;
   const auto& l = objective_.layout();
@@ -209,7 +213,7 @@ std::vector<render::FaceParams> FaceFitter::current_params() {
 // The landmark stage on the CPU (trainer/landmark_solver.h): same terms, same parameters.
 int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport& rep) {
   if (const std::string why = gauss_newton_refusal(s); !why.empty()) throw InputError(why);
-  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  check_bounds(o);
   LandmarkProblem p;
   p.targets = objective_.landmarks().download<float>();
   p.landmark_weights = ops::landmark_weights(o.landmark_weights);
@@ -219,7 +223,6 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport&
   p.w_alpha = s.weights[Term::SparseAlpha];
   p.alpha_lower = o.alpha_lower;
   p.alpha_upper = o.alpha_upper;
-  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
   p.beta_lower = -o.beta_bound, p.beta_upper = o.beta_bound;
   p.share_identity = o.share_identity;
   p.train_pose = s.trains(render::Group::Pose);

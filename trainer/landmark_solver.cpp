@@ -111,12 +111,20 @@ class Solver {
     return p_.w_beta * double(group_size) / double(B_);
   }
 
+  // Photo b's share of each term (a shared beta counts once per photo, as in the objective).
+  LandmarkSolveReport photo_terms(int64_t b, const render::FaceParams& q) const {
+    LandmarkSolveReport t;
+    t.landmark = residuals(b, q, nullptr, nullptr).squaredNorm();
+    for (float x : q.beta) t.sp_beta += p_.w_beta / double(B_) * double(x) * x;
+    for (float x : q.alpha) t.sp_alpha += p_.w_alpha / double(B_) * double(x) * x;
+    return t;
+  }
+
   LandmarkSolveReport energy(const std::vector<render::FaceParams>& params) const {
     LandmarkSolveReport rep;
     for (int64_t b = 0; b < B_; ++b) {
-      rep.landmark += residuals(b, params[size_t(b)], nullptr, nullptr).squaredNorm();
-      for (float x : params[size_t(b)].beta) rep.sp_beta += p_.w_beta / double(B_) * double(x) * x;
-      for (float x : params[size_t(b)].alpha) rep.sp_alpha += p_.w_alpha / double(B_) * double(x) * x;
+      const LandmarkSolveReport t = photo_terms(b, params[size_t(b)]);
+      rep.landmark += t.landmark, rep.sp_beta += t.sp_beta, rep.sp_alpha += t.sp_alpha;
     }
     return rep;
   }
@@ -126,29 +134,30 @@ class Solver {
   std::vector<double> solve_group(std::vector<render::FaceParams>& params, const std::vector<int64_t>& group,
                                   const LandmarkSolveOptions& o, int& iterations) const {
     const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), G = int64_t(group.size());
-    // A start outside the bounds (a network's prediction, say) is projected onto them first:
-    // the steps are clamped, so from outside no step could be compared with the start.
-    for (int64_t b : group) {
-      render::FaceParams& q = params[size_t(b)];
+    // The group's photos, cur[j] = params[group[j]], written back at the end. A start outside
+    // the bounds (a network's prediction, say) is projected onto them first: the steps are
+    // clamped, so from outside no step could be compared with the start.
+    std::vector<render::FaceParams> cur;
+    for (int64_t b : group) cur.push_back(params[size_t(b)]);
+    for (render::FaceParams& q : cur) {
       if (p_.train_alpha)
         for (float& a : q.alpha) a = float(std::clamp(double(a), p_.alpha_lower, p_.alpha_upper));
       if (p_.train_beta)
         for (float& x : q.beta) x = float(std::clamp(double(x), p_.beta_lower, p_.beta_upper));
     }
     std::vector<std::vector<MatrixXd>> dS;
-    for (int64_t b : group) dS.push_back(shape_jacobian(to_double(params[size_t(b)].eta)));
+    for (const render::FaceParams& q : cur) dS.push_back(shape_jacobian(to_double(q.eta)));
     const double wb = reg_beta_weight(G), wa = p_.w_alpha / double(B_);
-    const auto group_energy = [&](const std::vector<render::FaceParams>& ps) {
+    const auto group_energy = [&](const std::vector<render::FaceParams>& qs) {
       double e = 0;
-      for (int64_t b : group) {
-        e += residuals(b, ps[size_t(b)], nullptr, nullptr).squaredNorm();
-        for (float x : ps[size_t(b)].alpha) e += wa * double(x) * x;
+      for (int64_t j = 0; j < G; ++j) {
+        const LandmarkSolveReport t = photo_terms(group[size_t(j)], qs[size_t(j)]);
+        e += t.landmark + t.sp_beta + t.sp_alpha;
       }
-      for (float x : ps[size_t(group[0])].beta) e += wb * double(x) * x;
       return e;
     };
     std::vector<double> decrease;
-    double E = group_energy(params), mu = 1e-4;
+    double E = group_energy(cur), mu = 1e-4;
     std::vector<MatrixXd> Hpp(static_cast<size_t>(G)), Hpb(static_cast<size_t>(G));
     std::vector<VectorXd> gp(static_cast<size_t>(G));
     MatrixXd Hbb;
@@ -161,12 +170,12 @@ class Solver {
         // the L_sp terms included. Frozen unknowns (groups the stage does not train; alpha or
         // beta held at a bound by a gradient pointing outside: the active set) get a unit row
         // and a zero step.
-        const VectorXd beta = Eigen::Map<const Eigen::VectorXf>(params[size_t(group[0])].beta.data(), N).cast<double>();
+        const VectorXd beta = Eigen::Map<const Eigen::VectorXf>(cur[0].beta.data(), N).cast<double>();
         std::vector<MatrixXd> Js(static_cast<size_t>(G));
         std::vector<VectorXd> rs(static_cast<size_t>(G));
         VectorXd gb_full = wb * beta;
         for (int64_t j = 0; j < G; ++j) {
-          rs[size_t(j)] = residuals(group[size_t(j)], params[size_t(group[size_t(j)])], &dS[size_t(j)], &Js[size_t(j)]);
+          rs[size_t(j)] = residuals(group[size_t(j)], cur[size_t(j)], &dS[size_t(j)], &Js[size_t(j)]);
           gb_full += Js[size_t(j)].rightCols(N).transpose() * rs[size_t(j)];
         }
         const auto held = [](double x, double g, double lo, double hi) {
@@ -178,7 +187,7 @@ class Solver {
         Hbb = MatrixXd::Identity(N, N) * wb;
         gb = wb * beta;
         for (int64_t j = 0; j < G; ++j) {
-          const render::FaceParams& q = params[size_t(group[size_t(j)])];
+          const render::FaceParams& q = cur[size_t(j)];
           MatrixXd& J = Js[size_t(j)];
           const VectorXd& r = rs[size_t(j)];
           std::vector<bool> free(size_t(P), p_.train_pose);
@@ -233,10 +242,10 @@ class Solver {
         s -= Hpb[size_t(j)].transpose() * a[size_t(j)];
       }
       const VectorXd db = -S.ldlt().solve(s);
-      std::vector<render::FaceParams> trial = params;
+      std::vector<render::FaceParams> trial = cur;
       for (int64_t j = 0; j < G; ++j) {
         const VectorXd dp = -a[size_t(j)] - A[size_t(j)] * db;
-        render::FaceParams& q = trial[size_t(group[size_t(j)])];
+        render::FaceParams& q = trial[size_t(j)];
         for (int i = 0; i < ops::kPoseParams; ++i) q.pose[size_t(i)] += float(dp(i));
         for (int64_t k = 0; k < K; ++k)
           q.alpha[size_t(k)] =
@@ -248,7 +257,7 @@ class Solver {
       if (std::isfinite(E_new) && E_new < E) {
         const double gain = (E - E_new) / E;
         decrease.push_back(E - E_new);
-        params = std::move(trial);
+        cur = std::move(trial);
         E = E_new;
         mu = std::max(mu / 3, 1e-12);
         linearise = true;
@@ -258,6 +267,7 @@ class Solver {
         if (mu > 1e12) break;
       }
     }
+    for (int64_t j = 0; j < G; ++j) params[size_t(group[size_t(j)])] = std::move(cur[size_t(j)]);
     return decrease;
   }
 
