@@ -120,26 +120,34 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
     Tensor gX = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
     Tensor gS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS"), gp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
     Tensor scratch = ops::make_project_scratch(ctx, B);
-    const nlohmann::json sizes = {{"B", B}, {"V", V}};
-    {
-      vk::Recorder rec(ctx, timed("project"));
-      rec.begin();
-      ops::project_forward(rec, tp, S, center, X);
-      rec.end();
-      Result r = time_recording(rec, cfg, "project/forward", sizes, "", 0);
-      add_floor(r, c, 24.0 * B * V, 30.0 * B * V);
-      r.check = "verified against the double reference by the test suite (ProjectMatchesReference*)";
-      out.push_back(r);
-    }
-    {
-      vk::Recorder rec(ctx, timed("project_bwd"));
-      rec.begin();
-      ops::project_backward(rec, tp, S, center, gX, gS, gp, scratch);
-      rec.end();
-      Result r = time_recording(rec, cfg, "project/backward", sizes, "", 0);
-      add_floor(r, c, 36.0 * B * V, 60.0 * B * V);
-      r.check = "verified against the double reference by the test suite";
-      out.push_back(r);
+    // Weak perspective (the default) and a pinhole camera (f = 1000 px), which also reads S
+    // in the shape gradient.
+    for (const bool pinhole : {false, true}) {
+      std::vector<float> cam;
+      for (int64_t b = 0; b < B; ++b) cam.insert(cam.end(), {pinhole ? 1e-3f : 0.0f, 112.0f, 112.0f});
+      Tensor tc = Tensor::from<float>(ctx, cam, {B, ops::kCameraParams}, "camera");
+      const nlohmann::json sizes = {{"B", B}, {"V", V}, {"camera", pinhole ? "pinhole" : "weak"}};
+      const std::string suffix = pinhole ? "_pinhole" : "";
+      {
+        vk::Recorder rec(ctx, timed("project"));
+        rec.begin();
+        ops::project_forward(rec, tp, tc, S, center, X);
+        rec.end();
+        Result r = time_recording(rec, cfg, "project/forward" + suffix, sizes, "", 0);
+        add_floor(r, c, 24.0 * B * V, 30.0 * B * V);
+        r.check = "verified against the double reference by the test suite (ProjectMatchesReference*)";
+        out.push_back(r);
+      }
+      {
+        vk::Recorder rec(ctx, timed("project_bwd"));
+        rec.begin();
+        ops::project_backward(rec, tp, tc, S, center, gX, gS, gp, scratch);
+        rec.end();
+        Result r = time_recording(rec, cfg, "project/backward" + suffix, sizes, "", 0);
+        add_floor(r, c, (pinhole ? 48.0 : 36.0) * B * V, 60.0 * B * V);
+        r.check = "verified against the double reference by the test suite";
+        out.push_back(r);
+      }
     }
   }
   return out;
@@ -162,7 +170,8 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor alpha = Tensor::from<float>(ctx, normal_floats(B * K, 3, 0.5f), {B, K}, "alpha");
     std::vector<float> pose;
     for (int64_t b = 0; b < B; ++b) pose.insert(pose.end(), {0.1f, -0.2f, 0.05f, 9.0f, 112.0f, 112.0f});
-    Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose");
+    Tensor tp = Tensor::from<float>(ctx, pose, {B, 6}, "pose"), cam = f32({B, ops::kCameraParams}, "camera");
+    cam.fill(0.0f);  // weak perspective
     Tensor S = f32({B, V, 3}, "S"), X = f32({B, V, 3}, "X"), gX = f32({B, V, 3}, "gX"), gS = f32({B, V, 3}, "gS");
     Tensor gb = f32({B, N}, "gbeta"), ge = f32({B, K, M}, "geta"), ga = f32({B, K}, "galpha"),
            gp = f32({B, 6}, "gpose");
@@ -188,7 +197,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     rec.begin();
     rec.fill(gX, 0);
     ops::assemble_forward(rec, dm, beta, eta, alpha, S);
-    ops::project_forward(rec, tp, S, center, X);
+    ops::project_forward(rec, tp, cam, S, center, X);
     ops::landmark_loss(rec, X, lmi, target, lmw, 1.0f, gX, il, loss);
     ops::normals_forward(rec, topo, X, Nrm, ops::NormalFrame::CameraFromImage);
     const ops::ShadeInputs in{dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm};
@@ -196,7 +205,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     ops::shade_backward(rec, in, gC, {gdelta, ggamma, gN}, ss);
     ops::normals_backward(rec, topo, X, gN, gXs, nsc, ops::NormalFrame::CameraFromImage);
     ops::axpy(rec, 1.0f, gXs, gX);
-    ops::project_backward(rec, tp, S, center, gX, gS, gp, ps);
+    ops::project_backward(rec, tp, cam, S, center, gX, gS, gp, ps);
     ops::assemble_backward(rec, dm, eta, alpha, gS, gb, ge, ga, as);
     rec.end();
     Result r = time_recording(rec, cfg, "chain/landmark+shading step",

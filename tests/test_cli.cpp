@@ -414,6 +414,43 @@ TEST(CliLandmarks, WritesPointsAndPicturesAndRefusesBadInput) {
   EXPECT_FALSE(std::filesystem::exists(bad + "/grace_hopper.pts"));
 }
 
+// A face rendered through a pinhole (focal 60 px on a 64 px image: 28.7 mm equivalent) and
+// fitted with that camera: the camera comes back in the photo's frame as it went in.
+TEST(CliFit, FitsThroughAPinholeCameraAndReportsIt) {
+  const std::string img = tmp("pin_target.png"), pts = tmp("pin_target.pts"), out = tmp("pin_out");
+  std::ofstream(tmp("pin_p.json")) << R"({"pose": {"yaw": 20}, "camera": {"focal_px": 60, "cx": 30, "cy": 33}})";
+  ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + tmp("pin_p.json") + " --size 64 -o " +
+                img + " --landmarks-out " + pts)
+                .status,
+            0);
+  const double f35 = 60.0 * 43.2666 / std::hypot(64.0, 64.0);
+  const Proc r = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
+                     " --photo-steps 20 --quiet --focal-mm " + std::to_string(f35));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));
+  EXPECT_EQ(params["camera"]["model"], "pinhole");
+  EXPECT_NEAR(params["camera"]["focal_px"].get<double>(), 60.0, 1e-3);
+  EXPECT_NEAR(params["camera"]["cx"].get<double>(), 32.0, 1e-3);  // --focal-mm: the principal point is the centre
+  const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  EXPECT_EQ(rep["camera"]["focal"][0], "option");
+  EXPECT_NEAR(rep["faces"][0]["camera"]["focal_35mm"].get<double>(), f35, 1e-3);
+  EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 2.0);
+  // The weak perspective is the default and says so.
+  const Proc w = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + out +
+                     "_weak --photo-steps 0 --quiet");
+  ASSERT_EQ(w.status, 0) << w.out;
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(out + "_weak/params.json"))["camera"]["model"], "weak-perspective");
+  // Contradicting camera options: exit 2, the option named, nothing written.
+  for (const char* bad : {" --camera weak --focal-mm 50", " --focal-sigma 1", " --camera fisheye"}) {
+    const std::string o = out + "_bad";
+    const Proc b = run(kAuface + " fit --model " + test_model_file() + " " + img + " --landmarks " + pts + " -o " + o +
+                       " --quiet" + bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.out;
+    EXPECT_NE(b.out.find(std::string(bad).substr(1, 8)), std::string::npos) << b.out;
+    EXPECT_FALSE(std::filesystem::exists(o)) << bad;
+  }
+}
+
 TEST(CliFit, BadInputsFailWithoutOutputs) {
   const std::string out = tmp("fit_bad_out");
   std::ofstream(tmp("few.pts")) << "1 2\n3 4\n";

@@ -162,7 +162,7 @@ TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
 
 // The quality bars on the real model: random identity within +-2 sigma, a few AUs,
 // yaw within +-30 degrees, 224 x 224, fitted from the mean face.
-Target ict_target(vk::Context& ctx, const model::FaceModel& m) {
+Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float> camera = {}) {
   const int64_t size = 224;
   Target t;
   std::mt19937 rng(11);
@@ -174,6 +174,7 @@ Target ict_target(vk::Context& ctx, const model::FaceModel& m) {
   t.gt.alpha[m.au_index(6)] = 0.4f;
   t.gt.pose[1] = float(25.0 * 3.14159265 / 180);
   t.gt.pose[0] = 0.08f;
+  t.gt.camera = std::move(camera);
   ops::RasterOptions o;
   o.width = o.height = size;
   render::FaceRenderer r(ctx, m, 1, o);
@@ -225,6 +226,45 @@ TEST_F(VkTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
   std::printf("noisy-landmark ICT fit: vertex error %.3f mm, landmark RMSE %.2f px\n", err_mm, rep.landmark_rmse_px);
   EXPECT_LT(err_mm, 1.5);
   for (float b : rep.params[0].beta) ASSERT_LE(std::abs(b), 3.0f) << "beta_bound";
+}
+
+// A face seen from selfie distance (a pinhole of focal 450 px on the 224 crop: about 40 cm
+// away, 28 deg across): fitted with the weak perspective of Eq. 11, the fit must bend the
+// shape to explain the perspective; with the camera given, it need not.
+TEST_F(VkTest, FitWithThePinholeCameraRecoversAPerspectiveFace) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  const std::vector<float> cam = render::pinhole(450.0, 112.0, 112.0);
+  const Target t = ict_target(ctx(), m, cam);
+  // 0: weak perspective; 1: the true camera; 2: a pinhole starting at twice the focal length,
+  // refined by the landmark stage under the log-normal prior.
+  double err_mm[3] = {0, 0, 0}, rmse[3] = {0, 0, 0}, focal = 0;
+  for (int run = 0; run < 3; ++run) {
+    train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+    if (run == 1) fitter.set_cameras({cam});
+    if (run == 2) fitter.set_cameras({render::pinhole(900.0, 112.0, 112.0)});
+    train::FitOptions o;
+    o.landmark_sigma_px = 0.5f;
+    o.focal_log_sigma = run == 2 ? 1.0f : 0.0f;
+    const auto rep = fitter.fit(o);
+    if (run == 0) { EXPECT_TRUE(rep.params[0].camera.empty()); }
+    if (run == 1) { EXPECT_EQ(rep.params[0].camera, cam); }
+    if (run == 2) focal = 1.0 / rep.params[0].camera.at(0);
+    err_mm[run] = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
+    rmse[run] = rep.landmark_rmse_px;
+  }
+  std::printf(
+      "perspective ICT face (f = 450 px): weak-perspective fit %.3f mm, %.3f px; true pinhole %.3f mm, %.3f px; "
+      "estimated from 900 px: f = %.0f px, %.3f mm, %.3f px\n",
+      err_mm[0], rmse[0], err_mm[1], rmse[1], focal, err_mm[2], rmse[2]);
+  RecordProperty("weak_vertex_error_mm", std::to_string(err_mm[0]));
+  RecordProperty("pinhole_vertex_error_mm", std::to_string(err_mm[1]));
+  RecordProperty("estimated_focal_px", std::to_string(focal));
+  EXPECT_LT(rmse[1], 0.5);
+  EXPECT_LT(err_mm[1], 0.75);             // measured 0.42 mm (0.46 on the weak-perspective render)
+  EXPECT_LT(err_mm[1], 0.5 * err_mm[0]);  // measured 2.12 mm with the weak perspective
+  EXPECT_NEAR(focal, 450.0, 60.0);        // measured 462 px
+  EXPECT_LT(err_mm[2], 0.75);             // measured 0.42 mm
 }
 
 }  // namespace

@@ -83,7 +83,8 @@ TEST(Align, CropPutsTheFivePointsOnTheTemplate) {
   EXPECT_THROW(frontend::crop_transform(bad, 224), InputError);
 }
 
-// Projecting with pose_to_photo(pose, U) equals mapping the crop's projection by U.
+// Projecting with pose_to_photo(pose, U) (and camera_through(camera, U) for a pinhole) equals
+// mapping the crop's projection by U.
 TEST(Align, PoseMapsBackToThePhotoExactly) {
   const auto& m = test_model();
   std::vector<double> S;
@@ -94,12 +95,21 @@ TEST(Align, PoseMapsBackToThePhotoExactly) {
   Similarity U;
   U.a = 2.3 * std::cos(-0.4), U.b = 2.3 * std::sin(-0.4), U.tx = 301, U.ty = -17;
   const auto p2 = frontend::pose_to_photo(pose, U);
-  const auto Xc = ops::ref::project_forward(1, model::kLandmarks, std::vector<double>(pose.begin(), pose.end()), S, c);
-  const auto Xp = ops::ref::project_forward(1, model::kLandmarks, std::vector<double>(p2.begin(), p2.end()), S, c);
-  for (int i = 0; i < model::kLandmarks; ++i) {
-    const auto want = U.apply(Xc[3 * i], Xc[3 * i + 1]);
-    EXPECT_NEAR(Xp[3 * i], want[0], 2e-4) << i;
-    EXPECT_NEAR(Xp[3 * i + 1], want[1], 2e-4) << i;
+  auto d = [](const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); };
+  for (const std::vector<float>& cam : {std::vector<float>{}, std::vector<float>{1.0f / 150, 90, 130}}) {
+    const auto cam2 = frontend::camera_through(cam, U);
+    ASSERT_EQ(cam2.size(), cam.size());
+    const auto Xc = ops::ref::project_forward(1, model::kLandmarks, d(pose), S, c, d(cam));
+    const auto Xp = ops::ref::project_forward(1, model::kLandmarks, d(p2), S, c, d(cam2));
+    double persp = 0;  // how far the pinhole moves the points from the weak perspective
+    const auto Xw = ops::ref::project_forward(1, model::kLandmarks, d(pose), S, c);
+    for (int i = 0; i < model::kLandmarks; ++i) {
+      const auto want = U.apply(Xc[3 * i], Xc[3 * i + 1]);
+      EXPECT_NEAR(Xp[3 * i], want[0], 2e-4) << i;
+      EXPECT_NEAR(Xp[3 * i + 1], want[1], 2e-4) << i;
+      persp = std::max(persp, std::abs(Xc[3 * i] - Xw[3 * i]));
+    }
+    if (!cam.empty()) { EXPECT_GT(persp, 0.5) << "the test camera must be a visible perspective"; }
   }
 }
 

@@ -52,6 +52,22 @@ TEST(Io, ReadsSixteenBitGreyAlphaAndAppliesTheExifOrientation) {
   }
 }
 
+// The camera's 35 mm-equivalent focal length comes from EXIF when the file has it.
+TEST(Io, ReadsTheExifFocalLength) {
+  const std::string with = tmp("focal.jpg"), without = tmp("nofocal.jpg");
+  for (const std::string& f : {with, without}) {
+    OIIO::ImageSpec spec(8, 6, 3, OIIO::TypeDesc::UINT8);
+    if (f == with) spec.attribute("Exif:FocalLengthIn35mmFilm", 85);
+    std::vector<uint8_t> px(8 * 6 * 3, 128);
+    auto out = OIIO::ImageOutput::create(f);
+    ASSERT_TRUE(out && out->open(f, spec));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()));
+    out->close();
+  }
+  EXPECT_DOUBLE_EQ(io::read_image_rgb(with).focal_35mm, 85.0);
+  EXPECT_DOUBLE_EQ(io::read_image_rgb(without).focal_35mm, 0.0);
+}
+
 // The blur of the synthetic set's augmentation: a flat image stays flat, an impulse spreads
 // into a symmetric kernel that keeps the total.
 TEST(Io, GaussianBlurKeepsFlatImagesAndTheTotal) {

@@ -49,9 +49,15 @@ struct Rig {
   train::Objective obj;
   Tensor grad;
   render::Coefficients g;
-  Rig(vk::Context& ctx, const model::FaceModel& m) : obj(ctx, m, 2, raster()) {
+  // pinhole: both faces seen through pinholes of focal 60 and 90 px (strong perspective on 40 px).
+  Rig(vk::Context& ctx, const model::FaceModel& m, bool pinhole = false) : obj(ctx, m, 2, raster()) {
     render::FaceRenderer target(ctx, m, 2, raster());
-    target.render(random_faces(m, 2, 40, 5));
+    auto faces_with_cameras = [&](uint32_t seed) {
+      auto f = random_faces(m, 2, 40, seed);
+      for (int64_t b = 0; b < 2 && pinhole; ++b) f[size_t(b)].camera = render::pinhole(60.0 + 30.0 * b, 19.0, 22.0);
+      return f;
+    };
+    target.render(faces_with_cameras(5));
     std::vector<float> rgb, lm;
     for (int64_t b = 0; b < 2; ++b) {
       const auto img = target.image(b, {0.3f, 0.3f, 0.3f});
@@ -64,7 +70,7 @@ struct Rig {
     std::vector<float> labels(size_t(2 * m.au_count()), 9.0f);
     labels[0] = 1, labels[1] = 0, labels[size_t(m.au_count()) + 2] = 1;
     obj.au_labels().upload(labels);
-    const auto faces = random_faces(m, 2, 40, 9);
+    const auto faces = faces_with_cameras(9);
     for (int64_t b = 0; b < 2; ++b) obj.renderer().set_params(b, faces[size_t(b)]);
     grad = Tensor::empty(ctx, {obj.layout().size}, DType::f32, "grad");
     grad.fill(0.0f);
@@ -102,17 +108,18 @@ train::LossWeights all_terms() {
 // Each term recorded alone gives the value it has in the full objective, and the full
 // objective's gradient is the sum of the terms' gradients. The image term brings the landmark
 // term's full-mesh path; alone, the landmark term takes the 68-row chain: the same gradient.
-TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) {
-  Rig s(ctx(), test_model());
+void check_terms_add_up(vk::Context& ctx, bool pinhole) {
+  Rig s(ctx, test_model(), pinhole);
+  ASSERT_EQ(s.obj.renderer().perspective(), pinhole);
   const train::LossWeights w = all_terms();
-  const auto g_all = s.run(ctx(), w);
+  const auto g_all = s.run(ctx, w);
   const auto v_all = s.obj.values();
-  EXPECT_EQ(0, std::memcmp(g_all.data(), s.run(ctx(), w).data(), g_all.size() * 4)) << "bit-identical repeat";
+  EXPECT_EQ(0, std::memcmp(g_all.data(), s.run(ctx, w).data(), g_all.size() * 4)) << "bit-identical repeat";
   std::vector<double> sum(g_all.size(), 0.0);
   for (int t = 0; t < train::kTerms; ++t) {
     train::LossWeights one;
     one[Term(t)] = w[Term(t)];
-    const auto g = s.run(ctx(), one);
+    const auto g = s.run(ctx, one);
     const auto v = s.obj.values();
     EXPECT_GT(v[size_t(t)], 0.0) << train::term_name(Term(t));
     EXPECT_NEAR(v[size_t(t)], v_all[size_t(t)], 1e-5 * std::abs(v_all[size_t(t)])) << train::term_name(Term(t));
@@ -131,14 +138,18 @@ TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) {
   EXPECT_NEAR(train::Objective::total(v_all), std::accumulate(v_all.begin(), v_all.end(), 0.0), 1e-12);
 }
 
+TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) { check_terms_add_up(ctx(), false); }
+// With pinhole cameras: the 68-row chain and the full chain (normals in the weak frame) agree.
+TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTermsWithPinholeCameras) { check_terms_add_up(ctx(), true); }
+
 // The landmark term alone (68-row chain) against the double reference of the whole chain:
 // assemble, project, the weighted landmark loss and both backward passes.
-TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) {
+void check_landmark_chain(vk::Context& ctx, bool pinhole) {
   const auto& m = test_model();
-  Rig s(ctx(), m);
+  Rig s(ctx, m, pinhole);
   train::LossWeights w;
   w[Term::Landmark] = 0.5f;
-  const auto g = s.run(ctx(), w);
+  const auto g = s.run(ctx, w);
   const auto& l = s.obj.layout();
   const int64_t B = l.B, V = m.vertices;
   auto group = [&](const Tensor& t) {
@@ -146,9 +157,10 @@ TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) {
     return std::vector<double>(f.begin(), f.end());
   };
   const auto& r = s.obj.renderer();
-  const auto beta = group(r.beta), eta = group(r.eta), alpha = group(r.alpha), pose = group(r.pose);
+  const auto beta = group(r.beta), eta = group(r.eta), alpha = group(r.alpha), pose = group(r.pose),
+             cam = group(r.camera);
   const auto S = ops::ref::assemble_forward(m, B, beta, eta, alpha);
-  const auto X = ops::ref::project_forward(B, V, pose, S, r.center());
+  const auto X = ops::ref::project_forward(B, V, pose, S, r.center(), cam);
   const auto tf = s.obj.landmarks().download<float>();
   const std::vector<double> target(tf.begin(), tf.end());
   const auto wf = ops::landmark_weights("deep3d");
@@ -157,7 +169,7 @@ TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) {
   const double loss = ops::ref::landmark_loss(B, V, X, m.landmarks, target, lw, 0.5, gX);
   EXPECT_NEAR(s.obj.values()[size_t(Term::Landmark)], loss, 1e-4 * loss);
   std::vector<double> gS, gpose, gbeta, geta, galpha;
-  ops::ref::project_backward(B, V, pose, S, gX, gS, gpose, r.center());
+  ops::ref::project_backward(B, V, pose, S, gX, gS, gpose, r.center(), cam);
   ops::ref::assemble_backward(m, B, eta, alpha, gS, gbeta, geta, galpha);
   auto part = [&](Group gr) {
     const int64_t o = l.offset_of(gr);
@@ -170,6 +182,9 @@ TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) {
   for (Group gr : {Group::Delta, Group::Gamma})
     for (float x : part(gr)) ASSERT_EQ(x, 0.0f) << "no landmark gradient reaches " << render::group_name(gr);
 }
+
+TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) { check_landmark_chain(ctx(), false); }
+TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReferenceWithPinholeCameras) { check_landmark_chain(ctx(), true); }
 
 TEST_F(VkTest, ObjectiveRejectsBadWeightsAndGroups) {
   Rig s(ctx(), test_model());

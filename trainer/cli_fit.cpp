@@ -38,6 +38,7 @@ struct FitCommand {
   frontend::PrepareOptions prep;
   bool no_align = false, no_skin = false;
   train::FitOptions fit;
+  CameraChoice camera;
   bool quiet = false, overwrite = false;
 };
 
@@ -53,6 +54,8 @@ int run_fit(FitCommand& o) {
   }
   o.prep.align = !o.no_align;
   o.prep.skin_mask = !o.no_skin;
+  if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
+    throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
   // The destination is checked first and written as one transaction (io/output_folder.h).
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
@@ -73,8 +76,10 @@ int run_fit(FitCommand& o) {
     masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
   }
   o.fit.share_identity = !in.several_in_one;
+  const JobCameras cams = job_cameras(in, o.camera, m);
   vk::Context ctx(context_options(o.dev));
   train::FaceFitter fitter(ctx, m, crops, lms, masks);
+  fitter.set_cameras(cams.cameras);
   auto last = std::chrono::steady_clock::now();
   if (!o.quiet)
     o.fit.progress = [&](int step, int total, double loss) {
@@ -111,6 +116,7 @@ int run_fit(FitCommand& o) {
       {"photo_steps", o.fit.photo_steps},
       {"stages", stages},
       {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
+      {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", cams.source}}},
       {"prepare_seconds", in.seconds},
       {"seconds", rep.seconds},
       {"device", ctx.caps().name},
@@ -153,6 +159,19 @@ void register_fit(CLI::App& app, Action& action) {
       ->check(CLI::Range(64, 1024));
   sub->add_flag("--no-align", o->no_align, "Fit the photos as they are (no crop; they must have one size)");
   sub->add_flag("--no-skin-mask", o->no_skin, "Let every covered pixel count in the photometric loss");
+  sub->add_option("--camera", o->camera.model,
+                  "Camera model: weak (default: the paper's weak perspective, Eq. 11) or pinhole (focal length from "
+                  "--focal-mm or the photo's EXIF, else the face on the axis 1.5 m away)")
+      ->check(CLI::IsMember({"weak", "pinhole"}));
+  sub->add_option(
+         "--focal-mm", o->camera.focal_35mm,
+         "The photos' focal length, 35 mm equivalent, mm (a pinhole camera; with --camera pinhole the default is "
+         "the EXIF's)")
+      ->check(positive());
+  sub->add_option("--focal-sigma", o->fit.focal_log_sigma,
+                  "Refine the pinhole's focal length in the landmark stage, with a log-normal prior of this width "
+                  "(standard deviation of log f; default 0: fixed; 1 lets the distance range over a factor e)")
+      ->check(non_negative());
   sub->add_option("--landmark-steps", o->fit.landmark_steps,
                   "Steps of the landmark stage (gauss-newton: at most this many iterations; it stops when converged)")
       ->check(CLI::Range(0, 100000));

@@ -14,6 +14,7 @@
 #include "model/obj.h"
 #include "ops/assemble.h"
 #include "ops/shade.h"
+#include "trainer/fitter.h"
 
 namespace auface::cli {
 
@@ -116,6 +117,42 @@ PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const Inpu
   return out;
 }
 
+JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const model::FaceModel& m) {
+  const std::string model = c.resolved();
+  if (model != "weak" && model != "pinhole")
+    throw InputError("--camera '" + model + "' is not a camera model (pinhole, weak)");
+  if (c.focal_35mm != 0 && !(c.focal_35mm > 0 && std::isfinite(c.focal_35mm)))
+    throw InputError("--focal-mm must be a positive focal length in millimetres (35 mm equivalent)");
+  if (model == "weak" && c.focal_35mm > 0)
+    throw InputError("--focal-mm gives a pinhole camera's focal length: drop it or --camera weak");
+  JobCameras out;
+  for (const Job& j : in.jobs) {
+    const io::Image& photo = in.photos[j.image].photo;
+    if (model == "weak") {
+      out.cameras.emplace_back();
+      out.source.push_back("weak");
+      continue;
+    }
+    const double known = c.focal_35mm > 0 ? c.focal_35mm : photo.focal_35mm;
+    out.source.push_back(c.focal_35mm > 0 ? "option" : known > 0 ? "exif" : "distance");
+    const double diagonal = std::hypot(double(photo.width), double(photo.height));
+    std::vector<float> cam;
+    if (known > 0) {
+      const auto k = ops::pinhole_camera(known, diagonal, 0.5 * double(photo.width), 0.5 * double(photo.height));
+      cam = frontend::camera_through({k[0], k[1], k[2]}, j.face.to_crop);
+    } else {
+      // f = s d in the crop: s the starting scale (pixels per model unit), d the distance; the
+      // face on the optical axis (the crop's centre).
+      const double s = train::initial_pose(m, ops::model_center(m.mean, m.landmarks), j.face.landmarks)[3];
+      const double unit_cm = m.units == "mm" ? 0.1 : m.units == "m" ? 100.0 : 1.0;
+      const double half = 0.5 * double(j.face.crop.width);
+      cam = render::pinhole(std::max(1.0, s * kStartDistanceCm / unit_cm), half, half);
+    }
+    out.cameras.push_back(cam);
+  }
+  return out;
+}
+
 WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir,
                                   const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
                                   render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
@@ -146,6 +183,7 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
   for (const auto& p : estimates) {
     render::FaceParams q = p;
     for (int i = 3; i < 6; ++i) q.pose[size_t(i)] *= float(zoom);  // scale, tx, ty in pixels
+    q.camera = frontend::camera_through(q.camera, frontend::Similarity{zoom, 0, 0, 0});
     picture_params.push_back(q);
     std::fill(q.delta.begin(), q.delta.end(), 0.0f);
     q.gamma = shape_light();
@@ -165,6 +203,7 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     const std::string n = std::to_string(b);
     render::FaceParams p = estimates[b];
     p.pose = frontend::pose_to_photo(p.pose, j.face.to_photo);
+    p.camera = frontend::camera_through(p.camera, j.face.to_photo);
     params.push_back(render::params_to_json(p, m));
     model::write_obj((dir / ("mesh_" + n + ".obj")).string(), rr.shape(int64_t(b)), m.triangles);
     // The identity alone (alpha = 0): what NoW scores (`auface eval geometry --neutral`).
@@ -217,6 +256,16 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
           {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx, j.face.to_crop.ty}}}},
         {"warnings", j.face.warnings},
         {"aus", aus}};
+    if (!render::is_weak_perspective(p)) {  // the photo's camera, as params.json has it, and in 35 mm terms
+      const double focal = 1.0 / double(p.camera[0]);
+      face["camera"] = {
+          {"model", "pinhole"},
+          {"focal_px", focal},
+          {"focal_35mm", focal * ops::kFullFrameDiagonalMm / std::hypot(double(photo.width), double(photo.height))},
+          {"principal_point", {p.camera[1], p.camera[2]}}};
+    } else {
+      face["camera"] = {{"model", "weak-perspective"}};
+    }
     if (j.detection)
       face["detection"] = {{"box", {j.detection->x0, j.detection->y0, j.detection->x1, j.detection->y1}},
                            {"score", j.detection->score}};

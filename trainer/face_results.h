@@ -39,6 +39,26 @@ struct PreparedInputs {
 PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command);
 
+// The camera of the fit: "weak" (the paper's weak perspective, Eq. 11; the default) or
+// "pinhole" (docs/fit.md has the measurements of both). A pinhole's focal length (35 mm
+// equivalent, on the diagonal) is focal_35mm, else the photo's EXIF, with the principal point
+// at the photo's centre. Without either the photo has most likely been cropped, so neither its
+// size nor its centre says anything of the lens: the face is put on the optical axis,
+// kStartDistanceCm from the camera (perspective depends on the distance alone), and the fit
+// may refine that distance (FitOptions::focal_log_sigma).
+struct CameraChoice {
+  std::string model;      // empty: pinhole with focal_35mm, else weak
+  double focal_35mm = 0;  // 0: from the photo
+  std::string resolved() const { return !model.empty() ? model : focal_35mm > 0 ? "pinhole" : "weak"; }
+};
+inline constexpr double kStartDistanceCm = 150;
+struct JobCameras {
+  std::vector<std::vector<float>> cameras;  // per job, in its crop's frame (FaceParams::camera; empty = weak)
+  std::vector<std::string> source;          // per job: "option", "exif", "distance" or "weak"
+};
+// InputError for an unknown model or a focal length that is not positive.
+JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const model::FaceModel& m);
+
 struct WrittenResults {
   nlohmann::json faces, failures;  // per face and per failed photo, for report.json
   double landmark_rmse_px = 0;     // estimate against the input landmarks, in the photo's frame

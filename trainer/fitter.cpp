@@ -25,8 +25,14 @@ ops::RasterOptions raster_for(const std::vector<io::Image>& photos) {
   return o;
 }
 
-// Scale and translation that best map the frontal mean face's landmarks onto the target's
-// (least squares, 2D similarity without rotation): the starting pose.
+void check_bounds(const FitOptions& o) {
+  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
+  if (!(o.focal_log_sigma >= 0)) throw InputError("fit: the focal length's prior width must be >= 0");
+  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
+}
+
+}  // namespace
+
 std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c, const std::vector<float>& lm) {
   double sx = 0, sy = 0, tx = 0, ty = 0;
   const int n = model::kLandmarks;
@@ -46,13 +52,6 @@ std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c,
   const double s = num / std::max(den, 1e-12);
   return {0, 0, 0, float(s), float(tx - s * sx), float(ty - s * sy)};
 }
-
-void check_bounds(const FitOptions& o) {
-  if (!(o.alpha_lower <= o.alpha_upper)) throw InputError("fit: the bounds of alpha are empty (lower > upper or NaN)");
-  if (!(o.beta_bound > 0)) throw InputError("fit: the bound on beta must be > 0 (standard deviations)");
-}
-
-}  // namespace
 
 std::string gauss_newton_refusal(const Stage& s) {
   for (int t = 0; t < kTerms; ++t) {
@@ -91,6 +90,9 @@ std::vector<Stage> fit_stages(const FitOptions& o) {
   const std::string unfit = gauss_newton_refusal(lm);
   if (o.landmark_solver == "gauss-newton" && !unfit.empty()) throw InputError("fit: " + unfit);
   lm.solver = o.landmark_solver == "adam" || !unfit.empty() ? "adam" : "gauss-newton";
+  if (o.focal_log_sigma > 0 && lm.solver != "gauss-newton")
+    throw InputError("fit: refining the focal length needs the gauss-newton landmark stage (" +
+                     (unfit.empty() ? std::string("drop --landmark-solver adam") : unfit) + ")");
   photo.name = "photometric";
   photo.weights[Term::Image] = o.w_photo;
   photo.weights[Term::SparseDelta] = o.w_delta;
@@ -136,14 +138,25 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   geta_shared_ = Tensor::empty(ctx, {1, l.K, l.M}, DType::f32, "geta (shared identity)");
   // Per-parameter learning-rate multipliers for the pose: steps of about 1 % of the scale and
   // 0.2 % of the image size per unit learning rate.
+  cameras_.assign(size_t(B), {});  // weak perspective until set_cameras
   const float s0 = initial_pose(m, r.center(), landmarks[0])[3];
   pose_lr_pattern_ = {1, 1, 1, 0.5f * s0, 0.2f * float(W), 0.2f * float(H)};
 }
 
 void FaceFitter::set_start(const std::vector<render::FaceParams>& params) {
   if (int64_t(params.size()) != B_) throw InputError("fit: one starting parameter set per photo is needed");
-  for (int64_t b = 0; b < B_; ++b) objective_.renderer().set_params(b, params[size_t(b)]);
+  for (int64_t b = 0; b < B_; ++b) {
+    render::FaceParams p = params[size_t(b)];
+    p.camera = cameras_[size_t(b)];
+    objective_.renderer().set_params(b, p);
+  }
   pose_lr_pattern_[3] = 0.5f * params[0].pose[3];
+}
+
+void FaceFitter::set_cameras(const std::vector<std::vector<float>>& cameras) {
+  if (int64_t(cameras.size()) != B_) throw InputError("fit: one camera per photo is needed");
+  cameras_ = cameras;
+  for (int64_t b = 0; b < B_; ++b) objective_.renderer().set_camera(b, cameras_[size_t(b)]);
 }
 
 void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
@@ -205,7 +218,7 @@ std::vector<render::FaceParams> FaceFitter::current_params() {
       return std::vector<float>(v.begin() + b * n, v.begin() + (b + 1) * n);
     };
     out.push_back(render::FaceParams{row(pose, ops::kPoseParams), row(beta, l.N), row(alpha, l.K), row(eta, l.K * l.M),
-                                     row(delta, l.A), row(gamma, render::kLightParams)});
+                                     row(delta, l.A), row(gamma, render::kLightParams), cameras_[size_t(b)]});
   }
   return out;
 }
@@ -228,11 +241,20 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport&
   p.train_pose = s.trains(render::Group::Pose);
   p.train_beta = s.trains(render::Group::Beta);
   p.train_alpha = s.trains(render::Group::Alpha);
+  if (o.focal_log_sigma > 0) {
+    // A MAP estimate, in the units of the identity prior above (fit_stages): landmark noise
+    // sigma (at least 0.1 px), a Gaussian prior on u = log(f / f_given).
+    const double sigma = std::max(0.1, double(o.landmark_sigma_px)), su = o.focal_log_sigma;
+    p.w_focal = sigma * sigma * p.w_landmark / double(model::kLandmarks) / (su * su);
+  }
   std::vector<render::FaceParams> params = current_params();
   LandmarkSolveOptions so;
   so.max_iterations = s.steps;
   const LandmarkSolveReport lr = solve_landmarks(objective_.model(), p, params, so);
-  for (int64_t b = 0; b < B_; ++b) objective_.renderer().set_params(b, params[size_t(b)]);
+  for (int64_t b = 0; b < B_; ++b) {
+    objective_.renderer().set_params(b, params[size_t(b)]);
+    cameras_[size_t(b)] = params[size_t(b)].camera;  // refined with focal_log_sigma
+  }
   // One history entry per accepted iteration (the start itself when none lowered the energy).
   const size_t h0 = rep.loss_history.size();
   rep.loss_history.insert(rep.loss_history.end(), lr.energy.begin() + 1, lr.energy.end());

@@ -47,6 +47,10 @@ struct FitOptions {
   // (|beta_n| <= beta_bound; the model's bases are one sigma per mode). Noisy landmarks of a
   // real photo otherwise pull some modes to 5-7 sigma: faces no population holds (docs/fit.md).
   float beta_bound = 3.0f;
+  // The focal length of pinhole cameras (set_cameras): 0 keeps them as given; > 0 refines them
+  // in the gauss-newton landmark stage (one factor per subject) under a log-normal prior centred
+  // on the given focal length with this standard deviation of log f (docs/fit.md).
+  float focal_log_sigma = 0;
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
   ops::AuProbability au_probability;
@@ -57,6 +61,10 @@ struct FitOptions {
   std::vector<Stage> stages;
   std::function<void(int step, int total, double loss)> progress;
 };
+
+// Scale and translation that best map the frontal mean face's landmarks (about centre c) onto
+// lm (least squares, 2D similarity without rotation): the fit's starting pose.
+std::vector<float> initial_pose(const model::FaceModel& m, const ops::Center& c, const std::vector<float>& lm);
 
 // Why the gauss-newton solver cannot run stage s ({} when it can).
 std::string gauss_newton_refusal(const Stage& s);
@@ -84,8 +92,11 @@ class FaceFitter {
              const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask = {});
   FitReport fit(const FitOptions& o);
   // Starts from these parameters (one per photo; e.g. a network's prediction) instead of the
-  // mean face placed on the landmarks.
+  // mean face placed on the landmarks. Their cameras are ignored: the fit keeps its own.
   void set_start(const std::vector<render::FaceParams>& params);
+  // The photos' cameras (render::FaceParams::camera: empty = weak perspective, the default),
+  // fixed during the fit and returned in every FitReport's params.
+  void set_cameras(const std::vector<std::vector<float>>& cameras);
   render::FaceRenderer& renderer() { return objective_.renderer(); }
   Objective& objective() { return objective_; }
   // One optimisation step of a stage (objective, shared identity, AdamW), as fit() records it;
@@ -106,6 +117,7 @@ class FaceFitter {
   Tensor gbeta_shared_, geta_shared_;
   nn::AdamW opt_;
   std::vector<float> pose_lr_pattern_;
+  std::vector<std::vector<float>> cameras_;  // one per photo
 };
 
 }  // namespace auface::train

@@ -47,16 +47,18 @@ model::FaceModel rows_model(const model::FaceModel& m, const std::vector<uint32_
 
 std::vector<double> to_double(const std::vector<float>& v) { return {v.begin(), v.end()}; }
 
-// One photo's unknowns in the solver's order: pose (6), alpha (K), then beta (N).
+// One photo's unknowns in the solver's order: pose (6), alpha (K), then the group's shared
+// block: beta (N) and, when the focal length is refined, its log factor u (F = 1).
 struct Layout {
-  int64_t N, K;
+  int64_t N, K, F;
   int64_t P() const { return ops::kPoseParams + K; }  // the per-photo block
+  int64_t Z() const { return N + F; }                 // the shared block
 };
 
 class Solver {
  public:
   Solver(const model::FaceModel& m, const LandmarkProblem& p, int64_t B)
-      : p_(p), B_(B), lay_{m.identity_modes(), m.au_count()}, lm_(rows_model(m, m.landmarks)) {
+      : p_(p), B_(B), lay_{m.identity_modes(), m.au_count(), p.w_focal > 0 ? 1 : 0}, lm_(rows_model(m, m.landmarks)) {
     for (int64_t i = 0; i < L; ++i) vertex_models_.push_back(rows_model(lm_, {uint32_t(i)}));
     const double wsum = std::accumulate(p.landmark_weights.begin(), p.landmark_weights.end(), 0.0);
     if (!(wsum > 0)) throw InputError("landmark solver: the landmark weights sum to zero");
@@ -87,10 +89,11 @@ class Solver {
   VectorXd residuals(int64_t b, const render::FaceParams& q, const std::vector<MatrixXd>* dS, MatrixXd* J) const {
     const auto pose = to_double(q.pose), beta = to_double(q.beta), alpha = to_double(q.alpha), eta = to_double(q.eta);
     const std::vector<double> S = ops::ref::assemble_forward(lm_, 1, beta, eta, alpha);
-    const std::vector<double> X = ops::ref::project_forward(1, L, pose, S, p_.center);
+    const auto camera = to_double(q.camera);  // empty: weak perspective
+    const std::vector<double> X = ops::ref::project_forward(1, L, pose, S, p_.center, camera);
     VectorXd r(2 * L);
-    if (J) J->setZero(2 * L, lay_.P() + lay_.N);
-    std::vector<double> gS, gpose;
+    if (J) J->setZero(2 * L, lay_.P() + lay_.Z());
+    std::vector<double> gS, gpose, gcam;
     for (int64_t i = 0; i < L; ++i)
       for (int a = 0; a < 2; ++a) {
         const double t = p_.targets[size_t((b * L + i) * 2 + a)];
@@ -98,10 +101,11 @@ class Solver {
         if (!J) continue;
         std::vector<double> gX(3, 0.0), Si(S.begin() + 3 * i, S.begin() + 3 * i + 3);
         gX[size_t(a)] = sqrt_w_[size_t(i)];
-        ops::ref::project_backward(1, 1, pose, Si, gX, gS, gpose, p_.center);
+        ops::ref::project_backward(1, 1, pose, Si, gX, gS, gpose, p_.center, camera, lay_.F ? &gcam : nullptr);
         for (int j = 0; j < ops::kPoseParams; ++j) (*J)(2 * i + a, j) = gpose[size_t(j)];
         const Eigen::Vector3d g(gS[0], gS[1], gS[2]);
-        J->row(2 * i + a).tail(lay_.K + lay_.N) = g.transpose() * (*dS)[size_t(i)];
+        J->row(2 * i + a).segment(ops::kPoseParams, lay_.K + lay_.N) = g.transpose() * (*dS)[size_t(i)];
+        if (lay_.F) (*J)(2 * i + a, lay_.P() + lay_.N) = -camera[0] * gcam[0];  // d kappa / du = -kappa
       }
     return r;
   }
@@ -133,7 +137,7 @@ class Solver {
   // the decrease of the objective after each accepted step.
   std::vector<double> solve_group(std::vector<render::FaceParams>& params, const std::vector<int64_t>& group,
                                   const LandmarkSolveOptions& o, int& iterations) const {
-    const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), G = int64_t(group.size());
+    const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), Z = lay_.Z(), G = int64_t(group.size());
     // The group's photos, cur[j] = params[group[j]], written back at the end. A start outside
     // the bounds (a network's prediction, say) is projected onto them first: the steps are
     // clamped, so from outside no step could be compared with the start.
@@ -148,8 +152,20 @@ class Solver {
     std::vector<std::vector<MatrixXd>> dS;
     for (const render::FaceParams& q : cur) dS.push_back(shape_jacobian(to_double(q.eta)));
     const double wb = reg_beta_weight(G), wa = p_.w_alpha / double(B_);
-    const auto group_energy = [&](const std::vector<render::FaceParams>& qs) {
-      double e = 0;
+    // The focal factor u of the group (0 at the start) and the cameras it scales.
+    double u = 0;
+    std::vector<float> kappa0;
+    if (lay_.F)
+      for (const render::FaceParams& q : cur) {
+        if (render::is_weak_perspective(q))
+          throw InputError("landmark solver: refining the focal length needs pinhole cameras to start from");
+        kappa0.push_back(q.camera[0]);
+      }
+    const auto set_focal = [&](std::vector<render::FaceParams>& qs, double uu) {
+      for (int64_t j = 0; j < G && lay_.F; ++j) qs[size_t(j)].camera[0] = float(kappa0[size_t(j)] * std::exp(-uu));
+    };
+    const auto group_energy = [&](const std::vector<render::FaceParams>& qs, double uu) {
+      double e = p_.w_focal * uu * uu;
       for (int64_t j = 0; j < G; ++j) {
         const LandmarkSolveReport t = photo_terms(group[size_t(j)], qs[size_t(j)]);
         e += t.landmark + t.sp_beta + t.sp_alpha;
@@ -157,7 +173,7 @@ class Solver {
       return e;
     };
     std::vector<double> decrease;
-    double E = group_energy(cur), mu = 1e-4;
+    double E = group_energy(cur, u), mu = 1e-4;
     std::vector<MatrixXd> Hpp(static_cast<size_t>(G)), Hpb(static_cast<size_t>(G));
     std::vector<VectorXd> gp(static_cast<size_t>(G));
     MatrixXd Hbb;
@@ -171,21 +187,25 @@ class Solver {
         // beta held at a bound by a gradient pointing outside: the active set) get a unit row
         // and a zero step.
         const VectorXd beta = Eigen::Map<const Eigen::VectorXf>(cur[0].beta.data(), N).cast<double>();
+        VectorXd z(Z);  // the shared block's values, and its prior weights
+        z << beta, VectorXd::Constant(lay_.F, u);
+        VectorXd wz(Z);
+        wz << VectorXd::Constant(N, wb), VectorXd::Constant(lay_.F, p_.w_focal);
         std::vector<MatrixXd> Js(static_cast<size_t>(G));
         std::vector<VectorXd> rs(static_cast<size_t>(G));
         VectorXd gb_full = wb * beta;
         for (int64_t j = 0; j < G; ++j) {
           rs[size_t(j)] = residuals(group[size_t(j)], cur[size_t(j)], &dS[size_t(j)], &Js[size_t(j)]);
-          gb_full += Js[size_t(j)].rightCols(N).transpose() * rs[size_t(j)];
+          gb_full += Js[size_t(j)].middleCols(P, N).transpose() * rs[size_t(j)];
         }
         const auto held = [](double x, double g, double lo, double hi) {
           return (x <= lo && g > 0) || (x >= hi && g < 0);
         };
-        std::vector<bool> beta_free(static_cast<size_t>(N));
+        std::vector<bool> beta_free(static_cast<size_t>(Z), true);  // the focal factor is always free
         for (int64_t n = 0; n < N; ++n)
           beta_free[size_t(n)] = p_.train_beta && !held(beta(n), gb_full(n), p_.beta_lower, p_.beta_upper);
-        Hbb = MatrixXd::Identity(N, N) * wb;
-        gb = wb * beta;
+        Hbb = wz.asDiagonal();
+        gb = wz.cwiseProduct(z);
         for (int64_t j = 0; j < G; ++j) {
           const render::FaceParams& q = cur[size_t(j)];
           MatrixXd& J = Js[size_t(j)];
@@ -199,9 +219,9 @@ class Solver {
           }
           for (int64_t i = 0; i < P; ++i)
             if (!free[size_t(i)]) J.col(i).setZero();
-          for (int64_t n = 0; n < N; ++n)
+          for (int64_t n = 0; n < Z; ++n)
             if (!beta_free[size_t(n)]) J.col(P + n).setZero();
-          const auto Jp = J.leftCols(P), Jb = J.rightCols(N);
+          const auto Jp = J.leftCols(P), Jb = J.rightCols(Z);
           MatrixXd& H = Hpp[size_t(j)];
           VectorXd& g = gp[size_t(j)];
           H = Jp.transpose() * Jp;
@@ -218,7 +238,7 @@ class Solver {
           Hbb += Jb.transpose() * Jb;
           gb += Jb.transpose() * r;
         }
-        for (int64_t n = 0; n < N; ++n)
+        for (int64_t n = 0; n < Z; ++n)
           if (!beta_free[size_t(n)]) {
             Hbb.row(n).setZero(), Hbb.col(n).setZero();
             Hbb(n, n) = 1, gb(n) = 0;
@@ -228,7 +248,7 @@ class Solver {
       // The damped step, with each photo's pose / alpha block eliminated first (the Schur
       // complement onto beta).
       MatrixXd S = Hbb;
-      S.diagonal() = S.diagonal() * (1 + mu) + VectorXd::Constant(N, 1e-12);
+      S.diagonal() = S.diagonal() * (1 + mu) + VectorXd::Constant(Z, 1e-12);
       VectorXd s = gb;
       std::vector<MatrixXd> A(static_cast<size_t>(G));
       std::vector<VectorXd> a(static_cast<size_t>(G));
@@ -253,8 +273,11 @@ class Solver {
         for (int64_t n = 0; n < N; ++n)
           q.beta[size_t(n)] = float(std::clamp(double(q.beta[size_t(n)]) + db(n), p_.beta_lower, p_.beta_upper));
       }
-      const double E_new = group_energy(trial);
+      const double u_new = lay_.F ? u + db(N) : 0.0;
+      set_focal(trial, u_new);
+      const double E_new = group_energy(trial, u_new);
       if (std::isfinite(E_new) && E_new < E) {
+        u = u_new;
         const double gain = (E - E_new) / E;
         decrease.push_back(E - E_new);
         cur = std::move(trial);
@@ -317,8 +340,14 @@ LandmarkSolveReport solve_landmarks(const model::FaceModel& m, const LandmarkPro
   } else {
     for (int64_t b = 0; b < B; ++b) groups.push_back({b});
   }
-  for (const auto& g : groups)
+  for (const auto& g : groups) {
+    const float kappa0 = params[size_t(g[0])].camera.empty() ? 0.0f : params[size_t(g[0])].camera[0];
     for (double d : solver.solve_group(params, g, o, rep.iterations)) rep.energy.push_back(rep.energy.back() - d);
+    if (p.w_focal > 0) {
+      const double u = std::log(double(kappa0) / double(params[size_t(g[0])].camera[0]));
+      rep.focal_prior += p.w_focal * u * u;
+    }
+  }
   const LandmarkSolveReport e = solver.energy(params);
   rep.landmark = e.landmark, rep.sp_beta = e.sp_beta, rep.sp_alpha = e.sp_alpha;
   return rep;

@@ -32,6 +32,11 @@ struct LandmarkProblem {
   double beta_lower = -1e30, beta_upper = 1e30;  // box on every identity coefficient
   bool share_identity = true;
   bool train_pose = true, train_beta = true, train_alpha = true;
+  // Focal length: with w_focal > 0 the photos' pinhole cameras (render::FaceParams::camera,
+  // every one a pinhole) are refined too, by one factor per group (the photos of one subject
+  // share a camera: kappa_b = kappa_b,start exp(-u)), with the prior w_focal u^2 keeping
+  // f = f_start exp(u) near the start. 0: the cameras stay as they are.
+  double w_focal = 0;
 };
 
 struct LandmarkSolveOptions {
@@ -44,6 +49,7 @@ struct LandmarkSolveReport {
   std::vector<double> energy;  // the objective before the first iteration and after each accepted one
   int iterations = 0;          // iterations run (accepted or rejected)
   double landmark = 0, sp_beta = 0, sp_alpha = 0;  // the final terms, weighted as the Objective reports them
+  double focal_prior = 0;                          // w_focal u^2 summed over the groups (in `energy` too)
 };
 
 // The landmark stage's terms for `params` (the same values the GPU objective reports).

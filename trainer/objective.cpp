@@ -128,10 +128,10 @@ void Objective::prepare(const LossWeights& w) {
 void Objective::record_landmark_chain(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
                                       float w) {
   ops::assemble_forward(rec, lm_model_, x.beta, x.eta, x.alpha, S_lm_);
-  ops::project_forward(rec, x.pose, S_lm_, renderer_.center(), X_lm_);
+  ops::project_forward(rec, x.pose, renderer_.camera, S_lm_, renderer_.center(), X_lm_);
   rec.fill(gX_lm_, 0);
   ops::landmark_loss(rec, X_lm_, lm_rows_, lm_target_, lm_w_, w, gX_lm_, lm_img_, slot(Term::Landmark));
-  ops::project_backward(rec, x.pose, S_lm_, renderer_.center(), gX_lm_, gS_lm_, g.pose, pscratch_);
+  ops::project_backward(rec, x.pose, renderer_.camera, S_lm_, renderer_.center(), gX_lm_, gS_lm_, g.pose, pscratch_);
   ops::assemble_backward(rec, lm_model_, x.eta, x.alpha, gS_lm_, g.beta, g.eta, g.alpha, ascratch_lm_);
   rec.fill(g.delta, 0);
   rec.fill(g.gamma, 0);
@@ -148,9 +148,11 @@ void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficient
   ops::interpolate_backward(rec, {r.colors, r.X, r.rast, dm.triangles}, grgb_, gcolors_, gX_, iscratch_);
   ops::shade_backward(rec, {dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals}, gcolors_,
                       {g.delta, g.gamma, gN_}, sscratch_);
-  ops::normals_backward(rec, r.topology(), r.X, gN_, gX2_, nscratch_, ops::NormalFrame::CameraFromImage);
+  ops::normals_backward(rec, r.topology(), r.normal_positions(), gN_, gX2_, nscratch_,
+                        ops::NormalFrame::CameraFromImage);
+  if (r.perspective()) ops::weak_frame_backward(rec, r.camera, r.X, gX2_);
   ops::axpy(rec, 1.0f, gX2_, gX_);
-  ops::project_backward(rec, x.pose, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
+  ops::project_backward(rec, x.pose, r.camera, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
   ops::assemble_backward(rec, dm, x.eta, x.alpha, gS_, g.beta, g.eta, g.alpha, ascratch_);
 }
 

@@ -99,6 +99,13 @@ std::vector<float> pose_to_photo(const std::vector<float>& pose, const Similarit
           float(t[0]), float(t[1])};
 }
 
+std::vector<float> camera_through(const std::vector<float>& camera, const Similarity& T) {
+  if (camera.empty()) return {};
+  if (camera.size() != 3) throw Error("camera_through: a camera has 3 values");
+  const auto pp = T.apply(camera[1], camera[2]);
+  return {float(double(camera[0]) / T.scale()), float(pp[0]), float(pp[1])};
+}
+
 io::Image warp(const io::Image& src, const Similarity& T, int64_t width, int64_t height, const char* filter) {
   if (src.width <= 0 || src.height <= 0 || src.channels <= 0 || width <= 0 || height <= 0)
     throw Error("warp: empty image");

@@ -42,6 +42,11 @@ Similarity crop_transform(const std::vector<float>& lm68, int64_t size);
 // roll' = roll - phi, s' = k s, (tx', ty') = crop_to_photo(tx, ty); pitch and yaw stay.
 // Projecting with the result gives crop_to_photo of the crop's projection exactly.
 std::vector<float> pose_to_photo(const std::vector<float>& pose, const Similarity& crop_to_photo);
+// A camera (render::FaceParams::camera) of one frame seen in another: kappa' = kappa / k,
+// principal point' = T(principal point), for T of scale k. A scaled, rotated and shifted
+// pinhole image is the image of the same pinhole with those intrinsics, so with
+// pose_to_photo this maps a crop's projection onto the photo exactly. Empty stays empty.
+std::vector<float> camera_through(const std::vector<float>& camera, const Similarity& T);
 
 // dst(p) = src(T^-1 p), width x height, through OpenImageIO's filtered warp (the filter
 // footprint follows the transform's scale, so a large photo is low-passed before it is

@@ -5,6 +5,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "error.h"
@@ -66,6 +67,10 @@ Image read_image_rgb(const std::string& path, std::string* damage) {
   img.width = width;
   img.height = height;
   img.channels = 3;
+  // A focal length is in the file's own metadata or nowhere; an implausible one (a corrupt
+  // tag) is dropped rather than trusted.
+  const float f35 = spec.get_float_attribute("Exif:FocalLengthIn35mmFilm", 0.0f);
+  if (std::isfinite(f35) && f35 >= 4 && f35 <= 2000) img.focal_35mm = f35;
   img.pixels.resize(size_t(img.width) * img.height * 3);
   for (int64_t i = 0; i < img.width * img.height; ++i)
     for (int c = 0; c < 3; ++c) {

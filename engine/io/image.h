@@ -11,6 +11,9 @@ namespace auface::io {
 struct Image {
   int64_t width = 0, height = 0, channels = 0;
   std::vector<float> pixels;  // [height, width, channels]
+  // The camera's 35 mm-equivalent focal length from the file's EXIF (FocalLengthIn35mmFilm),
+  // millimetres; 0 when the file does not record it. read_image_rgb sets it.
+  double focal_35mm = 0;
 };
 
 // The largest image read_image_rgb() accepts (checked on the header, before allocating).
@@ -18,7 +21,7 @@ inline constexpr int64_t kMaxImageSide = 16384;
 inline constexpr int64_t kMaxImagePixels = 50000000;
 
 // Reads an image as RGB (grey is replicated, alpha dropped, 16-bit and float scaled to [0, 1]),
-// turned upright by its EXIF orientation. InputError naming the file on failure. A truncated
+// turned upright by its EXIF orientation, with its EXIF 35 mm focal length. InputError naming the file on failure. A truncated
 // or partly corrupt file is refused too, unless `damage` is given: then what decoded is
 // returned (the rest as the decoder left it: black or grey) and *damage says what was wrong
 // (empty when nothing was).

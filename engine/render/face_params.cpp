@@ -27,11 +27,11 @@ std::vector<float> floats(const nlohmann::json& j, const std::string& key, size_
   return v;
 }
 
-float number(const nlohmann::json& j, const std::string& key, float fallback) {
+float number(const nlohmann::json& j, const std::string& key, float fallback, const std::string& group = "pose") {
   if (!j.contains(key)) return fallback;
-  if (!j[key].is_number()) throw InputError("params: 'pose." + key + "' must be a number");
+  if (!j[key].is_number()) throw InputError("params: '" + group + "." + key + "' must be a number");
   const float v = j[key].get<float>();
-  if (!std::isfinite(v)) throw InputError("params: 'pose." + key + "' is not finite");
+  if (!std::isfinite(v)) throw InputError("params: '" + group + "." + key + "' is not finite");
   return v;
 }
 }  // namespace
@@ -57,13 +57,43 @@ FaceParams default_params(const model::FaceModel& m, int64_t size) {
   return p;
 }
 
+std::vector<float> pinhole(double focal_px, double px, double py) {
+  if (!(focal_px > 0) || !std::isfinite(focal_px) || !std::isfinite(px) || !std::isfinite(py))
+    throw InputError("camera: the focal length must be a positive number of pixels and the principal point finite");
+  return {float(1.0 / focal_px), float(px), float(py)};
+}
+
+bool is_weak_perspective(const FaceParams& p) { return p.camera.empty() || p.camera[0] == 0.0f; }
+
+namespace {
+std::vector<float> camera_from_json(const nlohmann::json& c, int64_t size) {
+  if (!c.is_object()) throw InputError("params: 'camera' must be an object {model, focal_px, cx, cy}");
+  static const char* keys[] = {"model", "focal_px", "cx", "cy"};
+  for (auto it = c.begin(); it != c.end(); ++it)
+    if (std::find_if(std::begin(keys), std::end(keys), [&](const char* k) { return it.key() == k; }) == std::end(keys))
+      throw InputError("params: unknown key 'camera." + it.key() + "' (known: model, focal_px, cx, cy)");
+  if (c.contains("model") && !c["model"].is_string()) throw InputError("params: 'camera.model' must be a string");
+  const std::string model = c.value("model", c.contains("focal_px") ? "pinhole" : "weak-perspective");
+  if (model == "weak-perspective") {
+    if (c.contains("focal_px")) throw InputError("params: a weak-perspective 'camera' takes no 'focal_px'");
+    return {};
+  }
+  if (model != "pinhole")
+    throw InputError("params: 'camera.model' is '" + model + "' (known: weak-perspective, pinhole)");
+  if (!c.contains("focal_px")) throw InputError("params: a pinhole 'camera' needs 'focal_px'");
+  const float f = number(c, "focal_px", 0, "camera");
+  if (!(f > 0)) throw InputError("params: 'camera.focal_px' must be positive");
+  return pinhole(f, number(c, "cx", 0.5f * float(size), "camera"), number(c, "cy", 0.5f * float(size), "camera"));
+}
+}  // namespace
+
 FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, int64_t size) {
   if (!j.is_object()) throw InputError("params: the JSON must be an object (see docs/render.md)");
-  static const char* known[] = {"pose", "beta", "alpha", "eta", "delta", "gamma"};
+  static const char* known[] = {"pose", "beta", "alpha", "eta", "delta", "gamma", "camera"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return it.key() == k; }) ==
         std::end(known))
-      throw InputError("params: unknown key '" + it.key() + "' (known: pose, beta, alpha, eta, delta, gamma)");
+      throw InputError("params: unknown key '" + it.key() + "' (known: pose, beta, alpha, eta, delta, gamma, camera)");
   FaceParams p = default_params(m, size);
   try {
     if (j.contains("pose")) {
@@ -99,6 +129,7 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
       p.eta = floats(j["eta"], "eta", m.au_count() * m.expression_shapes());
     if (j.contains("delta")) p.delta = floats(j["delta"], "delta", m.albedo_modes());
     if (j.contains("gamma")) p.gamma = floats(j["gamma"], "gamma", kLightParams);
+    if (j.contains("camera")) p.camera = camera_from_json(j["camera"], size);
   } catch (const nlohmann::json::exception& e) { throw InputError(std::string("params: ") + e.what()); }
   return p;
 }
@@ -106,6 +137,9 @@ FaceParams params_from_json(const nlohmann::json& j, const model::FaceModel& m, 
 nlohmann::json params_to_json(const FaceParams& p, const model::FaceModel& m) {
   nlohmann::json alpha = nlohmann::json::object();
   for (int64_t k = 0; k < m.au_count(); ++k) alpha[std::to_string(m.au_ids[k])] = p.alpha[k];
+  nlohmann::json camera = {{"model", "weak-perspective"}};
+  if (!is_weak_perspective(p))
+    camera = {{"model", "pinhole"}, {"focal_px", 1.0 / double(p.camera[0])}, {"cx", p.camera[1]}, {"cy", p.camera[2]}};
   return {{"pose",
            {{"pitch", p.pose[0] / kDeg},
             {"yaw", p.pose[1] / kDeg},
@@ -117,7 +151,8 @@ nlohmann::json params_to_json(const FaceParams& p, const model::FaceModel& m) {
           {"alpha", alpha},
           {"eta", p.eta},
           {"delta", p.delta},
-          {"gamma", p.gamma}};
+          {"gamma", p.gamma},
+          {"camera", camera}};
 }
 
 }  // namespace auface::render

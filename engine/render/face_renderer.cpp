@@ -31,8 +31,12 @@ FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::D
   flat_.fill(0.0f);  // the padding between groups too
   const Coefficients c = Coefficients::views(flat_, layout_);
   pose = c.pose, beta = c.beta, eta = c.eta, alpha = c.alpha, delta = c.delta, gamma = c.gamma;
+  camera = Tensor::empty(ctx, {B, ops::kCameraParams}, DType::f32, "cameras");
+  camera.fill(0.0f);
+  kappa_.assign(size_t(B), 0.0f);
   S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
   X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
+  Xw = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X, weak frame");
   normals = Tensor::empty(ctx, {B, V, 3}, DType::f32, "normals");
   colors = Tensor::empty(ctx, {B, V, 3}, DType::f32, "vertex colours");
   zbuf = Tensor::empty(ctx, {B, H, W}, DType::u64, "zbuf");
@@ -56,12 +60,30 @@ void FaceRenderer::set_params(int64_t b, const FaceParams& p) {
   put(eta, p.eta, "eta");
   put(delta, p.delta, "delta");
   put(gamma, p.gamma, "gamma");
+  set_camera(b, p.camera);
+}
+
+void FaceRenderer::set_camera(int64_t b, const std::vector<float>& cam) {
+  if (b < 0 || b >= B_) throw Error("FaceRenderer: image " + std::to_string(b) + " is outside the batch");
+  if (!cam.empty() && (cam.size() != size_t(ops::kCameraParams) || !(cam[0] >= 0) || !std::isfinite(cam[0]) ||
+                       !std::isfinite(cam[1]) || !std::isfinite(cam[2])))
+    throw InputError("render parameters: a camera is (1 / focal length >= 0, px, py), finite");
+  const std::vector<float> row = cam.empty() ? std::vector<float>(ops::kCameraParams, 0.0f) : cam;
+  camera.view(b * ops::kCameraParams, {ops::kCameraParams}).upload(row);
+  kappa_[size_t(b)] = row[0];
+}
+
+bool FaceRenderer::perspective() const {
+  for (float k : kappa_)
+    if (k != 0.0f) return true;
+  return false;
 }
 
 void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {
   ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
-  ops::project_forward(rec, c.pose, S, center_, X);
-  ops::normals_forward(rec, topo_, X, normals, ops::NormalFrame::CameraFromImage);
+  ops::project_forward(rec, c.pose, camera, S, center_, X);
+  if (perspective()) ops::weak_frame_forward(rec, camera, X, Xw);
+  ops::normals_forward(rec, topo_, normal_positions(), normals, ops::NormalFrame::CameraFromImage);
   ops::shade_forward(rec, {dm_.albedo_mean, dm_.albedo_basis, c.delta, c.gamma, normals}, colors);
   ops::rasterize(rec, X, dm_.triangles, raster_, zbuf, rast);
   ops::interpolate(rec, colors, rast, dm_.triangles, rgb);

@@ -26,6 +26,13 @@ class FaceRenderer {
   FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::DeviceModel dm, int64_t batch,
                ops::RasterOptions raster);
   void set_params(int64_t b, const FaceParams& p);  // host upload (before the submission)
+  // Image b's camera alone (FaceParams::camera; empty = weak perspective). A recording holds the
+  // chain of the cameras set before it: with any pinhole it computes the normals in the weak
+  // frame (ops::weak_frame_forward), which a weak-perspective batch skips.
+  void set_camera(int64_t b, const std::vector<float>& camera);
+  bool perspective() const;
+  // The positions the normals are computed from: X, or its weak frame Xw with a pinhole.
+  const Tensor& normal_positions() const { return perspective() ? Xw : X; }
   // Records the chain from the renderer's own coefficients, or from another buffer's views
   // (the fit's, the network head's) with the same batch; reads back nothing.
   void record(vk::Recorder& rec) { record(rec, coefficients()); }
@@ -46,8 +53,9 @@ class FaceRenderer {
   int64_t batch() const { return B_; }
 
   // Device tensors, for the training chain that extends this one: the coefficients (views of
-  // coefficient_buffer()) and the chain's outputs of the last recording.
-  Tensor beta, alpha, eta, pose, delta, gamma, S, X, normals, colors, zbuf, rast, rgb;
+  // coefficient_buffer()), the cameras (f32[B,3], ops/project.h; zeros = weak perspective, set by
+  // set_params) and the chain's outputs of the last recording.
+  Tensor beta, alpha, eta, pose, delta, gamma, camera, S, X, Xw, normals, colors, zbuf, rast, rgb;
 
  private:
   vk::Context& ctx_;
@@ -59,6 +67,7 @@ class FaceRenderer {
   int64_t B_;
   CoefficientLayout layout_;
   Tensor flat_;
+  std::vector<float> kappa_;  // the cameras' 1 / focal length, on the host
 };
 
 }  // namespace auface::render
