@@ -31,6 +31,21 @@ TEST(LandmarkRef, GradientMatchesCentralDifferences) {
   });
 }
 
+TEST(LandmarkWeights, PresetsAreWhatTheirNamesSay) {
+  const auto u = ops::landmark_weights("uniform"), d = ops::landmark_weights("deep3d"),
+             in = ops::landmark_weights("deep3d-inner");
+  ASSERT_EQ(u.size(), 68u);
+  for (int i = 0; i < 68; ++i) {
+    EXPECT_EQ(u[size_t(i)], 1.0f);
+    EXPECT_EQ(d[size_t(i)], (i >= 28 && i <= 30) || i >= 60 ? 20.0f : 1.0f) << i;
+    EXPECT_EQ(in[size_t(i)], i <= 16 ? 0.0f : d[size_t(i)]) << i;  // no jaw contour
+  }
+  try {
+    ops::landmark_weights("deep4d");
+    ADD_FAILURE() << "an unknown preset must be refused";
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("deep3d-inner"), std::string::npos); }
+}
+
 TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
   const int64_t B = 5, V = 200;
   std::vector<uint32_t> lm(68);

@@ -198,8 +198,9 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--beta-bound", o->fit.beta_bound,
                   "Bound on every identity coefficient, in standard deviations (default 3)")
       ->check(positive());
-  sub->add_option("--landmark-weights", o->fit.landmark_weights, "uniform or deep3d")
-      ->check(CLI::IsMember({"uniform", "deep3d"}));
+  sub->add_option("--landmark-weights", o->fit.landmark_weights,
+                  "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
+      ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
   sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
       ->check(non_negative());

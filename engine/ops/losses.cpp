@@ -12,12 +12,16 @@ namespace auface::ops {
 std::vector<float> landmark_weights(const std::string& preset) {
   std::vector<float> w(68, 1.0f);
   if (preset == "uniform") return w;
-  if (preset == "deep3d") {  // Deep3DFaceRecon_pytorch's landmark weighting
+  if (preset == "deep3d" || preset == "deep3d-inner") {  // Deep3DFaceRecon_pytorch's landmark weighting
     for (int i = 28; i <= 30; ++i) w[i] = 20.0f;
     for (int i = 60; i <= 67; ++i) w[i] = 20.0f;
+    // -inner: without the jaw contour 0-16, which detectors put on the silhouette where the
+    // model's contour landmarks are fixed vertices (docs/fit.md measures what that costs).
+    if (preset == "deep3d-inner")
+      for (int i = 0; i <= 16; ++i) w[i] = 0.0f;
     return w;
   }
-  throw InputError("landmark weights '" + preset + "' unknown (use uniform or deep3d)");
+  throw InputError("landmark weights '" + preset + "' unknown (use uniform, deep3d or deep3d-inner)");
 }
 
 void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, const Tensor& target,

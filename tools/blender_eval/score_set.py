@@ -1,0 +1,113 @@
+#!/usr/bin/python3
+"""An independent evaluation set for `auface fit`, step 3 of 3: fit every render of the set
+(with its exact 68 landmarks) under several camera settings and score the meshes by the NoW
+protocol (`auface eval geometry`: 7-landmark similarity, then scan-to-mesh refinement, mm),
+and the AUs against the sampled intensities.
+
+  /usr/bin/python3 tools/blender_eval/score_set.py evalset/ --auface build/trainer/auface \
+      --model build/models/ict_narrow.h5 [--json scores.json]
+
+Settings: weak (Eq. 11), pinhole-true (the render's focal length, --focal-mm),
+pinhole-distance (focal length unknown: the face on the axis 1.5 m away), pinhole-refined (the
+same, refined with --focal-sigma 1). Landmarks: exact (the render's), or detected (dlib's,
+through auface's own front end), or noisy (exact + Gaussian noise, --noise px).
+"""
+import argparse
+import json
+import os
+import random
+import statistics
+import subprocess
+import sys
+
+SETTINGS = {
+    "weak": lambda cam: ["--camera", "weak"],
+    "pinhole-true": lambda cam: ["--focal-mm", "%.6f" % cam["focal_35mm_diagonal"]],
+    "pinhole-distance": lambda cam: ["--camera", "pinhole"],
+    "pinhole-refined": lambda cam: ["--camera", "pinhole", "--focal-sigma", "1"],
+}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("set_dir")
+    ap.add_argument("--auface", default="build/trainer/auface")
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--json", help="write the scores here")
+    ap.add_argument("--settings", default=",".join(SETTINGS), help="comma-separated subset of " + ", ".join(SETTINGS))
+    ap.add_argument("--landmarks", default="exact", choices=["exact", "detected", "noisy"])
+    ap.add_argument("--noise", type=float, default=1.5, help="noisy landmarks: sigma per coordinate, pixels")
+    ap.add_argument("--fit-args", default="", help="more options for every auface fit (one string)")
+    ap.add_argument("--tag", default="", help="suffix of the fit / eval folders (to keep runs apart)")
+    a = ap.parse_args()
+    meta = json.load(open(os.path.join(a.set_dir, "jobs.json")))
+    settings = a.settings.split(",")
+    for s in settings:
+        if s not in SETTINGS:
+            sys.exit(f"score_set: unknown setting '{s}' (known: {', '.join(SETTINGS)})")
+    rows = []
+    for job in meta["jobs"]:
+        d = os.path.join(a.set_dir, job["name"])
+        if not os.path.isfile(os.path.join(d, "image.png")):
+            sys.exit(f"score_set: {d}/image.png is missing: run render_set.py first")
+        cam = json.load(open(os.path.join(d, "camera.json")))
+        row = {"name": job["name"], "focal_35mm": cam["focal_35mm_diagonal"], "distance_cm": cam["distance_cm"],
+               "yaw_deg": job["yaw_deg"]}
+        lm_args = ["--landmarks", os.path.join(d, "image.pts"), "--landmark-sigma", "0.5"]
+        if a.landmarks == "detected":
+            lm_args = []
+        elif a.landmarks == "noisy":
+            rng = random.Random(job["name"])
+            pts = os.path.join(d, "noisy.pts")
+            with open(os.path.join(d, "image.pts")) as fp:
+                body = fp.read().split("{")[1].split("}")[0].split()
+            with open(pts, "w") as fp:
+                fp.write("version: 1\nn_points: 68\n{\n")
+                for i in range(0, len(body), 2):
+                    fp.write("%.4f %.4f\n" % (float(body[i]) + rng.gauss(0, a.noise), float(body[i + 1]) + rng.gauss(0, a.noise)))
+                fp.write("}\n")
+            lm_args = ["--landmarks", pts]
+        for s in settings:
+            out = os.path.join(d, "fit_%s_%s%s" % (a.landmarks, s, a.tag))
+            r = subprocess.run([a.auface, "fit", "--model", a.model, os.path.join(d, "image.png"), "-o", out,
+                                "--overwrite", "--quiet"] + lm_args + SETTINGS[s](cam) + a.fit_args.split(),
+                               stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+            if r.returncode != 0:
+                print(f"score_set: {job['name']} {s}: fit failed: {r.stderr.strip()}", flush=True)
+                row[s] = None
+                continue
+            ev = os.path.join(d, "eval_%s_%s%s" % (a.landmarks, s, a.tag))
+            subprocess.run([a.auface, "eval", "geometry", "--prediction", out, "--scan", os.path.join(d, "gt.obj"),
+                            "--scan-landmarks", os.path.join(d, "gt_now7.txt"), "--scan-unit", "cm", "--model",
+                            a.model, "-o", ev, "--overwrite"], check=True, stdout=subprocess.DEVNULL)
+            g = json.load(open(os.path.join(ev, "geometry.json")))
+            rep = json.load(open(os.path.join(out, "report.json")))
+            face = rep["faces"][0]
+            truth = {int(k): v for k, v in job["alpha"].items()}
+            au_err = [abs(v["intensity"] - truth.get(int(k[2:]), 0.0)) for k, v in face["aus"].items()]
+            row[s] = {"mean_mm": g["overall"]["mean_mm"],
+                      "landmark_rmse_px": face["landmark_rmse_px"], "au_mae": statistics.mean(au_err),
+                      "focal_35mm": face["camera"].get("focal_35mm")}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    # Over the samples every setting fitted (a detector can miss a face).
+    ok = [r for r in rows if all(r[s] is not None for s in settings)]
+    if not ok:
+        sys.exit("score_set: no sample was fitted under every setting")
+    summary = {"landmarks": a.landmarks, "samples": len(ok), "of": len(rows)}
+    for s in settings:
+        summary[s] = {"mean_mm": statistics.mean(r[s]["mean_mm"] for r in ok),
+                      "median_mm": statistics.median(r[s]["mean_mm"] for r in ok),
+                      "au_mae": statistics.mean(r[s]["au_mae"] for r in ok)}
+        for label, sel in (("under_80cm", lambda r: r["distance_cm"] < 80), ("over_80cm", lambda r: r["distance_cm"] >= 80)):
+            part = [r for r in ok if sel(r)]
+            if part:
+                summary[s]["mean_mm_" + label] = statistics.mean(r[s]["mean_mm"] for r in part)
+    print(json.dumps(summary, indent=1))
+    if a.json:
+        json.dump({"rows": rows, "summary": summary}, open(a.json, "w"), indent=1)
+
+
+if __name__ == "__main__":
+    main()
