@@ -44,10 +44,12 @@ def main():
     ap.add_argument("-o", "--output", required=True, help="folder for the set")
     ap.add_argument("--samples", type=int, default=12)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--frames", type=int, default=1,
+                    help="frames per subject (one identity, skin and camera; own expression, pose and light)")
     ap.add_argument("--size", type=int, default=320, help="rendered image side, pixels")
     a = ap.parse_args()
-    if a.samples < 1:
-        sys.exit("make_set: --samples must be at least 1")
+    if a.samples < 1 or a.frames < 1:
+        sys.exit("make_set: --samples and --frames must be at least 1")
     if not os.path.isfile(a.model):
         sys.exit(f"make_set: no model file '{a.model}' (tools/setup.sh writes build/models/ict_narrow.h5)")
     rng = np.random.default_rng(a.seed)
@@ -60,11 +62,21 @@ def main():
         au_ids = [int(x) for x in f["au/ids"][:]]
     os.makedirs(a.output, exist_ok=True)
     jobs = []
+    subject = {}
     for i in range(a.samples):
-        name = f"s{i:03d}"
+        name = f"s{i:03d}" if a.frames == 1 else f"s{i // a.frames:03d}_f{i % a.frames}"
         d = os.path.join(a.output, name)
         os.makedirs(d, exist_ok=True)
-        beta = np.clip(rng.normal(size=n_id) * np.where(np.arange(n_id) < 30, 1.0, 0.3), -2.5, 2.5)
+        if i % a.frames == 0:  # a new subject: identity, skin, camera
+            subject = {
+                "beta": np.clip(rng.normal(size=n_id) * np.where(np.arange(n_id) < 30, 1.0, 0.3), -2.5, 2.5),
+                "focal_mm": float(math.exp(rng.uniform(math.log(24), math.log(200)))),  # horizontal 36 mm sensor
+                "face_fill": float(rng.uniform(0.3, 0.42)),
+                "skin_rgb": [float(x) for x in (np.array([0.8, 0.55, 0.42]) * rng.uniform(0.45, 1.1))],
+                "subsurface": float(rng.uniform(0.03, 0.15)),
+                "background": [float(x) for x in rng.uniform(0.05, 0.6, size=3)],
+            }
+        beta = subject["beta"]
         proto = PROTOTYPES[i % len(PROTOTYPES)]
         alpha = {str(k): float(np.clip(v * rng.uniform(0.6, 1.3), 0, 1.2)) for k, v in proto.items()
                  if k in au_ids}
@@ -79,23 +91,23 @@ def main():
         with open(os.path.join(d, "gt_now7.txt"), "w") as fp:
             for v in now7:
                 fp.write("%.6f %.6f %.6f\n" % tuple(verts[v]))  # model units (cm), as gt.obj
-        focal_35 = float(math.exp(rng.uniform(math.log(24), math.log(200))))  # horizontal 36 mm sensor
         jobs.append({
             "name": name,
+            "subject": i // a.frames,
             "mesh": os.path.join(name, "gt.obj"),
             "alpha": alpha,
             "yaw_deg": float(rng.uniform(-35, 35)),
             "pitch_deg": float(rng.uniform(-12, 12)),
             "roll_deg": float(rng.uniform(-6, 6)),
-            "focal_mm": focal_35,
-            "face_fill": float(rng.uniform(0.3, 0.42)),   # landmarks' height / image height
+            "focal_mm": subject["focal_mm"],
+            "face_fill": subject["face_fill"],  # landmarks' height / image height
             "shift": [float(x) for x in rng.uniform(-0.12, 0.12, size=2)],  # face centre off the axis, image fractions
-            "skin_rgb": [float(x) for x in (np.array([0.8, 0.55, 0.42]) * rng.uniform(0.45, 1.1))],
-            "subsurface": float(rng.uniform(0.03, 0.15)),
+            "skin_rgb": subject["skin_rgb"],
+            "subsurface": subject["subsurface"],
             "key_light": [float(rng.uniform(-1, 1)), float(rng.uniform(-0.2, 1)), float(rng.uniform(0.6, 1.5))],
             "key_power": float(rng.uniform(250, 500)),
             "fill_power": float(rng.uniform(30, 120)),
-            "background": [float(x) for x in rng.uniform(0.05, 0.6, size=3)],
+            "background": subject["background"],
         })
     np.save(os.path.join(a.output, "albedo.npy"), albedo.astype(np.float32))  # per-vertex skin texture
     meta = {"model": os.path.abspath(a.model), "size": a.size, "seed": a.seed, "ibug68": ibug.tolist(),

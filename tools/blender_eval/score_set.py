@@ -28,6 +28,19 @@ SETTINGS = {
 }
 
 
+def score(a, job, d, fit_dir, eval_dir, face):
+    """NoW error of face `face` of a fit folder against the sample's mesh, and its AU error."""
+    subprocess.run([a.auface, "eval", "geometry", "--prediction", fit_dir, "--face", str(face), "--scan",
+                    os.path.join(d, "gt.obj"), "--scan-landmarks", os.path.join(d, "gt_now7.txt"), "--scan-unit", "cm",
+                    "--model", a.model, "-o", eval_dir, "--overwrite"], check=True, stdout=subprocess.DEVNULL)
+    g = json.load(open(os.path.join(eval_dir, "geometry.json")))
+    f = json.load(open(os.path.join(fit_dir, "report.json")))["faces"][face]
+    truth = {int(k): v for k, v in job["alpha"].items()}
+    au_err = [abs(v["intensity"] - truth.get(int(k[2:]), 0.0)) for k, v in f["aus"].items()]
+    return {"mean_mm": g["overall"]["mean_mm"], "landmark_rmse_px": f["landmark_rmse_px"],
+            "au_mae": statistics.mean(au_err), "focal_35mm": f["camera"].get("focal_35mm")}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("set_dir")
@@ -39,6 +52,8 @@ def main():
     ap.add_argument("--noise", type=float, default=1.5, help="noisy landmarks: sigma per coordinate, pixels")
     ap.add_argument("--fit-args", default="", help="more options for every auface fit (one string)")
     ap.add_argument("--tag", default="", help="suffix of the fit / eval folders (to keep runs apart)")
+    ap.add_argument("--joint", action="store_true",
+                    help="also fit each subject's frames together (shared identity): settings '<name>-joint'")
     a = ap.parse_args()
     meta = json.load(open(os.path.join(a.set_dir, "jobs.json")))
     settings = a.settings.split(",")
@@ -77,20 +92,35 @@ def main():
                 print(f"score_set: {job['name']} {s}: fit failed: {r.stderr.strip()}", flush=True)
                 row[s] = None
                 continue
-            ev = os.path.join(d, "eval_%s_%s%s" % (a.landmarks, s, a.tag))
-            subprocess.run([a.auface, "eval", "geometry", "--prediction", out, "--scan", os.path.join(d, "gt.obj"),
-                            "--scan-landmarks", os.path.join(d, "gt_now7.txt"), "--scan-unit", "cm", "--model",
-                            a.model, "-o", ev, "--overwrite"], check=True, stdout=subprocess.DEVNULL)
-            g = json.load(open(os.path.join(ev, "geometry.json")))
-            rep = json.load(open(os.path.join(out, "report.json")))
-            face = rep["faces"][0]
-            truth = {int(k): v for k, v in job["alpha"].items()}
-            au_err = [abs(v["intensity"] - truth.get(int(k[2:]), 0.0)) for k, v in face["aus"].items()]
-            row[s] = {"mean_mm": g["overall"]["mean_mm"],
-                      "landmark_rmse_px": face["landmark_rmse_px"], "au_mae": statistics.mean(au_err),
-                      "focal_35mm": face["camera"].get("focal_35mm")}
+            row[s] = score(a, job, d, out, os.path.join(d, "eval_%s_%s%s" % (a.landmarks, s, a.tag)), 0)
         rows.append(row)
         print(json.dumps(row), flush=True)
+    if a.joint:
+        subjects = {}
+        for job, row in zip(meta["jobs"], rows):
+            subjects.setdefault(job.get("subject", job["name"]), []).append((job, row))
+        for frames in subjects.values():
+            for s in list(settings):
+                out = os.path.join(a.set_dir, "joint_%s_%s_%s%s" % (frames[0][0]["name"], a.landmarks, s, a.tag))
+                images = [os.path.join(a.set_dir, j["name"], "image.png") for j, _ in frames]
+                cam = json.load(open(os.path.join(a.set_dir, frames[0][0]["name"], "camera.json")))
+                lm_args = []
+                if a.landmarks != "detected":
+                    name = "image.pts" if a.landmarks == "exact" else "noisy.pts"
+                    lm_args = ["--landmarks"] + [os.path.join(a.set_dir, j["name"], name) for j, _ in frames]
+                    if a.landmarks == "exact":
+                        lm_args += ["--landmark-sigma", "0.5"]
+                r = subprocess.run([a.auface, "fit", "--model", a.model] + images + ["-o", out, "--overwrite", "--quiet"] +
+                                   lm_args + SETTINGS[s](cam) + a.fit_args.split(), stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True)
+                for k, (job, row) in enumerate(frames):
+                    row[s + "-joint"] = None if r.returncode != 0 else score(
+                        a, job, os.path.join(a.set_dir, job["name"]), out,
+                        os.path.join(a.set_dir, job["name"], "eval_joint_%s_%s%s" % (a.landmarks, s, a.tag)), k)
+                print("score_set: joint", frames[0][0]["name"], s,
+                      [None if row[s + "-joint"] is None else round(row[s + "-joint"]["mean_mm"], 3) for _, row in frames],
+                      flush=True)
+        settings = settings + [s + "-joint" for s in settings]
     # Over the samples every setting fitted (a detector can miss a face).
     ok = [r for r in rows if all(r[s] is not None for s in settings)]
     if not ok:
