@@ -113,8 +113,13 @@ def main():
                 r = subprocess.run([a.auface, "fit", "--model", a.model] + images + ["-o", out, "--overwrite", "--quiet"] +
                                    lm_args + SETTINGS[s](cam) + a.fit_args.split(), stdout=subprocess.DEVNULL,
                                    stderr=subprocess.PIPE, text=True)
-                for k, (job, row) in enumerate(frames):
-                    row[s + "-joint"] = None if r.returncode != 0 else score(
+                # A frame the detector missed fails alone (exit 2): the others are in the report.
+                report = os.path.join(out, "report.json")
+                faces = json.load(open(report))["faces"] if r.returncode in (0, 2) and os.path.isfile(report) else []
+                index = {f["image"]: f["index"] for f in faces}
+                for job, row in frames:
+                    k = index.get(os.path.join(a.set_dir, job["name"], "image.png"))
+                    row[s + "-joint"] = None if k is None else score(
                         a, job, os.path.join(a.set_dir, job["name"]), out,
                         os.path.join(a.set_dir, job["name"], "eval_joint_%s_%s%s" % (a.landmarks, s, a.tag)), k)
                 print("score_set: joint", frames[0][0]["name"], s,
