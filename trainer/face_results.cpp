@@ -135,20 +135,17 @@ JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const mo
     }
     const double known = c.focal_35mm > 0 ? c.focal_35mm : photo.focal_35mm;
     out.source.push_back(c.focal_35mm > 0 ? "option" : known > 0 ? "exif" : "distance");
-    const double diagonal = std::hypot(double(photo.width), double(photo.height));
-    std::vector<float> cam;
     if (known > 0) {
-      const auto k = ops::pinhole_camera(known, diagonal, 0.5 * double(photo.width), 0.5 * double(photo.height));
-      cam = frontend::camera_through({k[0], k[1], k[2]}, j.face.to_crop);
+      const double f = ops::focal_px_from_35mm(known, std::hypot(double(photo.width), double(photo.height)));
+      out.cameras.push_back(frontend::camera_through(
+          render::pinhole(f, 0.5 * double(photo.width), 0.5 * double(photo.height)), j.face.to_crop));
     } else {
-      // f = s d in the crop: s the starting scale (pixels per model unit), d the distance; the
-      // face on the optical axis (the crop's centre).
+      // f = s d in the crop: s the starting scale (pixels per model unit), d the distance in
+      // model units; the face on the optical axis (the crop's centre).
       const double s = train::initial_pose(m, ops::model_center(m.mean, m.landmarks), j.face.landmarks)[3];
-      const double unit_cm = m.units == "mm" ? 0.1 : m.units == "m" ? 100.0 : 1.0;
       const double half = 0.5 * double(j.face.crop.width);
-      cam = render::pinhole(std::max(1.0, s * kStartDistanceCm / unit_cm), half, half);
+      out.cameras.push_back(render::pinhole(std::max(1.0, s * kStartDistanceMm / model::mm_per_unit(m)), half, half));
     }
-    out.cameras.push_back(cam);
   }
   return out;
 }
@@ -261,7 +258,7 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
       face["camera"] = {
           {"model", "pinhole"},
           {"focal_px", focal},
-          {"focal_35mm", focal * ops::kFullFrameDiagonalMm / std::hypot(double(photo.width), double(photo.height))},
+          {"focal_35mm", ops::focal_35mm_from_px(focal, std::hypot(double(photo.width), double(photo.height)))},
           {"principal_point", {p.camera[1], p.camera[2]}}};
     } else {
       face["camera"] = {{"model", "weak-perspective"}};

@@ -44,14 +44,14 @@ PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const Inpu
 // equivalent, on the diagonal) is focal_35mm, else the photo's EXIF, with the principal point
 // at the photo's centre. Without either the photo has most likely been cropped, so neither its
 // size nor its centre says anything of the lens: the face is put on the optical axis,
-// kStartDistanceCm from the camera (perspective depends on the distance alone), and the fit
+// kStartDistanceMm from the camera (perspective depends on the distance alone), and the fit
 // may refine that distance (FitOptions::focal_log_sigma).
 struct CameraChoice {
   std::string model;      // empty: pinhole with focal_35mm, else weak
   double focal_35mm = 0;  // 0: from the photo
   std::string resolved() const { return !model.empty() ? model : focal_35mm > 0 ? "pinhole" : "weak"; }
 };
-inline constexpr double kStartDistanceCm = 150;
+inline constexpr double kStartDistanceMm = 1500;
 struct JobCameras {
   std::vector<std::vector<float>> cameras;  // per job, in its crop's frame (FaceParams::camera; empty = weak)
   std::vector<std::string> source;          // per job: "option", "exif", "distance" or "weak"

@@ -28,12 +28,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double mm_per_unit(const model::FaceModel& m) {
-  if (m.units == "mm") return 1.0;
-  if (m.units == "m") return 1000.0;
-  return 10.0;  // cm (ICT-FaceKit, the test model)
-}
-
 std::string checkpoint_name(int64_t step) {
   char b[40];
   std::snprintf(b, sizeof b, "step_%08lld.safetensors", (long long)step);
@@ -149,8 +143,8 @@ Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<
   v.landmark_rmse_px = std::sqrt(se / double(std::max<int64_t>(1, n) * model::kLandmarks));
   v.photometric = photo / double(std::max<int64_t>(1, photo_batches));
   if (with_gt > 0) {
-    v.vertex_error_mm = verr / double(with_gt * int64_t(V)) * mm_per_unit(m);
-    v.mean_face_error_mm = merr / double(with_gt * int64_t(V)) * mm_per_unit(m);
+    v.vertex_error_mm = verr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
+    v.mean_face_error_mm = merr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
   }
   const auto scores = au::score(pred, labels, m.au_count());
   bool any = false;

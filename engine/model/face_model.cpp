@@ -81,6 +81,12 @@ void FaceModel::validate(const std::string& what) const {
   c.finite("albedo basis", albedo_basis);
 }
 
+double mm_per_unit(const FaceModel& m) {
+  if (m.units == "mm") return 1.0;
+  if (m.units == "m") return 1000.0;
+  return 10.0;
+}
+
 nlohmann::json model_info(const FaceModel& m) {
   return nlohmann::json{
       {"name", m.name},

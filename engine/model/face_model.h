@@ -63,6 +63,9 @@ struct FaceModel {
   void validate(const std::string& what) const;
 };
 
+// Millimetres per model unit (units "mm", "m", else centimetres: ICT-FaceKit, the test model).
+double mm_per_unit(const FaceModel& m);
+
 // `auface model info --json`: counts, AU ids, units, provenance.
 nlohmann::json model_info(const FaceModel& m);
 

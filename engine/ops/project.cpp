@@ -38,11 +38,10 @@ Center model_center(const std::vector<float>& mean, const std::vector<uint32_t>&
   return Center{float(c[0] / n), float(c[1] / n), float(c[2] / n)};
 }
 
-std::array<float, 3> pinhole_camera(double focal_35mm, double diagonal_px, double px, double py) {
+double focal_px_from_35mm(double focal_35mm, double diagonal_px) {
   if (!(focal_35mm > 0) || !std::isfinite(focal_35mm) || !(diagonal_px > 0))
     throw InputError("camera: the focal length must be a positive number of millimetres (35 mm equivalent)");
-  const double f = focal_35mm / kFullFrameDiagonalMm * diagonal_px;
-  return {float(1.0 / f), float(px), float(py)};
+  return focal_35mm / kFullFrameDiagonalMm * diagonal_px;
 }
 
 void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& camera, const Tensor& S, const Center& c,

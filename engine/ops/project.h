@@ -24,12 +24,14 @@ using Center = std::array<float, 3>;
 // The rotation centre auface uses for a model: the centroid of its landmarks on the mean face.
 Center model_center(const std::vector<float>& mean, const std::vector<uint32_t>& landmarks);
 
-// The camera of a 35 mm-equivalent focal length (mm, measured on the diagonal as the 35 mm
-// format's 43.27 mm) for an image whose diagonal is diagonal_px: (1 / f, px, py) with f in pixels.
+// A 35 mm-equivalent focal length (mm, measured on the diagonal as the 35 mm format's
+// 43.27 mm) in pixels of an image whose diagonal is diagonal_px, and back. InputError for a
+// focal length that is not positive.
 inline constexpr double kFullFrameDiagonalMm = 43.2666;  // the 36 x 24 mm frame
-std::array<float, 3> pinhole_camera(double focal_35mm, double diagonal_px, double px, double py);
-// Below this (|kappa| f_min), a camera counts as weak perspective in reports: f over 10^6 px.
-inline constexpr double kWeakKappa = 1e-6;
+double focal_px_from_35mm(double focal_35mm, double diagonal_px);
+inline double focal_35mm_from_px(double focal_px, double diagonal_px) {
+  return focal_px * kFullFrameDiagonalMm / diagonal_px;
+}
 
 // pose f32[B,6], camera f32[B,3], S f32[B,V,3] -> X f32[B,V,3].
 void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& camera, const Tensor& S, const Center& c,
