@@ -57,6 +57,7 @@ add_library(auface_engine STATIC
   nn/checkpoint.cpp
   nn/train_step.cpp
   model/face_model.cpp
+  model/contour.cpp
   model/h5.cpp
   model/obj.cpp
   model/mesh.cpp

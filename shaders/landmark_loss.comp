@@ -10,13 +10,14 @@
 // order. The per-image losses go to img_loss[b]; their fixed-order tree sum to loss[0].
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };          // [B,V,3]
-layout(std430, binding = 1) readonly buffer Lm { uint lm[]; };         // [L] vertex ids
+layout(std430, binding = 1) readonly buffer Lm { uint lm[]; };         // [L] or [B,L] vertex ids
 layout(std430, binding = 2) readonly buffer Tg { float target[]; };    // [B,L,2] pixels
 layout(std430, binding = 3) readonly buffer W { float w[]; };          // [L]
 layout(std430, binding = 4) buffer GX { float gX[]; };                 // [B,V,3] (accumulated)
 layout(std430, binding = 5) writeonly buffer IL { float img_loss[]; }; // [B]
 layout(std430, binding = 6) writeonly buffer Loss { float loss[]; };   // [1]
-layout(push_constant) uniform P { uint B; uint V; uint L; float lambda; } p;
+// lm_stride: 0 (one list for all images) or L (a list per image).
+layout(push_constant) uniform P { uint B; uint V; uint L; float lambda; uint lm_stride; } p;
 shared float part[256];
 void main() {
   const uint t = gl_LocalInvocationID.x;
@@ -27,7 +28,7 @@ void main() {
   for (uint b = t; b < p.B; b += 256u) {
     float li = 0.0;
     for (uint i = 0u; i < p.L; ++i) {
-      const uint o = (b * p.V + lm[i]) * 3u, q = (b * p.L + i) * 2u;
+      const uint o = (b * p.V + lm[b * p.lm_stride + i]) * 3u, q = (b * p.L + i) * 2u;
       const float dx = x[o] - target[q], dy = x[o + 1u] - target[q + 1u];
       li += w[i] * (dx * dx + dy * dy);
       gX[o] += norm * 2.0 * w[i] * dx;

@@ -6,6 +6,7 @@
 
 #include "model_fixtures.h"
 #include "trainer/fitter.h"
+#include "trainer/landmark_solver.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -162,7 +163,10 @@ TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
 
 // The quality bars on the real model: random identity within +-2 sigma, a few AUs,
 // yaw within +-30 degrees, 224 x 224, fitted from the mean face.
-Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float> camera = {}) {
+// contour "silhouette": the jaw-contour landmarks are where a 2D detector puts them, on the
+// outline (model/contour.h), not the model's fixed vertices.
+Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float> camera = {},
+                  const std::string& contour = "fixed") {
   const int64_t size = 224;
   Target t;
   std::mt19937 rng(11);
@@ -180,6 +184,8 @@ Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float
   render::FaceRenderer r(ctx, m, 1, o);
   r.render({t.gt});
   t.image = r.image(0, {0.2f, 0.3f, 0.4f});
+  if (contour == "silhouette")
+    r.set_landmark_vertices(0, train::detector_landmark_vertices(m, model::contour_lines(m), t.gt, r.center()));
   t.landmarks = r.landmarks_2d(0);
   t.coverage = r.coverage(0);
   t.shape = r.shape(0);
@@ -265,6 +271,85 @@ TEST_F(VkTest, FitWithThePinholeCameraRecoversAPerspectiveFace) {
   EXPECT_LT(err_mm[1], 0.5 * err_mm[0]);  // measured 2.12 mm with the weak perspective
   EXPECT_NEAR(focal, 450.0, 60.0);        // measured 462 px
   EXPECT_LT(err_mm[2], 0.75);             // measured 0.42 mm
+}
+
+TEST(Contour, LinesRunFromEachContourLandmarkAcrossTheCheek) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  const model::ContourLines c = model::contour_lines(m);
+  ASSERT_EQ(c.lines.size(), 17u);
+  size_t shortest = 99, longest = 0;
+  for (int j = 0; j < 17; ++j)
+    if (j != 8)
+      shortest = std::min(shortest, c.lines[size_t(j)].size()), longest = std::max(longest, c.lines[size_t(j)].size());
+  std::printf("ICT contour lines: %zu vertices, %zu-%zu per line\n", c.vertices().size(), shortest, longest);
+  const auto at = [&](uint32_t v, int k) { return m.mean[size_t(3 * v + k)]; };
+  for (int j = 0; j < 17; ++j) {
+    const auto& line = c.lines[size_t(j)];
+    ASSERT_EQ(line.at(0), m.landmarks[size_t(j)]) << j;
+    if (j == 8) {
+      EXPECT_EQ(line.size(), 1u);
+      continue;
+    }
+    EXPECT_GE(line.size(), j == 7 || j == 9 ? 2u : 3u) << j;      // the chin's sides are short
+    EXPECT_EQ(line.size(), c.lines[size_t(16 - j)].size()) << j;  // the mesh is symmetric
+    const uint32_t l = line[0];
+    for (size_t k = 1; k < line.size(); ++k) {
+      const uint32_t v = line[k];
+      EXPECT_GT(at(v, 0) * at(l, 0), 0) << j;                       // same side
+      EXPECT_LT(std::abs(at(v, 0)), std::abs(at(line[k - 1], 0)));  // outside in
+      EXPECT_GE(std::abs(at(v, 0)), 0.6f * std::abs(at(l, 0)));
+      EXPECT_LE(std::abs(at(v, 1) - at(l, 1)), 0.3f) << j;  // cm: within 3 mm of the landmark's height
+      EXPECT_GE(at(v, 2), at(l, 2));                        // in front of it
+    }
+  }
+}
+
+TEST(Contour, SilhouetteLandmarksSlideOnTheFarSideOfATurnedFace) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  const model::ContourLines c = model::contour_lines(m);
+  const ops::Center centre = ops::model_center(m.mean, m.landmarks);
+  render::FaceParams q = render::default_params(m, 224);
+  EXPECT_EQ(train::detector_landmark_vertices(m, c, q, centre), m.landmarks);  // frontal: the model's own
+  for (const float yaw : {-0.5f, 0.5f}) {
+    q.pose[1] = yaw;
+    const auto v = train::detector_landmark_vertices(m, c, q, centre);
+    // The side turned away (x < 0 in the image, 0 ... 7, for one sign of yaw; 9 ... 16 for the
+    // other) slides, the other keeps its vertices; the inner 51 never change.
+    int moved_low = 0, moved_high = 0;
+    for (int j = 0; j < 8; ++j) moved_low += v[size_t(j)] != m.landmarks[size_t(j)];
+    for (int j = 9; j < 17; ++j) moved_high += v[size_t(j)] != m.landmarks[size_t(j)];
+    EXPECT_GE(std::max(moved_low, moved_high), 4) << yaw;
+    EXPECT_LE(std::min(moved_low, moved_high), 1) << yaw;
+    for (int j = 17; j < 68; ++j) EXPECT_EQ(v[size_t(j)], m.landmarks[size_t(j)]);
+  }
+}
+
+TEST_F(VkTest, FitWithSilhouetteContoursMatchesADetectorsOutline) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  // The target's contour landmarks lie on the outline of its turned face (25 deg yaw), as a
+  // detector marks them; fixed contour vertices then pull the jaw onto the outline.
+  const Target t = ict_target(ctx(), m, {}, "silhouette");
+  double err_mm[2] = {0, 0}, rmse[2] = {0, 0};
+  const char* embedding[2] = {"model", "detector"};
+  for (int run = 0; run < 2; ++run) {
+    train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+    train::FitOptions o;
+    o.landmark_sigma_px = 0.5f;
+    o.landmark_embedding = embedding[run];
+    const auto rep = fitter.fit(o);
+    err_mm[run] = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
+    rmse[run] = rep.landmark_rmse_px;
+  }
+  std::printf("outline landmarks of a turned ICT face: model embedding %.3f mm, %.3f px; detector %.3f mm, %.3f px\n",
+              err_mm[0], rmse[0], err_mm[1], rmse[1]);
+  RecordProperty("fixed_vertex_error_mm", std::to_string(err_mm[0]));
+  RecordProperty("silhouette_vertex_error_mm", std::to_string(err_mm[1]));
+  EXPECT_LT(rmse[1], 0.5);
+  EXPECT_LT(err_mm[1], 0.75);
+  EXPECT_LT(err_mm[1], 0.8 * err_mm[0]);
 }
 
 }  // namespace

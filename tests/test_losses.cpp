@@ -29,6 +29,13 @@ TEST(LandmarkRef, GradientMatchesCentralDifferences) {
   expect_gradient("X", X, g, [&](const std::vector<double>& x) {
     return ops::ref::landmark_loss(B, V, x, lm, target, w, 0.7, dummy);
   });
+  // One vertex list per image (contour landmarks that follow each pose).
+  const std::vector<uint32_t> per_image = {3, 7, 7, 29, 0, 4, 7, 12, 12, 1};
+  ops::ref::landmark_loss(B, V, X, per_image, target, w, 0.7, g);
+  expect_gradient("X (per-image vertices)", X, g, [&](const std::vector<double>& x) {
+    return ops::ref::landmark_loss(B, V, x, per_image, target, w, 0.7, dummy);
+  });
+  EXPECT_THROW(ops::ref::landmark_loss(B, V, X, {1, 2, 3}, target, w, 0.7, g), InputError);
 }
 
 TEST(LandmarkWeights, PresetsAreWhatTheirNamesSay) {
@@ -48,33 +55,40 @@ TEST(LandmarkWeights, PresetsAreWhatTheirNamesSay) {
 
 TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
   const int64_t B = 5, V = 200;
-  std::vector<uint32_t> lm(68);
-  for (int i = 0; i < 68; ++i) lm[i] = (i * 37) % 190;
-  lm[10] = lm[11];  // shared vertex: gradients add in a fixed order
-  const auto X = randn(B * V * 3, 3, 20.0), target = randn(B * 68 * 2, 4, 20.0), g0 = randn(B * V * 3, 5, 1.0);
-  const auto wf = ops::landmark_weights("deep3d");
-  const std::vector<double> w(wf.begin(), wf.end());
-  std::vector<double> g_ref;
-  const double loss_ref = ops::ref::landmark_loss(B, V, X, lm, target, w, 1.5, g_ref);
-  Tensor tX = Tensor::from<float>(ctx(), f32(X), {B, V, 3}, "X");
-  Tensor tl = Tensor::from<uint32_t>(ctx(), lm, {68}, "landmarks");
-  Tensor tt = Tensor::from<float>(ctx(), f32(target), {B, 68, 2}, "target");
-  Tensor tw = Tensor::from<float>(ctx(), wf, {68}, "weights");
-  Tensor tg = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gX");
-  Tensor il = Tensor::empty(ctx(), {B}, DType::f32, "img_loss");
-  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
-  vk::Recorder rec(ctx());
-  rec.begin();
-  ops::landmark_loss(rec, tX, tl, tt, tw, 1.5f, tg, il, loss);
-  rec.end();
-  tg.upload(f32(g0));
-  rec.run();
-  EXPECT_NEAR(loss.download<float>()[0], loss_ref, 1e-5 * loss_ref);
-  const auto g = tg.download<float>();
-  for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(g[i], g0[i] + g_ref[i], 1e-5 * (1 + std::abs(g_ref[i]))) << i;
-  tg.upload(f32(g0));
-  rec.run();
-  expect_same_bits("grad", g, tg.download<float>());
+  for (const bool per_image : {false, true}) {
+    SCOPED_TRACE(per_image ? "a vertex list per image" : "one vertex list");
+    const int64_t rows = per_image ? B : 1;
+    std::vector<uint32_t> lm(size_t(rows * 68));
+    for (int64_t b = 0; b < rows; ++b) {
+      for (int i = 0; i < 68; ++i) lm[size_t(b * 68 + i)] = uint32_t((i * 37 + b * 11) % 190);
+      lm[size_t(b * 68 + 10)] = lm[size_t(b * 68 + 11)];  // shared vertex: gradients add in a fixed order
+    }
+    const auto X = randn(B * V * 3, 3, 20.0), target = randn(B * 68 * 2, 4, 20.0), g0 = randn(B * V * 3, 5, 1.0);
+    const auto wf = ops::landmark_weights("deep3d");
+    const std::vector<double> w(wf.begin(), wf.end());
+    std::vector<double> g_ref;
+    const double loss_ref = ops::ref::landmark_loss(B, V, X, lm, target, w, 1.5, g_ref);
+    Tensor tX = Tensor::from<float>(ctx(), f32(X), {B, V, 3}, "X");
+    Tensor tl = per_image ? Tensor::from<uint32_t>(ctx(), lm, {B, 68}, "landmarks")
+                          : Tensor::from<uint32_t>(ctx(), lm, {68}, "landmarks");
+    Tensor tt = Tensor::from<float>(ctx(), f32(target), {B, 68, 2}, "target");
+    Tensor tw = Tensor::from<float>(ctx(), wf, {68}, "weights");
+    Tensor tg = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gX");
+    Tensor il = Tensor::empty(ctx(), {B}, DType::f32, "img_loss");
+    Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
+    vk::Recorder rec(ctx());
+    rec.begin();
+    ops::landmark_loss(rec, tX, tl, tt, tw, 1.5f, tg, il, loss);
+    rec.end();
+    tg.upload(f32(g0));
+    rec.run();
+    EXPECT_NEAR(loss.download<float>()[0], loss_ref, 1e-5 * loss_ref);
+    const auto g = tg.download<float>();
+    for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(g[i], g0[i] + g_ref[i], 1e-5 * (1 + std::abs(g_ref[i]))) << i;
+    tg.upload(f32(g0));
+    rec.run();
+    expect_same_bits("grad", g, tg.download<float>());
+  }
 }
 
 }  // namespace

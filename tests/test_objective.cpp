@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 
+#include "model/contour.h"
 #include "model_fixtures.h"
 #include "nn/optim.h"
 #include "ops/assemble.h"
@@ -375,6 +376,41 @@ TEST_F(VkTest, LandmarkSolverEnergyIsTheObjectives) {
   EXPECT_NEAR(e.landmark, v[size_t(Term::Landmark)], 1e-5 * v[size_t(Term::Landmark)]);
   EXPECT_NEAR(e.sp_beta, v[size_t(Term::SparseBeta)], 1e-5 * v[size_t(Term::SparseBeta)]);
   EXPECT_NEAR(e.sp_alpha, v[size_t(Term::SparseAlpha)], 1e-5 * v[size_t(Term::SparseAlpha)]);
+  // Each image with its own landmark vertices (contour landmarks on the lines of
+  // model/contour.h): image 0 the innermost vertex of every line, image 1 the second.
+  const model::ContourLines c = model::contour_lines(m);
+  train::LandmarkProblem p = landmark_problem(s, 3e-2f);
+  int moved = 0;
+  for (int64_t b = 0; b < 2; ++b) {
+    std::vector<uint32_t> lv = m.landmarks;
+    for (int j = 0; j < model::kContourLandmarks; ++j) {
+      const auto& line = c.lines[size_t(j)];
+      lv[size_t(j)] = b == 0 ? line.back() : line[std::min<size_t>(1, line.size() - 1)];
+      moved += lv[size_t(j)] != m.landmarks[size_t(j)];
+    }
+    s.obj.set_landmark_vertices(b, lv);
+    EXPECT_EQ(s.obj.renderer().landmark_vertices(b), lv);
+    p.vertices.insert(p.vertices.end(), lv.begin(), lv.end());
+  }
+  EXPECT_GT(moved, 8);  // the test model's lines are not empty
+  s.run(ctx(), w);
+  const auto v2 = s.obj.values();
+  const auto e2 = train::landmark_energy(m, p, random_faces(m, 2, 40, 9));
+  EXPECT_NE(v2[size_t(Term::Landmark)], v[size_t(Term::Landmark)]);
+  EXPECT_NEAR(e2.landmark, v2[size_t(Term::Landmark)], 1e-5 * v2[size_t(Term::Landmark)]);
+  // The full render chain (with the image term) reads the same vertices.
+  w[Term::Image] = 1.0f;
+  s.run(ctx(), w);
+  EXPECT_NEAR(s.obj.values()[size_t(Term::Landmark)], v2[size_t(Term::Landmark)], 1e-5 * v2[size_t(Term::Landmark)]);
+  // A vertex that is no landmark candidate is refused, naming it.
+  const auto candidates = c.vertices();
+  uint32_t stray = 0;
+  while (std::binary_search(candidates.begin(), candidates.end(), stray) ||
+         std::find(m.landmarks.begin(), m.landmarks.end(), stray) != m.landmarks.end())
+    ++stray;
+  std::vector<uint32_t> bad = m.landmarks;
+  bad[3] = stray;
+  EXPECT_THROW(s.obj.set_landmark_vertices(0, bad), InputError);
 }
 
 // From the mean face, Levenberg-Marquardt reaches a stationary point of the landmark stage:

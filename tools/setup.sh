@@ -65,7 +65,7 @@ if ((run)); then
     ./build/trainer/auface render --model build/models/ict_narrow.h5 --params assets/demo_params.json \
       -o build/demo/target.png --landmarks-out build/demo/target.pts --mesh-out build/demo/target.obj
     ./build/trainer/auface fit --model build/models/ict_narrow.h5 build/demo/target.png \
-      --landmarks build/demo/target.pts -o build/demo/fit
+      --landmarks build/demo/target.pts --landmark-embedding model -o build/demo/fit
     ./build/trainer/auface model render-masks build/models/ict_narrow.h5 -o build/demo/masks
     # A real photo, raw: dlib finds the face, the fit runs on the aligned crop, the results
     # come back in the photo's frame (overlay, shape picture, skin mask, aus.csv).

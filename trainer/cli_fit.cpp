@@ -201,6 +201,12 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--landmark-weights", o->fit.landmark_weights,
                   "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
       ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
+  o->fit.landmark_embedding = "detector";  // photos' landmarks come from 2D detectors
+  sub->add_option("--landmark-embedding", o->fit.landmark_embedding,
+                  "Which model vertices the landmarks are: detector (default: where 2D detectors such as dlib put "
+                  "them; the jaw contour on the face's outline for each pose) or model (the model's own landmark "
+                  "vertices: for landmarks projected from the model, e.g. its renders)")
+      ->check(CLI::IsMember({"detector", "model"}));
   sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
   sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
       ->check(non_negative());

@@ -156,6 +156,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
         fo.landmark_steps = 0;
         fo.photo_steps = o->refine;
         fo.share_identity = false;
+        fo.landmark_embedding = "detector";  // detected landmarks
         params = fitter->fit(fo).params;
       } else {
         renderer = std::make_unique<render::FaceRenderer>(ctx, m, int64_t(in.jobs.size()), ro);

@@ -141,6 +141,7 @@ FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::v
   cameras_.assign(size_t(B), {});  // weak perspective until set_cameras
   const float s0 = initial_pose(m, r.center(), landmarks[0])[3];
   pose_lr_pattern_ = {1, 1, 1, 0.5f * s0, 0.2f * float(W), 0.2f * float(H)};
+  contour_ = model::contour_lines(m);
 }
 
 void FaceFitter::set_start(const std::vector<render::FaceParams>& params) {
@@ -250,7 +251,19 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport&
   std::vector<render::FaceParams> params = current_params();
   LandmarkSolveOptions so;
   so.max_iterations = s.steps;
-  const LandmarkSolveReport lr = solve_landmarks(objective_.model(), p, params, so);
+  // With the detector's embedding the contour's correspondences depend on the pose: choose, solve, and choose
+  // again until the choice holds. Each round's history continues the previous one.
+  std::vector<double> energy;
+  LandmarkSolveReport lr;
+  for (int round = 0; round < (o.landmark_embedding == "detector" ? kContourRounds : 1); ++round) {
+    std::vector<uint32_t> v = landmark_vertices_for(o, params);
+    if (round > 0 && v == p.vertices) break;
+    p.vertices = std::move(v);
+    lr = solve_landmarks(objective_.model(), p, params, so);
+    energy.insert(energy.end(), lr.energy.begin() + (round ? 1 : 0), lr.energy.end());
+  }
+  lr.energy = energy;
+  set_landmark_vertices(p.vertices);
   for (int64_t b = 0; b < B_; ++b) {
     objective_.renderer().set_params(b, params[size_t(b)]);
     cameras_[size_t(b)] = params[size_t(b)].camera;  // refined with focal_log_sigma
@@ -264,6 +277,29 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const Stage& s, FitReport&
   rep.final_terms[size_t(Term::SparseBeta)] = lr.sp_beta;
   rep.final_terms[size_t(Term::SparseAlpha)] = lr.sp_alpha;
   return int(rep.loss_history.size() - h0);
+}
+
+std::vector<uint32_t> FaceFitter::landmark_vertices_for(const FitOptions& o,
+                                                        const std::vector<render::FaceParams>& params) const {
+  if (o.landmark_embedding == "model") return {};
+  if (o.landmark_embedding != "detector")
+    throw InputError("fit: landmark embedding '" + o.landmark_embedding + "' is unknown (model, detector)");
+  const model::FaceModel& m = objective_.model();
+  std::vector<uint32_t> v;
+  for (const render::FaceParams& q : params) {
+    const auto one = detector_landmark_vertices(m, contour_, q, objective_.renderer().center());
+    v.insert(v.end(), one.begin(), one.end());
+  }
+  return v;
+}
+
+void FaceFitter::set_landmark_vertices(const std::vector<uint32_t>& vertices) {
+  const int64_t L = model::kLandmarks;
+  const model::FaceModel& m = objective_.model();
+  for (int64_t b = 0; b < B_; ++b)
+    objective_.set_landmark_vertices(
+        b, vertices.empty() ? m.landmarks
+                            : std::vector<uint32_t>(vertices.begin() + b * L, vertices.begin() + (b + 1) * L));
 }
 
 FitReport FaceFitter::fit(const FitOptions& o) {
@@ -293,6 +329,7 @@ FitReport FaceFitter::fit(const FitOptions& o) {
     if (s.solver != "adam")
       throw InputError("stage '" + s.name + "': solver '" + s.solver + "' is unknown (adam, gauss-newton)");
     prepare(o, s);
+    if (o.landmark_embedding != "model") set_landmark_vertices(landmark_vertices_for(o, current_params()));
     rec.begin();
     record_step(rec, s, o);
     rec.end();

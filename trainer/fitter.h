@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "io/image.h"
+#include "model/contour.h"
 #include "nn/optim.h"
 #include "trainer/objective.h"
 #include "trainer/stage.h"
@@ -32,6 +33,14 @@ struct FitOptions {
   // dlib's on a 224 crop; exact landmarks (renders) are better served by 0.5 or less.
   float landmark_sigma_px = 1.5f;
   std::string landmark_weights = "deep3d";
+  // The model vertex of each landmark (the landmark embedding): "model" (the model's own
+  // landmark vertices: right for landmarks projected from the model, as in its renders) or
+  // "detector" (where a 2D detector such as dlib puts them: the jaw contour, iBUG 0-16, on the
+  // outline of the cheek and jaw, re-chosen for each face's pose on the lines of
+  // model/contour.h; the inner points are the model's). With "detector" the gauss-newton landmark stage alternates
+  // choosing and solving until the choice holds (at most kContourRounds solves), and every
+  // other stage starts from the choice for its start.
+  std::string landmark_embedding = "model";
   bool fit_eta = false;
   bool share_identity = true;  // one beta (and eta, with fit_eta) for all photos (of one person)
   float lr = 0.01f;
@@ -61,6 +70,8 @@ struct FitOptions {
   std::vector<Stage> stages;
   std::function<void(int step, int total, double loss)> progress;
 };
+
+inline constexpr int kContourRounds = 4;
 
 // Scale and translation that best map the frontal mean face's landmarks (about centre c) onto
 // lm (least squares, 2D similarity without rotation): the fit's starting pose.
@@ -108,6 +119,9 @@ class FaceFitter {
 
  private:
   int run_gauss_newton(const FitOptions& o, const Stage& s, FitReport& rep);
+  // The photos' landmark vertices for params under o.landmark_embedding ({} for "model").
+  std::vector<uint32_t> landmark_vertices_for(const FitOptions& o, const std::vector<render::FaceParams>& params) const;
+  void set_landmark_vertices(const std::vector<uint32_t>& vertices);
 
   vk::Context& ctx_;
   int64_t B_;
@@ -118,6 +132,7 @@ class FaceFitter {
   nn::AdamW opt_;
   std::vector<float> pose_lr_pattern_;
   std::vector<std::vector<float>> cameras_;  // one per photo
+  model::ContourLines contour_;              // the jaw contour's lines, for the "detector" embedding
 };
 
 }  // namespace auface::train

@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "error.h"
+#include "model/contour.h"
 #include "ops/assemble.h"
 
 namespace auface::train {
@@ -18,32 +19,6 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 constexpr int64_t L = model::kLandmarks;
-
-// The model restricted to some vertex rows: the fields the assembly reference reads.
-model::FaceModel rows_model(const model::FaceModel& m, const std::vector<uint32_t>& rows) {
-  const int64_t V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(), K = m.au_count(),
-                R = int64_t(rows.size());
-  model::FaceModel r;
-  r.vertices = R;
-  r.id_sigma = m.id_sigma;
-  r.exp_names = m.exp_names;
-  r.au_ids = m.au_ids;
-  r.mean.resize(size_t(R * 3));
-  r.id_basis.resize(size_t(N * R * 3));
-  r.exp_basis.resize(size_t(M * R * 3));
-  r.au_masks.resize(size_t(K * R));
-  for (int64_t i = 0; i < R; ++i) {
-    const int64_t v = rows[size_t(i)];
-    for (int c = 0; c < 3; ++c) {
-      r.mean[size_t(3 * i + c)] = m.mean[size_t(3 * v + c)];
-      for (int64_t n = 0; n < N; ++n) r.id_basis[size_t((n * R + i) * 3 + c)] = m.id_basis[size_t((n * V + v) * 3 + c)];
-      for (int64_t e = 0; e < M; ++e)
-        r.exp_basis[size_t((e * R + i) * 3 + c)] = m.exp_basis[size_t((e * V + v) * 3 + c)];
-    }
-    for (int64_t k = 0; k < K; ++k) r.au_masks[size_t(k * R + i)] = m.au_masks[size_t(k * V + v)];
-  }
-  return r;
-}
 
 std::vector<double> to_double(const std::vector<float>& v) { return {v.begin(), v.end()}; }
 
@@ -58,8 +33,18 @@ struct Layout {
 class Solver {
  public:
   Solver(const model::FaceModel& m, const LandmarkProblem& p, int64_t B)
-      : p_(p), B_(B), lay_{m.identity_modes(), m.au_count(), p.w_focal > 0 ? 1 : 0}, lm_(rows_model(m, m.landmarks)) {
-    for (int64_t i = 0; i < L; ++i) vertex_models_.push_back(rows_model(lm_, {uint32_t(i)}));
+      : p_(p), B_(B), lay_{m.identity_modes(), m.au_count(), p.w_focal > 0 ? 1 : 0} {
+    // The landmark rows of each photo (one set for all when the vertices are not per photo).
+    const int64_t sets = p.vertices.empty() ? 1 : B;
+    for (int64_t b = 0; b < sets; ++b) {
+      const std::vector<uint32_t> rows =
+          p.vertices.empty() ? m.landmarks
+                             : std::vector<uint32_t>(p.vertices.begin() + b * L, p.vertices.begin() + (b + 1) * L);
+      lm_.push_back(model::restrict_rows(m, rows));
+      std::vector<model::FaceModel> one;
+      for (int64_t i = 0; i < L; ++i) one.push_back(model::restrict_rows(lm_.back(), {uint32_t(i)}));
+      vertex_models_.push_back(std::move(one));
+    }
     const double wsum = std::accumulate(p.landmark_weights.begin(), p.landmark_weights.end(), 0.0);
     if (!(wsum > 0)) throw InputError("landmark solver: the landmark weights sum to zero");
     for (int64_t i = 0; i < L; ++i)
@@ -69,7 +54,7 @@ class Solver {
   // d S[i] / d (alpha, beta) for every landmark i of a photo with this eta: [L][3] rows of K + N.
   // The assembly is linear in beta and, for a fixed eta, in alpha; the rows come from the
   // reference backward with a unit gradient on one vertex coordinate.
-  std::vector<MatrixXd> shape_jacobian(const std::vector<double>& eta) const {
+  std::vector<MatrixXd> shape_jacobian(int64_t b, const std::vector<double>& eta) const {
     const int64_t N = lay_.N, K = lay_.K;
     std::vector<MatrixXd> J(size_t(L), MatrixXd(3, K + N));
     std::vector<double> gbeta, geta, galpha, alpha(size_t(K), 0.0);
@@ -77,7 +62,7 @@ class Solver {
       for (int c = 0; c < 3; ++c) {
         std::vector<double> gS(3, 0.0);
         gS[size_t(c)] = 1;
-        ops::ref::assemble_backward(vertex_models_[size_t(i)], 1, eta, alpha, gS, gbeta, geta, galpha);
+        ops::ref::assemble_backward(vertex_models_[set(b)][size_t(i)], 1, eta, alpha, gS, gbeta, geta, galpha);
         for (int64_t k = 0; k < K; ++k) J[size_t(i)](c, k) = galpha[size_t(k)];
         for (int64_t n = 0; n < N; ++n) J[size_t(i)](c, K + n) = gbeta[size_t(n)];
       }
@@ -88,7 +73,7 @@ class Solver {
   // pose, alpha, beta.
   VectorXd residuals(int64_t b, const render::FaceParams& q, const std::vector<MatrixXd>* dS, MatrixXd* J) const {
     const auto pose = to_double(q.pose), beta = to_double(q.beta), alpha = to_double(q.alpha), eta = to_double(q.eta);
-    const std::vector<double> S = ops::ref::assemble_forward(lm_, 1, beta, eta, alpha);
+    const std::vector<double> S = ops::ref::assemble_forward(lm_[set(b)], 1, beta, eta, alpha);
     const auto camera = to_double(q.camera);  // empty: weak perspective
     const std::vector<double> X = ops::ref::project_forward(1, L, pose, S, p_.center, camera);
     VectorXd r(2 * L);
@@ -150,7 +135,7 @@ class Solver {
         for (float& x : q.beta) x = float(std::clamp(double(x), p_.beta_lower, p_.beta_upper));
     }
     std::vector<std::vector<MatrixXd>> dS;
-    for (const render::FaceParams& q : cur) dS.push_back(shape_jacobian(to_double(q.eta)));
+    for (int64_t j = 0; j < G; ++j) dS.push_back(shape_jacobian(group[size_t(j)], to_double(cur[size_t(j)].eta)));
     const double wb = reg_beta_weight(G), wa = p_.w_alpha / double(B_);
     // The focal factor u of the group (0 at the start) and the cameras it scales.
     double u = 0;
@@ -295,11 +280,13 @@ class Solver {
   }
 
  private:
+  size_t set(int64_t b) const { return lm_.size() == 1 ? 0 : size_t(b); }
+
   const LandmarkProblem& p_;
   int64_t B_;
   Layout lay_;
-  model::FaceModel lm_;
-  std::vector<model::FaceModel> vertex_models_;
+  std::vector<model::FaceModel> lm_;                          // per photo (or one): the 68 landmark rows
+  std::vector<std::vector<model::FaceModel>> vertex_models_;  // per photo: each landmark row alone
   std::vector<double> sqrt_w_;
 };
 
@@ -309,6 +296,12 @@ void check(const model::FaceModel& m, const LandmarkProblem& p, const std::vecto
     throw InputError("landmark solver: " + std::to_string(B) + " photos need " + std::to_string(B * 2 * L) +
                      " target values (got " + std::to_string(p.targets.size()) + ")");
   if (p.landmark_weights.size() != size_t(L)) throw InputError("landmark solver: 68 landmark weights are needed");
+  if (!p.vertices.empty() && p.vertices.size() != B * size_t(L))
+    throw InputError("landmark solver: " + std::to_string(B) + " photos need " + std::to_string(B * L) +
+                     " landmark vertices (got " + std::to_string(p.vertices.size()) + ")");
+  for (uint32_t v : p.vertices)
+    if (int64_t(v) >= m.vertices)
+      throw InputError("landmark solver: landmark vertex " + std::to_string(v) + " is not in the model");
   for (float t : p.targets)
     if (!std::isfinite(t)) throw InputError("landmark solver: a target landmark is not finite");
   for (const auto& q : params)
@@ -351,6 +344,24 @@ LandmarkSolveReport solve_landmarks(const model::FaceModel& m, const LandmarkPro
   const LandmarkSolveReport e = solver.energy(params);
   rep.landmark = e.landmark, rep.sp_beta = e.sp_beta, rep.sp_alpha = e.sp_alpha;
   return rep;
+}
+
+std::vector<uint32_t> detector_landmark_vertices(const model::FaceModel& m, const model::ContourLines& c,
+                                                 const render::FaceParams& q, const ops::Center& center) {
+  std::vector<uint32_t> rows = c.vertices();
+  for (uint32_t v : {m.landmarks[0], m.landmarks[16]})
+    if (!std::binary_search(rows.begin(), rows.end(), v)) rows.insert(std::upper_bound(rows.begin(), rows.end(), v), v);
+  const model::FaceModel r = model::restrict_rows(m, rows);
+  // The neutral face of this identity (no AU): an AU that widens the cheeks must not move its
+  // own correspondences.
+  const std::vector<double> S =
+      ops::ref::assemble_forward(r, 1, to_double(q.beta), to_double(q.eta), std::vector<double>(q.alpha.size(), 0.0));
+  const std::vector<double> X =
+      ops::ref::project_forward(1, r.vertices, to_double(q.pose), S, center, to_double(q.camera));
+  return model::place_detector_landmarks(m, c, [&](uint32_t v) {
+    const size_t i = size_t(std::lower_bound(rows.begin(), rows.end(), v) - rows.begin());
+    return std::array<double, 2>{X[3 * i], X[3 * i + 1]};
+  });
 }
 
 }  // namespace auface::train

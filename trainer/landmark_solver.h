@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "model/contour.h"
 #include "model/face_model.h"
 #include "ops/project.h"
 #include "render/face_params.h"
@@ -26,7 +27,10 @@ namespace auface::train {
 struct LandmarkProblem {
   std::vector<float> targets;           // [B, 68, 2] pixels (y down, centres at +0.5)
   std::vector<float> landmark_weights;  // [68], as ops::landmark_weights gives them
-  ops::Center center{};                 // the renderer's rotation centre
+  // The model vertex of each photo's landmarks, [B, 68] (contour landmarks on each face's
+  // silhouette: detector_landmark_vertices); empty = the model's landmarks for every photo.
+  std::vector<uint32_t> vertices;
+  ops::Center center{};  // the renderer's rotation centre
   double w_landmark = 0, w_beta = 0, w_alpha = 0;
   double alpha_lower = 0, alpha_upper = 0;
   double beta_lower = -1e30, beta_upper = 1e30;  // box on every identity coefficient
@@ -60,5 +64,11 @@ LandmarkSolveReport landmark_energy(const model::FaceModel& m, const LandmarkPro
 // Throws InputError for sizes that do not match the model or non-finite targets.
 LandmarkSolveReport solve_landmarks(const model::FaceModel& m, const LandmarkProblem& p,
                                     std::vector<render::FaceParams>& params, const LandmarkSolveOptions& o = {});
+
+// The 68 landmark vertices of one photo's face as a detector places them: the jaw contour on
+// the silhouette (model/contour.h) of its identity's neutral face (beta; alpha ignored, so
+// the AUs do not move their own correspondences) under its pose and camera.
+std::vector<uint32_t> detector_landmark_vertices(const model::FaceModel& m, const model::ContourLines& c,
+                                                 const render::FaceParams& q, const ops::Center& center);
 
 }  // namespace auface::train

@@ -1,8 +1,10 @@
 #include "trainer/objective.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "au/prior.h"
+#include "model/contour.h"
 #include "ops/elementwise.h"
 #include "ops/losses.h"
 #include "ops/project.h"
@@ -15,14 +17,13 @@ namespace {
 constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",        "id",     "sp_beta",
                                             "sp_alpha", "sp_delta", "au_label", "au_corr"};
 
-// The model restricted to its landmark vertices, in the layout the assembly kernels read
-// (only mean, bases and masks are set: enough for assemble_forward/backward).
-model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceModel& m) {
-  const int64_t L = model::kLandmarks, V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(),
+// The model restricted to the vertices `lm` (the landmarks' candidates), in the layout the
+// assembly kernels read (only mean, bases and masks are set: enough for assemble_forward/backward).
+model::DeviceModel landmark_device_model(vk::Context& ctx, const model::FaceModel& m, const std::vector<uint32_t>& lm) {
+  const int64_t L = int64_t(lm.size()), V = m.vertices, N = m.identity_modes(), M = m.expression_shapes(),
                 K = m.au_count(), Lp = model::padded_vertices(L);
   model::DeviceModel d;
   d.V = L, d.Vp = Lp, d.N = N, d.M = M, d.K = K;
-  const std::vector<uint32_t>& lm = m.landmarks;
   d.mean = Tensor::from<float>(ctx, model::pad_vertex_rows(m.mean, 1, V, 3, lm), {Lp, 3}, "landmark mean").slice(0, L);
   d.id_basis =
       Tensor::from<float>(ctx, model::pad_vertex_rows(m.id_basis, N, V, 3, lm), {N, Lp, 3}, "landmark identity basis");
@@ -65,7 +66,7 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   lm_target_.fill(0.0f);
   labels_ = f32({B, std::max<int64_t>(K, 1)}, "AU labels");
   labels_.fill(9.0f);
-  lm_ids_ = Tensor::from<uint32_t>(ctx, m.landmarks, {L}, "landmark vertices");
+  lm_ids_ = Tensor::empty(ctx, {B, L}, DType::u32, "landmark vertices");
   lm_w_ = Tensor::from<float>(ctx, ops::landmark_weights(o_.landmark_weights), {L}, "landmark weights");
   // One value slot per term, each at an offset the device can bind.
   slot_stride_ = std::max<int64_t>(1, int64_t(ctx.caps().min_storage_buffer_offset_alignment) / 4);
@@ -85,15 +86,45 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
   sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);
   iscratch_ = ops::make_interpolate_scratch(ctx, B, V, 3);
-  lm_model_ = landmark_device_model(ctx, m);
-  std::vector<uint32_t> rows(L);
-  for (int64_t i = 0; i < L; ++i) rows[size_t(i)] = uint32_t(i);
-  lm_rows_ = Tensor::from<uint32_t>(ctx, rows, {L}, "landmark rows");
-  S_lm_ = f32({B, L, 3}, "S (landmarks)");
-  X_lm_ = f32({B, L, 3}, "X (landmarks)");
-  gX_lm_ = f32({B, L, 3}, "gX (landmarks)");
-  gS_lm_ = f32({B, L, 3}, "gS (landmarks)");
+  // The landmark chain assembles every vertex a landmark may use: the model's landmarks and
+  // the lines of the jaw contour (model/contour.h).
+  lm_candidates_ = model::contour_lines(m).vertices();
+  lm_candidates_.insert(lm_candidates_.end(), m.landmarks.begin(), m.landmarks.end());
+  std::sort(lm_candidates_.begin(), lm_candidates_.end());
+  lm_candidates_.erase(std::unique(lm_candidates_.begin(), lm_candidates_.end()), lm_candidates_.end());
+  const int64_t R = int64_t(lm_candidates_.size());
+  lm_model_ = landmark_device_model(ctx, m, lm_candidates_);
+  lm_rows_ = Tensor::empty(ctx, {B, L}, DType::u32, "landmark rows");
+  lm_vertices_.clear();
+  for (int64_t b = 0; b < B; ++b) lm_vertices_.insert(lm_vertices_.end(), m.landmarks.begin(), m.landmarks.end());
+  upload_landmark_vertices();
+  S_lm_ = f32({B, R, 3}, "S (landmarks)");
+  X_lm_ = f32({B, R, 3}, "X (landmarks)");
+  gX_lm_ = f32({B, R, 3}, "gX (landmarks)");
+  gS_lm_ = f32({B, R, 3}, "gS (landmarks)");
   ascratch_lm_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(lm_model_, renderer_.beta));
+}
+
+void Objective::upload_landmark_vertices() {
+  std::vector<uint32_t> rows;
+  for (uint32_t v : lm_vertices_)
+    rows.push_back(
+        uint32_t(std::lower_bound(lm_candidates_.begin(), lm_candidates_.end(), v) - lm_candidates_.begin()));
+  lm_ids_.upload(lm_vertices_);
+  lm_rows_.upload(rows);
+}
+
+void Objective::set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices) {
+  const int64_t L = model::kLandmarks;
+  if (b < 0 || b >= B_) throw InputError("objective: image " + std::to_string(b) + " is outside the batch");
+  if (vertices.size() != size_t(L)) throw InputError("objective: 68 landmark vertices are needed");
+  for (uint32_t v : vertices)
+    if (!std::binary_search(lm_candidates_.begin(), lm_candidates_.end(), v))
+      throw InputError("objective: vertex " + std::to_string(v) +
+                       " is neither a landmark nor on the jaw contour's lines (model/contour.h)");
+  renderer_.set_landmark_vertices(b, vertices);
+  std::copy(vertices.begin(), vertices.end(), lm_vertices_.begin() + b * L);
+  upload_landmark_vertices();
 }
 
 void Objective::set_options(const ObjectiveOptions& o) {

@@ -59,6 +59,10 @@ class Objective {
   Tensor skin_mask() const { return mask_; }       // f32[B,H,W], 1 = skin (ones at first)
   Tensor landmarks() const { return lm_target_; }  // f32[B,68,2] pixels (y down, centres at +0.5)
   Tensor au_labels() const { return labels_; }     // f32[B,K]: 0, 1, other = not coded (9 at first)
+  // The model vertex of each of image b's landmarks (the model's landmarks at first): a
+  // landmark vertex or a vertex of the jaw contour's lines (model/contour.h; InputError
+  // otherwise). The renderer's landmarks_2d follows.
+  void set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices);
 
   // Records the terms of w with positive weight for x, and their backward into g. Throws
   // InputError for a negative or non-finite weight or a batch L_id cannot group.
@@ -71,6 +75,7 @@ class Objective {
 
   // The render chain's buffers (S, X, rast, rgb ...) after a recording with the image term.
   render::FaceRenderer& renderer() { return renderer_; }
+  const render::FaceRenderer& renderer() const { return renderer_; }
   const render::CoefficientLayout& layout() const { return renderer_.layout(); }
   int64_t batch() const { return B_; }
   const model::FaceModel& model() const { return m_; }
@@ -80,6 +85,7 @@ class Objective {
   void record_render_chain(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, float w_img,
                            float w_lmk);
   Tensor slot(Term t) const;
+  void upload_landmark_vertices();
   void prepare(const LossWeights& w);
 
   vk::Context& ctx_;
@@ -96,7 +102,9 @@ class Objective {
   ops::ShadeScratch sscratch_;
   ops::InterpolateScratch iscratch_;
   ops::NormalsScratch nscratch_;
-  // Landmark chain: the model restricted to the 68 landmark rows, its own S, X and gradients.
+  // Landmark chain: the model restricted to the landmarks' candidate vertices (sorted), its own
+  // S, X and gradients; each image's 68 vertices (host) and their rows in the candidates.
+  std::vector<uint32_t> lm_candidates_, lm_vertices_;
   model::DeviceModel lm_model_;
   Tensor lm_rows_, S_lm_, X_lm_, gX_lm_, gS_lm_;
   ops::AssembleScratch ascratch_lm_;

@@ -27,9 +27,14 @@ std::vector<float> landmark_weights(const std::string& preset) {
 void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, const Tensor& target,
                    const Tensor& weights, float lambda, const Tensor& gX, const Tensor& img_loss, const Tensor& loss) {
   if (X.rank() != 3) throw InputError("landmark_loss: " + X.describe() + " must be [B, V, 3]");
-  const int64_t B = X.dim(0), V = X.dim(1), L = landmarks.numel();
+  const int64_t B = X.dim(0), V = X.dim(1), L = target.rank() == 3 ? target.dim(1) : 0;
   X.expect({B, V, 3}, DType::f32);
-  landmarks.expect({L}, DType::u32);
+  // One vertex list for every image, or one per image (contour landmarks follow each pose).
+  const bool per_image = landmarks.rank() == 2;
+  if (per_image)
+    landmarks.expect({B, L}, DType::u32);
+  else
+    landmarks.expect({L}, DType::u32);
   target.expect({B, L, 2}, DType::f32);
   weights.expect({L}, DType::f32);
   gX.expect({B, V, 3}, DType::f32);
@@ -38,10 +43,12 @@ void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, 
   struct Push {
     uint32_t B, V, L;
     float lambda;
+    uint32_t lm_stride;
   };
-  static_assert(sizeof(Push) == 16);
+  static_assert(sizeof(Push) == 20);
   rec.dispatch(rec.context().kernel("landmark_loss"), {X, landmarks, target, weights, gX, img_loss, loss},
-               Push{uint32_t(B), uint32_t(V), uint32_t(L), lambda}, vk::Groups{1, 1, 1}, "landmark_loss");
+               Push{uint32_t(B), uint32_t(V), uint32_t(L), lambda, per_image ? uint32_t(L) : 0u}, vk::Groups{1, 1, 1},
+               "landmark_loss");
 }
 
 namespace {
@@ -139,14 +146,18 @@ double photometric_loss(const std::vector<double>& rendered, const std::vector<d
 double landmark_loss(int64_t B, int64_t V, const std::vector<double>& X, const std::vector<uint32_t>& lm,
                      const std::vector<double>& target, const std::vector<double>& w, double lambda,
                      std::vector<double>& gX) {
-  const int64_t L = static_cast<int64_t>(lm.size());
+  const int64_t L = static_cast<int64_t>(w.size());
+  if (lm.size() != size_t(L) && lm.size() != size_t(B * L))
+    throw InputError("ref::landmark_loss: " + std::to_string(lm.size()) + " landmark vertices for " +
+                     std::to_string(L) + " weights and " + std::to_string(B) + " images");
+  const int64_t stride = lm.size() == size_t(L) ? 0 : L;
   double wsum = 0;
   for (double x : w) wsum += x;
   gX.assign(static_cast<size_t>(B * V * 3), 0.0);
   double loss = 0;
   for (int64_t b = 0; b < B; ++b)
     for (int64_t i = 0; i < L; ++i) {
-      const size_t o = (b * V + lm[i]) * 3, q = (b * L + i) * 2;
+      const size_t o = (b * V + lm[size_t(b * stride + i)]) * 3, q = (b * L + i) * 2;
       const double dx = X[o] - target[q], dy = X[o + 1] - target[q + 1];
       loss += lambda / (B * wsum) * w[i] * (dx * dx + dy * dy);
       gX[o] += lambda / (B * wsum) * 2 * w[i] * dx;

@@ -16,7 +16,8 @@ namespace auface::ops {
 std::vector<float> landmark_weights(const std::string& preset);  // "uniform" | "deep3d"
 
 // Eq. 14 (squared, weighted, mean over images; shaders/landmark_loss.comp).
-// X f32[B,V,3], landmarks u32[L], target f32[B,L,2], weights f32[L];
+// X f32[B,V,3], landmarks u32[L] (every image) or u32[B,L] (one vertex list per image),
+// target f32[B,L,2], weights f32[L];
 // gX f32[B,V,3] accumulated; img_loss f32[B] (unweighted by lambda); loss f32[1].
 void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, const Tensor& target,
                    const Tensor& weights, float lambda, const Tensor& gX, const Tensor& img_loss, const Tensor& loss);

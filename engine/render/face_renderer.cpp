@@ -34,6 +34,7 @@ FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::D
   camera = Tensor::empty(ctx, {B, ops::kCameraParams}, DType::f32, "cameras");
   camera.fill(0.0f);
   kappa_.assign(size_t(B), 0.0f);
+  lm_vertices_.assign(size_t(B), m.landmarks);
   S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
   X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
   Xw = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X, weak frame");
@@ -120,8 +121,19 @@ std::vector<float> FaceRenderer::shape(int64_t b) const { return S.slice(b, b + 
 std::vector<float> FaceRenderer::landmarks_2d(int64_t b) const {
   const auto x = X.slice(b, b + 1).download<float>();
   std::vector<float> out;
-  for (uint32_t l : model_.landmarks) out.insert(out.end(), {x[3 * l], x[3 * l + 1]});
+  for (uint32_t l : landmark_vertices(b)) out.insert(out.end(), {x[3 * l], x[3 * l + 1]});
   return out;
+}
+
+void FaceRenderer::set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices) {
+  if (b < 0 || b >= B_) throw Error("FaceRenderer: image " + std::to_string(b) + " is outside the batch");
+  if (vertices.size() != model_.landmarks.size())
+    throw InputError("FaceRenderer: " + std::to_string(vertices.size()) + " landmark vertices given, " +
+                     std::to_string(model_.landmarks.size()) + " needed");
+  for (uint32_t v : vertices)
+    if (int64_t(v) >= model_.vertices)
+      throw InputError("FaceRenderer: landmark vertex " + std::to_string(v) + " is not in model '" + model_.name + "'");
+  lm_vertices_[size_t(b)] = vertices;
 }
 
 }  // namespace auface::render

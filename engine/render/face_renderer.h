@@ -43,7 +43,11 @@ class FaceRenderer {
   io::Image image(int64_t b, const std::vector<float>& background = {0, 0, 0}) const;
   std::vector<float> coverage(int64_t b) const;      // [H, W] in {0, 1}
   std::vector<float> shape(int64_t b) const;         // S [V, 3], model units
-  std::vector<float> landmarks_2d(int64_t b) const;  // [68, 2] pixels
+  std::vector<float> landmarks_2d(int64_t b) const;  // [68, 2] pixels, of landmark_vertices(b)
+  // The model vertex of each of image b's 68 landmarks: the model's landmarks until set (a fit
+  // whose jaw contour follows the silhouette sets each image's own, model/contour.h).
+  void set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices);
+  const std::vector<uint32_t>& landmark_vertices(int64_t b) const { return lm_vertices_.at(size_t(b)); }
   const model::DeviceModel& device_model() const { return dm_; }
   const ops::VertexTriangles& topology() const { return topo_; }
   const ops::Center& center() const { return center_; }
@@ -67,7 +71,8 @@ class FaceRenderer {
   int64_t B_;
   CoefficientLayout layout_;
   Tensor flat_;
-  std::vector<float> kappa_;  // the cameras' 1 / focal length, on the host
+  std::vector<float> kappa_;                        // the cameras' 1 / focal length, on the host
+  std::vector<std::vector<uint32_t>> lm_vertices_;  // [B][68]
 };
 
 }  // namespace auface::render
