@@ -9,7 +9,8 @@ lights; `render_set.py` renders them with Blender Cycles (not auface's renderer)
   /usr/bin/python3 tools/blender_eval/make_set.py --model build/models/ict_narrow.h5 \
       --auface build/trainer/auface -o evalset/ --samples 12 --seed 1
 
-Writes evalset/jobs.json and evalset/<name>/{params.json, gt.obj, gt_now7.txt}.
+Writes evalset/jobs.json and evalset/<name>/{params.json, gt.obj, gt_now7.txt} and the identity's
+neutral face {params_neutral.json, gt_neutral.obj, gt_neutral_now7.txt}.
 Needs python3-numpy and python3-h5py.
 """
 import argparse
@@ -35,6 +36,20 @@ PROTOTYPES = [
     {23: 0.6, 24: 0.6, 4: 0.4},          # tension
     {1: 0.5, 4: 0.5, 15: 0.5},           # sorrow
 ]
+
+
+def write_truth(a, d, params, stem, now7, preview=False):
+    """<stem>.obj (the mesh of `params`, model units) and <stem>_now7.txt (its NoW landmarks)."""
+    out = os.path.join(d, "auface_preview.png" if preview else stem + "_preview.png")
+    subprocess.run([a.auface, "render", "--model", a.model, "--params", os.path.join(d, params), "--size", "64",
+                    "-o", out, "--mesh-out", os.path.join(d, stem + ".obj")], check=True, stdout=subprocess.DEVNULL)
+    if not preview:
+        os.remove(out)
+    verts = np.array([[float(x) for x in line.split()[1:4]] for line in open(os.path.join(d, stem + ".obj"))
+                      if line.startswith("v ")])
+    with open(os.path.join(d, stem + "_now7.txt"), "w") as fp:
+        for v in now7:
+            fp.write("%.6f %.6f %.6f\n" % tuple(verts[v]))  # model units (cm), as the mesh
 
 
 def main():
@@ -83,14 +98,11 @@ def main():
         params = {"beta": beta.tolist(), "alpha": alpha}
         with open(os.path.join(d, "params.json"), "w") as fp:
             json.dump(params, fp)
-        subprocess.run([a.auface, "render", "--model", a.model, "--params", os.path.join(d, "params.json"),
-                        "--size", "64", "-o", os.path.join(d, "auface_preview.png"), "--mesh-out",
-                        os.path.join(d, "gt.obj")], check=True, stdout=subprocess.DEVNULL)
-        verts = np.array([[float(x) for x in line.split()[1:4]] for line in open(os.path.join(d, "gt.obj"))
-                          if line.startswith("v ")])
-        with open(os.path.join(d, "gt_now7.txt"), "w") as fp:
-            for v in now7:
-                fp.write("%.6f %.6f %.6f\n" % tuple(verts[v]))  # model units (cm), as gt.obj
+        write_truth(a, d, "params.json", "gt", now7, preview=True)
+        # The identity alone (no AU): the truth of the fit's neutral mesh.
+        with open(os.path.join(d, "params_neutral.json"), "w") as fp:
+            json.dump({"beta": beta.tolist()}, fp)
+        write_truth(a, d, "params_neutral.json", "gt_neutral", now7)
         jobs.append({
             "name": name,
             "subject": i // a.frames,
