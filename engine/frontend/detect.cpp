@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <future>
 
 #include "error.h"
 #include "frontend/align.h"
@@ -60,7 +61,7 @@ std::string default_landmark_model() {
 }
 
 struct FaceDetector::Impl {
-  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+  dlib::frontal_face_detector detector;
   dlib::shape_predictor predictor;
 };
 
@@ -69,8 +70,16 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
       " (install the Debian package libdlib-data, or give --landmark-model FILE / "
       "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
   if (!io::is_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
+  // The two loads take about 1.1 s (the predictor's 100 MB) and 0.45 s (the HOG detector,
+  // deserialised from dlib's embedded copy) on one core each: side by side.
+  auto loading = std::async(std::launch::async, [path] {
+    dlib::shape_predictor sp;
+    dlib::deserialize(path) >> sp;
+    return sp;
+  });
+  impl_->detector = dlib::get_frontal_face_detector();
   try {
-    dlib::deserialize(path) >> impl_->predictor;
+    impl_->predictor = loading.get();
   } catch (const std::exception& e) {
     throw InputError("landmark model '" + path + "' is not a dlib shape predictor: " + e.what() + fix);
   }

@@ -39,7 +39,7 @@ ContourLines contour_lines(const FaceModel& m);
 // it for the others; the landmark's own vertex wins ties. image_xy(v) gives vertex v's image
 // position (any vertex of a line, and the vertices of landmarks 0 and 16).
 std::vector<uint32_t> place_detector_landmarks(const FaceModel& m, const ContourLines& c,
-                                           const std::function<std::array<double, 2>(uint32_t)>& image_xy);
+                                               const std::function<std::array<double, 2>(uint32_t)>& image_xy);
 
 // The model restricted to some vertex rows, in their order: the fields the assembly reads
 // (mean, identity and expression bases, AU masks, and the sizes), nothing else.
