@@ -185,7 +185,7 @@ Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float
   r.render({t.gt});
   t.image = r.image(0, {0.2f, 0.3f, 0.4f});
   if (contour == "silhouette")
-    r.set_landmark_vertices(0, train::detector_landmark_vertices(m, model::contour_lines(m), t.gt, r.center()));
+    r.set_landmark_vertices(0, train::detector_landmark_vertices(m, model::contour_lines(m), {t.gt}, r.center()));
   t.landmarks = r.landmarks_2d(0);
   t.coverage = r.coverage(0);
   t.shape = r.shape(0);
@@ -311,10 +311,10 @@ TEST(Contour, SilhouetteLandmarksSlideOnTheFarSideOfATurnedFace) {
   const model::ContourLines c = model::contour_lines(m);
   const ops::Center centre = ops::model_center(m.mean, m.landmarks);
   render::FaceParams q = render::default_params(m, 224);
-  EXPECT_EQ(train::detector_landmark_vertices(m, c, q, centre), m.landmarks);  // frontal: the model's own
+  EXPECT_EQ(train::detector_landmark_vertices(m, c, {q}, centre), m.landmarks);  // frontal: the model's own
   for (const float yaw : {-0.5f, 0.5f}) {
     q.pose[1] = yaw;
-    const auto v = train::detector_landmark_vertices(m, c, q, centre);
+    const auto v = train::detector_landmark_vertices(m, c, {q}, centre);
     // The side turned away (x < 0 in the image, 0 ... 7, for one sign of yaw; 9 ... 16 for the
     // other) slides, the other keeps its vertices; the inner 51 never change.
     int moved_low = 0, moved_high = 0;

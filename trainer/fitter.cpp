@@ -284,13 +284,7 @@ std::vector<uint32_t> FaceFitter::landmark_vertices_for(const FitOptions& o,
   if (o.landmark_embedding == "model") return {};
   if (o.landmark_embedding != "detector")
     throw InputError("fit: landmark embedding '" + o.landmark_embedding + "' is unknown (model, detector)");
-  const model::FaceModel& m = objective_.model();
-  std::vector<uint32_t> v;
-  for (const render::FaceParams& q : params) {
-    const auto one = detector_landmark_vertices(m, contour_, q, objective_.renderer().center());
-    v.insert(v.end(), one.begin(), one.end());
-  }
-  return v;
+  return detector_landmark_vertices(objective_.model(), contour_, params, objective_.renderer().center());
 }
 
 void FaceFitter::set_landmark_vertices(const std::vector<uint32_t>& vertices) {

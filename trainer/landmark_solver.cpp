@@ -347,21 +347,27 @@ LandmarkSolveReport solve_landmarks(const model::FaceModel& m, const LandmarkPro
 }
 
 std::vector<uint32_t> detector_landmark_vertices(const model::FaceModel& m, const model::ContourLines& c,
-                                                 const render::FaceParams& q, const ops::Center& center) {
-  std::vector<uint32_t> rows = c.vertices();
-  for (uint32_t v : {m.landmarks[0], m.landmarks[16]})
-    if (!std::binary_search(rows.begin(), rows.end(), v)) rows.insert(std::upper_bound(rows.begin(), rows.end(), v), v);
+                                                 const std::vector<render::FaceParams>& params,
+                                                 const ops::Center& center) {
+  // Only the lines' vertices are placed (they start with landmarks 0 and 16, which give the
+  // outward direction), on the model restricted to them once for all photos.
+  const std::vector<uint32_t> rows = c.vertices();
   const model::FaceModel r = model::restrict_rows(m, rows);
-  // The neutral face of this identity (no AU): an AU that widens the cheeks must not move its
-  // own correspondences.
-  const std::vector<double> S =
-      ops::ref::assemble_forward(r, 1, to_double(q.beta), to_double(q.eta), std::vector<double>(q.alpha.size(), 0.0));
-  const std::vector<double> X =
-      ops::ref::project_forward(1, r.vertices, to_double(q.pose), S, center, to_double(q.camera));
-  return model::place_detector_landmarks(m, c, [&](uint32_t v) {
-    const size_t i = size_t(std::lower_bound(rows.begin(), rows.end(), v) - rows.begin());
-    return std::array<double, 2>{X[3 * i], X[3 * i + 1]};
-  });
+  std::vector<uint32_t> out;
+  for (const render::FaceParams& q : params) {
+    // The neutral face of this identity (no AU): an AU that widens the cheeks must not move its
+    // own correspondences.
+    const std::vector<double> S =
+        ops::ref::assemble_forward(r, 1, to_double(q.beta), to_double(q.eta), std::vector<double>(q.alpha.size(), 0.0));
+    const std::vector<double> X =
+        ops::ref::project_forward(1, r.vertices, to_double(q.pose), S, center, to_double(q.camera));
+    const auto one = model::place_detector_landmarks(m, c, [&](uint32_t v) {
+      const size_t i = size_t(std::lower_bound(rows.begin(), rows.end(), v) - rows.begin());
+      return std::array<double, 2>{X[3 * i], X[3 * i + 1]};
+    });
+    out.insert(out.end(), one.begin(), one.end());
+  }
+  return out;
 }
 
 }  // namespace auface::train

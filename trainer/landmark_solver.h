@@ -65,10 +65,11 @@ LandmarkSolveReport landmark_energy(const model::FaceModel& m, const LandmarkPro
 LandmarkSolveReport solve_landmarks(const model::FaceModel& m, const LandmarkProblem& p,
                                     std::vector<render::FaceParams>& params, const LandmarkSolveOptions& o = {});
 
-// The 68 landmark vertices of one photo's face as a detector places them: the jaw contour on
-// the silhouette (model/contour.h) of its identity's neutral face (beta; alpha ignored, so
-// the AUs do not move their own correspondences) under its pose and camera.
+// The 68 landmark vertices of each photo's face as a detector places them ([photos, 68]): the
+// jaw contour on the silhouette (model/contour.h) of its identity's neutral face (beta; alpha
+// ignored, so the AUs do not move their own correspondences) under its pose and camera.
 std::vector<uint32_t> detector_landmark_vertices(const model::FaceModel& m, const model::ContourLines& c,
-                                                 const render::FaceParams& q, const ops::Center& center);
+                                                 const std::vector<render::FaceParams>& params,
+                                                 const ops::Center& center);
 
 }  // namespace auface::train

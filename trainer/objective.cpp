@@ -95,9 +95,7 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   const int64_t R = int64_t(lm_candidates_.size());
   lm_model_ = landmark_device_model(ctx, m, lm_candidates_);
   lm_rows_ = Tensor::empty(ctx, {B, L}, DType::u32, "landmark rows");
-  lm_vertices_.clear();
-  for (int64_t b = 0; b < B; ++b) lm_vertices_.insert(lm_vertices_.end(), m.landmarks.begin(), m.landmarks.end());
-  upload_landmark_vertices();
+  for (int64_t b = 0; b < B; ++b) upload_landmark_vertices(b);  // the renderer's: the model's landmarks
   S_lm_ = f32({B, R, 3}, "S (landmarks)");
   X_lm_ = f32({B, R, 3}, "X (landmarks)");
   gX_lm_ = f32({B, R, 3}, "gX (landmarks)");
@@ -105,13 +103,15 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   ascratch_lm_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(lm_model_, renderer_.beta));
 }
 
-void Objective::upload_landmark_vertices() {
+void Objective::upload_landmark_vertices(int64_t b) {
+  const int64_t L = model::kLandmarks;
+  const std::vector<uint32_t>& v = renderer_.landmark_vertices(b);
   std::vector<uint32_t> rows;
-  for (uint32_t v : lm_vertices_)
+  for (uint32_t x : v)
     rows.push_back(
-        uint32_t(std::lower_bound(lm_candidates_.begin(), lm_candidates_.end(), v) - lm_candidates_.begin()));
-  lm_ids_.upload(lm_vertices_);
-  lm_rows_.upload(rows);
+        uint32_t(std::lower_bound(lm_candidates_.begin(), lm_candidates_.end(), x) - lm_candidates_.begin()));
+  lm_ids_.view(b * L, {L}).upload(v);
+  lm_rows_.view(b * L, {L}).upload(rows);
 }
 
 void Objective::set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices) {
@@ -123,8 +123,7 @@ void Objective::set_landmark_vertices(int64_t b, const std::vector<uint32_t>& ve
       throw InputError("objective: vertex " + std::to_string(v) +
                        " is neither a landmark nor on the jaw contour's lines (model/contour.h)");
   renderer_.set_landmark_vertices(b, vertices);
-  std::copy(vertices.begin(), vertices.end(), lm_vertices_.begin() + b * L);
-  upload_landmark_vertices();
+  upload_landmark_vertices(b);
 }
 
 void Objective::set_options(const ObjectiveOptions& o) {

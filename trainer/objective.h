@@ -85,7 +85,7 @@ class Objective {
   void record_render_chain(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, float w_img,
                            float w_lmk);
   Tensor slot(Term t) const;
-  void upload_landmark_vertices();
+  void upload_landmark_vertices(int64_t b);  // the renderer's vertices of image b, and their candidate rows
   void prepare(const LossWeights& w);
 
   vk::Context& ctx_;
@@ -103,8 +103,8 @@ class Objective {
   ops::InterpolateScratch iscratch_;
   ops::NormalsScratch nscratch_;
   // Landmark chain: the model restricted to the landmarks' candidate vertices (sorted), its own
-  // S, X and gradients; each image's 68 vertices (host) and their rows in the candidates.
-  std::vector<uint32_t> lm_candidates_, lm_vertices_;
+  // S, X and gradients (each image's 68 vertices: the renderer's landmark_vertices).
+  std::vector<uint32_t> lm_candidates_;
   model::DeviceModel lm_model_;
   Tensor lm_rows_, S_lm_, X_lm_, gX_lm_, gS_lm_;
   ops::AssembleScratch ascratch_lm_;

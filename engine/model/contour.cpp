@@ -49,7 +49,7 @@ ContourLines contour_lines(const FaceModel& m) {
 std::vector<uint32_t> place_detector_landmarks(const FaceModel& m, const ContourLines& c,
                                                const std::function<std::array<double, 2>(uint32_t)>& image_xy) {
   if (c.lines.size() != size_t(kContourLandmarks) || m.landmarks.size() != size_t(kLandmarks))
-    throw InputError("silhouette landmarks: contour lines and 68 model landmarks are needed");
+    throw InputError("place_detector_landmarks: contour lines and 68 model landmarks are needed");
   std::vector<uint32_t> out = m.landmarks;
   const auto a = image_xy(m.landmarks[0]), b = image_xy(m.landmarks[16]);
   double dx = b[0] - a[0], dy = b[1] - a[1];
