@@ -20,6 +20,7 @@
 #include "ops/shade.h"
 #include "tensor.h"
 #include "trainer/fitter.h"
+#include "trainer/sequence.h"
 #include "trainer/train_step.h"
 
 namespace auface::bench {
@@ -489,6 +490,93 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
+// A clip as `auface fit` fits a sequence (trainer/sequence.h): 8 frames of the bench model at
+// 224 x 224 (the head turning, a smile coming and going), the identity from 4 keyframes, then
+// windows of 2 frames warm-started with a third of the photometric steps; against a cold fit
+// of one frame (fitter built, both stages). Reported per frame, with the ratio.
+std::vector<Result> sequence_bench(vk::Context& ctx, const Config& cfg) {
+  const auto& fm = bench_model();
+  const int64_t size = cfg.quick ? 64 : 224, n = 8;
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer r(ctx, fm, 1, ro);
+  train::WindowInputs clip;
+  for (int64_t f = 0; f < n; ++f) {
+    const double t = 2 * 3.14159265358979 * double(f) / double(n);
+    render::FaceParams p = render::default_params(fm, size);
+    p.pose[1] = float(0.35 * std::sin(t + 1));
+    if (const int au12 = fm.au_index(12); au12 >= 0) p.alpha[size_t(au12)] = float(0.8 * std::max(0.0, std::sin(t)));
+    r.render({p});
+    clip.frames.push_back(size_t(f));
+    clip.crops.push_back(r.image(0, {0.2f, 0.3f, 0.4f}));
+    clip.landmarks.push_back(r.landmarks_2d(0));
+    const auto cov = r.coverage(0);
+    clip.masks.insert(clip.masks.end(), cov.begin(), cov.end());
+  }
+  train::FitOptions o;
+  if (cfg.quick) o.landmark_steps = o.photo_steps = 20;
+  train::SequenceOptions so;
+  so.window = 2;
+  so.identity_frames = 4;
+  const size_t px = size_t(size * size);
+  const auto load = [&](const std::vector<size_t>& frames) {
+    train::WindowInputs w;
+    for (size_t f : frames) {
+      w.frames.push_back(f);
+      w.crops.push_back(clip.crops[f]);
+      w.landmarks.push_back(clip.landmarks[f]);
+      w.masks.insert(w.masks.end(), clip.masks.begin() + long(f * px), clip.masks.begin() + long((f + 1) * px));
+    }
+    return w;
+  };
+  double worst = 0;
+  const auto done = [&](const train::WindowInputs&, const train::FitReport& rep, train::FaceFitter&) {
+    worst = std::max(worst, rep.landmark_rmse_px);
+  };
+  std::vector<double> cold, identity, per_frame, ratio;
+  for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    train::FaceFitter fitter(ctx, fm, {clip.crops[0]}, {clip.landmarks[0]},
+                             std::vector<float>(clip.masks.begin(), clip.masks.begin() + long(px)));
+    const train::FitReport one = fitter.fit(o);
+    const double c = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    worst = std::max(worst, one.landmark_rmse_px);
+    const train::SequenceReport seq =
+        train::fit_sequence(ctx, fm, train::consecutive_windows(size_t(n), so.window), o, so, load, done);
+    if (i < cfg.warmup) continue;
+    cold.push_back(c * 1e9);
+    identity.push_back(seq.identity.seconds * 1e9);
+    per_frame.push_back((seq.seconds - seq.identity.seconds) / double(n) * 1e9);
+    ratio.push_back(c / ((seq.seconds - seq.identity.seconds) / double(n)));
+  }
+  require(cfg.quick || worst < 0.5, "sequence: landmark RMSE " + std::to_string(worst) + " px (the test bar is 0.5)");
+  const nlohmann::json sizes = {{"size", size},
+                                {"V", fm.vertices},
+                                {"frames", n},
+                                {"window", so.window},
+                                {"identity_frames", so.identity_frames}};
+  const auto result = [&](const std::string& kernel, const std::vector<double>& ns, const std::string& check) {
+    Result x;
+    x.kernel = kernel;
+    x.sizes = sizes;
+    x.wall_ns = x.gpu_ns = stats_of(ns);
+    x.metric = "s";
+    x.metric_value = x.wall_ns.median / 1e9;
+    x.verified = true;
+    x.check = check;
+    return x;
+  };
+  const std::string bar = "landmark RMSE of every fit below 0.5 px (worst " + std::to_string(worst) + " px)";
+  std::vector<double> sorted = ratio;
+  std::sort(sorted.begin(), sorted.end());
+  char why[160];
+  std::snprintf(why, sizeof why, "%s; a cold fit costs %.1fx a warm frame (median)", bar.c_str(),
+                sorted[sorted.size() / 2]);
+  return {result("sequence / cold fit of one frame", cold, bar),
+          result("sequence / identity pass (4 keyframes)", identity, bar),
+          result("sequence / per frame (warm windows of 2)", per_frame, why)};
+}
+
 }  // namespace
 
 const std::vector<Benchmark>& op_benchmarks() {
@@ -497,6 +585,8 @@ const std::vector<Benchmark>& op_benchmarks() {
       {"project", "rigid transform + weak perspective (Eq. 11) forward/backward", project_bench},
       {"step", "one full fitting step at 224 x 224 (B = 1, 8, 30), and its per-op GPU times", step_bench},
       {"fit", "a whole fit of one 224 x 224 render (both stages, as auface fit runs them), per-stage split", fit_bench},
+      {"sequence", "an 8-frame clip fitted as auface fit fits videos: identity pass, then warm windows; per frame",
+       sequence_bench},
       {"train_step",
        "one face training step (ResNet-18 at 224, B = 3, stage 1 terms) and its split network / renderer / losses",
        train_step_bench},

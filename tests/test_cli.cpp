@@ -375,6 +375,24 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
     ASSERT_EQ(rep["faces"].size(), 3u);
     EXPECT_EQ(rep["faces"][2]["image"], video + "#2");
     EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 3.0);
+    // In windows of one frame (each read again from the video in its turn), the identity from
+    // two keyframes: the same outputs, one identity, a window per frame in the report.
+    r = run(kAuface + " fit --model " + test_model_file() + " " + video + lm + " -o " + out + "_windows" +
+            " --landmark-steps 40 --photo-steps 20 --size 96 --window 1 --identity-frames 2");
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("frames/s"), std::string::npos) << r.out;  // the progress line
+    const auto wrep = nlohmann::json::parse(std::ifstream(out + "_windows/report.json"));
+    ASSERT_EQ(wrep["faces"].size(), 3u);
+    ASSERT_EQ(wrep["windows"].size(), 3u);
+    EXPECT_EQ(wrep["identity_pass"]["keyframes"], nlohmann::json::array({0, 2}));
+    EXPECT_EQ(wrep["faces"][1]["image"], video + "#1");
+    EXPECT_LT(wrep["landmark_rmse_px"].get<double>(), 3.0);
+    const auto wparams = nlohmann::json::parse(std::ifstream(out + "_windows/params.json"));
+    ASSERT_EQ(wparams.size(), 3u);
+    EXPECT_EQ(wparams[0]["beta"], wparams[2]["beta"]);
+    EXPECT_EQ(nlohmann::json::parse(std::ifstream(out + "_windows/identity.json"))["beta"], wparams[1]["beta"]);
+    for (int f = 0; f < 3; ++f)
+      EXPECT_TRUE(std::filesystem::exists(out + "_windows/shape_" + std::to_string(f) + ".png"));
   }
   std::ofstream(tmp("broken.mp4")) << "not a video";
   r = run(kAuface + " fit --model " + test_model_file() + " " + tmp("broken.mp4") + " -o " + out + "_bad --quiet");

@@ -15,6 +15,7 @@
 #include "model_fixtures.h"
 #include "ops/project.h"
 #include "trainer/fitter.h"
+#include "trainer/sequence.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -200,6 +201,30 @@ TEST(Detect, FacesRuleSelectsAndRejects) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("no face found in 'empty.png'"), std::string::npos) << e.what();
   }
+}
+
+// The detector's order and the following of a face through a video, on boxes: a weak
+// detection (the astronaut's mission patch in a zoomed frame scored 0.08, the face 1.43, and
+// the patch's box was the larger) comes after the confident faces; a frame takes the face
+// that overlaps the previous frame's, else the fallback.
+TEST(Detect, WeakDetectionsComeLastAndFramesFollowTheirFace) {
+  const auto box = [](float x0, float y0, float side, double score) {
+    frontend::DetectedFace f;
+    f.x0 = x0, f.y0 = y0, f.x1 = x0 + side, f.y1 = y0 + side, f.score = score;
+    return f;
+  };
+  std::vector<frontend::DetectedFace> faces = {box(100, 342, 105, 0.08), box(158, 65, 104, 1.43),
+                                               box(400, 60, 60, 0.9)};
+  frontend::order_faces(faces);
+  EXPECT_EQ(faces[0].score, 1.43);  // confident, larger
+  EXPECT_EQ(faces[1].score, 0.9);   // confident, smaller
+  EXPECT_EQ(faces[2].score, 0.08);  // weak, though the largest box
+  EXPECT_NEAR(frontend::box_overlap(box(0, 0, 10, 1), box(5, 0, 10, 1)), 50.0f / 150.0f, 1e-6f);
+  EXPECT_EQ(frontend::box_overlap(box(0, 0, 10, 1), box(20, 0, 10, 1)), 0.0f);
+  // The previous frame's face sat at (400, 60): that one continues, not the largest.
+  EXPECT_EQ(frontend::follow_face(faces, box(396, 64, 62, 1), 0), 1u);
+  // Nothing overlaps enough (IoU < kFollowOverlap): the fallback.
+  EXPECT_EQ(frontend::follow_face(faces, box(300, 300, 40, 1), 0), 0u);
 }
 
 TEST(Detect, FindsOneFaceWith68PointsInEachDebianPortrait) {
@@ -404,6 +429,95 @@ TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
   std::printf("4-frame sequence: mean vertex error %.3f mm per frame alone, %.3f mm with the shared identity\n", mm[0],
               mm[1]);
   EXPECT_LT(mm[1], mm[0]);
+}
+
+// A 12-frame clip of one subject (the head turning, a smile coming and going) fitted through
+// train::fit_sequence in windows of 3 frames with the identity from 4 keyframes: every frame
+// comes back once, in order; no window holds more than 3; every frame has the one identity;
+// and the meshes, from warm-started windows with a third of the photometric steps, are about
+// as close to the truth as one joint fit of all 12 frames, and closer than fits frame by frame.
+TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
+  AUFACE_REQUIRE_ICT();
+  const auto& m = ict_model();
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<float> beta(size_t(m.identity_modes()));
+  for (size_t i = 0; i < beta.size(); ++i) beta[i] = (i < 20 ? 1.5f : 0.4f) * u(rng);
+  const int64_t S = 128, n = 12;
+  ops::RasterOptions ro;
+  ro.width = ro.height = S;
+  render::FaceRenderer r(ctx(), m, 1, ro);
+  train::WindowInputs clip;
+  std::vector<std::vector<float>> shapes;
+  for (int64_t f = 0; f < n; ++f) {
+    const double t = 2 * 3.14159265358979 * double(f) / double(n);
+    render::FaceParams p = render::default_params(m, S);
+    p.beta = beta;
+    p.alpha[size_t(m.au_index(12))] = float(0.8 * std::max(0.0, std::sin(t)));
+    p.alpha[size_t(m.au_index(6))] = float(0.5 * std::max(0.0, std::sin(t)));
+    p.alpha[size_t(m.au_index(1))] = float(0.6 * std::max(0.0, -std::sin(t)));
+    p.pose[1] = float(0.4 * std::sin(t + 1));
+    p.pose[0] = float(0.08 * std::cos(t));
+    r.render({p});
+    clip.frames.push_back(size_t(f));
+    clip.crops.push_back(r.image(0, {0.3f, 0.3f, 0.35f}));
+    clip.landmarks.push_back(r.landmarks_2d(0));
+    shapes.push_back(r.shape(0));
+    const auto cov = r.coverage(0);
+    clip.masks.insert(clip.masks.end(), cov.begin(), cov.end());
+  }
+  struct Run {
+    double mm = 0, seconds = 0;
+  };
+  const auto run = [&](int64_t window, bool shared, int warm_steps) {
+    train::FitOptions o;
+    o.share_identity = shared;
+    o.landmark_sigma_px = 0.5f;  // exact landmarks
+    train::SequenceOptions so;
+    so.window = window;
+    so.identity_frames = 4;
+    so.window_photo_steps = warm_steps;
+    std::vector<size_t> seen;
+    std::vector<std::vector<float>> betas;
+    Run out;
+    const auto load = [&](const std::vector<size_t>& frames) {
+      train::WindowInputs w;
+      const size_t px = size_t(S * S);
+      for (size_t f : frames) {
+        w.frames.push_back(f);
+        w.crops.push_back(clip.crops[f]);
+        w.landmarks.push_back(clip.landmarks[f]);
+        w.masks.insert(w.masks.end(), clip.masks.begin() + long(f * px), clip.masks.begin() + long((f + 1) * px));
+      }
+      return w;
+    };
+    const auto done = [&](const train::WindowInputs& w, const train::FitReport& rep, train::FaceFitter& fitter) {
+      EXPECT_LE(int64_t(w.frames.size()), window);
+      for (size_t k = 0; k < w.frames.size(); ++k) {
+        seen.push_back(w.frames[k]);
+        betas.push_back(rep.params[k].beta);
+        out.mm += aligned_error_mm(fitter.renderer().shape(int64_t(k)), shapes[w.frames[k]]) / double(n);
+      }
+    };
+    const train::SequenceReport rep =
+        train::fit_sequence(ctx(), m, train::consecutive_windows(size_t(n), window), o, so, load, done);
+    out.seconds = rep.seconds;
+    std::vector<size_t> order;
+    for (size_t f = 0; f < size_t(n); ++f) order.push_back(f);
+    EXPECT_EQ(seen, order);
+    if (shared) {
+      for (const auto& b : betas) EXPECT_EQ(b, betas[0]);
+    }
+    EXPECT_EQ(rep.identity_frames.size(), window < n && shared ? 4u : 0u);
+    return out;
+  };
+  const Run alone = run(n, false, -1), joint = run(n, true, -1), windowed = run(3, true, -1);
+  std::printf(
+      "12-frame clip: vertex error %.3f mm frame by frame (%.1f s), %.3f joint (%.1f s), %.3f in windows of 3 with a "
+      "third of the photometric steps (%.1f s)\n",
+      alone.mm, alone.seconds, joint.mm, joint.seconds, windowed.mm, windowed.seconds);
+  EXPECT_LT(windowed.mm, alone.mm);
+  EXPECT_LT(windowed.mm, 1.15 * joint.mm);
 }
 
 }  // namespace

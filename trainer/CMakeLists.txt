@@ -1,6 +1,6 @@
 # The training side as a library (the objective, the fit, stages, photo input) that the CLI,
 # the tests and the benchmarks link; the `auface` executable is the CLI on top of it.
-add_library(auface_train STATIC objective.cpp fitter.cpp landmark_solver.cpp train_step.cpp photo_input.cpp face_results.cpp dataset.cpp synth.cpp config.cpp
+add_library(auface_train STATIC objective.cpp fitter.cpp sequence.cpp landmark_solver.cpp train_step.cpp photo_input.cpp face_results.cpp dataset.cpp synth.cpp config.cpp
   trainer.cpp importers.cpp)
 target_include_directories(auface_train PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(auface_train PUBLIC auface_engine auface_eval PRIVATE auface_warnings Eigen3::Eigen ${YAML_CPP_LIBRARIES})

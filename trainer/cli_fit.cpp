@@ -1,7 +1,10 @@
 // auface fit: analysis-by-synthesis fitting of the face model to photos. Each photo's faces
 // are found (dlib) or read from --landmarks, aligned and cropped (frontend/), fitted together
 // (photos of one person share the identity), and the results mapped back to each photo.
+#include <algorithm>
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -21,6 +24,7 @@
 #include "ops/shade.h"
 #include "trainer/face_results.h"
 #include "trainer/fitter.h"
+#include "trainer/sequence.h"
 #include "vk/context.h"
 
 namespace auface::cli {
@@ -38,11 +42,103 @@ struct FitCommand {
   frontend::PrepareOptions prep;
   bool no_align = false, no_skin = false;
   train::FitOptions fit;
+  train::SequenceOptions seq;
   CameraChoice camera;
   bool quiet = false, overwrite = false;
 };
 
-// The whole command once its options are parsed: faces found, fitted, every output written.
+// Windows of consecutive photos holding at most `window` faces (a photo's faces are never
+// split; a photo with more faces than that is a window of its own), as job indices.
+std::vector<std::vector<size_t>> photo_windows(const PreparedInputs& in, int64_t window) {
+  std::vector<std::vector<size_t>> out;
+  for (size_t j = 0; j < in.jobs.size();) {
+    size_t e = j;
+    while (e < in.jobs.size() && in.jobs[e].image == in.jobs[j].image) ++e;  // this photo's faces
+    if (out.empty() || out.back().size() + (e - j) > size_t(window)) out.emplace_back();
+    for (; j < e; ++j) out.back().push_back(j);
+  }
+  return out;
+}
+
+std::string clock(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char b[32];
+  if (s >= 3600)
+    std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", s / 3600, s / 60 % 60, s % 60);
+  else
+    std::snprintf(b, sizeof b, "%ld:%02ld", s / 60, s % 60);
+  return b;
+}
+
+// The run's fit figures for report.json: one window's as they are; several windows' summed
+// (steps, stage times) or averaged over the frames (losses; the landmark error as an RMS).
+nlohmann::json fit_summary(const train::SequenceReport& seq) {
+  size_t frames = 0;
+  double se = 0, photo = 0, loss = 0;
+  std::array<double, train::kTerms> terms{};
+  int steps = 0;
+  std::vector<std::pair<std::string, nlohmann::json>> stages;  // by name, in first-seen order
+  const auto add_stages = [&](const train::FitReport& r, const std::string& prefix) {
+    for (const auto& st : r.stages) {
+      const std::string name = prefix + st.name;
+      auto it = std::find_if(stages.begin(), stages.end(), [&](const auto& e) { return e.first == name; });
+      if (it == stages.end()) {
+        stages.push_back({name, {{"name", name}, {"solver", st.solver}, {"steps", 0}, {"seconds", 0.0}, {"runs", 0}}});
+        it = stages.end() - 1;
+      }
+      it->second["steps"] = it->second["steps"].get<int>() + st.steps;
+      it->second["seconds"] = it->second["seconds"].get<double>() + st.seconds;
+      it->second["runs"] = it->second["runs"].get<int>() + 1;
+    }
+  };
+  if (!seq.identity_frames.empty()) add_stages(seq.identity, "identity ");
+  nlohmann::json windows = nlohmann::json::array();
+  for (const auto& w : seq.windows) {
+    const double n = double(w.frames.size());
+    frames += w.frames.size();
+    se += w.fit.landmark_rmse_px * w.fit.landmark_rmse_px * n;
+    photo += w.fit.photo_loss * n;
+    loss += w.fit.final_loss * n;
+    for (int t = 0; t < train::kTerms; ++t) terms[size_t(t)] += w.fit.final_terms[size_t(t)] * n;
+    steps += w.fit.steps;
+    add_stages(w.fit, "");
+    windows.push_back({{"first", w.frames.front()},
+                       {"frames", w.frames.size()},
+                       {"steps", w.fit.steps},
+                       {"seconds", w.fit.seconds},
+                       {"landmark_rmse_crop_px", w.fit.landmark_rmse_px},
+                       {"photometric_loss", w.fit.photo_loss}});
+  }
+  const double n = double(std::max<size_t>(1, frames));
+  nlohmann::json t = nlohmann::json::object();  // the last step's weighted loss terms
+  for (int i = 0; i < train::kTerms; ++i) t[train::term_name(train::Term(i))] = terms[size_t(i)] / n;
+  nlohmann::json st = nlohmann::json::array();
+  for (auto& e : stages) {
+    if (e.second["runs"].get<int>() == 1) e.second.erase("runs");
+    st.push_back(e.second);
+  }
+  nlohmann::json out = {{"landmark_rmse_crop_px", std::sqrt(se / n)},
+                        {"photometric_loss", photo / n},
+                        {"final_loss", loss / n},
+                        {"final_terms", t},
+                        {"steps", steps},
+                        {"stages", st}};
+  if (seq.windows.size() == 1) {
+    out["loss_history"] = seq.windows[0].fit.loss_history;
+  } else {
+    out["windows"] = windows;
+    if (!seq.identity_frames.empty())
+      out["identity_pass"] = {{"keyframes", seq.identity_frames},
+                              {"steps", seq.identity.steps},
+                              {"seconds", seq.identity.seconds},
+                              {"landmark_rmse_crop_px", seq.identity.landmark_rmse_px},
+                              {"photometric_loss", seq.identity.photo_loss}};
+  }
+  return out;
+}
+
+// The whole command once its options are parsed: faces found, fitted window by window, every
+// output written.
 int run_fit(FitCommand& o) {
   if (o.model.empty()) {
     const char* env = std::getenv("AUFACE_MODEL");
@@ -56,6 +152,7 @@ int run_fit(FitCommand& o) {
   o.prep.skin_mask = !o.no_skin;
   if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
     throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
+  check_camera_choice(o.camera);
   // The destination is checked first and written as one transaction (io/output_folder.h).
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
@@ -63,69 +160,88 @@ int run_fit(FitCommand& o) {
   io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
   const model::FaceModel m = model::load_model(o.model);
 
-  // 1. Faces and landmarks, then the aligned crops. An image that fails is reported and skipped.
-  const PreparedInputs in = prepare_inputs(o.images, o.reading, o.find, o.prep, "fit");
-  const auto& jobs = in.jobs;
-  // 2. The fit, all faces in one batch. Faces of one photo are different people.
-  std::vector<io::Image> crops;
-  std::vector<std::vector<float>> lms;
-  std::vector<float> masks;
-  for (const Job& j : jobs) {
-    crops.push_back(j.face.crop);
-    lms.push_back(j.face.landmarks);
-    masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
-  }
+  // 1. Faces and landmarks of every photo or frame; an image that fails is reported and
+  // skipped. Past one window of photos, their pixels are let go and read again in their window.
+  PreparedInputs in = scan_inputs(o.images, o.reading, o.find, size_t(o.seq.window), "fit");
+  const bool streamed = in.photos.size() > size_t(o.seq.window);
+  // 2. The fit, a window at a time (trainer/sequence.h). Faces of one photo are different people.
   o.fit.share_identity = !in.several_in_one;
-  const JobCameras cams = job_cameras(in, o.camera, m);
+  const std::vector<std::vector<size_t>> windows = photo_windows(in, o.seq.window);
   vk::Context ctx(context_options(o.dev));
-  train::FaceFitter fitter(ctx, m, crops, lms, masks);
-  fitter.set_cameras(cams.cameras);
+  ResultsWriter writer(ctx, m, out.path(), o.fit.au_probability);
+  std::vector<size_t> loaded;  // the jobs prepared last (their crops and pixels)
+  std::vector<std::string> camera_source(in.jobs.size()), focal_source;  // per job; per face written
+  const auto load = [&](const std::vector<size_t>& frames) {
+    for (size_t j : loaded) {
+      in.jobs[j].face = {};
+      if (streamed) release_pixels(in.photos[in.jobs[j].image]);
+    }
+    loaded = prepare_jobs(in, frames, o.reading, o.prep, "fit");
+    train::WindowInputs w;
+    w.frames = loaded;
+    for (size_t j : loaded) {
+      const frontend::PreparedFace& f = in.jobs[j].face;
+      w.crops.push_back(f.crop);
+      w.landmarks.push_back(f.landmarks);
+      w.masks.insert(w.masks.end(), f.mask.begin(), f.mask.end());
+    }
+    const JobCameras cams = job_cameras(in, loaded, o.camera, m);
+    w.cameras = cams.cameras;
+    for (size_t k = 0; k < loaded.size(); ++k) camera_source[loaded[k]] = cams.source[k];
+    return w;
+  };
+  const auto done = [&](const train::WindowInputs& w, const train::FitReport& rep, train::FaceFitter& fitter) {
+    writer.add(in, w.frames, rep.params, fitter.renderer());
+    for (size_t j : w.frames) focal_source.push_back(camera_source[j]);
+  };
   auto last = std::chrono::steady_clock::now();
+  const bool several = windows.size() > 1;
   if (!o.quiet)
-    o.fit.progress = [&](int step, int total, double loss) {
+    o.seq.progress = [&](const train::SequenceProgress& p) {
       const auto now = std::chrono::steady_clock::now();
-      if (step == total || std::chrono::duration<double>(now - last).count() > 0.5) {
-        std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", crops.size(), step, total, loss);
-        last = now;
+      const bool end = p.step == p.steps;
+      if (!end && std::chrono::duration<double>(now - last).count() < 0.5) return;
+      last = now;
+      if (!several) {
+        std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", in.jobs.size(), p.step, p.steps, p.loss);
+      } else if (p.phase == "identity") {
+        std::fprintf(stderr, "\rfit: identity from %lld keyframes, step %d/%d   ",
+                     static_cast<long long>(std::min<int64_t>(o.seq.identity_frames, int64_t(in.jobs.size()))), p.step,
+                     p.steps);
+      } else {
+        const double rate = p.frame_seconds > 0 ? double(p.frames_done) / p.frame_seconds : 0;
+        std::fprintf(stderr, "\rfit: frame %zu/%zu, %.2f frames/s, ETA %s   ", p.frames_done, p.frames_total, rate,
+                     rate > 0 ? clock(double(p.frames_total - p.frames_done) / rate).c_str() : "-");
       }
     };
-  const train::FitReport rep = fitter.fit(o.fit);
+  const train::SequenceReport seq = fit_sequence(ctx, m, windows, o.fit, o.seq, load, done);
   if (!o.quiet) std::fprintf(stderr, "\n");
 
-  // 3. Every output, each written whole.
-  const WrittenResults w = write_face_results(ctx, m, out.path(), in, rep.params, fitter.renderer(),
-                                              o.fit.au_probability, o.fit.share_identity, o.fit.fit_eta);
+  // 3. The run's files.
+  const bool shared = o.fit.share_identity && writer.faces() > 1;
+  const WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta);
   const double rmse = w.landmark_rmse_px;
-  nlohmann::json terms = nlohmann::json::object();  // the last step's weighted loss terms
-  for (int t = 0; t < train::kTerms; ++t) terms[train::term_name(train::Term(t))] = rep.final_terms[size_t(t)];
-  nlohmann::json stages = nlohmann::json::array();
-  for (const auto& st : rep.stages)
-    stages.push_back({{"name", st.name}, {"solver", st.solver}, {"steps", st.steps}, {"seconds", st.seconds}});
-  const nlohmann::json report = {
+  nlohmann::json report = {
       {"images", o.images},
       {"faces", w.faces},
       {"failures", w.failures},
-      {"shared_identity", o.fit.share_identity && jobs.size() > 1},
+      {"shared_identity", shared},
       {"landmark_rmse_px", rmse},
-      {"landmark_rmse_crop_px", rep.landmark_rmse_px},
-      {"photometric_loss", rep.photo_loss},
-      {"final_loss", rep.final_loss},
-      {"final_terms", terms},
-      {"steps", rep.steps},
       {"landmark_steps", o.fit.landmark_steps},
       {"photo_steps", o.fit.photo_steps},
-      {"stages", stages},
+      {"window", o.seq.window},
       {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
-      {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", cams.source}}},
+      {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", focal_source}}},
       {"prepare_seconds", in.seconds},
-      {"seconds", rep.seconds},
-      {"device", ctx.caps().name},
-      {"loss_history", rep.loss_history}};
+      {"seconds", seq.seconds},
+      {"device", ctx.caps().name}};
+  report.update(fit_summary(seq));
   io::write_json((out.path() / "report.json").string(), report);
   out.commit();
   std::printf(
       "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
-      jobs.size(), rep.steps, rep.seconds, ctx.caps().name.c_str(), in.seconds, rmse, o.out.c_str());
+      writer.faces(), report["steps"].get<int>(), seq.seconds, ctx.caps().name.c_str(), in.seconds, rmse,
+      o.out.c_str());
   return in.failed.empty() ? 0 : 2;
 }
 
@@ -143,8 +259,18 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("IMAGE", o->images,
                   "Photos of one person (any size), folders of frames or video files; all share the identity")
       ->required();
-  add_input_options(*sub, o->reading,
-                    "Frames kept per folder or video (default 100; they are fitted in one batch; 0: all)");
+  add_input_options(*sub, o->reading, "Frames kept per folder or video (default 100; 0: all)");
+  sub->add_option("--window", o->seq.window,
+                  "Faces fitted together (device memory and time per window); a longer sequence is fitted window "
+                  "by window with the identity from --identity-frames keyframes")
+      ->check(CLI::Range(1, 4096));
+  sub->add_option("--identity-frames", o->seq.identity_frames,
+                  "Keyframes, spread over a sequence longer than one window, that the shared identity is fitted to")
+      ->check(CLI::Range(1, 4096));
+  sub->add_option("--window-photo-steps", o->seq.window_photo_steps,
+                  "Photometric steps of each window once the identity is known (they start warm from the frame "
+                  "before; default: a third of --photo-steps)")
+      ->check(CLI::Range(0, 100000));
   sub->add_option("--landmarks", o->find.landmark_files,
                   "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
   sub->add_option("-o,--output", o->out,

@@ -1,7 +1,9 @@
 #include "trainer/face_results.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <utility>
 
@@ -74,50 +76,83 @@ std::vector<float> times(const std::vector<float>& a, const std::vector<float>& 
 
 }  // namespace
 
-PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
-                              const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command) {
+PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, const FaceFinding& find,
+                           size_t keep_pixels, const char* command) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<PhotoFaces> photos = load_photos(inputs, reading);
-  find_faces(photos, find);
-  std::vector<Job> jobs;
-  bool several_in_one = false;
-  for (size_t i = 0; i < photos.size(); ++i) {
-    PhotoFaces& p = photos[i];
-    if (!p.error.empty()) continue;
-    try {
-      if (!prep.align && (p.photo.width != photos[0].photo.width || p.photo.height != photos[0].photo.height))
-        throw InputError(std::string(command) + " --no-align: '" + p.path + "' is " + std::to_string(p.photo.width) +
-                         "x" + std::to_string(p.photo.height) +
-                         ", unlike the first photo; drop --no-align to crop them");
-      for (size_t f : p.selected)
-        jobs.push_back(Job{i, int(f), p.from_file ? nullptr : &p.faces[f],
-                           frontend::prepare_face(p.photo, p.faces[f].landmarks, prep)});
-      several_in_one |= p.selected.size() > 1;
-    } catch (const InputError& e) {
-      p.error = e.what();
-      while (!jobs.empty() && jobs.back().image == i) jobs.pop_back();
-    }
-  }
-  const double prepare_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::vector<size_t> failed;
-  for (size_t i = 0; i < photos.size(); ++i)
-    if (!photos[i].error.empty()) {
-      failed.push_back(i);
-      std::fprintf(stderr, "auface: error: %s\n", photos[i].error.c_str());
-    }
-  if (jobs.empty())
-    throw InputError(photos.size() == 1 ? photos[0].error : std::string(command) + ": no image had a usable face");
-
   PreparedInputs out;
-  out.photos = std::move(photos);
-  out.jobs = std::move(jobs);
-  out.failed = std::move(failed);
-  out.several_in_one = several_in_one;
-  out.seconds = prepare_s;
+  FaceFinder finder(find);
+  size_t released = 0;  // photos [0, released) hold no pixels
+  for_each_photo(inputs, reading, [&](PhotoFaces&& p) {
+    finder.find(p);
+    out.photos.push_back(std::move(p));
+    if (out.photos.size() > keep_pixels)
+      for (; released < out.photos.size(); ++released) release_pixels(out.photos[released]);
+  });
+  finder.check_count();
+  for (size_t i = 0; i < out.photos.size(); ++i) {
+    const PhotoFaces& p = out.photos[i];
+    if (!p.error.empty()) {
+      out.failed.push_back(i);
+      std::fprintf(stderr, "auface: error: %s\n", p.error.c_str());
+      continue;
+    }
+    for (size_t f : p.selected) out.jobs.push_back(Job{i, int(f), p.from_file ? nullptr : &p.faces[f], {}});
+    out.several_in_one |= p.selected.size() > 1;
+  }
+  if (out.jobs.empty())
+    throw InputError(out.photos.size() == 1 ? out.photos[0].error
+                                            : std::string(command) + ": no image had a usable face");
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
-JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const model::FaceModel& m) {
+std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& which, const InputReading& reading,
+                                 const frontend::PrepareOptions& prep, const char* command) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<size_t> images;
+  for (size_t j : which) images.push_back(in.jobs[j].image);
+  reload_pixels(in.photos, images, reading);
+  const io::Image& first = in.photos[in.jobs[0].image].photo;
+  std::vector<size_t> ready;
+  for (size_t j : which) {
+    Job& job = in.jobs[j];
+    PhotoFaces& p = in.photos[job.image];
+    if (!p.error.empty()) continue;  // an earlier face of this photo failed
+    try {
+      if (!prep.align && (p.photo.width != first.width || p.photo.height != first.height))
+        throw InputError(std::string(command) + " --no-align: '" + p.path + "' is " + std::to_string(p.photo.width) +
+                         "x" + std::to_string(p.photo.height) +
+                         ", unlike the first photo; drop --no-align to crop them");
+      job.face = frontend::prepare_face(p.photo, p.faces[size_t(job.face_id)].landmarks, prep);
+      ready.push_back(j);
+    } catch (const InputError& e) {
+      p.error = e.what();
+      in.failed.push_back(job.image);
+      std::fprintf(stderr, "auface: error: %s\n", p.error.c_str());
+      while (!ready.empty() && in.jobs[ready.back()].image == job.image) ready.pop_back();
+    }
+  }
+  in.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ready;
+}
+
+PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
+                              const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command) {
+  PreparedInputs in = scan_inputs(inputs, reading, find, SIZE_MAX, command);
+  std::vector<size_t> all(in.jobs.size());
+  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
+  const std::vector<size_t> ready = prepare_jobs(in, all, reading, prep, command);
+  std::vector<Job> jobs;
+  for (size_t j : ready) jobs.push_back(std::move(in.jobs[j]));
+  in.jobs = std::move(jobs);
+  std::sort(in.failed.begin(), in.failed.end());
+  if (in.jobs.empty())
+    throw InputError(in.photos.size() == 1 ? in.photos[0].error
+                                           : std::string(command) + ": no image had a usable face");
+  return in;
+}
+
+void check_camera_choice(const CameraChoice& c) {
   const std::string model = c.resolved();
   if (model != "weak" && model != "pinhole")
     throw InputError("--camera '" + model + "' is not a camera model (pinhole, weak)");
@@ -125,8 +160,15 @@ JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const mo
     throw InputError("--focal-mm must be a positive focal length in millimetres (35 mm equivalent)");
   if (model == "weak" && c.focal_35mm > 0)
     throw InputError("--focal-mm gives a pinhole camera's focal length: drop it or --camera weak");
+}
+
+JobCameras job_cameras(const PreparedInputs& in, const std::vector<size_t>& which, const CameraChoice& c,
+                       const model::FaceModel& m) {
+  check_camera_choice(c);
+  const std::string model = c.resolved();
   JobCameras out;
-  for (const Job& j : in.jobs) {
+  for (size_t ji : which) {
+    const Job& j = in.jobs[ji];
     const io::Image& photo = in.photos[j.image].photo;
     if (model == "weak") {
       out.cameras.emplace_back();
@@ -150,20 +192,25 @@ JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const mo
   return out;
 }
 
-WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir,
-                                  const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
-                                  render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
-                                  bool eta_fitted) {
+ResultsWriter::ResultsWriter(vk::Context& ctx, const model::FaceModel& m, fs::path dir, const ops::AuProbability& f)
+    : ctx_(ctx), m_(m), dir_(std::move(dir)), f_(f), csv_(au::csv_header(m.au_ids)) {
+  fs::create_directories(dir_);
+}
+
+void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& which,
+                        const std::vector<render::FaceParams>& estimates, render::FaceRenderer& rr) {
+  const model::FaceModel& m = m_;
   const auto& photos = in.photos;
-  const auto& jobs = in.jobs;
-  const auto& failed = in.failed;
+  std::vector<const Job*> jobs;
+  for (size_t j : which) jobs.push_back(&in.jobs[j]);
+  if (jobs.empty()) return;
   // 3. The pictures, rendered at the photo's own resolution of the face where that is finer
   // than the crop (a 64 px network crop would look blocky blown up onto the photo): k times
   // the crop, up to 512 px and 16 M pixels for the batch. The overlay: the fitted face; the
   // shape picture: the fitted mesh in grey under a fixed light, same poses.
-  const int64_t S = jobs[0].face.crop.width;
+  const int64_t S = jobs[0]->face.crop.width;
   double finest = 1;
-  for (const Job& j : jobs) finest = std::max(finest, 1.0 / std::max(1e-6, j.face.to_crop.scale()));
+  for (const Job* j : jobs) finest = std::max(finest, 1.0 / std::max(1e-6, j->face.to_crop.scale()));
   const double cap = std::sqrt(16.0e6 / double(jobs.size()));
   const int64_t P = std::max<int64_t>(S, std::min<int64_t>({int64_t(std::lround(S * finest)), 512, int64_t(cap)}));
   const double zoom = double(P) / double(S);
@@ -173,9 +220,9 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
   // Both share the fit's model on the device; the shape picture's has a grey albedo (its
   // delta is zero, so the mean albedo is all it reads).
   model::DeviceModel grey_dm = model::share_device_model(rr.device_model());
-  grey_dm.albedo_mean = Tensor::from<float>(ctx, grey.albedo_mean, {grey.vertices, 3}, "grey albedo");
-  render::FaceRenderer shaper(ctx, grey, std::move(grey_dm), int64_t(jobs.size()), ro),
-      picture(ctx, m, model::share_device_model(rr.device_model()), int64_t(jobs.size()), ro);
+  grey_dm.albedo_mean = Tensor::from<float>(ctx_, grey.albedo_mean, {grey.vertices, 3}, "grey albedo");
+  render::FaceRenderer shaper(ctx_, grey, std::move(grey_dm), int64_t(jobs.size()), ro),
+      picture(ctx_, m, model::share_device_model(rr.device_model()), int64_t(jobs.size()), ro);
   std::vector<render::FaceParams> shape_params, picture_params;
   for (const auto& p : estimates) {
     render::FaceParams q = p;
@@ -190,18 +237,16 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
   picture.render(picture_params);
 
   // 4. Everything is computed; now the outputs, each written whole.
-  fs::create_directories(dir);
-  nlohmann::json params = nlohmann::json::array(), faces = nlohmann::json::array();
-  std::string csv = au::csv_header(m.au_ids);
-  double se_photo = 0;
+  const fs::path& dir = dir_;
   for (size_t b = 0; b < jobs.size(); ++b) {
-    const Job& j = jobs[b];
+    const Job& j = *jobs[b];
+    const size_t index = faces_.size();
     const io::Image& photo = photos[j.image].photo;
-    const std::string n = std::to_string(b);
+    const std::string n = std::to_string(index);
     render::FaceParams p = estimates[b];
     p.pose = frontend::pose_to_photo(p.pose, j.face.to_photo);
     p.camera = frontend::camera_through(p.camera, j.face.to_photo);
-    params.push_back(render::params_to_json(p, m));
+    params_.push_back(render::params_to_json(p, m).dump());
     model::write_obj((dir / ("mesh_" + n + ".obj")).string(), rr.shape(int64_t(b)), m.triangles);
     // The identity alone (alpha = 0): what NoW scores (`auface eval geometry --neutral`).
     const auto& e = estimates[b];
@@ -233,16 +278,16 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     const auto& target = photos[j.image].faces[size_t(j.face_id)].landmarks;
     double se = 0;
     for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
-    se_photo += se;
+    se_photo_ += se;
 
-    const au::Detection d = au::detect(estimates[b].alpha, f);
-    csv += au::csv_row(photos[j.image].path, j.face_id, &d, m.au_ids.size());
+    const au::Detection d = au::detect(estimates[b].alpha, f_);
+    csv_ += au::csv_row(photos[j.image].path, j.face_id, &d, m.au_ids.size());
     nlohmann::json aus = nlohmann::json::object();
     for (size_t k = 0; k < m.au_ids.size(); ++k)
       aus["AU" + std::to_string(m.au_ids[k])] = {
           {"intensity", d.intensity[k]}, {"occurrence", d.occurrence[k]}, {"probability", d.probability[k]}};
     nlohmann::json face = {
-        {"index", b},
+        {"index", index},
         {"image", photos[j.image].path},
         {"face_id", j.face_id},
         {"landmarks", j.detection ? "detected" : "file"},
@@ -266,33 +311,61 @@ WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, c
     if (j.detection)
       face["detection"] = {{"box", {j.detection->x0, j.detection->y0, j.detection->x1, j.detection->y1}},
                            {"score", j.detection->score}};
-    faces.push_back(face);
+    faces_.push_back(face);
     for (const auto& w : j.face.warnings)
       std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
   }
+}
+
+WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted) {
+  const model::FaceModel& m = m_;
+  const auto& photos = in.photos;
   nlohmann::json failures = nlohmann::json::array();
+  std::string csv = csv_;
+  std::vector<size_t> failed = in.failed;  // in photo order
+  std::sort(failed.begin(), failed.end());
   for (size_t i : failed) {
     csv += au::csv_row(photos[i].path, 0, nullptr, m.au_ids.size());
     failures.push_back({{"image", photos[i].path}, {"error", photos[i].error}});
   }
-  io::write_atomically((dir / "aus.csv").string(), [&](std::ostream& s) { s << csv; });
-  io::write_json((dir / "params.json").string(), jobs.size() == 1 ? params[0] : params);
-  if (shared_identity && jobs.size() > 1) {
+  io::write_atomically((dir_ / "aus.csv").string(), [&](std::ostream& s) { s << csv; });
+  io::write_atomically((dir_ / "params.json").string(), [&](std::ostream& s) {
+    if (params_.size() == 1) {
+      s << nlohmann::json::parse(params_[0]).dump(2) << "\n";
+      return;
+    }
+    s << "[\n";
+    for (size_t i = 0; i < params_.size(); ++i) s << "  " << params_[i] << (i + 1 < params_.size() ? ",\n" : "\n");
+    s << "]\n";
+  });
+  if (subject) {
     // The subject's shared parameters: beta, and eta (fitted with --fit-eta, else the template).
-    const auto& p0 = estimates[0];
     nlohmann::json eta = nlohmann::json::array();
     const size_t M = size_t(m.expression_shapes());
     for (size_t k = 0; k < m.au_ids.size(); ++k)
-      eta.push_back(std::vector<float>(p0.eta.begin() + long(k * M), p0.eta.begin() + long((k + 1) * M)));
-    io::write_json(
-        (dir / "identity.json").string(),
-        {{"frames", jobs.size()}, {"beta", p0.beta}, {"eta", eta}, {"eta_fitted", eta_fitted}, {"au_ids", m.au_ids}});
+      eta.push_back(std::vector<float>(subject->eta.begin() + long(k * M), subject->eta.begin() + long((k + 1) * M)));
+    io::write_json((dir_ / "identity.json").string(), {{"frames", faces_.size()},
+                                                       {"beta", subject->beta},
+                                                       {"eta", eta},
+                                                       {"eta_fitted", eta_fitted},
+                                                       {"au_ids", m.au_ids}});
   }
   WrittenResults w;
-  w.faces = faces;
+  w.faces = faces_;
   w.failures = failures;
-  w.landmark_rmse_px = std::sqrt(se_photo / double(jobs.size() * model::kLandmarks));
+  w.landmark_rmse_px = std::sqrt(se_photo_ / double(std::max<size_t>(1, faces_.size()) * model::kLandmarks));
   return w;
+}
+
+WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir,
+                                  const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
+                                  render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
+                                  bool eta_fitted) {
+  ResultsWriter w(ctx, m, dir, f);
+  std::vector<size_t> all(in.jobs.size());
+  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
+  w.add(in, all, estimates, rr);
+  return w.finish(in, shared_identity && in.jobs.size() > 1 ? &estimates[0] : nullptr, eta_fitted);
 }
 
 }  // namespace auface::cli

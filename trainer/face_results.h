@@ -18,12 +18,12 @@
 
 namespace auface::cli {
 
-// One face to estimate: where it came from and its prepared crop.
+// One face to estimate: where it came from and, once prepared, its crop.
 struct Job {
   size_t image;
   int face_id;
   const frontend::DetectedFace* detection;  // nullptr for a landmark file
-  frontend::PreparedFace face;
+  frontend::PreparedFace face;              // empty until prepare_jobs
 };
 
 struct PreparedInputs {
@@ -34,8 +34,19 @@ struct PreparedInputs {
   double seconds = 0;           // finding and preparing the faces
 };
 
-// Faces and landmarks of the inputs (photo_input.h), then the aligned crops; a photo that fails
-// is reported on stderr and skipped. InputError when no photo has a usable face.
+// Faces and landmarks of the inputs (photo_input.h), read one photo at a time, and the jobs
+// planned (one per selected face, not prepared yet). Once more than keep_pixels photos have
+// been read, every photo's pixels are released after its detection (reload_pixels reads
+// them again when their window comes), so a long video never sits in memory. Failed photos
+// are printed; InputError when no photo has a face.
+PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, const FaceFinding& find,
+                           size_t keep_pixels, const char* command);
+// Crops the jobs `which` (indices into in.jobs; their photos' pixels read again if released).
+// A photo that fails (e.g. degenerate landmarks) is printed, gets its error, joins in.failed,
+// and its jobs are left out of the returned list (the prepared ones, in order).
+std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& which, const InputReading& reading,
+                                 const frontend::PrepareOptions& prep, const char* command);
+// Both, for every input at once; InputError when no photo has a usable face.
 PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command);
 
@@ -56,15 +67,43 @@ struct JobCameras {
   std::vector<std::vector<float>> cameras;  // per job, in its crop's frame (FaceParams::camera; empty = weak)
   std::vector<std::string> source;          // per job: "option", "exif", "distance" or "weak"
 };
-// InputError for an unknown model or a focal length that is not positive.
-JobCameras job_cameras(const PreparedInputs& in, const CameraChoice& c, const model::FaceModel& m);
+// The cameras of the prepared jobs `which` (indices into in.jobs). InputError for an unknown
+// model or a focal length that is not positive (check_camera_choice, before any work).
+void check_camera_choice(const CameraChoice& c);
+JobCameras job_cameras(const PreparedInputs& in, const std::vector<size_t>& which, const CameraChoice& c,
+                       const model::FaceModel& m);
 
 struct WrittenResults {
   nlohmann::json faces, failures;  // per face and per failed photo, for report.json
   double landmark_rmse_px = 0;     // estimate against the input landmarks, in the photo's frame
 };
 
-// estimates: one per job in the crop frame; rr: their render (batch = jobs), recorded and run.
+// The outputs, written as the estimates come (a window of a sequence at a time): per face the
+// files numbered on from the faces before; at the end the run's files.
+class ResultsWriter {
+ public:
+  ResultsWriter(vk::Context& ctx, const model::FaceModel& m, std::filesystem::path dir, const ops::AuProbability& f);
+  // jobs (indices into in.jobs, prepared), their estimates in the crop frame and rr: their
+  // render (batch = jobs), recorded and run. Their photos' pixels must be loaded.
+  void add(const PreparedInputs& in, const std::vector<size_t>& jobs, const std::vector<render::FaceParams>& estimates,
+           render::FaceRenderer& rr);
+  // aus.csv (faces, then failed photos), params.json, and with `subject` identity.json (its
+  // beta and eta: the shared identity of a sequence).
+  WrittenResults finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted);
+  size_t faces() const { return faces_.size(); }
+
+ private:
+  vk::Context& ctx_;
+  const model::FaceModel& m_;
+  std::filesystem::path dir_;
+  ops::AuProbability f_;
+  std::string csv_;
+  std::vector<std::string> params_;  // each face's params.json entry, serialised
+  nlohmann::json faces_ = nlohmann::json::array();
+  double se_photo_ = 0;
+};
+
+// Every job at once (ResultsWriter): estimates one per job, rr their render.
 WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const std::filesystem::path& dir,
                                   const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
                                   render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,

@@ -124,10 +124,31 @@ std::vector<DetectedFace> FaceDetector::detect(const io::Image& img) {
     f.landmarks = place_landmarks(impl_->predictor, full, f);
     faces.push_back(std::move(f));
   }
+  order_faces(faces);
+  return faces;
+}
+
+void order_faces(std::vector<DetectedFace>& faces) {
   std::stable_sort(faces.begin(), faces.end(), [](const DetectedFace& a, const DetectedFace& b) {
+    const bool weak_a = a.score < kWeakDetection, weak_b = b.score < kWeakDetection;
+    if (weak_a != weak_b) return weak_b;
     return (a.x1 - a.x0) * (a.y1 - a.y0) > (b.x1 - b.x0) * (b.y1 - b.y0);
   });
-  return faces;
+}
+
+size_t follow_face(const std::vector<DetectedFace>& faces, const DetectedFace& previous, size_t fallback) {
+  size_t best = fallback;
+  float overlap = kFollowOverlap;
+  for (size_t k = 0; k < faces.size(); ++k)
+    if (const float o = box_overlap(faces[k], previous); o >= overlap) best = k, overlap = o;
+  return best;
+}
+
+float box_overlap(const DetectedFace& a, const DetectedFace& b) {
+  const float w = std::min(a.x1, b.x1) - std::max(a.x0, b.x0), h = std::min(a.y1, b.y1) - std::max(a.y0, b.y0);
+  if (w <= 0 || h <= 0) return 0;
+  const float both = w * h, area_a = (a.x1 - a.x0) * (a.y1 - a.y0), area_b = (b.x1 - b.x0) * (b.y1 - b.y0);
+  return both / (area_a + area_b - both);
 }
 
 void check_face_rule(const std::string& which) {

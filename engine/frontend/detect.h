@@ -23,6 +23,21 @@ struct DetectedFace {
 // The landmark model auface uses: $AUFACE_LANDMARK_MODEL, else Debian's libdlib-data path.
 std::string default_landmark_model();
 
+// A HOG score under this is a weak detection, listed after the confident ones: the faces of
+// the Debian portraits and of the Blender renders score 0.8-1.9, the one false detection seen
+// (the mission patch on the astronaut's suit, in a zoomed video frame) 0.08, and it was the
+// larger box.
+inline constexpr double kWeakDetection = 0.3;
+
+// Intersection over union of two detection boxes (0 when apart).
+float box_overlap(const DetectedFace& a, const DetectedFace& b);
+// The detector's order: confident faces by box area, largest first, then the weak ones so.
+void order_faces(std::vector<DetectedFace>& faces);
+// The face of a frame that continues `previous` (the face chosen in the frame before): the one
+// overlapping it most, if that overlap is at least kFollowOverlap; else `fallback`.
+inline constexpr float kFollowOverlap = 0.3f;
+size_t follow_face(const std::vector<DetectedFace>& faces, const DetectedFace& previous, size_t fallback);
+
 class FaceDetector {
  public:
   // Loads the shape predictor; InputError naming the file and the fix when it is missing
@@ -32,7 +47,8 @@ class FaceDetector {
   FaceDetector(const FaceDetector&) = delete;
   FaceDetector& operator=(const FaceDetector&) = delete;
 
-  // Every face found, largest box first. Images whose longer side exceeds 1600 px are
+  // Every face found, largest box first, except that weak detections (score under
+  // kWeakDetection) come after the others. Images whose longer side exceeds 1600 px are
   // searched at a reduced size (the landmarks are placed at full size); if nothing is found
   // in an image under 1000 px, it is searched again at twice its size (faces down to about
   // 40 px). Empty when there is no face.
@@ -44,7 +60,7 @@ class FaceDetector {
 };
 
 // Which detected faces to use: "largest" (the first), "all", or a 0-based index into the
-// largest-first list. InputError for anything else or an index past the faces found.
+// detector's list (largest first). InputError for anything else or an index past the faces found.
 std::vector<size_t> select_faces(size_t found, const std::string& which, const std::string& image);
 // InputError unless `which` is a rule select_faces() understands.
 void check_face_rule(const std::string& which);

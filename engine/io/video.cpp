@@ -69,25 +69,44 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
   return kept;
 }
 
-std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s) {
-  check(s);
+struct VideoReader::Open {
+  std::unique_ptr<OIIO::ImageInput> in;
+};
+
+VideoReader::VideoReader(const std::string& path) : path_(path), in_(std::make_unique<Open>()) {
   if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
-  auto in = OIIO::ImageInput::open(path);
-  if (!in)
+  in_->in = OIIO::ImageInput::open(path);
+  if (!in_->in)
     throw InputError("cannot read video '" + path + "': " + OIIO::geterror() +
                      " (not a video, corrupt, or a codec FFmpeg lacks; or extract frames into a folder)");
+}
+
+VideoReader::~VideoReader() {
+  if (in_ && in_->in) in_->in->close();
+}
+
+bool VideoReader::read(int index, Image& out) {
+  OIIO::ImageInput& in = *in_->in;
+  if (index < 0 || !in.seek_subimage(index, 0)) return false;
+  const OIIO::ImageSpec spec = in.spec();
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) return false;
+  std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
+  if (!in.read_image(index, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
+    throw InputError("decoding frame " + std::to_string(index) + " of video '" + path_ + "' failed: " + in.geterror());
+  out = to_rgb(raw, spec.width, spec.height, spec.nchannels);
+  return true;
+}
+
+std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s) {
+  check(s);
+  VideoReader video(path);
   std::vector<Frame> frames;
   for (int i = 0;; i += s.every) {
     if (s.max_frames > 0 && frames.size() >= size_t(s.max_frames)) break;
-    if (!in->seek_subimage(i, 0)) break;
-    const OIIO::ImageSpec spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) break;
-    std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-    if (!in->read_image(i, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
-      throw InputError("decoding frame " + std::to_string(i) + " of video '" + path + "' failed: " + in->geterror());
-    frames.push_back(Frame{i, to_rgb(raw, spec.width, spec.height, spec.nchannels)});
+    Frame f{i, {}};
+    if (!video.read(i, f.image)) break;
+    frames.push_back(std::move(f));
   }
-  in->close();
   if (frames.empty()) throw InputError("video '" + path + "' holds no frame that could be decoded");
   return frames;
 }

@@ -2,6 +2,7 @@
 // Frame sequences: a video file (OpenImageIO's FFmpeg reader: every frame is a subimage) or a
 // folder of frames (image files sorted by name). `every` keeps one frame in K, `max_frames`
 // stops after that many kept frames (0: no limit).
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -28,5 +29,24 @@ struct Frame {
 };
 // InputError naming the file when it cannot be opened or decoded, or holds no frame.
 std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s);
+
+// One open video, read frame by frame in any order (sequence fits read their windows' frames
+// again after a first pass over all of them). InputError naming the file when it cannot be
+// opened, or a frame that exists cannot be decoded.
+class VideoReader {
+ public:
+  explicit VideoReader(const std::string& path);
+  ~VideoReader();
+  VideoReader(const VideoReader&) = delete;
+  VideoReader& operator=(const VideoReader&) = delete;
+  // Frame `index` (0-based) into `out`; false when the video has no such frame.
+  bool read(int index, Image& out);
+  const std::string& path() const { return path_; }
+
+ private:
+  struct Open;  // the OpenImageIO reader
+  std::string path_;
+  std::unique_ptr<Open> in_;
+};
 
 }  // namespace auface::io
