@@ -376,15 +376,16 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
     EXPECT_EQ(rep["faces"][2]["image"], video + "#2");
     EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 3.0);
     // In windows of one frame (each read again from the video in its turn), the identity from
-    // two keyframes: the same outputs, one identity, a window per frame in the report.
+    // two keyframes, the temporal term: the same outputs, one identity, a window per frame.
     r = run(kAuface + " fit --model " + test_model_file() + " " + video + lm + " -o " + out + "_windows" +
-            " --landmark-steps 40 --photo-steps 20 --size 96 --window 1 --identity-frames 2");
+            " --landmark-steps 40 --photo-steps 20 --size 96 --window 1 --identity-frames 2 --w-temporal 0.3");
     ASSERT_EQ(r.status, 0) << r.out;
     EXPECT_NE(r.out.find("frames/s"), std::string::npos) << r.out;  // the progress line
     const auto wrep = nlohmann::json::parse(std::ifstream(out + "_windows/report.json"));
     ASSERT_EQ(wrep["faces"].size(), 3u);
     ASSERT_EQ(wrep["windows"].size(), 3u);
     EXPECT_EQ(wrep["identity_pass"]["keyframes"], nlohmann::json::array({0, 2}));
+    EXPECT_GT(wrep["final_terms"]["temporal"].get<double>(), 0.0);  // frames 1 and 2 ran on from the one before
     EXPECT_EQ(wrep["faces"][1]["image"], video + "#1");
     EXPECT_LT(wrep["landmark_rmse_px"].get<double>(), 3.0);
     const auto wparams = nlohmann::json::parse(std::ifstream(out + "_windows/params.json"));

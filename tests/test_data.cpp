@@ -245,6 +245,8 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   expect_error(good + "learning_rate: 3\n", "'learning_rate'");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {img: -1}}\n", "stages[0].terms.img");
   expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {imag: 1}}\n", "stages[0].terms.imag");
+  expect_error("data: {train: m.jsonl}\nstages:\n  - {steps: 5, terms: {img: 1, temporal: 0.1}}\n",
+               "stages[0].terms.temporal");
   expect_error("data: {train: nothere.jsonl}\nstages:\n  - {steps: 5, terms: {img: 1}}\n", "nothere.jsonl");
   expect_error("data: {train: m.jsonl}\nbatch: 4\nstages:\n  - {steps: 5, sampling: triplets, terms: {id: 1}}\n",
                "group");

@@ -103,6 +103,7 @@ train::LossWeights all_terms() {
   w[Term::SparseDelta] = 1e-3f;
   w[Term::AuLabel] = 0.1f;
   w[Term::AuCorr] = 0.1f;
+  w[Term::Temporal] = 0.1f;
   return w;
 }
 
@@ -326,6 +327,67 @@ TEST_F(VkTest, AdamWRulesScaleFreezeAndBoundTheStep) {
   opt.reset();
   EXPECT_EQ(opt.status().step, 0u);
   for (float v : opt.v().download<float>()) ASSERT_EQ(v, 0.0f);
+}
+
+// The temporal term over the two faces as consecutive frames: w / B sum_b |alpha_b -
+// alpha_{b-1}|^2 from b = 1, or from b = 0 against an anchor; its value and gradient against
+// the formula in double, central differences of the GPU value, and bit-identical reruns.
+TEST_F(VkTest, ObjectiveTemporalTermMatchesItsFormula) {
+  const auto& m = test_model();
+  Rig s(ctx(), m);
+  const int64_t K = m.au_count(), B = 2;
+  ASSERT_GT(K, 1);
+  const float w = 0.7f;
+  train::LossWeights tw;
+  tw[Term::Temporal] = w;
+  const auto& l = s.obj.layout();
+  const int64_t a0 = l.offset_of(Group::Alpha);
+  auto anchor = std::vector<float>(size_t(K));
+  for (int64_t k = 0; k < K; ++k) anchor[size_t(k)] = 0.1f * float(k % 3);
+  for (int with_anchor = 0; with_anchor < 2; ++with_anchor) {
+    s.obj.set_temporal_anchor(with_anchor ? anchor : std::vector<float>{});
+    const auto g = s.run(ctx(), tw);
+    const double value = s.obj.values()[size_t(Term::Temporal)];
+    EXPECT_EQ(0, std::memcmp(g.data(), s.run(ctx(), tw).data(), g.size() * 4)) << "bit-identical repeat";
+    const auto alpha = s.obj.renderer().alpha.download<float>();
+    double want = 0;
+    std::vector<double> want_g(size_t(B * K), 0.0);
+    for (int64_t b = with_anchor ? 0 : 1; b < B; ++b)
+      for (int64_t k = 0; k < K; ++k) {
+        const double prev = b ? alpha[size_t((b - 1) * K + k)] : anchor[size_t(k)];
+        const double d = alpha[size_t(b * K + k)] - prev;
+        want += w / double(B) * d * d;
+        want_g[size_t(b * K + k)] += 2 * w / double(B) * d;
+        if (b) want_g[size_t((b - 1) * K + k)] -= 2 * w / double(B) * d;
+      }
+    EXPECT_NEAR(value, want, 1e-5 * want) << (with_anchor ? "anchor" : "no anchor");
+    expect_close(std::vector<float>(g.begin() + a0, g.begin() + a0 + B * K), want_g, 1e-5, "alpha gradient");
+    for (int gi = 0; gi < render::kGroups; ++gi) {
+      if (Group(gi) == Group::Alpha) continue;
+      const int64_t o = l.offset[size_t(gi)], n = l.B * l.width[size_t(gi)];
+      for (int64_t i = 0; i < n; ++i) ASSERT_EQ(g[size_t(o + i)], 0.0f) << render::group_name(Group(gi));
+    }
+    // Central differences of the value the GPU reports.
+    Tensor coefficients = s.obj.renderer().coefficient_buffer();
+    const auto base = coefficients.download<float>();
+    for (int64_t i = 0; i < B * K; i += 3) {
+      const float h = 1e-2f;
+      double v[2];
+      for (int side = 0; side < 2; ++side) {
+        auto c = base;
+        c[size_t(a0 + i)] += side ? h : -h;
+        coefficients.upload(c);
+        s.run(ctx(), tw);
+        v[side] = s.obj.values()[size_t(Term::Temporal)];
+      }
+      EXPECT_NEAR((v[1] - v[0]) / (2 * h), g[size_t(a0 + i)], 1e-3 + 1e-3 * std::abs(g[size_t(a0 + i)]))
+          << "alpha element " << i;
+    }
+    coefficients.upload(base);
+  }
+  // The anchor must fit the model's AUs and be finite.
+  EXPECT_THROW(s.obj.set_temporal_anchor(std::vector<float>(size_t(K + 1), 0.0f)), InputError);
+  EXPECT_THROW(s.obj.set_temporal_anchor(std::vector<float>(size_t(K), NAN)), InputError);
 }
 
 // l2_reg: lambda / B |x|^2 with its gradient added.

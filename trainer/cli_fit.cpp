@@ -313,6 +313,10 @@ void register_fit(CLI::App& app, Action& action) {
       ->check(non_negative());
   sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")
       ->check(non_negative());
+  sub->add_option("--w-temporal", o->fit.w_temporal,
+                  "Weight of the temporal smoothness of the AU intensities over consecutive frames of a video or frame "
+                  "folder (photometric stage; default 0: off; docs/frontend.md)")
+      ->check(non_negative());
   sub->add_option("--alpha-min", o->fit.alpha_lower,
                   "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
   sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")

@@ -209,6 +209,10 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
       s.weights[Term(t)] = v;
     }
     terms.check_all_known();
+    if (s.weights[Term::Temporal] > 0)
+      throw InputError("config: '" + terms.key("temporal") +
+                       "' smooths the frames of a fitted sequence (auface fit --w-temporal); training batches are "
+                       "not sequences: drop it");
     n.check_all_known();
     if (s.sampling != "plain" && s.sampling != "triplets" && s.sampling != "labelled" && s.sampling != "mixed")
       throw InputError("config: '" + n.key("sampling") + "' must be plain, triplets, labelled or mixed");

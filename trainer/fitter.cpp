@@ -96,6 +96,7 @@ std::vector<Stage> fit_stages(const FitOptions& o) {
   photo.name = "photometric";
   photo.weights[Term::Image] = o.w_photo;
   photo.weights[Term::SparseDelta] = o.w_delta;
+  photo.weights[Term::Temporal] = o.w_temporal;
   photo.train.insert(photo.train.end(), {Group::Delta, Group::Gamma});
   photo.steps = o.photo_steps;
   return {lm, photo};

@@ -60,6 +60,9 @@ struct FitOptions {
   // in the gauss-newton landmark stage (one factor per subject) under a log-normal prior centred
   // on the given focal length with this standard deviation of log f (docs/fit.md).
   float focal_log_sigma = 0;
+  // Temporal smoothness of alpha over consecutive frames (Objective::set_temporal_anchor),
+  // in the photometric stage: for the frames of a sequence (trainer/sequence.h), 0 = off.
+  float w_temporal = 0;
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
   ops::AuProbability au_probability;

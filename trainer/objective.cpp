@@ -14,8 +14,8 @@ namespace auface::train {
 
 namespace {
 
-constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",        "id",     "sp_beta",
-                                            "sp_alpha", "sp_delta", "au_label", "au_corr"};
+constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",        "id",      "sp_beta",
+                                            "sp_alpha", "sp_delta", "au_label", "au_corr", "temporal"};
 
 // The model restricted to the vertices `lm` (the landmarks' candidates), in the layout the
 // assembly kernels read (only mean, bases and masks are set: enough for assemble_forward/backward).
@@ -101,6 +101,48 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   gX_lm_ = f32({B, R, 3}, "gX (landmarks)");
   gS_lm_ = f32({B, R, 3}, "gS (landmarks)");
   ascratch_lm_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(lm_model_, renderer_.beta));
+  t_anchor_row_ = f32({1, std::max<int64_t>(K, 1)}, "temporal anchor");
+  t_anchor_row_.fill(0.0f);
+  t_prev_ = f32({B, std::max<int64_t>(K, 1)}, "temporal previous frames");
+  t_diff_ = f32({B, std::max<int64_t>(K, 1)}, "temporal differences");
+  t_gdiff_ = f32({B, std::max<int64_t>(K, 1)}, "temporal gradient");
+}
+
+void Objective::set_temporal_anchor(const std::vector<float>& alpha) {
+  const int64_t K = m_.au_count();
+  if (alpha.empty()) {
+    t_anchor_ = false;
+    return;
+  }
+  if (int64_t(alpha.size()) != K)
+    throw InputError("objective: the temporal anchor needs " + std::to_string(K) + " AU values");
+  for (float a : alpha)
+    if (!std::isfinite(a)) throw InputError("objective: the temporal anchor holds a value that is not finite");
+  t_anchor_row_.upload(alpha);
+  t_anchor_ = true;
+}
+
+// L_temp: prev = [anchor (or alpha_0); alpha_0 .. alpha_{B-2}], d = alpha - prev (d_0 = 0
+// without an anchor), value w / B |d|^2 (l2_reg), gd = 2 w / B d; d_b's gradient reaches
+// alpha_b with + and alpha_{b-1} with - (gd shifted up a row). The anchor is a constant. The
+// row shifts are transfers: a row of K floats need not start on the device's binding alignment.
+void Objective::record_temporal(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
+                                float w) {
+  const int64_t B = B_, K = m_.au_count();
+  if (K == 0) return;
+  const auto rows = [&](const Tensor& t, int64_t b0, int64_t b1) { return t.view(b0 * K, {b1 - b0, K}); };
+  rec.copy(t_anchor_ ? t_anchor_row_ : rows(x.alpha, 0, 1), rows(t_prev_, 0, 1));
+  if (B > 1) rec.copy(rows(x.alpha, 0, B - 1), rows(t_prev_, 1, B));
+  rec.copy(x.alpha, t_diff_);
+  ops::axpy(rec, -1.0f, t_prev_, t_diff_);
+  rec.fill(t_gdiff_, 0);
+  ops::l2_reg(rec, t_diff_, w, t_gdiff_, slot(Term::Temporal), reg_scratch_);
+  ops::axpy(rec, 1.0f, t_gdiff_, g.alpha);
+  if (B > 1) {
+    rec.fill(t_prev_, 0);  // now: gd shifted up a row
+    rec.copy(rows(t_gdiff_, 1, B), rows(t_prev_, 0, B - 1));
+    ops::axpy(rec, -1.0f, t_prev_, g.alpha);
+  }
 }
 
 void Objective::upload_landmark_vertices(int64_t b) {
@@ -215,6 +257,7 @@ void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const r
     ops::l2_reg(rec, x.alpha, w[Term::SparseAlpha], g.alpha, slot(Term::SparseAlpha), reg_scratch_);
   if (w[Term::SparseDelta] > 0)
     ops::l2_reg(rec, x.delta, w[Term::SparseDelta], g.delta, slot(Term::SparseDelta), reg_scratch_);
+  if (w[Term::Temporal] > 0) record_temporal(rec, x, g, w[Term::Temporal]);
 }
 
 std::array<double, kTerms> Objective::values() const {

@@ -27,9 +27,21 @@
 
 namespace auface::train {
 
-enum class Term : int { Image, Landmark, Deformation, Identity, SparseBeta, SparseAlpha, SparseDelta, AuLabel, AuCorr };
-inline constexpr int kTerms = 9;
-// Names as configs and logs spell them: img, lmk, G, id, sp_beta, sp_alpha, sp_delta, au_label, au_corr.
+enum class Term : int {
+  Image,
+  Landmark,
+  Deformation,
+  Identity,
+  SparseBeta,
+  SparseAlpha,
+  SparseDelta,
+  AuLabel,
+  AuCorr,
+  Temporal
+};
+inline constexpr int kTerms = 10;
+// Names as configs and logs spell them: img, lmk, G, id, sp_beta, sp_alpha, sp_delta, au_label, au_corr,
+// temporal.
 const char* term_name(Term t);
 Term term_from_name(const std::string& name);  // InputError listing the names
 
@@ -64,6 +76,11 @@ class Objective {
   // otherwise). The renderer's landmarks_2d follows.
   void set_landmark_vertices(int64_t b, const std::vector<uint32_t>& vertices);
 
+  // The temporal term (fitting a sequence; not in the paper): w / B sum_b |alpha_b - alpha_{b-1}|^2
+  // over the batch's images as consecutive frames, alpha_{-1} = the anchor (the frame before
+  // the batch: K values) when one is set; without one the sum starts at b = 1. Read at record
+  // time: set the anchor before recording.
+  void set_temporal_anchor(const std::vector<float>& alpha);
   // Records the terms of w with positive weight for x, and their backward into g. Throws
   // InputError for a negative or non-finite weight or a batch L_id cannot group.
   void record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, const LossWeights& w);
@@ -87,6 +104,7 @@ class Objective {
   Tensor slot(Term t) const;
   void upload_landmark_vertices(int64_t b);  // the renderer's vertices of image b, and their candidate rows
   void prepare(const LossWeights& w);
+  void record_temporal(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, float w);
 
   vk::Context& ctx_;
   const model::FaceModel& m_;
@@ -108,6 +126,9 @@ class Objective {
   model::DeviceModel lm_model_;
   Tensor lm_rows_, S_lm_, X_lm_, gX_lm_, gS_lm_;
   ops::AssembleScratch ascratch_lm_;
+  // The temporal term: the anchor, each frame's previous frame, the differences, their gradient.
+  Tensor t_anchor_row_, t_prev_, t_diff_, t_gdiff_;
+  bool t_anchor_ = false;
   // AU-aware terms, made on first use.
   std::unique_ptr<ops::AuCorrTables> corr_;
   std::unique_ptr<ops::DgTemplate> dg_;

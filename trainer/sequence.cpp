@@ -93,7 +93,10 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
     FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
     if (!in.cameras.empty()) fitter.set_cameras(in.cameras);
     shown.phase = "identity";
-    rep.identity = fitter.fit(with_progress(o));
+    FitOptions io = with_progress(o);
+    io.w_temporal = 0;  // the keyframes are not consecutive
+    for (Stage& s : io.stages) s.weights[Term::Temporal] = 0;
+    rep.identity = fitter.fit(io);
     rep.identity_frames = in.frames;
     rep.subject = rep.identity.params[0];
   }
@@ -110,6 +113,12 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
       FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
       if (!in.cameras.empty()) fitter.set_cameras(in.cameras);
       FitOptions fo = with_progress(o);
+      // Frames in order: the temporal term runs on from the window before (one subject only).
+      fitter.objective().set_temporal_anchor(have_previous && o.share_identity ? previous.alpha : std::vector<float>{});
+      if (!o.share_identity) {
+        fo.w_temporal = 0;
+        for (Stage& s : fo.stages) s.weights[Term::Temporal] = 0;
+      }
       if (identity_pass) {
         if (!have_previous) {  // the keyframe nearest the window's first frame
           const auto gap = [&](size_t k) {
