@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <future>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "au/detect.h"
@@ -158,18 +160,24 @@ int run_fit(FitCommand& o) {
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.push_back(o.model);
   io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
+  // dlib's detector and 100 MB shape predictor load (about 1 s) while the face model is read
+  // and the device opened.
+  std::future<std::unique_ptr<FaceFinder>> finding =
+      std::async(std::launch::async, [find = o.find] { return std::make_unique<FaceFinder>(find); });
   const model::FaceModel m = model::load_model(o.model);
+  vk::Context ctx(context_options(o.dev));
 
   // 1. Faces and landmarks of every photo or frame; an image that fails is reported and
   // skipped. Past one window of photos, their pixels are let go and read again in their window.
-  PreparedInputs in = scan_inputs(o.images, o.reading, o.find, size_t(o.seq.window), "fit");
+  const std::unique_ptr<FaceFinder> finder = finding.get();
+  PreparedInputs in = scan_inputs(o.images, o.reading, *finder, size_t(o.seq.window), "fit");
   const bool streamed = in.photos.size() > size_t(o.seq.window);
   // 2. The fit, a window at a time (trainer/sequence.h). Faces of one photo are different people.
   o.fit.share_identity = !in.several_in_one;
   const std::vector<std::vector<size_t>> windows = photo_windows(in, o.seq.window);
-  vk::Context ctx(context_options(o.dev));
   ResultsWriter writer(ctx, m, out.path(), o.fit.au_probability);
   std::vector<size_t> loaded;  // the jobs prepared last (their crops and pixels)
+  double write_seconds = 0;    // the outputs: pictures, meshes, tables
   std::vector<std::string> camera_source(in.jobs.size()), focal_source;  // per job; per face written
   const auto load = [&](const std::vector<size_t>& frames) {
     for (size_t j : loaded) {
@@ -191,7 +199,9 @@ int run_fit(FitCommand& o) {
     return w;
   };
   const auto done = [&](const train::WindowInputs& w, const train::FitReport& rep, train::FaceFitter& fitter) {
+    const auto t0 = std::chrono::steady_clock::now();
     writer.add(in, w.frames, rep.params, fitter.renderer());
+    write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (size_t j : w.frames) focal_source.push_back(camera_source[j]);
   };
   auto last = std::chrono::steady_clock::now();
@@ -219,7 +229,9 @@ int run_fit(FitCommand& o) {
 
   // 3. The run's files.
   const bool shared = o.fit.share_identity && writer.faces() > 1;
+  const auto t_finish = std::chrono::steady_clock::now();
   const WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta);
+  write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_finish).count();
   const double rmse = w.landmark_rmse_px;
   nlohmann::json report = {
       {"images", o.images},
@@ -234,6 +246,7 @@ int run_fit(FitCommand& o) {
       {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", focal_source}}},
       {"prepare_seconds", in.seconds},
       {"seconds", seq.seconds},
+      {"write_seconds", write_seconds},
       {"device", ctx.caps().name}};
   report.update(fit_summary(seq));
   io::write_json((out.path() / "report.json").string(), report);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <future>
 #include <utility>
 
 #include "au/detect.h"
@@ -76,11 +77,10 @@ std::vector<float> times(const std::vector<float>& a, const std::vector<float>& 
 
 }  // namespace
 
-PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, const FaceFinding& find,
+PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, FaceFinder& finder,
                            size_t keep_pixels, const char* command) {
   const auto t0 = std::chrono::steady_clock::now();
   PreparedInputs out;
-  FaceFinder finder(find);
   size_t released = 0;  // photos [0, released) hold no pixels
   for_each_photo(inputs, reading, [&](PhotoFaces&& p) {
     finder.find(p);
@@ -138,7 +138,8 @@ std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& 
 
 PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command) {
-  PreparedInputs in = scan_inputs(inputs, reading, find, SIZE_MAX, command);
+  FaceFinder finder(find);
+  PreparedInputs in = scan_inputs(inputs, reading, finder, SIZE_MAX, command);
   std::vector<size_t> all(in.jobs.size());
   for (size_t j = 0; j < all.size(); ++j) all[j] = j;
   const std::vector<size_t> ready = prepare_jobs(in, all, reading, prep, command);
@@ -256,22 +257,32 @@ void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& whi
     model::write_obj((dir / ("neutral_" + n + ".obj")).string(), std::vector<float>(neutral.begin(), neutral.end()),
                      m.triangles);
 
+    // The three pictures (each a warp to the photo's frame and a PNG: about 0.1 s for a 512 px
+    // photo) are made side by side from what the device gave back.
     const auto cov = rr.coverage(int64_t(b));
-    io::Image overlay = photo;
-    const Back r = to_photo(picture.image(int64_t(b)), picture.coverage(int64_t(b)), j.face, photo, zoom);
-    frontend::blend(overlay, r.rgb, r.alpha, 0.5f);
-    io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
-
-    io::Image shape = photo;
-    frontend::dim(shape, 0.35f);
-    const Back s = to_photo(shaper.image(int64_t(b)), shaper.coverage(int64_t(b)), j.face, photo, zoom);
-    frontend::blend(shape, s.rgb, s.alpha, 1.0f);
-    io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
-
-    // The mask the photometric loss used: skin mask times the render's coverage.
-    const io::Image mask_crop{j.face.crop.width, j.face.crop.height, 1, times(j.face.mask, cov)};
-    io::write_image((dir / ("mask_" + n + ".png")).string(),
-                    frontend::warp(mask_crop, j.face.to_photo, photo.width, photo.height, "triangle"));
+    const io::Image picture_rgb = picture.image(int64_t(b)), shape_rgb = shaper.image(int64_t(b));
+    const std::vector<float> picture_cov = picture.coverage(int64_t(b)), shape_cov = shaper.coverage(int64_t(b));
+    auto shape_done = std::async(std::launch::async, [&] {
+      io::Image shape = photo;
+      frontend::dim(shape, 0.35f);
+      const Back s = to_photo(shape_rgb, shape_cov, j.face, photo, zoom);
+      frontend::blend(shape, s.rgb, s.alpha, 1.0f);
+      io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
+    });
+    auto mask_done = std::async(std::launch::async, [&] {
+      // The mask the photometric loss used: skin mask times the render's coverage.
+      const io::Image mask_crop{j.face.crop.width, j.face.crop.height, 1, times(j.face.mask, cov)};
+      io::write_image((dir / ("mask_" + n + ".png")).string(),
+                      frontend::warp(mask_crop, j.face.to_photo, photo.width, photo.height, "triangle"));
+    });
+    {
+      io::Image overlay = photo;
+      const Back r = to_photo(picture_rgb, picture_cov, j.face, photo, zoom);
+      frontend::blend(overlay, r.rgb, r.alpha, 0.5f);
+      io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
+    }
+    shape_done.get();
+    mask_done.get();
 
     const auto fitted = j.face.to_photo.map(rr.landmarks_2d(int64_t(b)));
     io::write_pts((dir / ("landmarks_" + n + ".pts")).string(), fitted);

@@ -39,7 +39,7 @@ struct PreparedInputs {
 // been read, every photo's pixels are released after its detection (reload_pixels reads
 // them again when their window comes), so a long video never sits in memory. Failed photos
 // are printed; InputError when no photo has a face.
-PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, const FaceFinding& find,
+PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, FaceFinder& finder,
                            size_t keep_pixels, const char* command);
 // Crops the jobs `which` (indices into in.jobs; their photos' pixels read again if released).
 // A photo that fails (e.g. degenerate landmarks) is printed, gets its error, joins in.failed,

@@ -6,6 +6,7 @@
 #include <OpenImageIO/imageio.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 
 #include "error.h"
@@ -91,6 +92,9 @@ void write_image(const std::string& path, const Image& img, int jpeg_quality) {
       throw InputError("cannot write '" + path + "': no image format for this extension (use .png, .jpg, .tif, .exr)");
     OIIO::ImageSpec spec(int(img.width), int(img.height), int(img.channels), OIIO::TypeDesc::UINT8);
     if (jpeg_quality > 0) spec.attribute("Compression", "jpeg:" + std::to_string(std::clamp(jpeg_quality, 1, 100)));
+    // zlib level 3 instead of OpenImageIO's 6: a 512 px overlay 443 -> 453 kB, the three pictures
+    // of a fit 0.35 -> 0.30 s.
+    spec.attribute("png:compressionLevel", 3);
     if (!out->open(tmp, spec))
       throw InputError("cannot write '" + path + "': " + out->geterror() + " (does the folder exist, is it writable?)");
     std::vector<float> clamped(img.pixels.size());
