@@ -519,16 +519,7 @@ std::vector<Result> sequence_bench(vk::Context& ctx, const Config& cfg) {
   so.window = 2;
   so.identity_frames = 4;
   const size_t px = size_t(size * size);
-  const auto load = [&](const std::vector<size_t>& frames) {
-    train::WindowInputs w;
-    for (size_t f : frames) {
-      w.frames.push_back(f);
-      w.crops.push_back(clip.crops[f]);
-      w.landmarks.push_back(clip.landmarks[f]);
-      w.masks.insert(w.masks.end(), clip.masks.begin() + long(f * px), clip.masks.begin() + long((f + 1) * px));
-    }
-    return w;
-  };
+  const auto load = [&](const std::vector<size_t>& frames) { return train::select_frames(clip, frames); };
   double worst = 0;
   const auto done = [&](const train::WindowInputs&, const train::FitReport& rep, train::FaceFitter&) {
     worst = std::max(worst, rep.landmark_rmse_px);

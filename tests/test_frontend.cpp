@@ -480,17 +480,7 @@ TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
     std::vector<size_t> seen;
     std::vector<std::vector<float>> betas;
     Run out;
-    const auto load = [&](const std::vector<size_t>& frames) {
-      train::WindowInputs w;
-      const size_t px = size_t(S * S);
-      for (size_t f : frames) {
-        w.frames.push_back(f);
-        w.crops.push_back(clip.crops[f]);
-        w.landmarks.push_back(clip.landmarks[f]);
-        w.masks.insert(w.masks.end(), clip.masks.begin() + long(f * px), clip.masks.begin() + long((f + 1) * px));
-      }
-      return w;
-    };
+    const auto load = [&](const std::vector<size_t>& frames) { return train::select_frames(clip, frames); };
     const auto done = [&](const train::WindowInputs& w, const train::FitReport& rep, train::FaceFitter& fitter) {
       EXPECT_LE(int64_t(w.frames.size()), window);
       for (size_t k = 0; k < w.frames.size(); ++k) {

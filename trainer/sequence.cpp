@@ -37,6 +37,24 @@ render::FaceParams warm_start(const model::FaceModel& m, const ops::Center& c, c
 
 }  // namespace
 
+WindowInputs select_frames(const WindowInputs& clip, const std::vector<size_t>& frames) {
+  WindowInputs w;
+  for (size_t f : frames) {
+    if (f >= clip.crops.size() || f >= clip.landmarks.size())
+      throw InputError("select_frames: frame " + std::to_string(f) + " is past the clip's " +
+                       std::to_string(clip.crops.size()));
+    const io::Image& crop = clip.crops[f];
+    const size_t px = size_t(crop.width * crop.height);
+    w.frames.push_back(f);
+    w.crops.push_back(crop);
+    w.landmarks.push_back(clip.landmarks[f]);
+    if (!clip.masks.empty())
+      w.masks.insert(w.masks.end(), clip.masks.begin() + long(f * px), clip.masks.begin() + long((f + 1) * px));
+    if (!clip.cameras.empty()) w.cameras.push_back(clip.cameras[f]);
+  }
+  return w;
+}
+
 std::vector<std::vector<size_t>> consecutive_windows(size_t frames, int64_t window) {
   if (window < 1) throw InputError("the window must hold at least one frame");
   std::vector<std::vector<size_t>> out;

@@ -33,6 +33,10 @@ struct WindowInputs {
   std::vector<std::vector<float>> cameras;  // per frame (FaceParams::camera; empty = weak)
 };
 
+// The frames `frames` of a clip held whole in memory (frame f = clip's f-th entry): the load
+// callback of a caller that has every frame at hand (tests, benchmarks, an in-memory sequence).
+WindowInputs select_frames(const WindowInputs& clip, const std::vector<size_t>& frames);
+
 struct SequenceProgress {
   std::string phase;  // "identity" (the keyframes' joint fit) or "frames"
   size_t frames_done = 0, frames_total = 0;
