@@ -177,10 +177,11 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
   const std::string imgs = image_of("s005_f00") + " " + image_of("s005_f01");
   const std::string lms = (synth / "s005_f00.pts").string() + " " + (synth / "s005_f01.pts").string();
   const std::string ck = (out / "checkpoints" / "step_00000008.safetensors").string();
+  // --batch 1: a batch per photo, each photo read again in its turn.
   for (const std::string refine : {"0", "5"}) {
     const fs::path res = work() / ("reconstruct_" + refine);
     const Proc p = run(kAuface + " reconstruct --checkpoint " + ck + " " + imgs + " --landmarks " + lms + " -o " +
-                       res.string() + " --batch 2 --refine " + refine);
+                       res.string() + " --batch " + (refine == "0" ? "2" : "1") + " --refine " + refine);
     ASSERT_EQ(p.status, 0) << p.out;
     for (const char* f :
          {"params.json", "aus.csv", "report.json", "mesh_0.obj", "overlay_1.png", "shape_1.png", "landmarks_1.pts"})

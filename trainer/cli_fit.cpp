@@ -49,19 +49,6 @@ struct FitCommand {
   bool quiet = false, overwrite = false;
 };
 
-// Windows of consecutive photos holding at most `window` faces (a photo's faces are never
-// split; a photo with more faces than that is a window of its own), as job indices.
-std::vector<std::vector<size_t>> photo_windows(const PreparedInputs& in, int64_t window) {
-  std::vector<std::vector<size_t>> out;
-  for (size_t j = 0; j < in.jobs.size();) {
-    size_t e = j;
-    while (e < in.jobs.size() && in.jobs[e].image == in.jobs[j].image) ++e;  // this photo's faces
-    if (out.empty() || out.back().size() + (e - j) > size_t(window)) out.emplace_back();
-    for (; j < e; ++j) out.back().push_back(j);
-  }
-  return out;
-}
-
 std::string clock(double seconds) {
   const long s = std::lround(std::max(0.0, seconds));
   char b[32];
@@ -171,7 +158,6 @@ int run_fit(FitCommand& o) {
   // skipped. Past one window of photos, their pixels are let go and read again in their window.
   const std::unique_ptr<FaceFinder> finder = finding.get();
   PreparedInputs in = scan_inputs(o.images, o.reading, *finder, size_t(o.seq.window), "fit");
-  const bool streamed = in.photos.size() > size_t(o.seq.window);
   // 2. The fit, a window at a time (trainer/sequence.h). Faces of one photo are different people.
   o.fit.share_identity = !in.several_in_one;
   const std::vector<std::vector<size_t>> windows = photo_windows(in, o.seq.window);
@@ -180,11 +166,7 @@ int run_fit(FitCommand& o) {
   double write_seconds = 0;    // the outputs: pictures, meshes, tables
   std::vector<std::string> camera_source(in.jobs.size()), focal_source;  // per job; per face written
   const auto load = [&](const std::vector<size_t>& frames) {
-    for (size_t j : loaded) {
-      in.jobs[j].face = {};
-      if (streamed) release_pixels(in.photos[in.jobs[j].image]);
-    }
-    loaded = prepare_jobs(in, frames, o.reading, o.prep, "fit");
+    next_window(in, loaded, frames, o.reading, o.prep, "fit");
     train::WindowInputs w;
     w.frames = loaded;
     for (size_t j : loaded) {

@@ -1,11 +1,13 @@
 // auface reconstruct --checkpoint W INPUT... -o DIR: the trained regressor on photos, frame
 // folders or videos. The photo front end finds and aligns each face; one forward pass per
 // batch of faces gives the coefficients; --refine K runs K photometric fitting steps from the
-// prediction. Outputs as `auface fit` writes them (docs/frontend.md), plus the network's speed.
+// prediction. A batch at a time from crops to outputs, so a long video is never held whole. Outputs as `auface fit` writes them (docs/frontend.md), plus the network's speed.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <future>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
@@ -32,53 +34,68 @@ std::string meta(const io::SafeTensors& st, const std::string& path, const std::
   return it->second;
 }
 
-// The network's coefficients for every job, in batches of B (the last one padded).
-std::vector<render::FaceParams> predict(vk::Context& ctx, const model::FaceModel& m, const std::string& checkpoint,
-                                        const io::SafeTensors& st, const std::vector<Job>& jobs, int64_t B,
-                                        double& images_per_s) {
-  const std::string arch = meta(st, checkpoint, "arch"), norm = meta(st, checkpoint, "run.norm");
-  const int64_t size = std::stoll(meta(st, checkpoint, "run.size"));
-  if (jobs[0].face.crop.width != size)
-    throw Error("reconstruct: crops of " + std::to_string(jobs[0].face.crop.width) + " for a network of " +
-                std::to_string(size));
-  B = std::min<int64_t>(B, int64_t(jobs.size()));
-  const nn::FaceHead head(ctx, m, size, B);
-  nn::ResNet net(ctx,
-                 nn::resnet_config(arch, head.outputs(), norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch),
-                 B, size, size);
-  nn::load_checkpoint(checkpoint, net, nullptr);
-  vk::Recorder rec(ctx);
-  rec.begin();
-  net.record_forward(rec, false);
-  head.record_decode(rec, net.output());
-  rec.end();
-  const auto& l = head.layout();
-  std::vector<render::FaceParams> out;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (size_t first = 0; first < jobs.size(); first += size_t(B)) {
-    std::vector<float> input(size_t(B * 3 * size * size));
-    for (int64_t i = 0; i < B; ++i) {
-      const size_t j = std::min(jobs.size() - 1, first + size_t(i));
-      train::normalise_into(jobs[j].face.crop, input.data() + i * 3 * size * size);
-    }
-    Tensor in = net.input();
-    in.upload(input);
-    rec.run();
-    const auto flat = head.params().download<float>();
-    for (int64_t i = 0; i < B && first + size_t(i) < jobs.size(); ++i) {
-      auto row = [&](render::Group g) {
-        const int64_t w = l.width_of(g), o = l.offset_of(g) + i * w;
-        return std::vector<float>(flat.begin() + o, flat.begin() + o + w);
-      };
-      using render::Group;
-      out.push_back(render::FaceParams{row(Group::Pose), row(Group::Beta), row(Group::Alpha), row(Group::Eta),
-                                       row(Group::Delta), row(Group::Gamma)});
-    }
+// The network, loaded once: the coefficients of any number of prepared faces, in batches of B
+// (the last one padded).
+class Predictor {
+ public:
+  Predictor(vk::Context& ctx, const model::FaceModel& m, const std::string& checkpoint, const io::SafeTensors& st,
+            int64_t B)
+      : size_(std::stoll(meta(st, checkpoint, "run.size"))),
+        B_(B),
+        head_(ctx, m, size_, B),
+        net_(ctx,
+             nn::resnet_config(meta(st, checkpoint, "arch"), head_.outputs(),
+                               meta(st, checkpoint, "run.norm") == "group" ? nn::NormKind::Group : nn::NormKind::Batch),
+             B, size_, size_),
+        rec_(ctx) {
+    nn::load_checkpoint(checkpoint, net_, nullptr);
+    rec_.begin();
+    net_.record_forward(rec_, false);
+    head_.record_decode(rec_, net_.output());
+    rec_.end();
   }
-  images_per_s = double(jobs.size()) /
-                 std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  return out;
-}
+  // jobs: indices into in.jobs, prepared.
+  std::vector<render::FaceParams> predict(const PreparedInputs& in, const std::vector<size_t>& jobs) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto& l = head_.layout();
+    std::vector<render::FaceParams> out;
+    for (size_t first = 0; first < jobs.size(); first += size_t(B_)) {
+      std::vector<float> input(size_t(B_ * 3 * size_ * size_));
+      for (int64_t i = 0; i < B_; ++i) {
+        const io::Image& crop = in.jobs[jobs[std::min(jobs.size() - 1, first + size_t(i))]].face.crop;
+        if (crop.width != size_)
+          throw Error("reconstruct: crops of " + std::to_string(crop.width) + " for a network of " +
+                      std::to_string(size_));
+        train::normalise_into(crop, input.data() + i * 3 * size_ * size_);
+      }
+      Tensor x = net_.input();
+      x.upload(input);
+      rec_.run();
+      const auto flat = head_.params().download<float>();
+      for (int64_t i = 0; i < B_ && first + size_t(i) < jobs.size(); ++i) {
+        auto row = [&](render::Group g) {
+          const int64_t w = l.width_of(g), o = l.offset_of(g) + i * w;
+          return std::vector<float>(flat.begin() + o, flat.begin() + o + w);
+        };
+        using render::Group;
+        out.push_back(render::FaceParams{row(Group::Pose), row(Group::Beta), row(Group::Alpha), row(Group::Eta),
+                                         row(Group::Delta), row(Group::Gamma)});
+      }
+    }
+    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    images_ += jobs.size();
+    return out;
+  }
+  double images_per_s() const { return double(images_) / std::max(1e-9, seconds_); }
+
+ private:
+  int64_t size_, B_;
+  nn::FaceHead head_;
+  nn::ResNet net_;
+  vk::Recorder rec_;
+  double seconds_ = 0;
+  size_t images_ = 0;
+};
 
 }  // namespace
 
@@ -130,40 +147,53 @@ void register_reconstruct(CLI::App& app, Action& action) {
       inputs.insert(inputs.end(), o->find.landmark_files.begin(), o->find.landmark_files.end());
       inputs.insert(inputs.end(), {o->model, o->checkpoint});
       io::OutputFolder out(o->out, o->overwrite, inputs, "reconstruct");
+      // dlib's models load while the face model is read and the device opened (as in `auface fit`).
+      std::future<std::unique_ptr<FaceFinder>> finding =
+          std::async(std::launch::async, [find = o->find] { return std::make_unique<FaceFinder>(find); });
       const model::FaceModel m = model::load_model(o->model);
       frontend::PrepareOptions prep;
       prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
-      const PreparedInputs in = prepare_inputs(o->inputs, o->reading, o->find, prep, "reconstruct");
       vk::Context ctx(context_options(o->dev));
-      double ips = 0;
-      std::vector<render::FaceParams> params = predict(ctx, m, o->checkpoint, st, in.jobs, o->batch, ips);
+      const std::unique_ptr<FaceFinder> finder = finding.get();
+      // A batch of faces at a time, from finding to outputs: a long video is never held whole.
+      PreparedInputs in = scan_inputs(o->inputs, o->reading, *finder, size_t(o->batch), "reconstruct");
+      Predictor net(ctx, m, o->checkpoint, st, std::min<int64_t>(o->batch, int64_t(in.jobs.size())));
       ops::RasterOptions ro;
       ro.width = ro.height = prep.size;
-      std::unique_ptr<train::FaceFitter> fitter;
-      std::unique_ptr<render::FaceRenderer> renderer;
-      if (o->refine > 0) {
-        std::vector<io::Image> crops;
-        std::vector<std::vector<float>> lms;
-        std::vector<float> masks;
-        for (const Job& j : in.jobs) {
-          crops.push_back(j.face.crop);
-          lms.push_back(j.face.landmarks);
-          masks.insert(masks.end(), j.face.mask.begin(), j.face.mask.end());
+      ResultsWriter writer(ctx, m, out.path(), o->f);
+      std::vector<size_t> loaded;
+      for (const std::vector<size_t>& window : photo_windows(in, o->batch)) {
+        const std::vector<size_t> ready = next_window(in, loaded, window, o->reading, prep, "reconstruct");
+        if (ready.empty()) continue;
+        std::vector<render::FaceParams> params = net.predict(in, ready);
+        if (o->refine > 0) {
+          std::vector<io::Image> crops;
+          std::vector<std::vector<float>> lms;
+          std::vector<float> masks;
+          for (size_t j : ready) {
+            const frontend::PreparedFace& f = in.jobs[j].face;
+            crops.push_back(f.crop);
+            lms.push_back(f.landmarks);
+            masks.insert(masks.end(), f.mask.begin(), f.mask.end());
+          }
+          train::FaceFitter fitter(ctx, m, crops, lms, masks);
+          fitter.set_start(params);
+          train::FitOptions fo;
+          fo.landmark_steps = 0;
+          fo.photo_steps = o->refine;
+          fo.share_identity = false;
+          fo.landmark_embedding = "detector";  // detected landmarks
+          params = fitter.fit(fo).params;
+          writer.add(in, ready, params, fitter.renderer());
+        } else {
+          render::FaceRenderer renderer(ctx, m, int64_t(ready.size()), ro);
+          renderer.render(params);
+          writer.add(in, ready, params, renderer);
         }
-        fitter = std::make_unique<train::FaceFitter>(ctx, m, crops, lms, masks);
-        fitter->set_start(params);
-        train::FitOptions fo;
-        fo.landmark_steps = 0;
-        fo.photo_steps = o->refine;
-        fo.share_identity = false;
-        fo.landmark_embedding = "detector";  // detected landmarks
-        params = fitter->fit(fo).params;
-      } else {
-        renderer = std::make_unique<render::FaceRenderer>(ctx, m, int64_t(in.jobs.size()), ro);
-        renderer->render(params);
       }
-      render::FaceRenderer& r = fitter ? fitter->renderer() : *renderer;
-      const WrittenResults w = write_face_results(ctx, m, out.path(), in, params, r, o->f, false, false);
+      if (writer.faces() == 0) throw InputError("reconstruct: no image had a usable face");
+      const WrittenResults w = writer.finish(in, nullptr, false);
+      const double ips = net.images_per_s();
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       io::write_json((out.path() / "report.json").string(),
                      {{"inputs", o->inputs},
@@ -179,7 +209,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
                       {"device", ctx.caps().name},
                       {"au_probability", {{"tau", o->f.tau}, {"epsilon", o->f.eps}}}});
       std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
-                  in.jobs.size(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,
+                  writer.faces(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,
                   o->out.c_str());
       out.commit();
       return in.failed.empty() ? 0 : 2;

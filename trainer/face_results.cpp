@@ -85,8 +85,10 @@ PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputRe
   for_each_photo(inputs, reading, [&](PhotoFaces&& p) {
     finder.find(p);
     out.photos.push_back(std::move(p));
-    if (out.photos.size() > keep_pixels)
+    if (out.photos.size() > keep_pixels) {
       for (; released < out.photos.size(); ++released) release_pixels(out.photos[released]);
+      out.streamed = true;
+    }
   });
   finder.check_count();
   for (size_t i = 0; i < out.photos.size(); ++i) {
@@ -134,6 +136,28 @@ std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& 
   }
   in.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return ready;
+}
+
+std::vector<std::vector<size_t>> photo_windows(const PreparedInputs& in, int64_t window) {
+  std::vector<std::vector<size_t>> out;
+  for (size_t j = 0; j < in.jobs.size();) {
+    size_t e = j;
+    while (e < in.jobs.size() && in.jobs[e].image == in.jobs[j].image) ++e;  // this photo's faces
+    if (out.empty() || out.back().size() + (e - j) > size_t(window)) out.emplace_back();
+    for (; j < e; ++j) out.back().push_back(j);
+  }
+  return out;
+}
+
+std::vector<size_t> next_window(PreparedInputs& in, std::vector<size_t>& loaded, const std::vector<size_t>& jobs,
+                                const InputReading& reading, const frontend::PrepareOptions& prep,
+                                const char* command) {
+  for (size_t j : loaded) {
+    in.jobs[j].face = {};
+    if (in.streamed) release_pixels(in.photos[in.jobs[j].image]);
+  }
+  loaded = prepare_jobs(in, jobs, reading, prep, command);
+  return loaded;
 }
 
 PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,

@@ -31,6 +31,7 @@ struct PreparedInputs {
   std::vector<Job> jobs;        // every usable face, in photo order
   std::vector<size_t> failed;   // photos with an error (printed)
   bool several_in_one = false;  // some photo gave more than one face (different people)
+  bool streamed = false;        // the scan let the photos' pixels go (read again per window)
   double seconds = 0;           // finding and preparing the faces
 };
 
@@ -46,6 +47,13 @@ PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputRe
 // and its jobs are left out of the returned list (the prepared ones, in order).
 std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& which, const InputReading& reading,
                                  const frontend::PrepareOptions& prep, const char* command);
+// Windows of consecutive photos holding at most `window` faces (a photo's faces are never
+// split; a photo with more faces than that is a window of its own), as job indices.
+std::vector<std::vector<size_t>> photo_windows(const PreparedInputs& in, int64_t window);
+// The next window's jobs prepared (prepare_jobs) after the window before (`loaded`, replaced
+// by this one's prepared jobs) let go of its crops and, when in.streamed, of its pixels.
+std::vector<size_t> next_window(PreparedInputs& in, std::vector<size_t>& loaded, const std::vector<size_t>& jobs,
+                                const InputReading& reading, const frontend::PrepareOptions& prep, const char* command);
 // Both, for every input at once; InputError when no photo has a usable face.
 PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
                               const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command);

@@ -104,7 +104,6 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
 
   // 1. One subject over several windows: the identity from keyframes spread over all of it.
   const bool identity_pass = o.share_identity && windows.size() > 1;
-  std::vector<size_t> key_frames;  // the keyframes that loaded, in sequence order
   if (identity_pass) {
     const WindowInputs in = load(spread_frames(total, so.identity_frames));
     if (in.frames.empty()) throw InputError("fit: none of the identity's keyframes could be prepared");
