@@ -117,16 +117,18 @@ void FaceFinder::find(PhotoFaces& p) {
   }
 }
 
-void FaceFinder::check_count() const {
-  if (!o_.landmark_files.empty() && o_.landmark_files.size() != seen_)
-    throw InputError(std::to_string(seen_) + " images but " + std::to_string(o_.landmark_files.size()) +
+namespace {
+void check_landmark_files(size_t images, const FaceFinding& o) {
+  if (!o.landmark_files.empty() && o.landmark_files.size() != images)
+    throw InputError(std::to_string(images) + " images but " + std::to_string(o.landmark_files.size()) +
                      " landmark files; give one per image, in order (or none, to detect the faces)");
 }
+}  // namespace
+
+void FaceFinder::check_count() const { check_landmark_files(seen_, o_); }
 
 void find_faces(std::vector<PhotoFaces>& photos, const FaceFinding& o) {
-  if (!o.landmark_files.empty() && o.landmark_files.size() != photos.size())
-    throw InputError(std::to_string(photos.size()) + " images but " + std::to_string(o.landmark_files.size()) +
-                     " landmark files; give one per image, in order (or none, to detect the faces)");
+  check_landmark_files(photos.size(), o);
   FaceFinder finder(o);
   for (PhotoFaces& p : photos) finder.find(p);
 }
