@@ -160,23 +160,6 @@ std::vector<size_t> next_window(PreparedInputs& in, std::vector<size_t>& loaded,
   return loaded;
 }
 
-PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
-                              const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command) {
-  FaceFinder finder(find);
-  PreparedInputs in = scan_inputs(inputs, reading, finder, SIZE_MAX, command);
-  std::vector<size_t> all(in.jobs.size());
-  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
-  const std::vector<size_t> ready = prepare_jobs(in, all, reading, prep, command);
-  std::vector<Job> jobs;
-  for (size_t j : ready) jobs.push_back(std::move(in.jobs[j]));
-  in.jobs = std::move(jobs);
-  std::sort(in.failed.begin(), in.failed.end());
-  if (in.jobs.empty())
-    throw InputError(in.photos.size() == 1 ? in.photos[0].error
-                                           : std::string(command) + ": no image had a usable face");
-  return in;
-}
-
 void check_camera_choice(const CameraChoice& c) {
   const std::string model = c.resolved();
   if (model != "weak" && model != "pinhole")
@@ -218,7 +201,13 @@ JobCameras job_cameras(const PreparedInputs& in, const std::vector<size_t>& whic
 }
 
 ResultsWriter::ResultsWriter(vk::Context& ctx, const model::FaceModel& m, fs::path dir, const ops::AuProbability& f)
-    : ctx_(ctx), m_(m), dir_(std::move(dir)), f_(f), csv_(au::csv_header(m.au_ids)) {
+    : ctx_(ctx),
+      m_(m),
+      dir_(std::move(dir)),
+      f_(f),
+      grey_(grey_model(m)),
+      grey_albedo_(Tensor::from<float>(ctx, grey_.albedo_mean, {grey_.vertices, 3}, "grey albedo")),
+      csv_(au::csv_header(m.au_ids)) {
   fs::create_directories(dir_);
 }
 
@@ -239,14 +228,13 @@ void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& whi
   const double cap = std::sqrt(16.0e6 / double(jobs.size()));
   const int64_t P = std::max<int64_t>(S, std::min<int64_t>({int64_t(std::lround(S * finest)), 512, int64_t(cap)}));
   const double zoom = double(P) / double(S);
-  const model::FaceModel grey = grey_model(m);
   ops::RasterOptions ro;
   ro.width = ro.height = P;
   // Both share the fit's model on the device; the shape picture's has a grey albedo (its
   // delta is zero, so the mean albedo is all it reads).
   model::DeviceModel grey_dm = model::share_device_model(rr.device_model());
-  grey_dm.albedo_mean = Tensor::from<float>(ctx_, grey.albedo_mean, {grey.vertices, 3}, "grey albedo");
-  render::FaceRenderer shaper(ctx_, grey, std::move(grey_dm), int64_t(jobs.size()), ro),
+  grey_dm.albedo_mean = grey_albedo_;
+  render::FaceRenderer shaper(ctx_, grey_, std::move(grey_dm), int64_t(jobs.size()), ro),
       picture(ctx_, m, model::share_device_model(rr.device_model()), int64_t(jobs.size()), ro);
   std::vector<render::FaceParams> shape_params, picture_params;
   for (const auto& p : estimates) {
@@ -390,17 +378,6 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   w.failures = failures;
   w.landmark_rmse_px = std::sqrt(se_photo_ / double(std::max<size_t>(1, faces_.size()) * model::kLandmarks));
   return w;
-}
-
-WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const fs::path& dir,
-                                  const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
-                                  render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
-                                  bool eta_fitted) {
-  ResultsWriter w(ctx, m, dir, f);
-  std::vector<size_t> all(in.jobs.size());
-  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
-  w.add(in, all, estimates, rr);
-  return w.finish(in, shared_identity && in.jobs.size() > 1 ? &estimates[0] : nullptr, eta_fitted);
 }
 
 }  // namespace auface::cli

@@ -54,10 +54,6 @@ std::vector<std::vector<size_t>> photo_windows(const PreparedInputs& in, int64_t
 // by this one's prepared jobs) let go of its crops and, when in.streamed, of its pixels.
 std::vector<size_t> next_window(PreparedInputs& in, std::vector<size_t>& loaded, const std::vector<size_t>& jobs,
                                 const InputReading& reading, const frontend::PrepareOptions& prep, const char* command);
-// Both, for every input at once; InputError when no photo has a usable face.
-PreparedInputs prepare_inputs(const std::vector<std::string>& inputs, const InputReading& reading,
-                              const FaceFinding& find, const frontend::PrepareOptions& prep, const char* command);
-
 // The camera of the fit: "weak" (the paper's weak perspective, Eq. 11; the default) or
 // "pinhole" (docs/fit.md has the measurements of both). A pinhole's focal length (35 mm
 // equivalent, on the diagonal) is focal_35mm, else the photo's EXIF, with the principal point
@@ -105,16 +101,12 @@ class ResultsWriter {
   const model::FaceModel& m_;
   std::filesystem::path dir_;
   ops::AuProbability f_;
+  model::FaceModel grey_;  // the model with a uniform grey albedo (the shape pictures)
+  Tensor grey_albedo_;     // its mean albedo on the device
   std::string csv_;
   std::vector<std::string> params_;  // each face's params.json entry, serialised
   nlohmann::json faces_ = nlohmann::json::array();
   double se_photo_ = 0;
 };
-
-// Every job at once (ResultsWriter): estimates one per job, rr their render.
-WrittenResults write_face_results(vk::Context& ctx, const model::FaceModel& m, const std::filesystem::path& dir,
-                                  const PreparedInputs& in, const std::vector<render::FaceParams>& estimates,
-                                  render::FaceRenderer& rr, const ops::AuProbability& f, bool shared_identity,
-                                  bool eta_fitted);
 
 }  // namespace auface::cli

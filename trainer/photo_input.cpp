@@ -45,8 +45,7 @@ void for_each_photo(const std::vector<std::string>& inputs, const InputReading& 
       if (!folder && io::is_video_file(f)) {
         int kept = 0, i = 0;
         try {
-          if (frames.every < 1) throw InputError("--every must be 1 or more");
-          if (frames.max_frames < 0) throw InputError("--max-frames must be 0 (no limit) or more");
+          io::check_frame_selection(frames);
           io::VideoReader video(f);
           for (;; i += frames.every) {
             if (frames.max_frames > 0 && kept >= frames.max_frames) break;

@@ -35,6 +35,23 @@ render::FaceParams warm_start(const model::FaceModel& m, const ops::Center& c, c
   return p;
 }
 
+// The stages of a window whose identity is known: fit_stages(o) without beta and eta, and
+// with photo_steps photometric steps (-1: a third of o's).
+std::vector<Stage> window_stages(const FitOptions& o, int photo_steps) {
+  if (!o.stages.empty()) return without_identity(o.stages);
+  FitOptions c = o;
+  c.fit_eta = false;  // eta is the subject's: known, so the landmark stage may use gauss-newton again
+  c.photo_steps = photo_steps >= 0 ? photo_steps : (o.photo_steps + 2) / 3;
+  return without_identity(fit_stages(c));
+}
+
+// o without the temporal term (frames that are not consecutive, or not one subject's).
+FitOptions without_temporal(FitOptions o) {
+  o.w_temporal = 0;
+  for (Stage& s : o.stages) s.weights[Term::Temporal] = 0;
+  return o;
+}
+
 }  // namespace
 
 WindowInputs select_frames(const WindowInputs& clip, const std::vector<size_t>& frames) {
@@ -74,14 +91,6 @@ std::vector<size_t> spread_frames(size_t frames, int64_t count) {
   return out;
 }
 
-std::vector<Stage> window_stages(const FitOptions& o, int photo_steps) {
-  if (!o.stages.empty()) return without_identity(o.stages);
-  FitOptions c = o;
-  c.fit_eta = false;  // eta is the subject's: known, so the landmark stage may use gauss-newton again
-  c.photo_steps = photo_steps >= 0 ? photo_steps : (o.photo_steps + 2) / 3;
-  return without_identity(fit_stages(c));
-}
-
 SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
                             const std::vector<std::vector<size_t>>& windows, const FitOptions& o,
                             const SequenceOptions& so, const LoadFrames& load, const FramesDone& done) {
@@ -110,10 +119,7 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
     FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
     if (!in.cameras.empty()) fitter.set_cameras(in.cameras);
     shown.phase = "identity";
-    FitOptions io = with_progress(o);
-    io.w_temporal = 0;  // the keyframes are not consecutive
-    for (Stage& s : io.stages) s.weights[Term::Temporal] = 0;
-    rep.identity = fitter.fit(io);
+    rep.identity = fitter.fit(without_temporal(with_progress(o)));  // the keyframes are not consecutive
     rep.identity_frames = in.frames;
     rep.subject = rep.identity.params[0];
   }
@@ -129,13 +135,9 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
     if (!in.frames.empty()) {
       FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
       if (!in.cameras.empty()) fitter.set_cameras(in.cameras);
-      FitOptions fo = with_progress(o);
       // Frames in order: the temporal term runs on from the window before (one subject only).
+      FitOptions fo = o.share_identity ? with_progress(o) : without_temporal(with_progress(o));
       fitter.objective().set_temporal_anchor(have_previous && o.share_identity ? previous.alpha : std::vector<float>{});
-      if (!o.share_identity) {
-        fo.w_temporal = 0;
-        for (Stage& s : fo.stages) s.weights[Term::Temporal] = 0;
-      }
       if (identity_pass) {
         if (!have_previous) {  // the keyframe nearest the window's first frame
           const auto gap = [&](size_t k) {

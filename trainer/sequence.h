@@ -72,10 +72,6 @@ std::vector<std::vector<size_t>> consecutive_windows(size_t frames, int64_t wind
 // `count` frames of `frames`, evenly spread (the centres of equal parts), in order.
 std::vector<size_t> spread_frames(size_t frames, int64_t count);
 
-// The stages of a window whose identity is known: fit_stages(o) without beta and eta, and
-// with photo_steps photometric steps (-1: a third of o's).
-std::vector<Stage> window_stages(const FitOptions& o, int photo_steps);
-
 using LoadFrames = std::function<WindowInputs(const std::vector<size_t>& frames)>;
 using FramesDone = std::function<void(const WindowInputs& in, const FitReport& fit, FaceFitter& fitter)>;
 

@@ -26,11 +26,6 @@ bool extension_in(const std::string& path, std::initializer_list<const char*> ki
   return std::any_of(kinds.begin(), kinds.end(), [&](const char* k) { return e == k; });
 }
 
-void check(const FrameSelection& s) {
-  if (s.every < 1) throw InputError("--every must be 1 or more");
-  if (s.max_frames < 0) throw InputError("--max-frames must be 0 (no limit) or more");
-}
-
 Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
   Image img;
   img.width = w, img.height = h, img.channels = 3;
@@ -42,6 +37,11 @@ Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
 }
 }  // namespace
 
+void check_frame_selection(const FrameSelection& s) {
+  if (s.every < 1) throw InputError("--every must be 1 or more");
+  if (s.max_frames < 0) throw InputError("--max-frames must be 0 (no limit) or more");
+}
+
 bool is_video_file(const std::string& path) {
   return extension_in(path, {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"});
 }
@@ -51,7 +51,7 @@ bool is_image_file(const std::string& path) {
 }
 
 std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s) {
-  check(s);
+  check_frame_selection(s);
   std::vector<std::string> all;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(folder, ec)) {
@@ -95,20 +95,6 @@ bool VideoReader::read(int index, Image& out) {
     throw InputError("decoding frame " + std::to_string(index) + " of video '" + path_ + "' failed: " + in.geterror());
   out = to_rgb(raw, spec.width, spec.height, spec.nchannels);
   return true;
-}
-
-std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s) {
-  check(s);
-  VideoReader video(path);
-  std::vector<Frame> frames;
-  for (int i = 0;; i += s.every) {
-    if (s.max_frames > 0 && frames.size() >= size_t(s.max_frames)) break;
-    Frame f{i, {}};
-    if (!video.read(i, f.image)) break;
-    frames.push_back(std::move(f));
-  }
-  if (frames.empty()) throw InputError("video '" + path + "' holds no frame that could be decoded");
-  return frames;
 }
 
 }  // namespace auface::io

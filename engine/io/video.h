@@ -15,6 +15,9 @@ struct FrameSelection {
   int max_frames = 0;
 };
 
+// InputError for --every under 1 or --max-frames under 0.
+void check_frame_selection(const FrameSelection& s);
+
 // By extension: .mp4 .mov .avi .mkv .webm .m4v .mpg .mpeg (case-insensitive).
 bool is_video_file(const std::string& path);
 // By extension: .png .jpg .jpeg .tif .tiff .bmp .exr .webp (case-insensitive): the stills
@@ -22,13 +25,6 @@ bool is_video_file(const std::string& path);
 bool is_image_file(const std::string& path);
 // The image files of a folder, sorted by name (is_image_file).
 std::vector<std::string> frame_files(const std::string& folder, const FrameSelection& s);
-
-struct Frame {
-  int index = 0;  // in the video, 0-based
-  Image image;    // RGB, as read_image_rgb
-};
-// InputError naming the file when it cannot be opened or decoded, or holds no frame.
-std::vector<Frame> read_video_frames(const std::string& path, const FrameSelection& s);
 
 // One open video, read frame by frame in any order (sequence fits read their windows' frames
 // again after a first pass over all of them). InputError naming the file when it cannot be
