@@ -174,6 +174,14 @@ TEST(AuDetect, F1OnHandMadeTables) {
   // AU b (odd entries): pred 0,1,0,1,1,0 vs lab 0,1,0,1,9,1 -> TP 2, FP 0, FN 1
   EXPECT_NEAR(s[1].f1(), 4.0 / 5.0, 1e-12);
   EXPECT_NEAR(au::average_f1(s), 0.5 * (6.0 / 7.0 + 0.8), 1e-12);
+  // A third AU with true negatives only has no F1: the mean leaves it out; one false positive
+  // makes it 0 and counts.
+  auto s3 = s;
+  s3.push_back(au::AuScore{});
+  s3.back().tn = 6;
+  EXPECT_NEAR(au::average_f1(s3), 0.5 * (6.0 / 7.0 + 0.8), 1e-12);
+  s3.back().fp = 1;
+  EXPECT_NEAR(au::average_f1(s3), (6.0 / 7.0 + 0.8) / 3.0, 1e-12);
   const auto d = au::detect({0.15f, 0.3f, 0.0f}, ops::AuProbability{});
   EXPECT_EQ(d.occurrence, (std::vector<int>{0, 1, 0}));  // p(tau) = 0.5 is not > 0.5
   EXPECT_NEAR(d.probability[0], 0.5, 1e-12);

@@ -53,7 +53,7 @@ const fs::path& config() {
          "schedule: {log_every: 1, checkpoint_every: 2, keep: 2, validate_every: 4, validate_images: 3}\n"
          "stages:\n"
          "  - {name: one, sampling: triplets, group: 3, steps: 4, lr: 2.0e-3,\n"
-         "     terms: {img: 1, lmk: 3.0e-2, id: 1.0e-2, sp_beta: 1.0e-4}}\n"
+         "     terms: {img: 1, lmk: 3.0e-2, id: 1.0e-2, sp_beta: 1.0e-4, params: 1.0e-2}}\n"
          "  - {name: two, sampling: labelled, steps: 4, lr: 1.0e-3, lr_floor: 0.5,\n"
          "     terms: {img: 1, lmk: 3.0e-2, au_label: 0.1, sp_alpha: 1.0e-4}}\n";
     return d / "small.yaml";
@@ -83,12 +83,15 @@ TEST(CliTrain, TrainsTwoStagesAndLogsEveryTerm) {
       ++validations;
       EXPECT_GT(j["vertex_error_mm"].get<double>(), 0.0);
       EXPECT_GT(j["mean_face_vertex_error_mm"].get<double>(), 0.0);
+      EXPECT_GT(j["aligned_vertex_error_mm"].get<double>(), 0.0);
+      EXPECT_GT(j["mean_face_aligned_vertex_error_mm"].get<double>(), 0.0);
       continue;
     }
     ++steps;
     for (const char* k : {"loss", "lr", "grad_norm", "skipped", "images_per_s", "img", "lmk"})
       EXPECT_TRUE(j.contains(k)) << k;
     EXPECT_EQ(j.contains("id"), j["stage"] == "one");
+    EXPECT_EQ(j.contains("params"), j["stage"] == "one");
     EXPECT_EQ(j.contains("au_label"), j["stage"] == "two");
   }
   EXPECT_EQ(steps, 8);
@@ -142,6 +145,46 @@ TEST(CliTrain, ResumeIsBitIdenticalAndSurvivesKills) {
   }
 }
 
+// The network learns what it is shown: trained on six labelled images alone, it gives their
+// AUs back in validation (the validation scores the head's own AU activations).
+TEST(CliTrain, ANetworkLearnsTheAusOfItsTrainingImages) {
+  config();
+  {
+    std::ifstream in(work() / "synth" / "manifest.jsonl");
+    std::ofstream out(work() / "synth" / "six.jsonl");
+    std::string line;
+    for (int n = 0; n < 6 && std::getline(in, line);) {
+      auto j = nlohmann::json::parse(line);
+      if (j.value("split", "train") != "train") continue;
+      out << j.dump() << "\n";
+      ++n;
+    }
+  }
+  const fs::path cfg = work() / "six.yaml", out = work() / "six_run";
+  std::ofstream(cfg) << "model: test.h5\nnetwork: {arch: tiny, norm: group, size: 32}\n"
+                        "data: {train: synth/six.jsonl, val: synth/six.jsonl, val_split: train, skin_mask: false}\n"
+                        "batch: 6\nseed: 3\n"
+                        "schedule: {log_every: 10, checkpoint_every: 100, keep: 1, validate_every: 100, "
+                        "validate_images: 6}\n"
+                        "stages:\n  - {name: aus, sampling: plain, steps: 100, lr: 3.0e-3, terms: {au_label: 1}}\n";
+  const Proc p = run(kAuface + " train " + cfg.string() + " -o " + out.string() + " --quiet");
+  ASSERT_EQ(p.status, 0) << p.out;
+  std::ifstream in(out / "metrics.jsonl");
+  std::string line;
+  double f1 = -1, first_loss = -1, last_loss = -1;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.value("validation", false)) {
+      f1 = j["au_f1"].get<double>();
+    } else {
+      last_loss = j["au_label"].get<double>();
+      if (first_loss < 0) first_loss = last_loss;
+    }
+  }
+  EXPECT_LT(last_loss, 0.2 * first_loss) << "the label loss on six images falls";
+  EXPECT_GT(f1, 0.8) << "validation on the training images finds their AUs";
+}
+
 TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
   config();
   auto expect = [&](const std::string& yaml, const std::string& message) {
@@ -161,6 +204,20 @@ TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
       "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: resnet50, size: 1024}\nbatch: 15\n"
       "stages:\n  - {steps: 2, terms: {img: 1}}\n",
       "needs");
+  {  // the params term on rows without ground truth
+    std::ifstream in(work() / "synth" / "manifest.jsonl");
+    std::ofstream out(work() / "synth" / "no_params.jsonl");
+    std::string line;
+    while (std::getline(in, line)) {
+      auto j = nlohmann::json::parse(line);
+      j.erase("params");
+      out << j.dump() << "\n";
+    }
+  }
+  expect(
+      "model: test.h5\ndata: {train: synth/no_params.jsonl}\nnetwork: {arch: tiny, size: 32}\nbatch: 3\n"
+      "stages:\n  - {name: sup, steps: 2, terms: {lmk: 1, params: 1}}\n",
+      "stage 'sup' has the params term");
 }
 
 // A trained checkpoint on new images (the held-out subjects' frames, with their landmark

@@ -71,6 +71,15 @@ struct Rig {
     std::vector<float> labels(size_t(2 * m.au_count()), 9.0f);
     labels[0] = 1, labels[1] = 0, labels[size_t(m.au_count()) + 2] = 1;
     obj.au_labels().upload(labels);
+    // The params term's targets: the target renders' shape coefficients.
+    const auto truth = faces_with_cameras(5);
+    std::vector<float> tb, ta;
+    for (const auto& f : truth) {
+      tb.insert(tb.end(), f.beta.begin(), f.beta.end());
+      ta.insert(ta.end(), f.alpha.begin(), f.alpha.end());
+    }
+    obj.target_beta().upload(tb);
+    obj.target_alpha().upload(ta);
     const auto faces = faces_with_cameras(9);
     for (int64_t b = 0; b < 2; ++b) obj.renderer().set_params(b, faces[size_t(b)]);
     grad = Tensor::empty(ctx, {obj.layout().size}, DType::f32, "grad");
@@ -104,6 +113,7 @@ train::LossWeights all_terms() {
   w[Term::AuLabel] = 0.1f;
   w[Term::AuCorr] = 0.1f;
   w[Term::Temporal] = 0.1f;
+  w[Term::Params] = 0.1f;
   return w;
 }
 
@@ -388,6 +398,61 @@ TEST_F(VkTest, ObjectiveTemporalTermMatchesItsFormula) {
   // The anchor must fit the model's AUs and be finite.
   EXPECT_THROW(s.obj.set_temporal_anchor(std::vector<float>(size_t(K + 1), 0.0f)), InputError);
   EXPECT_THROW(s.obj.set_temporal_anchor(std::vector<float>(size_t(K), NAN)), InputError);
+}
+
+// The params term: w / B sum_b |beta_b - beta*_b|^2 + |alpha_b - alpha*_b|^2 against the
+// uploaded targets; value and gradient against the formula in double, central differences of
+// the GPU value, no gradient outside beta and alpha, bit-identical reruns.
+TEST_F(VkTest, ObjectiveParamsTermMatchesItsFormula) {
+  const auto& m = test_model();
+  Rig s(ctx(), m);
+  const int64_t K = m.au_count(), N = s.obj.target_beta().dim(1), B = 2;
+  ASSERT_GT(K, 1);
+  ASSERT_GT(N, 1);
+  const float w = 0.3f;
+  train::LossWeights pw;
+  pw[Term::Params] = w;
+  const auto g = s.run(ctx(), pw);
+  const double value = s.obj.values()[size_t(Term::Params)];
+  EXPECT_EQ(0, std::memcmp(g.data(), s.run(ctx(), pw).data(), g.size() * 4)) << "bit-identical repeat";
+  const auto& l = s.obj.layout();
+  const auto beta = s.obj.renderer().beta.download<float>(), alpha = s.obj.renderer().alpha.download<float>();
+  const auto tb = s.obj.target_beta().download<float>(), ta = s.obj.target_alpha().download<float>();
+  double want = 0;
+  std::vector<double> gb(size_t(B * N)), ga(size_t(B * K));
+  for (int64_t i = 0; i < B * N; ++i) {
+    const double d = double(beta[size_t(i)]) - tb[size_t(i)];
+    want += w / double(B) * d * d, gb[size_t(i)] = 2 * w / double(B) * d;
+  }
+  for (int64_t i = 0; i < B * K; ++i) {
+    const double d = double(alpha[size_t(i)]) - ta[size_t(i)];
+    want += w / double(B) * d * d, ga[size_t(i)] = 2 * w / double(B) * d;
+  }
+  ASSERT_GT(want, 0.0);
+  EXPECT_NEAR(value, want, 1e-5 * want);
+  const int64_t b0 = l.offset_of(Group::Beta), a0 = l.offset_of(Group::Alpha);
+  expect_close(std::vector<float>(g.begin() + b0, g.begin() + b0 + B * N), gb, 1e-5, "beta gradient");
+  expect_close(std::vector<float>(g.begin() + a0, g.begin() + a0 + B * K), ga, 1e-5, "alpha gradient");
+  for (int gi = 0; gi < render::kGroups; ++gi) {
+    if (Group(gi) == Group::Alpha || Group(gi) == Group::Beta) continue;
+    const int64_t o = l.offset[size_t(gi)], n = l.B * l.width[size_t(gi)];
+    for (int64_t i = 0; i < n; ++i) ASSERT_EQ(g[size_t(o + i)], 0.0f) << render::group_name(Group(gi));
+  }
+  Tensor coefficients = s.obj.renderer().coefficient_buffer();
+  const auto base = coefficients.download<float>();
+  for (int64_t at : {b0, b0 + N + 1, b0 + B * N - 1, a0, a0 + K + 2}) {
+    const float h = 1e-2f;
+    double v[2];
+    for (int side = 0; side < 2; ++side) {
+      auto c = base;
+      c[size_t(at)] += side ? h : -h;
+      coefficients.upload(c);
+      s.run(ctx(), pw);
+      v[side] = s.obj.values()[size_t(Term::Params)];
+    }
+    EXPECT_NEAR((v[1] - v[0]) / (2 * h), g[size_t(at)], 1e-3 + 1e-3 * std::abs(g[size_t(at)])) << "element " << at;
+  }
+  coefficients.upload(base);
 }
 
 // l2_reg: lambda / B |x|^2 with its gradient added.

@@ -49,8 +49,11 @@ void register_train(CLI::App& app, Action& action) {
             (long long)s.skipped_rows, s.resumed_from.empty() ? "" : "; resumed from ", s.resumed_from.c_str(),
             s.last_checkpoint.c_str());
         if (s.val_vertex_error_mm >= 0)
-          std::printf("validation: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f mm), AU F1 %.3f\n",
-                      s.val_landmark_rmse_px, s.val_vertex_error_mm, s.mean_face_vertex_error_mm, s.val_au_f1);
+          std::printf(
+              "validation: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f mm), aligned %.3f mm (mean "
+              "face %.3f mm), AU F1 %.3f\n",
+              s.val_landmark_rmse_px, s.val_vertex_error_mm, s.mean_face_vertex_error_mm, s.val_aligned_error_mm,
+              s.mean_face_aligned_error_mm, s.val_au_f1);
         return 0;
       };
     });

@@ -15,6 +15,7 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/landmarks.h"
+#include "render/face_params.h"
 
 namespace fs = std::filesystem;
 
@@ -277,6 +278,20 @@ std::vector<size_t> Sampler::batch(int64_t index) const {
   return out;
 }
 
+std::vector<float> ground_truth_shape(const std::string& params_file, const model::FaceModel& m, int64_t size) {
+  std::ifstream in(params_file);
+  if (!in) throw InputError("cannot read the parameters file '" + params_file + "'");
+  render::FaceParams p;
+  try {
+    p = render::params_from_json(nlohmann::json::parse(in), m, size);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("parameters file '" + params_file + "' is not valid JSON: " + e.what());
+  }
+  std::vector<float> out = p.beta;
+  out.insert(out.end(), p.alpha.begin(), p.alpha.end());
+  return out;
+}
+
 Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o,
                  std::vector<std::string>* skipped) {
   frontend::PrepareOptions po;
@@ -285,7 +300,7 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
   po.skin_mask = o.skin_mask;
   const size_t n = rows.size();
   std::vector<frontend::PreparedFace> faces(n);
-  std::vector<std::vector<float>> labels(n);
+  std::vector<std::vector<float>> labels(n), shapes(n);
   std::vector<std::string> errors(n);
   std::vector<std::exception_ptr> failures(n);  // anything else (out of memory, ...), rethrown as it was
   auto load = [&](size_t i) {
@@ -308,6 +323,7 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
         const auto it = s.au.find(fm.au_ids[k]);
         if (it != s.au.end()) labels[i][k] = float(it->second);
       }
+      if (!s.params.empty()) shapes[i] = ground_truth_shape(s.params, fm, o.size);
       faces[i] = std::move(f);
     } catch (const InputError& e) {
       errors[i] = m.path + ": row " + std::to_string(rows[i] + 1) + " (" + s.image + "): " + e.what();
@@ -345,13 +361,14 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
   }
   // Replacements copy their source row first; every readable row is then moved into place.
   Batch b;
-  b.images.resize(n), b.landmarks.resize(n), b.masks.resize(n), b.au_labels.resize(n);
+  b.images.resize(n), b.landmarks.resize(n), b.masks.resize(n), b.au_labels.resize(n), b.shapes.resize(n);
   for (size_t i = 0; i < n; ++i)
     if (use[i] != i) {
       b.images[i] = faces[use[i]].crop;
       b.landmarks[i] = faces[use[i]].landmarks;
       b.masks[i] = faces[use[i]].mask;
       b.au_labels[i] = labels[use[i]];
+      b.shapes[i] = shapes[use[i]];
     }
   for (size_t i = 0; i < n; ++i)
     if (use[i] == i) {
@@ -359,6 +376,7 @@ Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model
       b.landmarks[i] = std::move(faces[i].landmarks);
       b.masks[i] = std::move(faces[i].mask);
       b.au_labels[i] = std::move(labels[i]);
+      b.shapes[i] = std::move(shapes[i]);
     }
   return b;
 }

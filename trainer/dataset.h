@@ -95,6 +95,10 @@ struct LoadOptions {
 // its size and its same-subject groups, and its message is added to `skipped`; a group with
 // no readable row is an InputError. Rows that could not be read (missing, corrupt, no
 // landmarks) are named with their error.
+// A row's ground truth for the params term: beta (N) then alpha (K) from its parameters file
+// (the render schema); InputError naming the file when it cannot be read.
+std::vector<float> ground_truth_shape(const std::string& params_file, const model::FaceModel& m, int64_t size);
+
 Batch load_batch(const Manifest& m, const std::vector<size_t>& rows, const model::FaceModel& fm, const LoadOptions& o,
                  std::vector<std::string>* skipped = nullptr);
 

@@ -14,8 +14,14 @@ namespace auface::train {
 
 namespace {
 
-constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",        "id",      "sp_beta",
-                                            "sp_alpha", "sp_delta", "au_label", "au_corr", "temporal"};
+constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",       "id",       "sp_beta", "sp_alpha",
+                                            "sp_delta", "au_label", "au_corr", "temporal", "params"};
+
+// The params term's buffers: beta's B x N rows, then alpha's B x K at a bindable offset.
+int64_t params_alpha_offset(int64_t B, int64_t N, int64_t align) { return (B * N + align - 1) / align * align; }
+int64_t params_elements(int64_t B, int64_t N, int64_t K, int64_t align) {
+  return params_alpha_offset(B, N, align) + B * std::max<int64_t>(K, 1);
+}
 
 // The model restricted to the vertices `lm` (the landmarks' candidates), in the layout the
 // assembly kernels read (only mean, bases and masks are set: enough for assemble_forward/backward).
@@ -80,7 +86,8 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   gcolors_ = f32({B, V, 3}, "gcolors");
   grgb_ = f32({B, H_, W_, 3}, "grgb");
   photo_scratch_ = ops::make_photo_scratch(ctx, B * H_ * W_);
-  reg_scratch_ = ops::make_l2_reg_scratch(ctx, B * std::max({dm.N, dm.K, dm.A, int64_t(1)}));
+  reg_scratch_ = ops::make_l2_reg_scratch(
+      ctx, std::max(B * std::max({dm.N, dm.K, dm.A, int64_t(1)}), params_elements(B, dm.N, dm.K, slot_stride_)));
   pscratch_ = ops::make_project_scratch(ctx, B);
   nscratch_ = ops::make_normals_scratch(ctx, B, renderer_.topology());
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
@@ -106,6 +113,15 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   t_prev_ = f32({B, std::max<int64_t>(K, 1)}, "temporal previous frames");
   t_diff_ = f32({B, std::max<int64_t>(K, 1)}, "temporal differences");
   t_gdiff_ = f32({B, std::max<int64_t>(K, 1)}, "temporal gradient");
+  const int64_t N = dm.N;
+  tgt_off_ = params_alpha_offset(B, N, slot_stride_);
+  const int64_t total = params_elements(B, N, K, slot_stride_);
+  tgt_ = f32({total}, "params targets");
+  tgt_.fill(0.0f);
+  tgt_beta_ = tgt_.view(0, {B, N}, "target beta");
+  tgt_alpha_ = tgt_.view(tgt_off_, {B, std::max<int64_t>(K, 1)}, "target alpha");
+  p_diff_ = f32({total}, "params differences");
+  p_gdiff_ = f32({total}, "params gradient");
 }
 
 void Objective::set_temporal_anchor(const std::vector<float>& alpha) {
@@ -143,6 +159,22 @@ void Objective::record_temporal(vk::Recorder& rec, const render::Coefficients& x
     rec.copy(rows(t_gdiff_, 1, B), rows(t_prev_, 0, B - 1));
     ops::axpy(rec, -1.0f, t_prev_, g.alpha);
   }
+}
+
+// L_params: d = [beta - beta*; alpha - alpha*] (padding zero on both sides), value
+// w / B |d|^2 by l2_reg over the whole buffer (lambda w / B on a [1, n] view), gd = 2 w / B d,
+// added into g's beta and alpha.
+void Objective::record_params(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,
+                              float w) {
+  const int64_t B = B_, K = m_.au_count();
+  rec.fill(p_diff_, 0);
+  rec.copy(x.beta, p_diff_.view(0, x.beta.shape()));
+  if (K > 0) rec.copy(x.alpha, p_diff_.view(tgt_off_, x.alpha.shape()));
+  ops::axpy(rec, -1.0f, tgt_, p_diff_);
+  rec.fill(p_gdiff_, 0);
+  ops::l2_reg(rec, p_diff_.view(0, {1, p_diff_.numel()}), w / float(B), p_gdiff_, slot(Term::Params), reg_scratch_);
+  ops::axpy(rec, 1.0f, p_gdiff_.view(0, x.beta.shape()), g.beta);
+  if (K > 0) ops::axpy(rec, 1.0f, p_gdiff_.view(tgt_off_, x.alpha.shape()), g.alpha);
 }
 
 void Objective::upload_landmark_vertices(int64_t b) {
@@ -258,6 +290,7 @@ void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const r
   if (w[Term::SparseDelta] > 0)
     ops::l2_reg(rec, x.delta, w[Term::SparseDelta], g.delta, slot(Term::SparseDelta), reg_scratch_);
   if (w[Term::Temporal] > 0) record_temporal(rec, x, g, w[Term::Temporal]);
+  if (w[Term::Params] > 0) record_params(rec, x, g, w[Term::Params]);
 }
 
 std::array<double, kTerms> Objective::values() const {

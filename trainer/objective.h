@@ -37,11 +37,12 @@ enum class Term : int {
   SparseDelta,
   AuLabel,
   AuCorr,
-  Temporal
+  Temporal,
+  Params
 };
-inline constexpr int kTerms = 10;
+inline constexpr int kTerms = 11;
 // Names as configs and logs spell them: img, lmk, G, id, sp_beta, sp_alpha, sp_delta, au_label, au_corr,
-// temporal.
+// temporal, params.
 const char* term_name(Term t);
 Term term_from_name(const std::string& name);  // InputError listing the names
 
@@ -71,6 +72,10 @@ class Objective {
   Tensor skin_mask() const { return mask_; }       // f32[B,H,W], 1 = skin (ones at first)
   Tensor landmarks() const { return lm_target_; }  // f32[B,68,2] pixels (y down, centres at +0.5)
   Tensor au_labels() const { return labels_; }     // f32[B,K]: 0, 1, other = not coded (9 at first)
+  // The params term's targets (not in the paper: synthetic data's ground truth): identity
+  // f32[B,N] and AU activations f32[B,K], zero at first.
+  Tensor target_beta() const { return tgt_beta_; }
+  Tensor target_alpha() const { return tgt_alpha_; }
   // The model vertex of each of image b's landmarks (the model's landmarks at first): a
   // landmark vertex or a vertex of the jaw contour's lines (model/contour.h; InputError
   // otherwise). The renderer's landmarks_2d follows.
@@ -81,6 +86,10 @@ class Objective {
   // the batch: K values) when one is set; without one the sum starts at b = 1. Read at record
   // time: set the anchor before recording.
   void set_temporal_anchor(const std::vector<float>& alpha);
+  // The params term (training on synthetic data, whose rows carry the parameters they were
+  // rendered from; not in the paper): w / B sum_b (|beta_b - beta*_b|^2 + |alpha_b - alpha*_b|^2),
+  // the shape coefficients against target_beta() / target_alpha(). Pose, light and albedo are
+  // left out: an aligned crop moves the pose, and only the shape enters the vertex error.
   // Records the terms of w with positive weight for x, and their backward into g. Throws
   // InputError for a negative or non-finite weight or a batch L_id cannot group.
   void record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, const LossWeights& w);
@@ -105,6 +114,7 @@ class Objective {
   void upload_landmark_vertices(int64_t b);  // the renderer's vertices of image b, and their candidate rows
   void prepare(const LossWeights& w);
   void record_temporal(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, float w);
+  void record_params(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, float w);
 
   vk::Context& ctx_;
   const model::FaceModel& m_;
@@ -129,6 +139,10 @@ class Objective {
   // The temporal term: the anchor, each frame's previous frame, the differences, their gradient.
   Tensor t_anchor_row_, t_prev_, t_diff_, t_gdiff_;
   bool t_anchor_ = false;
+  // The params term: targets and differences in one buffer each, beta's rows then alpha's at an
+  // offset the device can bind (tgt_off_ floats).
+  Tensor tgt_, tgt_beta_, tgt_alpha_, p_diff_, p_gdiff_;
+  int64_t tgt_off_ = 0;
   // AU-aware terms, made on first use.
   std::unique_ptr<ops::AuCorrTables> corr_;
   std::unique_ptr<ops::DgTemplate> dg_;

@@ -349,7 +349,8 @@ const render = {
           "step", "", true);
     chart(box, "line", undefined, [{label: "images / s", data: xy(s.steps, "images_per_s")}], "step", "images / s");
     if (s.validation.length) {
-      const keys = ["landmark_rmse_px", "vertex_error_mm", "mean_face_vertex_error_mm", "photometric", "au_f1"];
+      const keys = ["landmark_rmse_px", "vertex_error_mm", "mean_face_vertex_error_mm", "aligned_vertex_error_mm",
+                    "mean_face_aligned_vertex_error_mm", "photometric", "au_f1"];
       chart(box, "line", undefined, keys.filter(k => s.validation.some(v => typeof v[k] === "number" && v[k] >= 0))
             .map(k => ({label: k, data: xy(s.validation, k), pointRadius: 2})), "step", "validation");
     }

@@ -41,7 +41,10 @@ void FaceTrainStep::set_batch(const Batch& b) {
   if (n != B_)
     throw InputError("train: a batch of " + std::to_string(n) + " images for a step of " + std::to_string(B_));
   if (int64_t(b.landmarks.size()) != B_) throw InputError("train: one landmark set per image is needed");
-  std::vector<float> input(size_t(B_ * 3 * P)), rgb, lms, mask, labels;
+  const int64_t N = objective_.target_beta().dim(1);
+  std::vector<float> input(size_t(B_ * 3 * P)), rgb, lms, mask, labels, beta(size_t(B_ * N), 0.0f),
+      alpha(size_t(objective_.target_alpha().numel()), 0.0f);
+  without_shapes_ = -1;
   rgb.reserve(size_t(B_ * 3 * P));
   for (int64_t i = 0; i < B_; ++i) {
     const io::Image& img = b.images[size_t(i)];
@@ -66,6 +69,16 @@ void FaceTrainStep::set_batch(const Batch& b) {
     } else {
       labels.insert(labels.end(), size_t(std::max<int64_t>(K, 1)), 9.0f);
     }
+    const std::vector<float>* sh = size_t(i) < b.shapes.size() ? &b.shapes[size_t(i)] : nullptr;
+    if (sh && !sh->empty()) {
+      if (int64_t(sh->size()) != N + K)
+        throw InputError("train: ground truth of image " + std::to_string(i) + " has " + std::to_string(sh->size()) +
+                         " values; the model needs " + std::to_string(N + K) + " (identity, then AUs)");
+      std::copy(sh->begin(), sh->begin() + N, beta.begin() + i * N);
+      std::copy(sh->begin() + N, sh->end(), alpha.begin() + i * K);
+    } else if (without_shapes_ < 0) {
+      without_shapes_ = i;
+    }
   }
   Tensor in = net_->input();
   in.upload(input);
@@ -73,6 +86,14 @@ void FaceTrainStep::set_batch(const Batch& b) {
   objective_.landmarks().upload(lms);
   objective_.skin_mask().upload(mask);
   objective_.au_labels().upload(labels);
+  objective_.target_beta().upload(beta);
+  objective_.target_alpha().upload(alpha);
+}
+
+void FaceTrainStep::check_targets(const LossWeights& w) const {
+  if (w[Term::Params] > 0 && without_shapes_ >= 0)
+    throw InputError("train: the params term needs every image's ground-truth parameters; image " +
+                     std::to_string(without_shapes_) + " of the batch has none (a manifest row without \"params\")");
 }
 
 void FaceTrainStep::record_forward_backward(vk::Recorder& rec, const LossWeights& w) {
@@ -104,6 +125,7 @@ StepResult FaceTrainStep::result() const {
 
 StepResult FaceTrainStep::run() {
   if (!has_recording_) throw Error("train: record() the step before run()");
+  check_targets(recorded_);
   rec_.run();
   const StepResult r = result();
   if (r.optim.last_ok) ++net_->batches_tracked;
@@ -120,10 +142,12 @@ StepResult FaceTrainStep::submit_once(const std::function<void(vk::Recorder&)>& 
 }
 
 StepResult FaceTrainStep::evaluate(const LossWeights& w) {
+  check_targets(w);
   return submit_once([&](vk::Recorder& rec) { record_forward_backward(rec, w); });
 }
 
 StepResult FaceTrainStep::predict(const LossWeights& w) {
+  check_targets(w);
   return submit_once([&](vk::Recorder& rec) {
     net_->record_forward(rec, false);
     head_.record_decode(rec, net_->output());

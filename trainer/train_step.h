@@ -24,6 +24,7 @@ struct Batch {
   std::vector<std::vector<float>> landmarks;  // 68 x 2 pixels in the crop
   std::vector<std::vector<float>> masks;      // size x size skin masks ({} = all ones)
   std::vector<std::vector<float>> au_labels;  // K per image: 0, 1, other = not coded ({} = none)
+  std::vector<std::vector<float>> shapes;     // ground truth beta (N) then alpha (K) ({} = none: no params term)
   std::vector<std::string> skipped;           // rows replaced because they could not be read
 };
 
@@ -64,7 +65,8 @@ class FaceTrainStep {
 
  private:
   void record_forward_backward(vk::Recorder& rec, const LossWeights& w);
-  StepResult result() const;  // the terms and the optimiser's status of the last submission
+  void check_targets(const LossWeights& w) const;  // InputError: params term without ground truth
+  StepResult result() const;                       // the terms and the optimiser's status of the last submission
   StepResult submit_once(const std::function<void(vk::Recorder&)>& body);
   vk::Context& ctx_;
   int64_t B_, size_;
@@ -75,6 +77,7 @@ class FaceTrainStep {
   vk::Recorder rec_;
   LossWeights recorded_{};
   bool has_recording_ = false;
+  int64_t without_shapes_ = -1;  // the first image of the batch without ground truth (-1: none)
 };
 
 }  // namespace auface::train

@@ -12,6 +12,7 @@
 
 #include "au/detect.h"
 #include "error.h"
+#include "eval/geometry.h"
 #include "io/atomic_file.h"
 #include "io/safetensors.h"
 #include "model/face_model.h"
@@ -71,6 +72,9 @@ std::string eta_text(double s) {
 
 struct Validation {
   double landmark_rmse_px = 0, photometric = 0, vertex_error_mm = -1, mean_face_error_mm = -1, au_f1 = -1;
+  // The same after a similarity (Umeyama: scale, rotation, translation) of each shape onto the
+  // ground truth: one photo does not tell a face's size from its distance, and NoW aligns too.
+  double aligned_error_mm = -1, mean_face_aligned_error_mm = -1;
   int64_t images = 0;
 };
 
@@ -102,7 +106,19 @@ Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<
   LossWeights w;
   w[Term::Image] = 1.0f;
   w[Term::Landmark] = 1.0f;
-  double se = 0, photo = 0, verr = 0, merr = 0;
+  double se = 0, photo = 0, verr = 0, merr = 0, averr = 0, amerr = 0;
+  const std::vector<double> mean_face(m.mean.begin(), m.mean.end());
+  // Mean distance of the vertices of `shape` to `gt` after the similarity that fits them best.
+  auto aligned = [&](const std::vector<double>& shape, const std::vector<double>& gt) {
+    const eval::Similarity t = eval::procrustes(shape.data(), gt.data(), int64_t(m.vertices));
+    double e = 0;
+    for (int64_t k = 0; k < m.vertices; ++k) {
+      const auto p = t.apply(shape.data() + 3 * k);
+      e += std::sqrt(std::pow(p[0] - gt[size_t(3 * k)], 2) + std::pow(p[1] - gt[size_t(3 * k + 1)], 2) +
+                     std::pow(p[2] - gt[size_t(3 * k + 2)], 2));
+    }
+    return e;
+  };
   int64_t with_gt = 0, photo_batches = 0;
   std::vector<int> pred;
   std::vector<float> labels;
@@ -115,8 +131,11 @@ Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<
     const StepResult r = step.predict(w);
     photo += r.terms[size_t(Term::Image)];
     ++photo_batches;
+    // The render chain ran from the head's coefficients: the shape and landmarks are the
+    // renderer's outputs, the AU activations the head's (the renderer's own coefficient buffer
+    // is not what it drew).
     render::FaceRenderer& rr = step.objective().renderer();
-    const auto alpha = rr.alpha.download<float>();
+    const auto alpha = step.head().group("alpha").download<float>();
     for (int64_t i = 0; i < B && first + i < n; ++i) {
       const auto lm = rr.landmarks_2d(i);
       for (size_t k = 0; k < lm.size(); ++k) se += std::pow(double(lm[k]) - b.landmarks[size_t(i)][k], 2);
@@ -136,6 +155,9 @@ Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<
         verr += std::sqrt(d2);
         merr += std::sqrt(d0);
       }
+      const std::vector<double> gt(sg.begin(), sg.end());
+      averr += aligned(std::vector<double>(sp.begin(), sp.end()), gt);
+      amerr += aligned(mean_face, gt);
       ++with_gt;
     }
   }
@@ -145,6 +167,8 @@ Validation validate(FaceTrainStep& step, const Manifest& val, const std::vector<
   if (with_gt > 0) {
     v.vertex_error_mm = verr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
     v.mean_face_error_mm = merr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
+    v.aligned_error_mm = averr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
+    v.mean_face_aligned_error_mm = amerr / double(with_gt * int64_t(V)) * model::mm_per_unit(m);
   }
   const auto scores = au::score(pred, labels, m.au_count());
   bool any = false;
@@ -170,6 +194,12 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     trains.push_back((s.manifest.empty() ? train_all : read_manifest(file)).select(c.train_split));
     if (trains.back().rows.empty())
       throw InputError("train: manifest '" + file + "' has no rows of split '" + c.train_split + "'");
+    if (s.weights[Term::Params] > 0)
+      for (size_t r = 0; r < trains.back().rows.size(); ++r)
+        if (trains.back().rows[r].params.empty())
+          throw InputError("train: stage '" + s.name + "' has the params term, but the row of '" +
+                           trains.back().rows[r].image + "' in '" + file +
+                           "' has no \"params\" (ground truth): drop the term or use a synthetic manifest");
     try {
       samplers.emplace_back(trains.back(), sampling_from_name(s.sampling), c.batch, s.group, c.seed + 1000003ull * i,
                             s.mix);
@@ -269,20 +299,26 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
                         {"images", v.images},
                         {"landmark_rmse_px", v.landmark_rmse_px},
                         {"photometric", v.photometric}};
-    if (v.vertex_error_mm >= 0)
+    if (v.vertex_error_mm >= 0) {
       j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
+      j["aligned_vertex_error_mm"] = v.aligned_error_mm;
+      j["mean_face_aligned_vertex_error_mm"] = v.mean_face_aligned_error_mm;
+    }
     if (v.au_f1 >= 0) j["au_f1"] = v.au_f1;
     log << j.dump() << "\n";
     log.flush();
     sum.val_landmark_rmse_px = v.landmark_rmse_px;
     sum.val_vertex_error_mm = v.vertex_error_mm;
     sum.mean_face_vertex_error_mm = v.mean_face_error_mm;
+    sum.val_aligned_error_mm = v.aligned_error_mm;
+    sum.mean_face_aligned_error_mm = v.mean_face_aligned_error_mm;
     sum.val_au_f1 = v.au_f1;
     if (!o.quiet)
-      std::fprintf(
-          stderr,
-          "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), AU F1 %.3f\n",
-          (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.au_f1);
+      std::fprintf(stderr,
+                   "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), aligned "
+                   "%.3f mm (mean face %.3f), AU F1 %.3f\n",
+                   (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.aligned_error_mm,
+                   v.mean_face_aligned_error_mm, v.au_f1);
   };
   // The batch of global step g; with prefetch, the next one loads on a worker thread while
   // this step runs (one batch ahead: memory stays bounded; batches are pure functions of

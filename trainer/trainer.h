@@ -28,6 +28,7 @@ struct RunSummary {
   double seconds = 0, images_per_s = 0;
   std::string last_checkpoint, resumed_from;
   double val_landmark_rmse_px = -1, val_vertex_error_mm = -1, val_au_f1 = -1, mean_face_vertex_error_mm = -1;
+  double val_aligned_error_mm = -1, mean_face_aligned_error_mm = -1;  // after a similarity onto the truth
 };
 
 RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions& o);

@@ -72,8 +72,10 @@ std::vector<AuScore> score(const std::vector<int>& pred, const std::vector<float
 
 double average_f1(const std::vector<AuScore>& s) {
   double sum = 0;
-  for (const auto& a : s) sum += a.f1();
-  return s.empty() ? 0.0 : sum / s.size();
+  int64_t defined = 0;
+  for (const auto& a : s)
+    if (a.tp + a.fp + a.fn > 0) sum += a.f1(), ++defined;
+  return defined ? sum / double(defined) : 0.0;
 }
 
 }  // namespace auface::au

@@ -29,7 +29,9 @@ struct AuScore {
   double f1() const;  // 2 TP / (2 TP + FP + FN); 0 when undefined
 };
 // predictions and labels [frames, K]; labels other than 0/1 (e.g. 9) are excluded per entry.
-// Returns K scores; average_f1() is their mean (the "Avg." column of the paper's Table 5).
+// Returns K scores; average_f1() is their mean (the "Avg." column of the paper's Table 5) over
+// the AUs whose F1 is defined: an AU never labelled present and never predicted (only true
+// negatives) is left out rather than counted as 0.
 std::vector<AuScore> score(const std::vector<int>& predictions, const std::vector<float>& labels, int64_t K);
 double average_f1(const std::vector<AuScore>& s);
 
