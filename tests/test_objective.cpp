@@ -455,6 +455,47 @@ TEST_F(VkTest, ObjectiveParamsTermMatchesItsFormula) {
   coefficients.upload(base);
 }
 
+// freeze_eta: with the AU blendshapes of a fixed eta materialised, every term's value and the
+// gradient of every group but eta (then zero) are those of the general chain; images with
+// different eta are refused (the general chain stays).
+TEST_F(VkTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
+  const auto& m = test_model();
+  Rig s(ctx(), m);
+  EXPECT_FALSE(s.obj.freeze_eta(s.obj.renderer().coefficients())) << "the rig's images have different eta";
+  EXPECT_FALSE(s.obj.eta_frozen());
+  const auto faces = random_faces(m, 2, 40, 9);
+  for (int64_t b = 0; b < 2; ++b) {
+    auto f = faces[size_t(b)];
+    f.eta = faces[0].eta;
+    s.obj.renderer().set_params(b, f);
+  }
+  train::LossWeights w = all_terms();
+  w[Term::Deformation] = 0;  // L_G reads eta itself; without it no term but the chain sees eta
+  const auto g_general = s.run(ctx(), w);
+  const auto v_general = s.obj.values();
+  ASSERT_TRUE(s.obj.freeze_eta(s.obj.renderer().coefficients()));
+  const auto g_frozen = s.run(ctx(), w);
+  const auto v_frozen = s.obj.values();
+  EXPECT_EQ(0, std::memcmp(g_frozen.data(), s.run(ctx(), w).data(), g_frozen.size() * 4)) << "bit-identical repeat";
+  for (int t = 0; t < train::kTerms; ++t)
+    EXPECT_NEAR(v_frozen[size_t(t)], v_general[size_t(t)], 1e-4 * std::abs(v_general[size_t(t)]) + 1e-9)
+        << train::term_name(Term(t));
+  const auto& l = s.obj.layout();
+  for (int gi = 0; gi < render::kGroups; ++gi) {
+    const int64_t o = l.offset[size_t(gi)], n = l.B * l.width[size_t(gi)];
+    if (Group(gi) == Group::Eta) {
+      for (int64_t i = 0; i < n; ++i) ASSERT_EQ(g_frozen[size_t(o + i)], 0.0f) << "eta's gradient is not computed";
+      continue;
+    }
+    expect_close(std::vector<float>(g_frozen.begin() + o, g_frozen.begin() + o + n),
+                 std::vector<double>(g_general.begin() + o, g_general.begin() + o + n), 1e-3,
+                 render::group_name(Group(gi)));
+  }
+  s.obj.unfreeze_eta();
+  const auto g_again = s.run(ctx(), w);
+  EXPECT_EQ(0, std::memcmp(g_again.data(), g_general.data(), g_again.size() * 4)) << "unfrozen: the general chain";
+}
+
 // l2_reg: lambda / B |x|^2 with its gradient added.
 TEST_F(VkTest, L2RegularizerMatchesItsFormula) {
   const int64_t B = 3, n = 50;

@@ -163,6 +163,11 @@ void FaceFitter::set_cameras(const std::vector<std::vector<float>>& cameras) {
 
 void FaceFitter::prepare(const FitOptions& o, const Stage& s) {
   objective_.set_options(objective_options(o));
+  // A stage that renders but does not train eta assembles from the AU blendshapes of its eta.
+  if (s.weights[Term::Image] > 0 && !s.trains(render::Group::Eta))
+    objective_.freeze_eta(objective_.renderer().coefficients());
+  else
+    objective_.unfreeze_eta();
   if (s.weights[Term::AuLabel] > 0) {
     const int64_t K = objective_.model().au_count();
     if (o.au_labels.size() != size_t(B_ * K))
@@ -342,7 +347,9 @@ FitReport FaceFitter::fit(const FitOptions& o) {
     }
     stage_done();
   }
-  // Final forward pass for the report (exact landmark error without the weights).
+  // Final forward pass for the report (exact landmark error without the weights), through the
+  // general assembly.
+  objective_.unfreeze_eta();
   render::FaceRenderer& r = objective_.renderer();
   rec.begin();
   r.record(rec);

@@ -257,7 +257,58 @@ void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficient
   if (r.perspective()) ops::weak_frame_backward(rec, r.camera, r.X, gX2_);
   ops::axpy(rec, 1.0f, gX2_, gX_);
   ops::project_backward(rec, x.pose, r.camera, r.S, r.center(), gX_, gS_, g.pose, pscratch_);
-  ops::assemble_backward(rec, dm, x.eta, x.alpha, gS_, g.beta, g.eta, g.alpha, ascratch_);
+  if (frozen_) {
+    ops::assemble_backward(rec, frozen_->dm, frozen_->eta_identity, x.alpha, gS_, g.beta, frozen_->geta_sink, g.alpha,
+                           frozen_->scratch);
+    rec.fill(g.eta, 0);
+  } else {
+    ops::assemble_backward(rec, dm, x.eta, x.alpha, gS_, g.beta, g.eta, g.alpha, ascratch_);
+  }
+}
+
+bool Objective::freeze_eta(const render::Coefficients& x) {
+  unfreeze_eta();
+  const int64_t B = B_, K = m_.au_count(), M = m_.expression_shapes(), V = m_.vertices;
+  if (K == 0 || M == 0) return false;
+  const std::vector<float> eta = x.eta.download<float>();
+  for (int64_t b = 1; b < B; ++b)
+    if (!std::equal(eta.begin(), eta.begin() + K * M, eta.begin() + b * K * M)) return false;
+  // B_au[k, v, :] = W[k, v] sum_m eta[k, m] B_exp[m, v, :], summed in double in a fixed order.
+  std::vector<float> bau(size_t(K * V * 3));
+  std::vector<double> acc(size_t(V * 3));
+  for (int64_t k = 0; k < K; ++k) {
+    std::fill(acc.begin(), acc.end(), 0.0);
+    for (int64_t mm = 0; mm < M; ++mm) {
+      const double e = eta[size_t(k * M + mm)];
+      if (e == 0) continue;
+      const float* src = m_.exp_basis.data() + mm * V * 3;
+      for (int64_t i = 0; i < V * 3; ++i) acc[size_t(i)] += e * double(src[i]);
+    }
+    for (int64_t v = 0; v < V; ++v)
+      for (int c = 0; c < 3; ++c)
+        bau[size_t((k * V + v) * 3 + c)] = float(double(m_.au_masks[size_t(k * V + v)]) * acc[size_t(v * 3 + c)]);
+  }
+  auto f = std::make_unique<Frozen>();
+  f->dm = model::share_device_model(renderer_.device_model());
+  f->dm.M = K;
+  f->dm.exp_basis =
+      Tensor::from<float>(ctx_, model::pad_vertex_rows(bau, K, V, 3), {K, f->dm.Vp, 3}, "AU blendshapes (frozen eta)");
+  f->dm.au_masks = Tensor::from<float>(ctx_, model::pad_vertex_rows(std::vector<float>(size_t(K * V), 1.0f), K, V, 1),
+                                       {K, f->dm.Vp}, "AU masks (ones)");
+  std::vector<float> id(size_t(B * K * K), 0.0f);
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t k = 0; k < K; ++k) id[size_t((b * K + k) * K + k)] = 1.0f;
+  f->eta_identity = Tensor::from<float>(ctx_, id, {B, K, K}, "eta (identity)");
+  f->geta_sink = Tensor::empty(ctx_, {B, K, K}, DType::f32, "d eta (unused)");
+  f->scratch = ops::make_assemble_scratch(ctx_, ops::assemble_dims(f->dm, x.beta));
+  frozen_ = std::move(f);
+  renderer_.set_assembly(&frozen_->dm, frozen_->eta_identity);
+  return true;
+}
+
+void Objective::unfreeze_eta() {
+  renderer_.set_assembly(nullptr, Tensor());
+  frozen_.reset();
 }
 
 void Objective::record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g,

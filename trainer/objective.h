@@ -90,6 +90,17 @@ class Objective {
   // rendered from; not in the paper): w / B sum_b (|beta_b - beta*_b|^2 + |alpha_b - alpha*_b|^2),
   // the shape coefficients against target_beta() / target_alpha(). Pose, light and albedo are
   // left out: an aligned crop moves the pose, and only the shape enters the vertex error.
+  // Eta held fixed (a fitting stage that does not train it): the personalised AU blendshapes
+  // B_au[k] = W_k (.) sum_m eta[k,m] B_exp[m] of x's eta (the same in every image) are made
+  // once on the host, and the render chain assembles S = mean + B_id beta + sum_k alpha_k
+  // B_au[k] from them: K shapes per vertex instead of M expression shapes combined for each of
+  // K AUs (a third of the assembly's arithmetic on ICT). g.eta is then not computed: it is
+  // zero. The landmark chain is unchanged (it is small). Read when recording; call between
+  // submissions. Returns false (and stays general) when the images' eta differ, e.g. a
+  // network's per-image prediction. unfreeze_eta() returns to the general chain.
+  bool freeze_eta(const render::Coefficients& x);
+  void unfreeze_eta();
+  bool eta_frozen() const { return frozen_.get() != nullptr; }
   // Records the terms of w with positive weight for x, and their backward into g. Throws
   // InputError for a negative or non-finite weight or a batch L_id cannot group.
   void record(vk::Recorder& rec, const render::Coefficients& x, const render::Coefficients& g, const LossWeights& w);
@@ -143,6 +154,14 @@ class Objective {
   // offset the device can bind (tgt_off_ floats).
   Tensor tgt_, tgt_beta_, tgt_alpha_, p_diff_, p_gdiff_;
   int64_t tgt_off_ = 0;
+  // freeze_eta: the device model with B_au as its K expression shapes (masks of ones), eta as
+  // the K x K identity, its backward scratch and a sink for the eta gradient it implies.
+  struct Frozen {
+    model::DeviceModel dm;
+    Tensor eta_identity, geta_sink;
+    ops::AssembleScratch scratch;
+  };
+  std::unique_ptr<Frozen> frozen_;
   // AU-aware terms, made on first use.
   std::unique_ptr<ops::AuCorrTables> corr_;
   std::unique_ptr<ops::DgTemplate> dg_;

@@ -80,8 +80,16 @@ bool FaceRenderer::perspective() const {
   return false;
 }
 
+void FaceRenderer::set_assembly(const model::DeviceModel* dm, const Tensor& eta) {
+  assembly_dm_ = dm;
+  assembly_eta_ = dm ? eta : Tensor();
+}
+
 void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {
-  ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
+  if (assembly_dm_)
+    ops::assemble_forward(rec, *assembly_dm_, c.beta, assembly_eta_, c.alpha, S);
+  else
+    ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
   ops::project_forward(rec, c.pose, camera, S, center_, X);
   if (perspective()) ops::weak_frame_forward(rec, camera, X, Xw);
   ops::normals_forward(rec, topo_, normal_positions(), normals, ops::NormalFrame::CameraFromImage);

@@ -37,6 +37,10 @@ class FaceRenderer {
   // (the fit's, the network head's) with the same batch; reads back nothing.
   void record(vk::Recorder& rec) { record(rec, coefficients()); }
   void record(vk::Recorder& rec, const Coefficients& c);
+  // A stand-in for the assembly: record() assembles S from (dm, eta) instead of the renderer's
+  // model and the coefficients' eta (train::Objective::freeze_eta: the AU blendshapes of a fixed
+  // eta, materialised). nullptr restores the renderer's own. Read when a chain is recorded.
+  void set_assembly(const model::DeviceModel* dm, const Tensor& eta);
   void render(const std::vector<FaceParams>& params);  // set + record + submit + wait
 
   // Results of the last submission.
@@ -71,8 +75,10 @@ class FaceRenderer {
   int64_t B_;
   CoefficientLayout layout_;
   Tensor flat_;
-  std::vector<float> kappa_;                        // the cameras' 1 / focal length, on the host
-  std::vector<std::vector<uint32_t>> lm_vertices_;  // [B][68]
+  std::vector<float> kappa_;                         // the cameras' 1 / focal length, on the host
+  std::vector<std::vector<uint32_t>> lm_vertices_;   // [B][68]
+  const model::DeviceModel* assembly_dm_ = nullptr;  // set_assembly
+  Tensor assembly_eta_;
 };
 
 }  // namespace auface::render
