@@ -80,9 +80,9 @@ bool FaceRenderer::perspective() const {
   return false;
 }
 
-void FaceRenderer::set_assembly(const model::DeviceModel* dm, const Tensor& eta) {
+void FaceRenderer::set_assembly(const model::DeviceModel* dm, const Tensor& dm_eta) {
   assembly_dm_ = dm;
-  assembly_eta_ = dm ? eta : Tensor();
+  assembly_eta_ = dm ? dm_eta : Tensor();
 }
 
 void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {

@@ -40,7 +40,7 @@ class FaceRenderer {
   // A stand-in for the assembly: record() assembles S from (dm, eta) instead of the renderer's
   // model and the coefficients' eta (train::Objective::freeze_eta: the AU blendshapes of a fixed
   // eta, materialised). nullptr restores the renderer's own. Read when a chain is recorded.
-  void set_assembly(const model::DeviceModel* dm, const Tensor& eta);
+  void set_assembly(const model::DeviceModel* dm, const Tensor& dm_eta);
   void render(const std::vector<FaceParams>& params);  // set + record + submit + wait
 
   // Results of the last submission.
