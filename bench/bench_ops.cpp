@@ -181,7 +181,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
     Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = ops::make_project_scratch(ctx, B);
     const auto as = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
-    const int64_t A = dm.albedo_basis.dim(0);
+    const int64_t A = dm.A;
     const auto topo = ops::make_vertex_triangles(ctx, fm.triangles, V);
     Tensor delta = Tensor::from<float>(ctx, normal_floats(B * A, 5, 0.5f), {B, A}, "delta");
     std::vector<float> light;

@@ -38,8 +38,11 @@ vec3 sh_grad(vec3 n, float g[9]) {
 layout(push_constant) uniform ShadePush {
   uint B;
   uint V;
-  uint A;  // albedo modes
+  uint A;       // albedo modes
+  uint per_channel;  // 1: the basis is given per channel (below)
 } p;
 
-// The albedo basis on the device is [A, Vp, 3] in the padded layout (vertex_block.glsl).
+// The albedo basis on the device is [A, Vp, 3] in the padded layout (vertex_block.glsl), or,
+// with p.per_channel = 1, [A / 3, Vp]: mode 3f + ch is field f in channel ch alone (the same scalar
+// field for the three channels, as for a Laplacian eigenbasis): a ninth of the bytes.
 #include "vertex_block.glsl"

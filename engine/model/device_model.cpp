@@ -25,6 +25,20 @@ std::vector<float> pad_vertex_rows(const std::vector<float>& src, int64_t modes,
   return out;
 }
 
+std::vector<float> channel_shared_fields(const std::vector<float>& basis, int64_t A, int64_t V) {
+  if (A <= 0 || A % 3 != 0 || basis.size() != size_t(A * V * 3)) return {};
+  std::vector<float> fields(size_t(A / 3 * V));
+  for (int64_t f = 0; f < A / 3; ++f)
+    for (int64_t v = 0; v < V; ++v) {
+      const float e = basis[size_t(((3 * f) * V + v) * 3)];
+      for (int64_t ch = 0; ch < 3; ++ch)
+        for (int64_t c = 0; c < 3; ++c)
+          if (basis[size_t(((3 * f + ch) * V + v) * 3 + c)] != (c == ch ? e : 0.0f)) return {};
+      fields[size_t(f * V + v)] = e;
+    }
+  return fields;
+}
+
 DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   m.validate("model '" + m.name + "' for upload");
   DeviceModel d;
@@ -36,8 +50,12 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   d.T = m.triangle_count();
   d.A = m.albedo_modes();
   const auto id_basis = pad_vertex_rows(m.id_basis, d.N, d.V, 3), exp_basis = pad_vertex_rows(m.exp_basis, d.M, d.V, 3),
-             au_masks = pad_vertex_rows(m.au_masks, d.K, d.V, 1),
-             albedo_basis = pad_vertex_rows(m.albedo_basis, d.A, d.V, 3);
+             au_masks = pad_vertex_rows(m.au_masks, d.K, d.V, 1);
+  // A basis of per-channel copies of scalar fields (ICT's Laplacian eigenbasis) is stored as
+  // those fields: the shading reads a ninth of the bytes (ops/shade.h).
+  const std::vector<float> fields = channel_shared_fields(m.albedo_basis, d.A, d.V);
+  const auto albedo_basis =
+      fields.empty() ? pad_vertex_rows(m.albedo_basis, d.A, d.V, 3) : pad_vertex_rows(fields, d.A / 3, d.V, 1);
   const uint64_t bytes = padded_bytes(m.mean) + padded_bytes(id_basis) + padded_bytes(m.id_sigma) +
                          padded_bytes(exp_basis) + padded_bytes(au_masks) + padded_bytes(m.au_templates) +
                          padded_bytes(m.au_template_weights) + padded_bytes(m.template_neutral) +
@@ -62,7 +80,8 @@ DeviceModel upload_model(vk::Context& ctx, const FaceModel& m) {
   d.landmarks = put(m.landmarks, {int64_t(m.landmarks.size())}, "landmarks");
   d.face_region = put(m.face_region, {int64_t(m.face_region.size())}, "face region");
   d.albedo_mean = put(m.albedo_mean, {d.V, 3}, "albedo mean");
-  d.albedo_basis = put(albedo_basis, {d.A, d.Vp, 3}, "albedo basis");
+  d.albedo_basis = fields.empty() ? put(albedo_basis, {d.A, d.Vp, 3}, "albedo basis")
+                                  : put(albedo_basis, {d.A / 3, d.Vp}, "albedo basis (per channel)");
   return d;
 }
 

@@ -17,21 +17,26 @@ constexpr double Y0 = 0.28209479177387814, Y1 = 0.4886025119029199, Y2A = 1.0925
 constexpr double A0 = kPi, A1 = 2.0 * kPi / 3.0, A2 = kPi / 4.0;
 
 struct ShadePush {  // shaders/sh.glsl
-  uint32_t B, V, A;
+  uint32_t B, V, A, per_channel;
 };
-static_assert(sizeof(ShadePush) == 12);
+static_assert(sizeof(ShadePush) == 16);
 
 ShadePush check(const Tensor& tmean, const Tensor& tbasis, const Tensor& delta, const Tensor& gamma, const Tensor& N) {
   if (N.rank() != 3) throw InputError("shade: normals " + N.describe() + " must be [B, V, 3]");
-  const int64_t B = N.dim(0), V = N.dim(1);
-  if (tbasis.rank() != 3) throw InputError("shade: albedo basis " + tbasis.describe() + " must be [A, Vp, 3]");
-  const int64_t A = tbasis.dim(0);
+  const int64_t B = N.dim(0), V = N.dim(1), Vp = model::padded_vertices(V);
+  if (tbasis.rank() != 3 && tbasis.rank() != 2)
+    throw InputError("shade: albedo basis " + tbasis.describe() + " must be [A, Vp, 3] or, per channel, [A / 3, Vp]");
+  const bool per_channel = tbasis.rank() == 2;
+  const int64_t A = per_channel ? 3 * tbasis.dim(0) : tbasis.dim(0);
   N.expect({B, V, 3}, DType::f32);
   tmean.expect({V, 3}, DType::f32);
-  tbasis.expect({A, model::padded_vertices(V), 3}, DType::f32);
+  if (per_channel)
+    tbasis.expect({A / 3, Vp}, DType::f32);
+  else
+    tbasis.expect({A, Vp, 3}, DType::f32);
   delta.expect({B, A}, DType::f32);
   gamma.expect({B, 3, kShCoefficients}, DType::f32);
-  return ShadePush{uint32_t(B), uint32_t(V), uint32_t(A)};
+  return ShadePush{uint32_t(B), uint32_t(V), uint32_t(A), per_channel ? 1u : 0u};
 }
 }  // namespace
 
@@ -69,9 +74,10 @@ void shade_backward(vk::Recorder& rec, const ShadeInputs& in, const Tensor& gC, 
   const int64_t chunks = s.part_gamma.dim(0), BA = int64_t(p.B) * p.A, BG = int64_t(p.B) * kLightCoefficients;
   if (s.part_delta.numel() < chunks * BA || s.part_gamma.numel() != chunks * BG)
     throw InputError("shade_backward: scratch was made for other sizes (make_shade_scratch(B, V, A))");
-  rec.dispatch(ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
-               vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(p.A, 4) + 3, 64)), uint32_t(chunks), p.B},
-               "shade_bwd/partial");
+  rec.dispatch(
+      ctx.kernel("shade_bwd_partial"), {tbasis, N, s.gT, s.q, s.part_delta, s.part_gamma}, p,
+      vk::Groups{uint32_t(vk::ceil_div(vk::ceil_div(p.A, p.per_channel ? 9 : 4) + 3, 64)), uint32_t(chunks), p.B},
+      "shade_bwd/partial");
   if (BA > 0) sum_rows(rec, s.part_delta, chunks, gdelta, "shade_bwd/sum_delta");
   sum_rows(rec, s.part_gamma, chunks, ggamma, "shade_bwd/sum_gamma");
 }

@@ -17,8 +17,9 @@ inline constexpr int kLightCoefficients = 3 * kShCoefficients;  // gamma per ima
 std::array<float, kShCoefficients> neutral_sh();
 
 // albedo_mean f32[V,3], albedo_basis f32[A,Vp,3] (the device model's padded vertex stride,
-// model::padded_vertices(V), zero rows past V), delta f32[B,A], gamma f32[B,3,9],
-// N f32[B,V,3] -> C f32[B,V,3].
+// model::padded_vertices(V), zero rows past V) or, for a basis whose mode 3f + ch is one
+// scalar field f in channel ch alone, the fields f32[A/3,Vp] (model::channel_shared_fields;
+// a ninth of the bytes read), delta f32[B,A], gamma f32[B,3,9], N f32[B,V,3] -> C f32[B,V,3].
 struct ShadeInputs {
   const Tensor& albedo_mean;
   const Tensor& albedo_basis;
