@@ -31,6 +31,7 @@ add_library(auface_engine STATIC
   ops/shade.cpp
   ops/raster.cpp
   io/image.cpp
+  io/codec.cpp
   io/video.cpp
   io/landmarks.cpp
   io/safetensors.cpp
@@ -68,10 +69,31 @@ add_library(auface_engine STATIC
   model/device_model.cpp
 )
 auface_embed_shaders(auface_engine ${PROJECT_SOURCE_DIR}/shaders)
+
+# dlib's HOG face detector, decoded at build time and embedded uncompressed
+# (frontend/hog_export.cpp): deserialised in milliseconds at run time.
+add_executable(auface_hog_export frontend/hog_export.cpp)
+target_link_libraries(auface_hog_export PRIVATE auface_warnings auface_dlib)
+set(AUFACE_HOG_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/hog_detector.cpp)
+add_custom_command(
+  OUTPUT ${AUFACE_HOG_CPP}
+  COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=0 $<TARGET_FILE:auface_hog_export> ${AUFACE_HOG_CPP}
+  DEPENDS auface_hog_export
+  COMMENT "embed dlib's frontal face detector"
+  VERBATIM)
+target_sources(auface_engine PRIVATE ${AUFACE_HOG_CPP})
 target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated
                            PRIVATE ${PROJECT_SOURCE_DIR}/shaders)  # kernel_limits.h
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
-                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_oiio auface_dlib)
+                      PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_dlib)
+
+# OpenImageIO in its own module, loaded at run time (io/codec.h): its ~260 shared libraries
+# are not loaded before main() of every program.
+add_library(auface_codec MODULE io/codec_oiio.cpp)
+target_include_directories(auface_codec PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(auface_codec PRIVATE auface_warnings auface_oiio)
+add_dependencies(auface_engine auface_codec)
+target_compile_definitions(auface_engine PRIVATE AUFACE_CODEC_MODULE_PATH="$<TARGET_FILE:auface_codec>")
 
 # Scoring (auface eval): NoW / BU-3DFE geometry protocols. Its own library so that only the
 # programs that score link Open3D (ICP, PLY) and Coin3D (VRML97 scans).

@@ -31,7 +31,7 @@ add_executable(auface_tests
   test_reliability.cpp
   test_importers.cpp
 )
-target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio auface_hdf5)
+target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest auface_warnings Eigen3::Eigen auface_oiio auface_hdf5 auface_dlib)
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"

@@ -203,6 +203,23 @@ TEST(CliRender, BadParametersFailCleanlyWithoutOutput) {
   EXPECT_EQ(r.status, 2) << r.out;
 }
 
+TEST(CliRender, AMissingImageCodecModuleIsNamedWithItsFix) {
+  // OpenImageIO lives in libauface_codec.so, loaded at first use (io/codec.h).
+  const std::string img = tmp("nocodec.png");
+  std::remove(img.c_str());
+  const Proc r = run("AUFACE_CODEC_MODULE=/nonexistent/libauface_codec.so " + kAuface + " render --model " +
+                     test_model_file() + " --size 32 -o " + img);
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("/nonexistent/libauface_codec.so"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("AUFACE_CODEC_MODULE"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::ifstream(img).good()) << "no output";
+  // The program itself does not load OpenImageIO's libraries at start (the module does).
+  const Proc d = run("readelf -d " + kAuface);
+  ASSERT_EQ(d.status, 0) << d.out;
+  EXPECT_NE(d.out.find("NEEDED"), std::string::npos) << d.out;
+  EXPECT_EQ(d.out.find("OpenImageIO"), std::string::npos) << d.out;
+}
+
 TEST(CliRender, RenderMasksWritesOnePngPerAu) {
   const std::string dir = tmp("masks");
   const Proc r = run(kAuface + " model render-masks " + test_model_file() + " -o " + dir + " --size 48");

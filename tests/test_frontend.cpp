@@ -4,7 +4,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
+#include <dlib/image_processing/frontal_face_detector.h>
 #include <Eigen/Dense>
 
 #include "error.h"
@@ -225,6 +227,13 @@ TEST(Detect, WeakDetectionsComeLastAndFramesFollowTheirFace) {
   EXPECT_EQ(frontend::follow_face(faces, box(396, 64, 62, 1), 0), 1u);
   // Nothing overlaps enough (IoU < kFollowOverlap): the fallback.
   EXPECT_EQ(frontend::follow_face(faces, box(300, 300, 40, 1), 0), 0u);
+}
+
+TEST(Detect, TheEmbeddedFaceDetectorIsDlibs) {
+  std::ostringstream dlibs;
+  dlib::serialize(dlib::get_frontal_face_detector(), dlibs);
+  EXPECT_GT(frontend::embedded_face_detector().size(), 100000u);
+  EXPECT_TRUE(dlibs.str() == frontend::embedded_face_detector()) << "rebuild: dlib's detector changed";
 }
 
 TEST(Detect, FindsOneFaceWith68PointsInEachDebianPortrait) {

@@ -1,13 +1,10 @@
 #include "frontend/align.h"
 
-#include <OpenImageIO/Imath.h>
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
-
 #include <algorithm>
 #include <cmath>
 
 #include "error.h"
+#include "io/codec.h"
 
 namespace auface::frontend {
 
@@ -109,21 +106,11 @@ std::vector<float> camera_through(const std::vector<float>& camera, const Simila
 io::Image warp(const io::Image& src, const Similarity& T, int64_t width, int64_t height, const char* filter) {
   if (src.width <= 0 || src.height <= 0 || src.channels <= 0 || width <= 0 || height <= 0)
     throw Error("warp: empty image");
-  const int ch = int(src.channels);
-  OIIO::ImageSpec in_spec(int(src.width), int(src.height), ch, OIIO::TypeDesc::FLOAT);
-  OIIO::ImageBuf in(in_spec, const_cast<float*>(src.pixels.data()));
-  OIIO::ImageSpec out_spec(int(width), int(height), ch, OIIO::TypeDesc::FLOAT);
-  OIIO::ImageBuf out(out_spec, OIIO::InitializePixels::Yes);
   // OpenImageIO's matrices act on row vectors: (x, y, 1) M = (x', y', 1).
-  const Imath::M33f M(float(T.a), float(T.b), 0.0f, float(-T.b), float(T.a), 0.0f, float(T.tx), float(T.ty), 1.0f);
-  if (!OIIO::ImageBufAlgo::warp(out, in, M, filter, 0.0f, false, OIIO::ImageBuf::WrapBlack))
-    throw Error("warp failed: " + out.geterror());
+  const float M[9] = {float(T.a), float(T.b), 0.0f, float(-T.b), float(T.a), 0.0f, float(T.tx), float(T.ty), 1.0f};
   io::Image r;
-  r.width = width;
-  r.height = height;
-  r.channels = src.channels;
-  r.pixels.resize(size_t(width * height * src.channels));
-  out.get_pixels(OIIO::ROI(0, int(width), 0, int(height), 0, 1, 0, ch), OIIO::TypeDesc::FLOAT, r.pixels.data());
+  const io::codec::Result res = io::codec::api().warp(src, M, width, height, filter, r);
+  if (res.status != io::codec::Status::Ok) throw Error(res.message);
   for (float& v : r.pixels) v = std::clamp(v, 0.0f, 1.0f);
   return r;
 }

@@ -9,11 +9,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <future>
+#include <sstream>
 
 #include "error.h"
 #include "frontend/align.h"
 #include "io/atomic_file.h"
+
+// dlib's frontal face detector as its dlib serialisation, embedded at build time
+// (frontend/hog_export.cpp, generated/hog_detector.cpp).
+extern const unsigned char auface_hog_detector[];
+extern const size_t auface_hog_detector_bytes;
 
 namespace auface::frontend {
 
@@ -51,7 +56,25 @@ std::vector<float> place_landmarks(const dlib::shape_predictor& sp, const dlib::
   return xy;
 }
 
+// An istream over bytes in memory.
+class MemoryStream : public std::istream {
+ public:
+  MemoryStream(const char* data, size_t size) : std::istream(&buf_), buf_(data, size) {}
+
+ private:
+  struct Buf : std::streambuf {
+    Buf(const char* data, size_t size) {
+      char* p = const_cast<char*>(data);  // read only: nothing is ever put back into it
+      setg(p, p, p + size);
+    }
+  } buf_;
+};
+
 }  // namespace
+
+std::string_view embedded_face_detector() {
+  return {reinterpret_cast<const char*>(auface_hog_detector), auface_hog_detector_bytes};
+}
 
 float DetectedFace::eye_distance() const { return outer_eye_distance(landmarks); }
 
@@ -70,17 +93,19 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
       " (install the Debian package libdlib-data, or give --landmark-model FILE / "
       "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
   if (!io::is_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
-  // The two loads take about 1.1 s (the predictor's 100 MB) and 0.45 s (the HOG detector,
-  // deserialised from dlib's embedded copy) on one core each: side by side.
-  auto loading = std::async(std::launch::async, [path] {
-    dlib::shape_predictor sp;
-    dlib::deserialize(path) >> sp;
-    return sp;
-  });
-  impl_->detector = dlib::get_frontal_face_detector();
+  // The predictor's 100 MB take about 0.35 s on one core; the HOG detector, embedded
+  // uncompressed at build time, a few milliseconds.
+  {
+    std::istringstream in{std::string(embedded_face_detector())};
+    dlib::deserialize(impl_->detector, in);
+  }
   try {
-    impl_->predictor = loading.get();
-  } catch (const std::exception& e) {
+    // Read whole first: dlib reads its stream a few bytes at a time, which through an
+    // ifstream costs about a fifth of the load.
+    const std::string bytes = io::read_text_file(path, int64_t(1) << 30, "landmark model");
+    MemoryStream in(bytes.data(), bytes.size());
+    dlib::deserialize(impl_->predictor, in);
+  } catch (const InputError&) { throw; } catch (const std::exception& e) {
     throw InputError("landmark model '" + path + "' is not a dlib shape predictor: " + e.what() + fix);
   }
   if (impl_->predictor.num_parts() != 68)

@@ -7,6 +7,7 @@
 // (docs/render.md), so every dlib point and box corner is returned shifted by +0.5.
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "io/image.h"
@@ -37,6 +38,11 @@ void order_faces(std::vector<DetectedFace>& faces);
 // overlapping it most, if that overlap is at least kFollowOverlap; else `fallback`.
 inline constexpr float kFollowOverlap = 0.3f;
 size_t follow_face(const std::vector<DetectedFace>& faces, const DetectedFace& previous, size_t fallback);
+
+// dlib's HOG frontal face detector as dlib serialises it, embedded at build time
+// (frontend/hog_export.cpp): FaceDetector deserialises it in milliseconds, where dlib's own
+// get_frontal_face_detector() decodes a compressed copy (0.3-0.6 s).
+std::string_view embedded_face_detector();
 
 class FaceDetector {
  public:

@@ -1,7 +1,5 @@
 #include "io/video.h"
 
-#include <OpenImageIO/imageio.h>
-
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
@@ -9,6 +7,7 @@
 
 #include "error.h"
 #include "io/atomic_file.h"
+#include "io/codec.h"
 
 namespace auface::io {
 
@@ -26,15 +25,6 @@ bool extension_in(const std::string& path, std::initializer_list<const char*> ki
   return std::any_of(kinds.begin(), kinds.end(), [&](const char* k) { return e == k; });
 }
 
-Image to_rgb(const std::vector<float>& raw, int w, int h, int nch) {
-  Image img;
-  img.width = w, img.height = h, img.channels = 3;
-  img.pixels.resize(size_t(w) * size_t(h) * 3);
-  for (size_t i = 0; i < size_t(w) * size_t(h); ++i)
-    for (int c = 0; c < 3; ++c)
-      img.pixels[3 * i + size_t(c)] = std::clamp(raw[i * size_t(nch) + size_t(nch >= 3 ? c : 0)], 0.0f, 1.0f);
-  return img;
-}
 }  // namespace
 
 void check_frame_selection(const FrameSelection& s) {
@@ -70,31 +60,25 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
 }
 
 struct VideoReader::Open {
-  std::unique_ptr<OIIO::ImageInput> in;
+  void* handle = nullptr;  // the codec module's reader
 };
 
 VideoReader::VideoReader(const std::string& path) : path_(path), in_(std::make_unique<Open>()) {
   if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
-  in_->in = OIIO::ImageInput::open(path);
-  if (!in_->in)
-    throw InputError("cannot read video '" + path + "': " + OIIO::geterror() +
-                     " (not a video, corrupt, or a codec FFmpeg lacks; or extract frames into a folder)");
+  const codec::Result r = codec::api().video_open(path, &in_->handle);
+  if (r.status != codec::Status::Ok) throw InputError(r.message);
 }
 
 VideoReader::~VideoReader() {
-  if (in_ && in_->in) in_->in->close();
+  if (in_ && in_->handle) codec::api().video_close(in_->handle);
 }
 
 bool VideoReader::read(int index, Image& out) {
-  OIIO::ImageInput& in = *in_->in;
-  if (index < 0 || !in.seek_subimage(index, 0)) return false;
-  const OIIO::ImageSpec spec = in.spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) return false;
-  std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-  if (!in.read_image(index, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
-    throw InputError("decoding frame " + std::to_string(index) + " of video '" + path_ + "' failed: " + in.geterror());
-  out = to_rgb(raw, spec.width, spec.height, spec.nchannels);
-  return true;
+  bool have = false;
+  const codec::Result r = codec::api().video_read(in_->handle, index, out, have);
+  if (r.status != codec::Status::Ok)
+    throw InputError("decoding frame " + std::to_string(index) + " of video '" + path_ + "' failed: " + r.message);
+  return have;
 }
 
 }  // namespace auface::io

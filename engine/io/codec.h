@@ -1,0 +1,56 @@
+#pragma once
+// The OpenImageIO side of auface's image and video I/O, built as its own shared module
+// (libauface_codec.so) and loaded with dlopen at first use, or ahead of time on a background
+// thread (io::preload_codecs()). OpenImageIO brings about 260 shared libraries (FFmpeg,
+// OpenCV, GDAL, ...) whose loading and relocation take about 0.4 s: linked into the programs,
+// every `auface` process paid that before main(); loaded here, a command overlaps it with
+// its other start-up work (dlib's landmark model, the face model, the device).
+//
+// The module's functions report failures as a Status and a message (it has none of the
+// engine's exception types); io/image.cpp, io/video.cpp and frontend/align.cpp throw them.
+// Module and programs are built together by the same compiler, so the table passes C++ types.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "io/image.h"
+
+namespace auface::io::codec {
+
+inline constexpr int kAbi = 1;  // raised whenever Api changes
+
+enum class Status { Ok, InputError, Error };
+struct Result {
+  Status status = Status::Ok;
+  std::string message;
+};
+
+struct Api {
+  int abi = 0;
+  // The file's pixels as RGB in [0, 1], upright by its EXIF orientation, its EXIF 35 mm focal
+  // length (io::read_image_rgb's contract; `damage` as there).
+  Result (*read_image_rgb)(const std::string& path, Image& out, std::string* damage);
+  // img written as `tmp`, in the format of `path`'s extension (the caller renames it).
+  Result (*write_image)(const std::string& path, const std::string& tmp, const Image& img, int jpeg_quality);
+  Result (*encode_image)(const Image& img, const std::string& format, std::vector<unsigned char>& out);
+  // dst(p) = src(M^-1 p) for the row-vector 3x3 matrix M (OpenImageIO's convention), black outside.
+  Result (*warp)(const Image& src, const float M[9], int64_t width, int64_t height, const char* filter, Image& out);
+  // An open video (an opaque handle), frame `index` of it (have = false past the end), closed.
+  Result (*video_open)(const std::string& path, void** handle);
+  Result (*video_read)(void* handle, int index, Image& out, bool& have);
+  void (*video_close)(void* handle);
+};
+
+// The loaded module's table (loaded on first call; waits for a preload under way). Error
+// naming the module and the fix when it cannot be loaded.
+const Api& api();
+
+}  // namespace auface::io::codec
+
+namespace auface::io {
+// Starts loading the codec module on a background thread (no-op once started or loaded).
+void preload_codecs();
+}  // namespace auface::io
+
+// The module's entry point (dlsym name "auface_codec_api").
+extern "C" const auface::io::codec::Api* auface_codec_api();
