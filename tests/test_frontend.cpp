@@ -12,6 +12,7 @@
 #include "error.h"
 #include "frontend/align.h"
 #include "frontend/detect.h"
+#include "frontend/draw.h"
 #include "frontend/prepare.h"
 #include "frontend/skin.h"
 #include "model_fixtures.h"
@@ -133,6 +134,21 @@ TEST(Align, WarpMovesContentWhereTheTransformSays) {
   EXPECT_NEAR(sx / s, 29.0, 0.05);
   EXPECT_NEAR(sy / s, 41.0, 0.05);
   EXPECT_NEAR(s, 16 * 4, 1.0);  // area scales by 4
+}
+
+TEST(Draw, BlendPutsAPictureAtItsOffsetAndRefusesOneThatDoesNotFit) {
+  io::Image img{5, 4, 3, std::vector<float>(5 * 4 * 3, 0.2f)};
+  const io::Image over{2, 2, 3, std::vector<float>(2 * 2 * 3, 1.0f)};
+  frontend::blend(img, over, {1.0f, 0.5f, 0.0f, 2.0f}, 0.5f, 3, 1);
+  const auto px = [&](int64_t x, int64_t y) { return img.pixels[size_t(3 * (y * 5 + x))]; };
+  EXPECT_FLOAT_EQ(px(3, 1), 0.2f * 0.5f + 0.5f);    // alpha 1 at half opacity
+  EXPECT_FLOAT_EQ(px(4, 1), 0.2f * 0.75f + 0.25f);  // alpha 0.5
+  EXPECT_FLOAT_EQ(px(3, 2), 0.2f);                  // alpha 0
+  EXPECT_FLOAT_EQ(px(4, 2), 0.2f * 0.5f + 0.5f);    // alpha clamped to 1
+  EXPECT_FLOAT_EQ(px(2, 1), 0.2f);                  // outside the picture
+  EXPECT_FLOAT_EQ(px(3, 0), 0.2f);
+  EXPECT_THROW(frontend::blend(img, over, std::vector<float>(4, 1.0f), 1.0f, 4, 0), Error);
+  EXPECT_THROW(frontend::blend(img, over, std::vector<float>(3, 1.0f), 1.0f, 0, 0), Error);
 }
 
 // A skin-coloured face with a hair-coloured fringe, a green occluder on one cheek and a blue

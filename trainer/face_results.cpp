@@ -1,6 +1,7 @@
 #include "trainer/face_results.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -46,11 +47,37 @@ std::vector<float> shape_light() {
   return g;
 }
 
-// A crop-frame picture and its coverage, taken back to the photo's frame.
+// A crop-frame picture and its coverage, taken back to the photo's frame: only the box of the
+// photo that the crop covers (x0, y0, the rgb's size); nothing of the render lies outside it.
 struct Back {
   io::Image rgb;
   std::vector<float> alpha;
+  int64_t x0 = 0, y0 = 0;
 };
+
+// The photo's pixels that a w x h picture mapped by `map` can reach (its corners' bounding box,
+// a filter's reach wider), clipped to the photo: x0, y0, width, height (width 0: none).
+std::array<int64_t, 4> reach(const frontend::Similarity& map, int64_t w, int64_t h, const io::Image& photo) {
+  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+  for (const auto& [x, y] : {std::pair<double, double>{0, 0}, {double(w), 0}, {0, double(h)}, {double(w), double(h)}}) {
+    const auto q = map.apply(x, y);
+    for (int i = 0; i < 2; ++i) lo[i] = std::min(lo[i], q[size_t(i)]), hi[i] = std::max(hi[i], q[size_t(i)]);
+  }
+  const int64_t x0 = std::clamp<int64_t>(int64_t(std::floor(lo[0])) - 2, 0, photo.width),
+                y0 = std::clamp<int64_t>(int64_t(std::floor(lo[1])) - 2, 0, photo.height),
+                x1 = std::clamp<int64_t>(int64_t(std::ceil(hi[0])) + 2, 0, photo.width),
+                y1 = std::clamp<int64_t>(int64_t(std::ceil(hi[1])) + 2, 0, photo.height);
+  return {x0, y0, std::max<int64_t>(0, x1 - x0), std::max<int64_t>(0, y1 - y0)};
+}
+
+// `src` warped by `map` into the photo's box `box` (reach()).
+io::Image warp_into(const io::Image& src, frontend::Similarity map, const std::array<int64_t, 4>& box,
+                    const char* filter) {
+  map.tx -= double(box[0]);
+  map.ty -= double(box[1]);
+  return frontend::warp(src, map, box[2], box[3], filter);
+}
+
 // `k`: the picture was rendered k times larger than the crop (same framing).
 Back to_photo(const io::Image& crop_rgb, const std::vector<float>& crop_cov, const frontend::PreparedFace& f,
               const io::Image& photo, double k = 1) {
@@ -58,15 +85,24 @@ Back to_photo(const io::Image& crop_rgb, const std::vector<float>& crop_cov, con
   frontend::Similarity map = f.to_photo;
   map.a /= k;
   map.b /= k;
-  b.rgb = frontend::warp(crop_rgb, map, photo.width, photo.height, "triangle");
+  const auto box = reach(map, crop_rgb.width, crop_rgb.height, photo);
+  if (box[2] == 0 || box[3] == 0) return b;
+  b.x0 = box[0], b.y0 = box[1];
+  b.rgb = warp_into(crop_rgb, map, box, "triangle");
   const io::Image cov{crop_rgb.width, crop_rgb.height, 1, crop_cov};
-  b.alpha = frontend::warp(cov, map, photo.width, photo.height, "triangle").pixels;
+  b.alpha = warp_into(cov, map, box, "triangle").pixels;
   // The render's colours are premultiplied by its coverage after the filter: undo that at
   // the soft silhouette so edges do not darken.
   for (size_t i = 0; i < b.alpha.size(); ++i)
     if (b.alpha[i] > 1e-3f)
       for (int c = 0; c < 3; ++c) b.rgb.pixels[3 * i + c] = std::min(1.0f, b.rgb.pixels[3 * i + c] / b.alpha[i]);
   return b;
+}
+
+// b blended over the photo-sized picture `img` at its box.
+void blend_back(io::Image& img, const Back& b, float opacity) {
+  if (b.alpha.empty()) return;
+  frontend::blend(img, b.rgb, b.alpha, opacity, b.x0, b.y0);
 }
 
 std::vector<float> times(const std::vector<float>& a, const std::vector<float>& b) {
@@ -277,20 +313,25 @@ void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& whi
     auto shape_done = std::async(std::launch::async, [&] {
       io::Image shape = photo;
       frontend::dim(shape, 0.35f);
-      const Back s = to_photo(shape_rgb, shape_cov, j.face, photo, zoom);
-      frontend::blend(shape, s.rgb, s.alpha, 1.0f);
+      blend_back(shape, to_photo(shape_rgb, shape_cov, j.face, photo, zoom), 1.0f);
       io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
     });
     auto mask_done = std::async(std::launch::async, [&] {
       // The mask the photometric loss used: skin mask times the render's coverage.
       const io::Image mask_crop{j.face.crop.width, j.face.crop.height, 1, times(j.face.mask, cov)};
-      io::write_image((dir / ("mask_" + n + ".png")).string(),
-                      frontend::warp(mask_crop, j.face.to_photo, photo.width, photo.height, "triangle"));
+      io::Image mask{photo.width, photo.height, 1, std::vector<float>(size_t(photo.width * photo.height), 0.0f)};
+      const auto box = reach(j.face.to_photo, mask_crop.width, mask_crop.height, photo);
+      if (box[2] > 0 && box[3] > 0) {
+        const io::Image part = warp_into(mask_crop, j.face.to_photo, box, "triangle");
+        for (int64_t y = 0; y < box[3]; ++y)
+          std::copy_n(part.pixels.begin() + y * box[2], box[2],
+                      mask.pixels.begin() + (box[1] + y) * photo.width + box[0]);
+      }
+      io::write_image((dir / ("mask_" + n + ".png")).string(), mask);
     });
     {
       io::Image overlay = photo;
-      const Back r = to_photo(picture_rgb, picture_cov, j.face, photo, zoom);
-      frontend::blend(overlay, r.rgb, r.alpha, 0.5f);
+      blend_back(overlay, to_photo(picture_rgb, picture_cov, j.face, photo, zoom), 0.5f);
       io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
     }
     shape_done.get();

@@ -35,14 +35,18 @@ void draw_box(io::Image& img, float x0, float y0, float x1, float y1, int width,
   }
 }
 
-void blend(io::Image& img, const io::Image& over, const std::vector<float>& alpha, float opacity) {
-  if (over.width != img.width || over.height != img.height || over.channels != 3 || img.channels != 3 ||
-      alpha.size() != size_t(img.width * img.height))
-    throw Error("blend: the images and the alpha map differ in size");
-  for (size_t i = 0; i < alpha.size(); ++i) {
-    const float a = std::clamp(alpha[i], 0.0f, 1.0f) * opacity;
-    for (int c = 0; c < 3; ++c) img.pixels[3 * i + c] = img.pixels[3 * i + c] * (1 - a) + over.pixels[3 * i + c] * a;
-  }
+void blend(io::Image& img, const io::Image& over, const std::vector<float>& alpha, float opacity, int64_t x0,
+           int64_t y0) {
+  if (x0 < 0 || y0 < 0 || x0 + over.width > img.width || y0 + over.height > img.height || over.channels != 3 ||
+      img.channels != 3 || alpha.size() != size_t(over.width * over.height))
+    throw Error("blend: the picture and its alpha map do not fit the image at (" + std::to_string(x0) + ", " +
+                std::to_string(y0) + ")");
+  for (int64_t y = 0; y < over.height; ++y)
+    for (int64_t x = 0; x < over.width; ++x) {
+      const size_t i = size_t(y * over.width + x), o = size_t((y0 + y) * img.width + x0 + x);
+      const float a = std::clamp(alpha[i], 0.0f, 1.0f) * opacity;
+      for (int c = 0; c < 3; ++c) img.pixels[3 * o + c] = img.pixels[3 * o + c] * (1 - a) + over.pixels[3 * i + c] * a;
+    }
 }
 
 void dim(io::Image& img, float factor) {

@@ -14,7 +14,8 @@ void draw_points(io::Image& img, const std::vector<float>& xy, float radius, con
 // A rectangle outline [x0, x1) x [y0, y1), `width` pixels wide.
 void draw_box(io::Image& img, float x0, float y0, float x1, float y1, int width, const Rgb& colour);
 // img = img (1 - opacity a) + over (opacity a) per pixel, a from `alpha` ([H, W] in [0, 1]).
-void blend(io::Image& img, const io::Image& over, const std::vector<float>& alpha, float opacity);
+void blend(io::Image& img, const io::Image& over, const std::vector<float>& alpha, float opacity, int64_t x0 = 0,
+           int64_t y0 = 0);
 // Pixels times `factor` (dimming a photo behind a shape picture).
 void dim(io::Image& img, float factor);
 
