@@ -44,8 +44,9 @@ Loaded load() {
       continue;
     }
     void* h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!h) return {nullptr, "cannot load the image codec module '" + path + "': " + dlerror() +
-                                 " (is OpenImageIO installed? Debian: libopenimageio2.4)"};
+    if (!h)
+      return {nullptr, "cannot load the image codec module '" + path + "': " + dlerror() +
+                           " (is OpenImageIO installed? Debian: libopenimageio2.4)"};
     using Entry = const codec::Api* (*)();
     auto entry = reinterpret_cast<Entry>(dlsym(h, "auface_codec_api"));
     const codec::Api* a = entry ? entry() : nullptr;

@@ -34,7 +34,8 @@ Result read_image_rgb(const std::string& path, Image& img, std::string* damage) 
   auto in = OIIO::ImageInput::open(path);
   if (!in) return input_error("cannot read image '" + path + "': " + OIIO::geterror() + " (not an image, or corrupt)");
   const OIIO::ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) return input_error("image '" + path + "' has no pixels");
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
+    return input_error("image '" + path + "' has no pixels");
   // Bounded before anything is allocated: the header alone can claim 100000^2 pixels.
   if (spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
       int64_t(spec.width) * spec.height > kMaxImagePixels || spec.nchannels > 64)
@@ -154,8 +155,7 @@ Result video_read(void* handle, int index, Image& img, bool& have) {
   const OIIO::ImageSpec spec = in.spec();
   if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) return {};
   std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-  if (!in.read_image(index, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data()))
-    return input_error(in.geterror());
+  if (!in.read_image(index, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data())) return input_error(in.geterror());
   img = to_rgb(raw, spec.width, spec.height, spec.nchannels);
   have = true;
   return {};
