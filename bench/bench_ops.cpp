@@ -247,6 +247,10 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
                px = double(P), L = 68;
   const double basis = 4 * ((N + M) * 3 * V + K * V), vert = 12 * b * V, topo = 4 * (3 * T + V + 1 + 3 * T);
   const double params = b * (6 + N + K + K * M + A + 27);
+  // The albedo basis as the device holds it: per-channel copies of scalar fields are stored as
+  // the A / 3 fields (model::channel_shared_fields), 2 flops per field, channel and vertex.
+  const bool fields = !model::channel_shared_fields(m.albedo_basis, m.albedo_modes(), m.vertices).empty();
+  const double albedo_bytes = 4 * (fields ? A / 3 : 3 * A) * V, albedo_flops = fields ? 2 * A : 6 * A;
   if (op == "assemble") return std::pair{basis + 4 * b * (N + K * M + K) + vert, b * V * (6 * N + M * (2 * K + 6))};
   if (op == "assemble_bwd")
     return std::pair{basis + vert + 4 * b * (N + K * M + K), b * V * (6 * N + 6 * M + 2 * K * M)};
@@ -254,8 +258,8 @@ std::optional<std::pair<double, double>> step_op_floor(const std::string& op, co
   if (op == "project_bwd") return std::pair{3 * vert, b * V * 60};
   if (op == "normals") return std::pair{2 * vert + topo, b * (45 * T + 10 * V)};
   if (op == "normals_bwd") return std::pair{4 * vert + topo, b * (90 * T + 20 * V)};
-  if (op == "shade") return std::pair{4 * 3 * A * V + 12 * V + 2 * vert, b * V * (6 * A + 90)};
-  if (op == "shade_bwd") return std::pair{4 * 3 * A * V + 12 * V + 4 * vert, b * V * (12 * A + 180)};
+  if (op == "shade") return std::pair{albedo_bytes + 12 * V + 2 * vert, b * V * (albedo_flops + 90)};
+  if (op == "shade_bwd") return std::pair{albedo_bytes + 12 * V + 4 * vert, b * V * (2 * albedo_flops + 180)};
   if (op == "raster") return std::pair{vert + 12 * T + 24 * b * px, b * (50 * T + 10 * px)};
   if (op == "interpolate") return std::pair{16 * b * px + vert + 12 * b * px, b * px * 20};
   if (op == "interpolate_bwd") return std::pair{28 * b * px + 2 * vert + 48 * b * V, b * px * 60};
