@@ -109,8 +109,7 @@ io::Image warp(const io::Image& src, const Similarity& T, int64_t width, int64_t
   // OpenImageIO's matrices act on row vectors: (x, y, 1) M = (x', y', 1).
   const float M[9] = {float(T.a), float(T.b), 0.0f, float(-T.b), float(T.a), 0.0f, float(T.tx), float(T.ty), 1.0f};
   io::Image r;
-  const io::codec::Result res = io::codec::api().warp(src, M, width, height, filter, r);
-  if (res.status != io::codec::Status::Ok) throw Error(res.message);
+  io::codec::check(io::codec::api().warp(src, M, width, height, filter, r));
   for (float& v : r.pixels) v = std::clamp(v, 0.0f, 1.0f);
   return r;
 }

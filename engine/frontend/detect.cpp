@@ -9,7 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+#include <istream>
+#include <streambuf>
 
 #include "error.h"
 #include "frontend/align.h"
@@ -96,7 +97,8 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
   // The predictor's 100 MB take about 0.35 s on one core; the HOG detector, embedded
   // uncompressed at build time, a few milliseconds.
   {
-    std::istringstream in{std::string(embedded_face_detector())};
+    const std::string_view d = embedded_face_detector();
+    MemoryStream in(d.data(), d.size());
     dlib::deserialize(impl_->detector, in);
   }
   try {

@@ -72,6 +72,11 @@ const std::shared_future<Loaded>& start() {
 
 void preload_codecs() { start(); }
 
+void codec::check(const Result& r) {
+  if (r.status == Status::InputError) throw InputError(r.message);
+  if (r.status == Status::Error) throw Error(r.message);
+}
+
 const codec::Api& codec::api() {
   const Loaded& l = start().get();
   if (!l.api) throw Error(l.error);

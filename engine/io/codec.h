@@ -41,6 +41,9 @@ struct Api {
   void (*video_close)(void* handle);
 };
 
+// A failed result as auface's exceptions (InputError or Error, by its status); nothing when Ok.
+void check(const Result& r);
+
 // The loaded module's table (loaded on first call; waits for a preload under way). Error
 // naming the module and the fix when it cannot be loaded.
 const Api& api();

@@ -13,19 +13,11 @@ namespace auface::io {
 
 namespace fs = std::filesystem;
 
-namespace {
-// A codec result as auface's exceptions.
-void check(const codec::Result& r) {
-  if (r.status == codec::Status::InputError) throw InputError(r.message);
-  if (r.status == codec::Status::Error) throw Error(r.message);
-}
-}  // namespace
-
 Image read_image_rgb(const std::string& path, std::string* damage) {
   if (damage) damage->clear();
   if (!io::path_exists(path)) throw InputError("cannot open image '" + path + "': no such file");
   Image img;
-  check(codec::api().read_image_rgb(path, img, damage));
+  codec::check(codec::api().read_image_rgb(path, img, damage));
   return img;
 }
 
@@ -38,7 +30,7 @@ void write_image(const std::string& path, const Image& img, int jpeg_quality) {
   if (const codec::Result r = api.write_image(path, tmp, img, jpeg_quality); r.status != codec::Status::Ok) {
     std::error_code ec;
     fs::remove(tmp, ec);
-    check(r);
+    codec::check(r);
   }
   replace_file(tmp, path);
 }
@@ -48,7 +40,7 @@ std::vector<unsigned char> encode_image(const Image& img, const std::string& for
     throw Error("encode_image: the pixel buffer does not match " + std::to_string(img.width) + "x" +
                 std::to_string(img.height) + "x" + std::to_string(img.channels));
   std::vector<unsigned char> bytes;
-  check(codec::api().encode_image(img, format, bytes));
+  codec::check(codec::api().encode_image(img, format, bytes));
   return bytes;
 }
 

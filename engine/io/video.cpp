@@ -65,8 +65,7 @@ struct VideoReader::Open {
 
 VideoReader::VideoReader(const std::string& path) : path_(path), in_(std::make_unique<Open>()) {
   if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
-  const codec::Result r = codec::api().video_open(path, &in_->handle);
-  if (r.status != codec::Status::Ok) throw InputError(r.message);
+  codec::check(codec::api().video_open(path, &in_->handle));
 }
 
 VideoReader::~VideoReader() {
