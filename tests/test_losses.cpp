@@ -1,5 +1,7 @@
 // Landmark and photometric losses against their references (the regulariser, the optimiser
 // and the landmark fit through the objective: test_objective.cpp).
+#include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -97,8 +99,9 @@ TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
 namespace auface::test {
 namespace {
 
-TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
-  const int64_t B = 2, H = 9, W = 11, n = B * H * W;
+void expect_photometric_loss_matches_reference(vk::Context& ctx, int64_t B, int64_t H, int64_t W,
+                                               bool central_differences) {
+  const int64_t n = B * H * W;
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<double> I, T, mask, rast(4 * n, 0.0);
@@ -115,17 +118,18 @@ TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
   const double L_ref = ops::ref::photometric_loss(I, T, mask, rast, 2.0, g_ref);
   std::vector<double> dummy;
   Fd o{1e-6, 1e-6, 5, 3};
-  expect_gradient(
-      "I", I, g_ref,
-      [&](const std::vector<double>& x) { return ops::ref::photometric_loss(x, T, mask, rast, 2.0, dummy); }, o);
-  Tensor tI = Tensor::from<float>(ctx(), f32(I), {B, H, W, 3}, "rendered");
-  Tensor tT = Tensor::from<float>(ctx(), f32(T), {B, H, W, 3}, "target");
-  Tensor tM = Tensor::from<float>(ctx(), f32(mask), {B, H, W}, "mask");
-  Tensor tR = Tensor::from<float>(ctx(), f32(rast), {B, H, W, 4}, "rast");
-  Tensor tg = Tensor::empty(ctx(), {B, H, W, 3}, DType::f32, "grad");
-  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
-  Tensor scratch = ops::make_photo_scratch(ctx(), n);
-  vk::Recorder rec(ctx());
+  if (central_differences)
+    expect_gradient(
+        "I", I, g_ref,
+        [&](const std::vector<double>& x) { return ops::ref::photometric_loss(x, T, mask, rast, 2.0, dummy); }, o);
+  Tensor tI = Tensor::from<float>(ctx, f32(I), {B, H, W, 3}, "rendered");
+  Tensor tT = Tensor::from<float>(ctx, f32(T), {B, H, W, 3}, "target");
+  Tensor tM = Tensor::from<float>(ctx, f32(mask), {B, H, W}, "mask");
+  Tensor tR = Tensor::from<float>(ctx, f32(rast), {B, H, W, 4}, "rast");
+  Tensor tg = Tensor::empty(ctx, {B, H, W, 3}, DType::f32, "grad");
+  Tensor loss = Tensor::empty(ctx, {1}, DType::f32, "loss");
+  Tensor scratch = ops::make_photo_scratch(ctx, n);
+  vk::Recorder rec(ctx);
   rec.begin();
   ops::photometric_loss(rec, tI, tT, tM, tR, 2.0f, tg, loss, scratch);
   rec.end();
@@ -133,6 +137,19 @@ TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
   EXPECT_NEAR(loss.download<float>()[0], L_ref, 1e-5 * L_ref);
   const auto g = tg.download<float>();
   for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(g[i], g_ref[i], 1e-6) << i;
+  const float L = loss.download<float>()[0];
+  rec.run();
+  expect_same_bits("grad", g, tg.download<float>());
+  EXPECT_EQ(std::bit_cast<uint32_t>(L), std::bit_cast<uint32_t>(loss.download<float>()[0]));
+}
+
+// One workgroup (2 x 9 x 11 pixels, with the central differences) and several (2 x 37 x 41:
+// 3 groups of 1024 pixels, the last one partial), each run twice for bit-identical results.
+TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
+  for (const auto [B, H, W] : {std::array<int64_t, 3>{2, 9, 11}, std::array<int64_t, 3>{2, 37, 41}}) {
+    SCOPED_TRACE(std::to_string(B) + "x" + std::to_string(H) + "x" + std::to_string(W));
+    expect_photometric_loss_matches_reference(ctx(), B, H, W, H * W < 256);
+  }
 }
 
 }  // namespace

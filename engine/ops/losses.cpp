@@ -54,8 +54,13 @@ void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, 
 namespace {
 // The squares, padded to 64 elements so the sum's scratch view stays aligned, then the sum's scratch.
 int64_t l2_reg_scratch_elements(int64_t numel) { return (numel + 63) / 64 * 64 + sum_scratch_elements(numel); }
-// The per-pixel terms (padded to 64), the mask sum (padded to 64), then the sum's scratch.
-int64_t photo_scratch_elements(int64_t pixels) { return (pixels + 63) / 64 * 64 + 64 + sum_scratch_elements(pixels); }
+// photo_loss.comp's partial sums, one per invocation of 4 pixels (mask sums, then loss terms;
+// each padded to 64), the mask sum (padded to 64), then the scratch of their sums.
+int64_t photo_parts(int64_t pixels) { return (pixels + 1023) / 1024 * 256; }
+int64_t photo_scratch_elements(int64_t pixels) {
+  const int64_t P = photo_parts(pixels);
+  return 2 * ((P + 63) / 64 * 64) + 64 + sum_scratch_elements(P);
+}
 }  // namespace
 
 Tensor make_l2_reg_scratch(vk::Context& ctx, int64_t numel) {
@@ -102,20 +107,23 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
   if (scratch.numel() < photo_scratch_elements(n))
     throw InputError("photometric_loss: scratch " + scratch.describe() +
                      " is too small: make it with make_photo_scratch(" + std::to_string(n) + ")");
-  const int64_t tn = (n + 63) / 64 * 64;
-  const Tensor terms = scratch.view(0, {n}), asum = scratch.view(tn, {1}),
-               rest = scratch.view(tn + 64, {sum_scratch_elements(n)});
+  const int64_t P = photo_parts(n), pp = (P + 63) / 64 * 64;
+  const Tensor part_mask = scratch.view(0, {P}), part_loss = scratch.view(pp, {P}), asum = scratch.view(2 * pp, {1}),
+               rest = scratch.view(2 * pp + 64, {sum_scratch_elements(P)});
   struct Push {
-    uint32_t n, mode;
+    uint32_t n, parts, mode;
     float lambda;
   };
   vk::Context& ctx = rec.context();
   const auto& k = ctx.kernel("photo_loss");
-  const vk::Groups g = vk::groups_1d(ctx, vk::ceil_div(n, 256));
-  rec.dispatch(k, {rendered, target, mask, rast, asum, terms, grad}, Push{uint32_t(n), 0, lambda}, g, "photo/mask");
-  sum(rec, terms, asum, rest);
-  rec.dispatch(k, {rendered, target, mask, rast, asum, terms, grad}, Push{uint32_t(n), 1, lambda}, g, "photo/loss");
-  sum(rec, terms, loss, rest);
+  const vk::Groups g = vk::groups_1d(ctx, uint64_t(P / 256));
+  // Two passes over the pixels: the mask's sum normalises every pixel's term and gradient.
+  rec.dispatch(k, {rendered, target, mask, rast, asum, part_mask, grad}, Push{uint32_t(n), uint32_t(P), 0, lambda}, g,
+               "photo/mask");
+  sum(rec, part_mask, asum, rest);
+  rec.dispatch(k, {rendered, target, mask, rast, asum, part_loss, grad}, Push{uint32_t(n), uint32_t(P), 1, lambda}, g,
+               "photo/loss");
+  sum(rec, part_loss, loss, rest);
 }
 
 namespace ref {
