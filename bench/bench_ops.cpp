@@ -120,7 +120,7 @@ std::vector<Result> project_bench(vk::Context& ctx, const Config& cfg) {
     Tensor X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
     Tensor gX = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1.0f), {B, V, 3}, "gX");
     Tensor gS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS"), gp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
-    Tensor scratch = ops::make_project_scratch(ctx, B);
+    Tensor scratch = ops::make_project_scratch(ctx, B, V);
     // Weak perspective (the default) and a pinhole camera (f = 1000 px), which also reads S
     // in the shape gradient.
     for (const bool pinhole : {false, true}) {
@@ -179,7 +179,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor target = Tensor::from<float>(ctx, uniform_floats(B * 68 * 2, 4, 60, 160), {B, 68, 2}, "target");
     Tensor lmi = Tensor::from<uint32_t>(ctx, fm.landmarks, {68}, "landmarks");
     Tensor lmw = Tensor::from<float>(ctx, std::vector<float>(68, 1.0f), {68}, "weights");
-    Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = ops::make_project_scratch(ctx, B);
+    Tensor il = f32({B}, "img loss"), loss = f32({1}, "loss"), ps = ops::make_project_scratch(ctx, B, V);
     const auto as = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, beta));
     const int64_t A = dm.A;
     const auto topo = ops::make_vertex_triangles(ctx, fm.triangles, V);

@@ -173,8 +173,9 @@ TEST_F(VkTest, WeakFrameMatchesReferenceAndIsDeterministic) {
   expect_rerun_identical(rec, {&tXw, &tg});
 }
 
-void check_project_on_gpu(vk::Context& ctx, const std::vector<double>& cam, uint32_t seed) {
-  const int64_t B = 3, V = 1000;
+// V = 5000: two chunks of project_bwd_reduce.comp, the second shorter.
+void check_project_on_gpu(vk::Context& ctx, const std::vector<double>& cam, uint32_t seed, int64_t V) {
+  const int64_t B = 3;
   const auto pose = random_pose(B, seed);
   const auto S = random_vec(B * V * 3, seed + 1, 5.0);
   const auto gX = random_vec(B * V * 3, seed + 2, 1.0);
@@ -186,7 +187,7 @@ void check_project_on_gpu(vk::Context& ctx, const std::vector<double>& cam, uint
   Tensor tgX = Tensor::from<float>(ctx, f32(gX), {B, V, 3}, "gX");
   Tensor tgS = Tensor::empty(ctx, {B, V, 3}, DType::f32, "gS");
   Tensor tgp = Tensor::empty(ctx, {B, 6}, DType::f32, "gpose");
-  Tensor scratch = ops::make_project_scratch(ctx, B);
+  Tensor scratch = ops::make_project_scratch(ctx, B, V);
   const ops::Center c = {0.25f, 1.5f, 9.0f};
   vk::Recorder rec(ctx);
   rec.begin();
@@ -204,11 +205,11 @@ void check_project_on_gpu(vk::Context& ctx, const std::vector<double>& cam, uint
 }
 
 TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
-  check_project_on_gpu(ctx(), std::vector<double>(3 * 3, 0.0), 7);
+  for (int64_t V : {1000, 5000}) check_project_on_gpu(ctx(), std::vector<double>(3 * 3, 0.0), 7, V);
 }
 
 TEST_F(VkTest, PinholeProjectMatchesReferenceAndIsDeterministic) {
-  check_project_on_gpu(ctx(), random_cameras(3, 21), 17);
+  for (int64_t V : {1000, 5000}) check_project_on_gpu(ctx(), random_cameras(3, 21), 17, V);
 }
 
 }  // namespace

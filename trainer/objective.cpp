@@ -88,7 +88,7 @@ Objective::Objective(vk::Context& ctx, const model::FaceModel& m, int64_t batch,
   photo_scratch_ = ops::make_photo_scratch(ctx, B * H_ * W_);
   reg_scratch_ = ops::make_l2_reg_scratch(
       ctx, std::max(B * std::max({dm.N, dm.K, dm.A, int64_t(1)}), params_elements(B, dm.N, dm.K, slot_stride_)));
-  pscratch_ = ops::make_project_scratch(ctx, B);
+  pscratch_ = ops::make_project_scratch(ctx, B, std::max<int64_t>(m.vertices, model::kLandmarks));  // both chains
   nscratch_ = ops::make_normals_scratch(ctx, B, renderer_.topology());
   ascratch_ = ops::make_assemble_scratch(ctx, ops::assemble_dims(dm, renderer_.beta));
   sscratch_ = ops::make_shade_scratch(ctx, B, V, dm.A);

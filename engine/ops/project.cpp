@@ -17,7 +17,7 @@ struct ProjectPush {  // shaders/project.glsl
 };
 static_assert(sizeof(ProjectPush) == 20);
 
-constexpr int64_t kScratchPerImage = AUFACE_PROJECT_SCRATCH_PER_IMAGE;
+int64_t scratch_per_image(int64_t V) { return int64_t(AUFACE_PROJECT_SCRATCH_PER_IMAGE(uint64_t(V))); }
 
 ProjectPush check_shapes(const Tensor& pose, const Tensor& camera, const Tensor& S, const Center& c, const char* op) {
   if (S.rank() != 3) throw InputError(std::string(op) + ": shape " + S.describe() + " must be [B, V, 3]");
@@ -58,12 +58,13 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& camer
   gX.expect({p.B, p.V, 3}, DType::f32);
   gS.expect({p.B, p.V, 3}, DType::f32);
   gpose.expect({p.B, kPoseParams}, DType::f32);
-  scratch.expect({p.B, kScratchPerImage}, DType::f32);
+  if (scratch.numel() < p.B * scratch_per_image(p.V) || scratch.dtype() != DType::f32)
+    throw InputError("project_backward: scratch " + scratch.describe() +
+                     " is too small: make it with make_project_scratch(" + std::to_string(p.B) + ", " +
+                     std::to_string(p.V) + ")");
   vk::Context& ctx = rec.context();
-  rec.dispatch(ctx.kernel("project_bwd_shape"), {pose, camera, S, gX, gS}, p,
-               vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "project_bwd/shape");
-  rec.dispatch(ctx.kernel("project_bwd_reduce"), {pose, camera, S, gX, scratch}, p, vk::Groups{11, p.B, 1},
-               "project_bwd/reduce");
+  rec.dispatch(ctx.kernel("project_bwd_reduce"), {pose, camera, S, gX, gS, scratch}, p,
+               vk::Groups{AUFACE_PROJECT_CHUNKS(p.V), p.B, 1}, "project_bwd/reduce");
   rec.dispatch(ctx.kernel("project_bwd_pose"), {pose, scratch, gpose}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.B, 64)), 1, 1}, "project_bwd/pose");
 }
@@ -95,8 +96,8 @@ void weak_frame_backward(vk::Recorder& rec, const Tensor& camera, const Tensor& 
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "weak_frame_bwd");
 }
 
-Tensor make_project_scratch(vk::Context& ctx, int64_t B) {
-  return Tensor::empty(ctx, {B, kScratchPerImage}, DType::f32, "project scratch");
+Tensor make_project_scratch(vk::Context& ctx, int64_t B, int64_t V) {
+  return Tensor::empty(ctx, {B, scratch_per_image(V)}, DType::f32, "project scratch");
 }
 
 namespace ref {
