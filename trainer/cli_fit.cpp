@@ -18,6 +18,7 @@
 #include "frontend/draw.h"
 #include "frontend/prepare.h"
 #include "io/atomic_file.h"
+#include "io/codec.h"
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "io/output_folder.h"
@@ -147,12 +148,15 @@ int run_fit(FitCommand& o) {
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.push_back(o.model);
   io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
-  // dlib's detector and 100 MB shape predictor load (about 1 s) while the face model is read
-  // and the device opened.
+  // dlib's detector and 100 MB shape predictor load (0.45-0.6 s of a core) while the face model
+  // is read and the device opened; then the image codecs load on the other core. Not at once:
+  // the dynamic loader serialises OpenImageIO's 260 libraries and the Vulkan driver's, and the
+  // device (0.1 s alone) waited 0.3 s behind them.
   std::future<std::unique_ptr<FaceFinder>> finding =
       std::async(std::launch::async, [find = o.find] { return std::make_unique<FaceFinder>(find); });
   const model::FaceModel m = model::load_model(o.model);
   vk::Context ctx(context_options(o.dev));
+  io::preload_codecs();
 
   // 1. Faces and landmarks of every photo or frame; an image that fails is reported and
   // skipped. Past one window of photos, their pixels are let go and read again in their window.

@@ -12,6 +12,7 @@
 
 #include "cli.h"
 #include "io/atomic_file.h"
+#include "io/codec.h"
 #include "io/output_folder.h"
 #include "io/safetensors.h"
 #include "nn/checkpoint.h"
@@ -154,6 +155,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
       frontend::PrepareOptions prep;
       prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
       vk::Context ctx(context_options(o->dev));
+      io::preload_codecs();  // after the device: see `auface fit`
       const std::unique_ptr<FaceFinder> finder = finding.get();
       // A batch of faces at a time, from finding to outputs: a long video is never held whole.
       PreparedInputs in = scan_inputs(o->inputs, o->reading, *finder, size_t(o->batch), "reconstruct");

@@ -1,7 +1,5 @@
 #include "trainer/photo_input.h"
 
-#include "io/codec.h"
-
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -84,8 +82,6 @@ std::vector<PhotoFaces> load_photos(const std::vector<std::string>& inputs, cons
 
 FaceFinder::FaceFinder(const FaceFinding& o) : o_(o) {
   frontend::check_face_rule(o.face);
-  // The photos are read next: the image codecs (0.4 s of shared libraries) load meanwhile.
-  io::preload_codecs();
   if (o.landmark_files.empty())
     detector_ = std::make_unique<frontend::FaceDetector>(o.landmark_model.empty() ? frontend::default_landmark_model()
                                                                                   : o.landmark_model);
