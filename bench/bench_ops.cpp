@@ -191,6 +191,7 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     Tensor Nrm = f32({B, V, 3}, "normals"), C = f32({B, V, 3}, "colors"), gN = f32({B, V, 3}, "gN");
     Tensor gXs = f32({B, V, 3}, "gX shading");
     const auto nsc = ops::make_normals_scratch(ctx, B, topo);
+    const Tensor faces = ops::make_face_normals(ctx, B, topo);
     Tensor gdelta = f32({B, A}, "gdelta"), ggamma = f32({B, 3, 9}, "ggamma");
     Tensor gC = Tensor::from<float>(ctx, normal_floats(B * V * 3, 6, 1e-3f), {B, V, 3}, "gC");
     const auto ss = ops::make_shade_scratch(ctx, B, V, A);
@@ -200,11 +201,11 @@ std::vector<Result> chain_bench(vk::Context& ctx, const Config& cfg) {
     ops::assemble_forward(rec, dm, beta, eta, alpha, S);
     ops::project_forward(rec, tp, cam, S, center, X);
     ops::landmark_loss(rec, X, lmi, target, lmw, 1.0f, gX, il, loss);
-    ops::normals_forward(rec, topo, X, Nrm, ops::NormalFrame::CameraFromImage);
+    ops::normals_forward(rec, topo, X, faces, Nrm, ops::NormalFrame::CameraFromImage);
     const ops::ShadeInputs in{dm.albedo_mean, dm.albedo_basis, delta, gamma, Nrm};
     ops::shade_forward(rec, in, C);
     ops::shade_backward(rec, in, gC, {gdelta, ggamma, gN}, ss);
-    ops::normals_backward(rec, topo, X, gN, gXs, nsc, ops::NormalFrame::CameraFromImage);
+    ops::normals_backward(rec, topo, X, faces, gN, gXs, nsc, ops::NormalFrame::CameraFromImage);
     ops::axpy(rec, 1.0f, gXs, gX);
     ops::project_backward(rec, tp, cam, S, center, gX, gS, gp, ps);
     ops::assemble_backward(rec, dm, eta, alpha, gS, gb, ge, ga, as);

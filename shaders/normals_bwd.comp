@@ -5,8 +5,9 @@
 //   m_v = sum_t n_t  =>  gn_t = sum over t's corners v of gm_v
 //   n_t = e1 x e2, e1 = b - a, e2 = c - a:  d(e1 x e2) . g = de1 . (e2 x g) + de2 . (g x e1)
 //     => g_b += e2 x gn_t,  g_c += gn_t x e1,  g_a -= (e2 x gn_t) + (gn_t x e1)
-// Four passes, each element's work done once: normals_face.comp (face normals), normals_bwd_m
-// (gm per vertex), normals_bwd_tri (each triangle's three corner terms), then this kernel:
+// Three passes, each element's work done once, from the forward's face normals
+// (normals_face.comp): normals_bwd_m (gm per vertex), normals_bwd_tri (each triangle's three
+// corner terms), then this kernel:
 // vertex v adds its corners' terms, visiting its triangles in CSR order (entry e = 3 t +
 // corner is also the corner term's index / 3). Deterministic, no atomics. gP is overwritten.
 // One invocation per (vertex, image).

@@ -1,8 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of normals.comp, pass 2 of 4 (derivation in normals_bwd.comp):
-//   gm_v = (gn_v - n_v (n_v . gn_v)) / |m_v|, m_v = the sum of pass 1's face normals in the
-// forward's CSR order (so m_v is bit-identical to the forward's).
+// Backward of normals.comp, pass 1 of 3 (derivation in normals_bwd.comp):
+//   gm_v = (gn_v - n_v (n_v . gn_v)) / |m_v|, m_v = the sum of the forward's face normals
+// (normals_face.comp) in the forward's CSR order (so m_v is bit-identical to the forward's).
 // One invocation per (vertex, image).
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer FN { float fn[]; };        // [B,T,3]

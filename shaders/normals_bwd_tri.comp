@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of normals.comp, pass 3 of 4 (derivation in normals_bwd.comp): per triangle, its
+// Backward of normals.comp, pass 2 of 3 (derivation in normals_bwd.comp): per triangle, its
 // three corners' position gradients from gn_t = gm_a + gm_b + gm_c:
 //   g_b = e2 x gn_t,  g_c = gn_t x e1,  g_a = -(g_b + g_c)   -> corner [B,T,3 corners,3]
 // One invocation per (triangle, image).

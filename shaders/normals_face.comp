@@ -1,8 +1,9 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of normals.comp, pass 1 of 4 (derivation in normals_bwd.comp): the face normals
-// n_t = (b - a) x (c - a) of every triangle, once (the vertices' sums in pass 2 then read 3
-// floats per triangle instead of its 3 corners' 9 positions and indices).
+// Vertex normals, pass 1 (normals.comp is pass 2): the face normals n_t = (b - a) x (c - a) of
+// every triangle, once (a vertex's sum then reads 3 floats per triangle instead of its 3
+// corners' 9 positions and indices). The forward keeps them for the backward
+// (normals_bwd_m.comp), which sums them again in the forward's order.
 // One invocation per (triangle, image).
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Pos { float P[]; };        // [B,V,3]

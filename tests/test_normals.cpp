@@ -62,10 +62,11 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   Tensor tgN = Tensor::from<float>(ctx(), f32(gN), {B, V, 3}, "gN");
   Tensor tgP = Tensor::empty(ctx(), {B, V, 3}, DType::f32, "gP");
   const auto scratch = ops::make_normals_scratch(ctx(), B, topo);
+  const Tensor face = ops::make_face_normals(ctx(), B, topo);
   vk::Recorder rec(ctx());
   rec.begin();
-  ops::normals_forward(rec, topo, tP, tN);
-  ops::normals_backward(rec, topo, tP, tgN, tgP, scratch);
+  ops::normals_forward(rec, topo, tP, face, tN);
+  ops::normals_backward(rec, topo, tP, face, tgN, tgP, scratch);
   rec.end();
   rec.run();
   const auto N_ref = ops::ref::normals_forward(m.triangles, B, V, P);
@@ -76,7 +77,7 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
   expect_rerun_identical(rec, {&tN, &tgP});
   // The camera-from-image frame: out = F n, so the backward is the plain one applied to F gN.
   rec.begin();
-  ops::normals_backward(rec, topo, tP, tgN, tgP, scratch, ops::NormalFrame::CameraFromImage);
+  ops::normals_backward(rec, topo, tP, face, tgN, tgP, scratch, ops::NormalFrame::CameraFromImage);
   rec.end();
   rec.run();
   std::vector<double> FgN = gN;
@@ -104,10 +105,11 @@ TEST_F(VkTest, NormalsFromImageSpaceAreCameraFrameNormals) {
   Tensor tc = Tensor::from<float>(ctx(), cam, {1, V, 3}, "camera"),
          ti = Tensor::from<float>(ctx(), img, {1, V, 3}, "image");
   Tensor nc = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "nc"), ni = Tensor::empty(ctx(), {1, V, 3}, DType::f32, "ni");
+  const Tensor fc = ops::make_face_normals(ctx(), 1, topo), fi = ops::make_face_normals(ctx(), 1, topo);
   vk::Recorder rec(ctx());
   rec.begin();
-  ops::normals_forward(rec, topo, tc, nc);
-  ops::normals_forward(rec, topo, ti, ni, ops::NormalFrame::CameraFromImage);
+  ops::normals_forward(rec, topo, tc, fc, nc);
+  ops::normals_forward(rec, topo, ti, fi, ni, ops::NormalFrame::CameraFromImage);
   rec.end();
   rec.run();
   const auto a = nc.download<float>(), b = ni.download<float>();

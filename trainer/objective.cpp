@@ -252,7 +252,7 @@ void Objective::record_render_chain(vk::Recorder& rec, const render::Coefficient
   ops::interpolate_backward(rec, {r.colors, r.X, r.rast, dm.triangles}, grgb_, gcolors_, gX_, iscratch_);
   ops::shade_backward(rec, {dm.albedo_mean, dm.albedo_basis, x.delta, x.gamma, r.normals}, gcolors_,
                       {g.delta, g.gamma, gN_}, sscratch_);
-  ops::normals_backward(rec, r.topology(), r.normal_positions(), gN_, gX2_, nscratch_,
+  ops::normals_backward(rec, r.topology(), r.normal_positions(), r.face_normals, gN_, gX2_, nscratch_,
                         ops::NormalFrame::CameraFromImage);
   if (r.perspective()) ops::weak_frame_backward(rec, r.camera, r.X, gX2_);
   ops::axpy(rec, 1.0f, gX2_, gX_);

@@ -42,33 +42,39 @@ VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32
   return topo;
 }
 
-void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N,
-                     NormalFrame frame) {
+Tensor make_face_normals(vk::Context& ctx, int64_t B, const VertexTriangles& topo) {
+  return Tensor::empty(ctx, {B, topo.T, 3}, DType::f32, "face normals");
+}
+
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& face,
+                     const Tensor& N, NormalFrame frame) {
   const NormalsPush p = check(topo, P, frame, "normals");
+  face.expect({p.B, p.T, 3}, DType::f32);
   N.expect({p.B, p.V, 3}, DType::f32);
-  rec.dispatch(rec.context().kernel("normals"), {P, topo.triangles, topo.offsets, topo.entries, N}, p,
+  vk::Context& ctx = rec.context();
+  rec.dispatch(ctx.kernel("normals_face"), {P, topo.triangles, face}, p,
+               vk::Groups{uint32_t(vk::ceil_div(p.T, 256)), p.B, 1}, "normals/face");
+  rec.dispatch(ctx.kernel("normals"), {face, topo.offsets, topo.entries, N}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "normals");
 }
 
 NormalsScratch make_normals_scratch(vk::Context& ctx, int64_t B, const VertexTriangles& topo) {
-  return NormalsScratch{Tensor::empty(ctx, {B, topo.T, 3}, DType::f32, "normals face normals"),
-                        Tensor::empty(ctx, {B, topo.V, 3}, DType::f32, "normals gm"),
+  return NormalsScratch{Tensor::empty(ctx, {B, topo.V, 3}, DType::f32, "normals gm"),
                         Tensor::empty(ctx, {B, topo.T, 9}, DType::f32, "normals corner terms")};
 }
 
-void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const NormalsScratch& s, NormalFrame frame) {
+void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& face,
+                      const Tensor& gN, const Tensor& gP, const NormalsScratch& s, NormalFrame frame) {
   const NormalsPush p = check(topo, P, frame, "normals_backward");
+  face.expect({p.B, p.T, 3}, DType::f32);
   gN.expect({p.B, p.V, 3}, DType::f32);
   gP.expect({p.B, p.V, 3}, DType::f32);
-  s.face.expect({p.B, p.T, 3}, DType::f32);
   s.gm.expect({p.B, p.V, 3}, DType::f32);
   s.corner.expect({p.B, p.T, 9}, DType::f32);
   vk::Context& ctx = rec.context();
   const vk::Groups per_vertex{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1},
       per_tri{uint32_t(vk::ceil_div(p.T, 256)), p.B, 1};
-  rec.dispatch(ctx.kernel("normals_face"), {P, topo.triangles, s.face}, p, per_tri, "normals_bwd/face");
-  rec.dispatch(ctx.kernel("normals_bwd_m"), {s.face, topo.offsets, topo.entries, gN, s.gm}, p, per_vertex,
+  rec.dispatch(ctx.kernel("normals_bwd_m"), {face, topo.offsets, topo.entries, gN, s.gm}, p, per_vertex,
                "normals_bwd/m");
   rec.dispatch(ctx.kernel("normals_bwd_tri"), {P, topo.triangles, s.gm, s.corner}, p, per_tri, "normals_bwd/tri");
   rec.dispatch(ctx.kernel("normals_bwd"), {topo.offsets, topo.entries, s.corner, gP}, p, per_vertex,

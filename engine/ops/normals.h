@@ -20,17 +20,20 @@ VertexTriangles make_vertex_triangles(vk::Context& ctx, const std::vector<uint32
 // normals are then returned in the camera frame (x right, y up, z toward the camera).
 enum class NormalFrame { Same, CameraFromImage };
 
-// P f32[B,V,3] -> N f32[B,V,3] (unit; 0 at isolated vertices).
-void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& N,
-                     NormalFrame frame = NormalFrame::Same);
-// Scratch of the backward: face normals f32[B,T,3], gm f32[B,V,3], corner terms f32[B,T,9].
+// P f32[B,V,3] -> N f32[B,V,3] (unit; 0 at isolated vertices) and the face normals
+// face f32[B,T,3] (from make_face_normals; written: the backward reads them).
+Tensor make_face_normals(vk::Context& ctx, int64_t B, const VertexTriangles& topo);
+void normals_forward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& face,
+                     const Tensor& N, NormalFrame frame = NormalFrame::Same);
+// Scratch of the backward: gm f32[B,V,3], corner terms f32[B,T,9].
 struct NormalsScratch {
-  Tensor face, gm, corner;
+  Tensor gm, corner;
 };
 NormalsScratch make_normals_scratch(vk::Context& ctx, int64_t B, const VertexTriangles& topo);
-// gN f32[B,V,3] -> gP f32[B,V,3] (overwritten).
-void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& gN,
-                      const Tensor& gP, const NormalsScratch& scratch, NormalFrame frame = NormalFrame::Same);
+// gN f32[B,V,3] -> gP f32[B,V,3] (overwritten); face: the forward's face normals of P.
+void normals_backward(vk::Recorder& rec, const VertexTriangles& topo, const Tensor& P, const Tensor& face,
+                      const Tensor& gN, const Tensor& gP, const NormalsScratch& scratch,
+                      NormalFrame frame = NormalFrame::Same);
 
 namespace ref {
 std::vector<double> normals_forward(const std::vector<uint32_t>& tris, int64_t B, int64_t V,

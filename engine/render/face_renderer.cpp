@@ -38,6 +38,7 @@ FaceRenderer::FaceRenderer(vk::Context& ctx, const model::FaceModel& m, model::D
   S = Tensor::empty(ctx, {B, V, 3}, DType::f32, "S");
   X = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X");
   Xw = Tensor::empty(ctx, {B, V, 3}, DType::f32, "X, weak frame");
+  face_normals = ops::make_face_normals(ctx, B, topo_);
   normals = Tensor::empty(ctx, {B, V, 3}, DType::f32, "normals");
   colors = Tensor::empty(ctx, {B, V, 3}, DType::f32, "vertex colours");
   zbuf = Tensor::empty(ctx, {B, H, W}, DType::u64, "zbuf");
@@ -92,7 +93,7 @@ void FaceRenderer::record(vk::Recorder& rec, const Coefficients& c) {
     ops::assemble_forward(rec, dm_, c.beta, c.eta, c.alpha, S);
   ops::project_forward(rec, c.pose, camera, S, center_, X);
   if (perspective()) ops::weak_frame_forward(rec, camera, X, Xw);
-  ops::normals_forward(rec, topo_, normal_positions(), normals, ops::NormalFrame::CameraFromImage);
+  ops::normals_forward(rec, topo_, normal_positions(), face_normals, normals, ops::NormalFrame::CameraFromImage);
   ops::shade_forward(rec, {dm_.albedo_mean, dm_.albedo_basis, c.delta, c.gamma, normals}, colors);
   ops::rasterize(rec, X, dm_.triangles, raster_, zbuf, rast);
   ops::interpolate(rec, colors, rast, dm_.triangles, rgb);

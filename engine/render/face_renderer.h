@@ -62,8 +62,9 @@ class FaceRenderer {
 
   // Device tensors, for the training chain that extends this one: the coefficients (views of
   // coefficient_buffer()), the cameras (f32[B,3], ops/project.h; zeros = weak perspective, set by
-  // set_params) and the chain's outputs of the last recording.
-  Tensor beta, alpha, eta, pose, delta, gamma, camera, S, X, Xw, normals, colors, zbuf, rast, rgb;
+  // set_params) and the chain's outputs of the last recording (face_normals f32[B,T,3]: the
+  // normals' first pass, which their backward reads).
+  Tensor beta, alpha, eta, pose, delta, gamma, camera, S, X, Xw, face_normals, normals, colors, zbuf, rast, rgb;
 
  private:
   vk::Context& ctx_;
