@@ -45,6 +45,7 @@ add_library(auface_engine STATIC
   au/detect.cpp
   au/labels.cpp
   frontend/detect.cpp
+  frontend/predictor_io.cpp
   frontend/align.cpp
   frontend/skin.cpp
   frontend/draw.cpp

@@ -7,14 +7,17 @@
 #include <sstream>
 
 #include <dlib/image_processing/frontal_face_detector.h>
+#include <dlib/image_processing/shape_predictor.h>
 #include <Eigen/Dense>
 
 #include "error.h"
 #include "frontend/align.h"
 #include "frontend/detect.h"
 #include "frontend/draw.h"
+#include "frontend/predictor_io.h"
 #include "frontend/prepare.h"
 #include "frontend/skin.h"
+#include "io/atomic_file.h"
 #include "model_fixtures.h"
 #include "ops/project.h"
 #include "trainer/fitter.h"
@@ -250,6 +253,81 @@ TEST(Detect, TheEmbeddedFaceDetectorIsDlibs) {
   dlib::serialize(dlib::get_frontal_face_detector(), dlibs);
   EXPECT_GT(frontend::embedded_face_detector().size(), 100000u);
   EXPECT_TRUE(dlibs.str() == frontend::embedded_face_detector()) << "rebuild: dlib's detector changed";
+}
+
+// frontend/predictor_io.h's reader gives dlib's predictor bit for bit (the same serialisation
+// as dlib's own reader's result), and refuses what it does not fully understand without
+// touching its output: a truncated file, another version, a delta that cannot round-trip.
+TEST(Detect, ThePredictorReaderGivesDlibsPredictorExactly) {
+  if (!have_landmark_model()) GTEST_SKIP() << "no dlib landmark model (libdlib-data)";
+  const std::string bytes = io::read_text_file(frontend::default_landmark_model(), int64_t(1) << 30, "landmark model");
+  dlib::shape_predictor fast, slow;
+  ASSERT_TRUE(frontend::read_shape_predictor(bytes, fast));
+  {
+    std::istringstream in(bytes);
+    dlib::deserialize(slow, in);
+  }
+  std::ostringstream a, b;
+  dlib::serialize(fast, a);
+  dlib::serialize(slow, b);
+  EXPECT_EQ(fast.num_parts(), 68u);
+  EXPECT_TRUE(a.str() == b.str()) << "the fast reader's predictor differs from dlib's";
+  EXPECT_TRUE(b.str() == bytes) << "dlib's serialisation of the file is not the file";
+
+  dlib::shape_predictor untouched;
+  for (size_t cut : {size_t(0), size_t(1), size_t(7), size_t(1000), bytes.size() / 2, bytes.size() - 1})
+    EXPECT_FALSE(frontend::read_shape_predictor(std::string_view(bytes).substr(0, cut), untouched)) << cut;
+  std::string other = bytes;
+  other[1] = 2;  // version 2
+  EXPECT_FALSE(frontend::read_shape_predictor(other, untouched));
+  EXPECT_EQ(untouched.num_parts(), 0u);
+}
+
+// A two-part predictor written field by field as dlib writes one: read as dlib reads it when its
+// anchors are the feature pixels' nearest parts; refused when an anchor is not (dlib's
+// constructor would choose another anchor, so the rebuilt predictor would not be the file's).
+// (Not every offset has a pixel: 1 + -0.1f is no float, so a file's deltas must come from
+// pixels, as dlib's trainer makes them.)
+std::string tiny_predictor(bool nearest_anchors) {
+  dlib::matrix<float, 0, 1> initial(4);
+  initial = 0, 0, 1, 0;
+  dlib::impl::regression_tree tree;
+  tree.splits = {dlib::impl::split_feature{0, 1, 0.5f}};
+  tree.leaf_values.resize(2);
+  tree.leaf_values[0] = dlib::uniform_matrix<float>(4, 1, 0.25f);
+  tree.leaf_values[1] = dlib::uniform_matrix<float>(4, 1, -0.125f);
+  const std::vector<std::vector<dlib::impl::regression_tree>> forests = {{tree}};
+  // The feature pixels encoded as dlib's trainer encodes them (nearest part, offset).
+  const std::vector<dlib::vector<float, 2>> pixels = {{0.1f, 0.2f}, {0.9f, 0.3f}};
+  std::vector<std::vector<unsigned long>> anchors(1);
+  std::vector<std::vector<dlib::vector<float, 2>>> deltas(1);
+  dlib::impl::create_shape_relative_encoding(initial, pixels, anchors[0], deltas[0]);
+  if (!nearest_anchors) {  // pixel 0 anchored at part 1, which is not its nearest
+    anchors[0][0] = 1;
+    deltas[0][0] = pixels[0] - dlib::impl::location(initial, 1);
+  }
+  std::ostringstream out;
+  dlib::serialize(int(1), out);
+  dlib::serialize(initial, out);
+  dlib::serialize(forests, out);
+  dlib::serialize(anchors, out);
+  dlib::serialize(deltas, out);
+  return out.str();
+}
+
+TEST(Detect, ThePredictorReaderRebuildsOnlyWhatRoundTrips) {
+  const std::string good = tiny_predictor(true), bad = tiny_predictor(false);
+  dlib::shape_predictor fast, slow;
+  ASSERT_TRUE(frontend::read_shape_predictor(good, fast));
+  std::istringstream in(good);
+  dlib::deserialize(slow, in);
+  std::ostringstream a;
+  dlib::serialize(fast, a);
+  EXPECT_TRUE(a.str() == good);
+  EXPECT_EQ(fast.num_parts(), 2u);
+  dlib::shape_predictor untouched;
+  EXPECT_FALSE(frontend::read_shape_predictor(bad, untouched));
+  EXPECT_EQ(untouched.num_parts(), 0u);
 }
 
 TEST(Detect, FindsOneFaceWith68PointsInEachDebianPortrait) {

@@ -15,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 target=${1:?usage: tools/fuzz.sh TARGET SECONDS}
 seconds=${2:-30}
-targets=(pts landmarks3d obj csv params prior safetensors model config manifest)
+targets=(pts landmarks3d obj csv params prior safetensors model config manifest predictor)
 if [ "$target" = all ]; then
   for t in "${targets[@]}"; do bash "$0" "$t" "$seconds"; done
   exit 0

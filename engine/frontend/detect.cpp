@@ -1,4 +1,5 @@
 #include "frontend/detect.h"
+#include "frontend/predictor_io.h"
 
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
@@ -94,19 +95,20 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
       " (install the Debian package libdlib-data, or give --landmark-model FILE / "
       "AUFACE_LANDMARK_MODEL: dlib's shape_predictor_68_face_landmarks.dat)";
   if (!io::is_file(path)) throw InputError("landmark model '" + path + "' not found" + fix);
-  // The predictor's 100 MB take about 0.35 s on one core; the HOG detector, embedded
-  // uncompressed at build time, a few milliseconds.
+  // The HOG detector, embedded uncompressed at build time, takes a few milliseconds.
   {
     const std::string_view d = embedded_face_detector();
     MemoryStream in(d.data(), d.size());
     dlib::deserialize(impl_->detector, in);
   }
   try {
-    // Read whole first: dlib reads its stream a few bytes at a time, which through an
-    // ifstream costs about a fifth of the load.
+    // Read whole, then decoded from memory (frontend/predictor_io.h: a fifth of dlib's time);
+    // dlib's own reader takes what that decoder does not (and words the error).
     const std::string bytes = io::read_text_file(path, int64_t(1) << 30, "landmark model");
-    MemoryStream in(bytes.data(), bytes.size());
-    dlib::deserialize(impl_->predictor, in);
+    if (!read_shape_predictor(bytes, impl_->predictor)) {
+      MemoryStream in(bytes.data(), bytes.size());
+      dlib::deserialize(impl_->predictor, in);
+    }
   } catch (const InputError&) { throw; } catch (const std::exception& e) {
     throw InputError("landmark model '" + path + "' is not a dlib shape predictor: " + e.what() + fix);
   }

@@ -1,10 +1,12 @@
 // libFuzzer targets, one per parser; AUFACE_FUZZ_TARGET selects which this build is
 // (tests/fuzz/CMakeLists.txt builds this file once per target).
+#include <dlib/image_processing/shape_predictor.h>
 #include <nlohmann/json.hpp>
 
 #include "au/labels.h"
 #include "au/prior.h"
 #include "eval/mesh_io.h"
+#include "frontend/predictor_io.h"
 #include "fuzz_common.h"
 #include "io/atomic_file.h"
 #include "io/csv.h"
@@ -46,6 +48,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return fuzz::run(data, size, ".safetensors", [](const std::string& p) { io::read_safetensors(p); });
   if (t == "model") return fuzz::run(data, size, ".h5", [](const std::string& p) { model::load_model(p); });
   if (t == "config") return fuzz::run(data, size, ".yaml", [](const std::string& p) { train::read_config(p); });
+  if (t == "predictor") {  // dlib's shape predictor format, auface's reader (it refuses, never throws)
+    dlib::shape_predictor sp;
+    frontend::read_shape_predictor(std::string_view(reinterpret_cast<const char*>(data), size), sp);
+    return 0;
+  }
   if (t == "manifest") return fuzz::run(data, size, ".jsonl", [](const std::string& p) { train::read_manifest(p); });
   return 0;
 }
