@@ -51,10 +51,9 @@ class Reader {
     if (failed_ || p_ == end_) return fail<T>();
     const unsigned control = *p_++;
     const uint64_t magnitude = bytes(control & 0x0Fu, sizeof(T));
-    // As dlib: the bytes into T (wrapping), then negated.
-    T item = T(magnitude);
-    if (control & 0x80u) item = T(item * T(-1));
-    return item;
+    // As dlib for every value T holds (the bytes, then negated), in unsigned arithmetic so
+    // that a corrupt magnitude wraps instead of overflowing T.
+    return T(control & 0x80u ? uint64_t(0) - magnitude : magnitude);
   }
 
   float real() {
@@ -79,6 +78,8 @@ class Reader {
   // A dlib::matrix<float, 0, 1>.
   bool column(dlib::matrix<float, 0, 1>& m) {
     long rows = signed_int<long>(), cols = signed_int<long>();
+    constexpr long lowest = std::numeric_limits<long>::min();
+    if (rows == lowest || cols == lowest) return fail<bool>();
     if (rows < 0 || cols < 0) rows = -rows, cols = -cols;
     if (failed_ || cols != 1 || rows < 0 || size_t(rows) > left() / 4) return fail<bool>();
     m.set_size(rows);
