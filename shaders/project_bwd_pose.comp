@@ -13,7 +13,7 @@ float frob(mat3 a, mat3 b) { return dot(a[0], b[0]) + dot(a[1], b[1]) + dot(a[2]
 void main() {
   const uint b = gl_GlobalInvocationID.x;
   if (b >= p.B) return;
-  const uint q = 6u * b, parts = 64u * AUFACE_PROJECT_CHUNKS(p.V), r = AUFACE_PROJECT_SCRATCH_PER_IMAGE(p.V) * b;
+  const uint q = 6u * b, parts = AUFACE_PROJECT_PARTS(p.V), r = AUFACE_PROJECT_SCRATCH_PER_IMAGE(p.V) * b;
   float sum[11];
   for (uint i = 0u; i < 11u; ++i) {
     float a = 0.0;

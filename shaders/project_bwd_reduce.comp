@@ -13,8 +13,8 @@
 // AUFACE_PROJECT_CHUNK(V) vertices); invocation t of 64 visits v = chunk start + t + 64 k in
 // order and keeps the 11 sums (q < 9: M[q/3][q%3]; q = 9, 10: sum gu, sum gv) in registers,
 // written to red[b][q][64 c + t]; step 2 adds them in index order (few partials: its loop is
-// serial). No barriers (on lavapipe a group's
-// barrier switches all of its invocations) and one pass over S and gX for all 11 sums.
+// serial). No barriers (on lavapipe a group's barrier switches all of its invocations) and one
+// pass over S and gX for all 11 sums.
 #include "kernel_limits.h"
 #include "project.glsl"
 layout(local_size_x = 64) in;
@@ -51,6 +51,6 @@ void main() {
     acc[9] += g.x;
     acc[10] += g.y;
   }
-  const uint parts = 64u * AUFACE_PROJECT_CHUNKS(p.V), r = b * AUFACE_PROJECT_SCRATCH_PER_IMAGE(p.V) + 64u * c + t;
-  for (uint q = 0u; q < 11u; ++q) red[r + q * parts] = acc[q];
+  const uint r = b * AUFACE_PROJECT_SCRATCH_PER_IMAGE(p.V) + 64u * c + t;
+  for (uint q = 0u; q < 11u; ++q) red[r + q * AUFACE_PROJECT_PARTS(p.V)] = acc[q];
 }

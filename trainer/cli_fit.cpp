@@ -148,7 +148,7 @@ int run_fit(FitCommand& o) {
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.push_back(o.model);
   io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
-  // dlib's detector and 100 MB shape predictor load (0.45-0.6 s of a core) while the face model
+  // dlib's detector and 100 MB shape predictor load (about 0.2 s of a core) while the face model
   // is read and the device opened; then the image codecs load on the other core. Not at once:
   // the dynamic loader serialises OpenImageIO's 260 libraries and the Vulkan driver's, and the
   // device (0.1 s alone) waited 0.3 s behind them.

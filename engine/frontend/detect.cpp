@@ -102,7 +102,8 @@ FaceDetector::FaceDetector(const std::string& path) : impl_(std::make_unique<Imp
     dlib::deserialize(impl_->detector, in);
   }
   try {
-    // Read whole, then decoded from memory (frontend/predictor_io.h: a fifth of dlib's time);
+    // Read whole, then decoded from memory (frontend/predictor_io.h: about 0.2 s of a core
+    // against dlib's 0.45-0.6 s);
     // dlib's own reader takes what that decoder does not (and words the error).
     const std::string bytes = io::read_text_file(path, int64_t(1) << 30, "landmark model");
     if (!read_shape_predictor(bytes, impl_->predictor)) {

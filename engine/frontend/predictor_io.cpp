@@ -108,9 +108,9 @@ class Reader {
 
 bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
 
-// The feature pixel p with nearest_shape_point(shape, p) == anchor and p - location(shape,
-// anchor) == delta exactly (what dlib's constructor will compute from it), or false. a + d is
-// usually such a p; when rounding loses a bit of d, a neighbouring float is.
+// The feature pixel p with p - location(shape, anchor) == delta exactly, or false. a + d is
+// usually such a p; when rounding loses a bit of d, a neighbouring float is. (Whether anchor is
+// p's nearest part, as dlib's constructor will choose, the caller checks with dlib's encoding.)
 bool feature_pixel(const dlib::matrix<float, 0, 1>& shape, unsigned long anchor, const dlib::vector<float, 2>& delta,
                    dlib::vector<float, 2>& p) {
   const dlib::vector<float, 2> a = dlib::impl::location(shape, anchor);
@@ -122,7 +122,7 @@ bool feature_pixel(const dlib::matrix<float, 0, 1>& shape, unsigned long anchor,
     if (!same_bits(x - a(c), delta(c))) return false;
     p(c) = x;
   }
-  return dlib::impl::nearest_shape_point(shape, p) == anchor;
+  return true;
 }
 
 }  // namespace

@@ -54,12 +54,11 @@ void landmark_loss(vk::Recorder& rec, const Tensor& X, const Tensor& landmarks, 
 namespace {
 // The squares, padded to 64 elements so the sum's scratch view stays aligned, then the sum's scratch.
 int64_t l2_reg_scratch_elements(int64_t numel) { return (numel + 63) / 64 * 64 + sum_scratch_elements(numel); }
-// photo_loss.comp's partial sums, one per invocation of 4 pixels (mask sums, then loss terms;
-// each padded to 64), the mask sum (padded to 64), then the scratch of their sums.
+// photo_loss.comp's partial sums, one per invocation of 4 pixels (a multiple of 256: mask sums,
+// then loss terms), the mask sum (padded to 64), then the scratch of their sums.
 int64_t photo_parts(int64_t pixels) { return (pixels + 1023) / 1024 * 256; }
 int64_t photo_scratch_elements(int64_t pixels) {
-  const int64_t P = photo_parts(pixels);
-  return 2 * ((P + 63) / 64 * 64) + 64 + sum_scratch_elements(P);
+  return 2 * photo_parts(pixels) + 64 + sum_scratch_elements(photo_parts(pixels));
 }
 }  // namespace
 
@@ -107,9 +106,9 @@ void photometric_loss(vk::Recorder& rec, const Tensor& rendered, const Tensor& t
   if (scratch.numel() < photo_scratch_elements(n))
     throw InputError("photometric_loss: scratch " + scratch.describe() +
                      " is too small: make it with make_photo_scratch(" + std::to_string(n) + ")");
-  const int64_t P = photo_parts(n), pp = (P + 63) / 64 * 64;
-  const Tensor part_mask = scratch.view(0, {P}), part_loss = scratch.view(pp, {P}), asum = scratch.view(2 * pp, {1}),
-               rest = scratch.view(2 * pp + 64, {sum_scratch_elements(P)});
+  const int64_t P = photo_parts(n);
+  const Tensor part_mask = scratch.view(0, {P}), part_loss = scratch.view(P, {P}), asum = scratch.view(2 * P, {1}),
+               rest = scratch.view(2 * P + 64, {sum_scratch_elements(P)});
   struct Push {
     uint32_t n, parts, mode;
     float lambda;

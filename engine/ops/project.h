@@ -37,8 +37,8 @@ inline double focal_35mm_from_px(double focal_px, double diagonal_px) {
 void project_forward(vk::Recorder& rec, const Tensor& pose, const Tensor& camera, const Tensor& S, const Center& c,
                      const Tensor& X);
 // gX f32[B,V,3] -> gS f32[B,V,3], gpose f32[B,6] (both overwritten); scratch from
-// make_project_scratch(B, V) (or one made for more vertices): per image, the partial sums of the 9 entries of sum_v gp s^T and
-// of the two translation sums (shaders/project_bwd_reduce.comp).
+// make_project_scratch(B, V) (or one made for more vertices): per image, the partial sums of
+// the 9 entries of sum_v gp s^T and of the two translation sums (shaders/project_bwd_reduce.comp).
 Tensor make_project_scratch(vk::Context& ctx, int64_t B, int64_t V);
 void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& camera, const Tensor& S, const Center& c,
                       const Tensor& gX, const Tensor& gS, const Tensor& gpose, const Tensor& scratch);
