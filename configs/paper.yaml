@@ -13,6 +13,7 @@ network:
   norm: batch
   size: 224
   pretrained: ../build/models/resnet50_imagenet.safetensors   # torchvision weights (tools/torch_to_safetensors.py)
+  landmarks: false     # the paper's network reads the image only; true adds the crop's landmarks (docs/training.md)
 data:
   train: ../data/bp4d-folds12.jsonl
   val: ../data/bp4d-folds12.jsonl

@@ -35,6 +35,7 @@ target_link_libraries(auface_tests PRIVATE auface_train auface_eval GTest::gtest
 target_compile_definitions(auface_tests PRIVATE
   AUFACE_BIN="$<TARGET_FILE:auface>"
   AUFACE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
+  AUFACE_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs"
   AUFACE_BENCH_BIN="$<$<TARGET_EXISTS:auface-bench>:$<TARGET_FILE:auface-bench>>")
 add_dependencies(auface_tests auface)
 if(TARGET auface-bench)

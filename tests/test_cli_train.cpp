@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -199,6 +200,10 @@ TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
   const std::string head = "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: tiny, size: 32}\n";
   expect(head + "stages:\n  - {steps: 2, terms: {img: 1}, momentum: 0.9}\n", "stages[0].momentum");
   expect(head + "stages:\n  - {steps: 2, terms: {lmk: -0.1}}\n", "stages[0].terms.lmk");
+  expect(
+      "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: tiny, size: 32, landmark_noise: 1}\n"
+      "stages:\n  - {steps: 2, terms: {img: 1}}\n",
+      "'network.landmark_noise' needs 'network.landmarks: true'");
   expect("model: test.h5\ndata: {train: synth/none.jsonl}\nstages:\n  - {steps: 2, terms: {img: 1}}\n", "none.jsonl");
   expect(
       "model: test.h5\ndata: {train: synth/manifest.jsonl}\nnetwork: {arch: resnet50, size: 1024}\nbatch: 15\n"
@@ -254,6 +259,94 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
                        (work() / "bad").string());
   EXPECT_EQ(bad.status, 2) << bad.out;
   EXPECT_FALSE(fs::exists(work() / "bad"));
+}
+
+// network.landmarks: the crop's landmarks feed the last layer as well. The checkpoint says so,
+// `auface reconstruct` gives them (its outputs as before), `auface net forward` (an image only)
+// refuses the checkpoint and names the command that runs it.
+TEST(CliTrain, ALandmarkInputNetworkTrainsAndReconstructs) {
+  config();
+  const fs::path cfg = work() / "lm.yaml", out = work() / "lm_run";
+  std::ofstream(cfg)
+      << "model: test.h5\nnetwork: {arch: tiny, norm: group, size: 32, landmarks: true, landmark_noise: 0.5}\n"
+         "data: {train: synth/manifest.jsonl, val: synth/manifest.jsonl, skin_mask: false}\n"
+         "batch: 3\nseed: 4\n"
+         "schedule: {log_every: 1, checkpoint_every: 2, keep: 2, validate_every: 4, validate_images: 3}\n"
+         "stages:\n  - {name: one, steps: 4, lr: 2.0e-3, terms: {img: 1, lmk: 0.3, sp_beta: 5.0e-3}}\n";
+  auto train = [&](const fs::path& o, const std::string& extra) {
+    return run(kAuface + " train " + cfg.string() + " -o " + o.string() + " --quiet " + extra);
+  };
+  const Proc p = train(out, "");
+  ASSERT_EQ(p.status, 0) << p.out;
+  const fs::path ck = out / "checkpoints" / "step_00000004.safetensors";
+  {  // the input's noise is a function of (seed, step): a stopped and resumed run ends the same
+    const fs::path stopped = work() / "lm_stopped";
+    ASSERT_EQ(train(stopped, "--stop-after 3").status, 0);
+    ASSERT_EQ(train(stopped, "--resume").status, 0);
+    EXPECT_EQ(bytes(stopped / "checkpoints" / "step_00000004.safetensors"), bytes(ck));
+  }
+  const fs::path synth = work() / "synth" / "images";
+  const std::string img =
+      fs::exists(synth / "s005_f00.png") ? (synth / "s005_f00.png").string() : (synth / "s005_f00.jpg").string();
+  const fs::path res = work() / "lm_reconstruct";
+  const Proc r = run(kAuface + " reconstruct --checkpoint " + ck.string() + " " + img + " --landmarks " +
+                     (synth / "s005_f00.pts").string() + " -o " + res.string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* f : {"params.json", "aus.csv", "mesh_0.obj", "overlay_0.png"}) EXPECT_TRUE(fs::exists(res / f)) << f;
+  std::ifstream in(res / "report.json");
+  EXPECT_LT(nlohmann::json::parse(in)["landmark_rmse_px"].get<double>(), 10.0);
+  const Proc f = run(kAuface + " net forward --checkpoint " + ck.string() + " " + img + " -o " +
+                     (work() / "lm_forward.json").string());
+  EXPECT_EQ(f.status, 2) << f.out;
+  EXPECT_NE(f.out.find("auface reconstruct"), std::string::npos) << f.out;
+  EXPECT_FALSE(fs::exists(work() / "lm_forward.json"));
+}
+
+// The learning bars of the shipped configs/synth-small.yaml, on ICT-FaceKit (skipped without
+// it; CI has it): its data command, then its stage 1 as shipped and the first 150 steps of its
+// stage 2 (about five minutes on 2 cores; the full run and its figures: docs/training.md).
+// Held-out images: stage 1 takes the aligned vertex error 15 % below the mean face's (measured:
+// 20 %) and the raw one 5 % (11 %); stage 2's label loss raises the AU F1 by 0.15 (0.42 -> 0.76).
+// The training process runs without the validation layer (timing; its code paths are validated
+// by the small runs above).
+TEST(CliTrain, SynthSmallConfigLearnsIdentityAndAus) {
+  const char* ict = std::getenv("AUFACE_ICT_DIR");
+  if (!ict) GTEST_SKIP() << "AUFACE_ICT_DIR is not set (tools/test.sh sets it from the ICT-FaceKit archive)";
+  const fs::path d = work(), model = d / "ict.h5", synth = d / "synth-small";
+  ASSERT_EQ(run(kAuface + " model import-ict " + ict + " -o " + model.string()).status, 0);
+  const Proc s = run(kAuface + " synth --model " + model.string() + " -o " + synth.string() +
+                     " --subjects 1000 --frames 3 --size 64 --val-share 0.1");
+  ASSERT_EQ(s.status, 0) << s.out;
+  std::string yaml = bytes(fs::path(AUFACE_CONFIGS_DIR) / "synth-small.yaml");
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t at = yaml.find(from);
+    ASSERT_NE(at, std::string::npos) << "configs/synth-small.yaml no longer has '" << from << "'";
+    yaml.replace(at, from.size(), to);
+  };
+  const std::string manifest = "../build/data/synth-small/manifest.jsonl";
+  replace(manifest, (synth / "manifest.jsonl").string());
+  replace(manifest, (synth / "manifest.jsonl").string());
+  replace("    steps: 600", "    steps: 150");  // stage 2
+  const size_t third = yaml.find("  - name: au-prior");
+  ASSERT_NE(third, std::string::npos);
+  yaml.erase(third);
+  std::ofstream(d / "synth-small.yaml") << yaml;
+  const fs::path out = d / "synth_small_run";
+  const Proc t = run("env -u AUFACE_VALIDATION " + kAuface + " train " + (d / "synth-small.yaml").string() +
+                     " --model " + model.string() + " -o " + out.string() + " --quiet");
+  ASSERT_EQ(t.status, 0) << t.out;
+  std::map<int64_t, nlohmann::json> val;
+  std::ifstream in(out / "metrics.jsonl");
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.value("validation", false)) val[j["step"].get<int64_t>()] = j;
+  }
+  ASSERT_TRUE(val.count(300) && val.count(450)) << "validations after stage 1 (step 300) and at step 450";
+  const auto& one = val[300];
+  EXPECT_LT(one["aligned_vertex_error_mm"].get<double>(),
+            0.85 * one["mean_face_aligned_vertex_error_mm"].get<double>());
+  EXPECT_LT(one["vertex_error_mm"].get<double>(), 0.95 * one["mean_face_vertex_error_mm"].get<double>());
+  EXPECT_GT(val[450]["au_f1"].get<double>(), one["au_f1"].get<double>() + 0.15);
 }
 
 }  // namespace

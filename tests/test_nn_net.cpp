@@ -101,9 +101,12 @@ void upload_batch(const nn::ResNet& net, const nn::RegressionStep& step, const B
 
 // The GPU's training-mode forward, loss and backward of a whole (tiny) network against the
 // double-precision reference composed from the per-layer references (each of which has its
-// own finite-difference test), element by element.
-void check_network_gradient(vk::Context& c, nn::NormKind norm) {
-  nn::ResNet net(c, nn::resnet_config("tiny", 5, norm), 3, 32, 32);
+// own finite-difference test), element by element. extra: values per image appended to the
+// pooled features (the regressor's landmark input).
+void check_network_gradient(vk::Context& c, nn::NormKind norm, int64_t extra = 0) {
+  nn::ResNetConfig cfg = nn::resnet_config("tiny", 5, norm);
+  cfg.extra_inputs = extra;
+  nn::ResNet net(c, cfg, 3, 32, 32);
   net.init(7);
   Tensor fc = net.param("fc.weight");
   fc.upload(to_f32(randn_f32(size_t(fc.numel()), 8, 0.3)));  // a zero fc would stop the gradient
@@ -111,6 +114,15 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm) {
              targets = randn_f32(size_t(net.output().numel()), 10, 1.0);
   Tensor input = net.input();
   input.upload(to_f32(images));
+  std::vector<double> extras;
+  if (extra > 0) {
+    Tensor fe = net.param("fc_extra.weight");
+    ASSERT_EQ(fe.shape(), (Shape{5, extra}));
+    fe.upload(to_f32(randn_f32(size_t(fe.numel()), 11, 0.3)));
+    extras = randn_f32(size_t(3 * extra), 12, 1.0);
+    Tensor e = net.extra_input();
+    e.upload(to_f32(extras));
+  }
   Tensor t = Tensor::from<float>(c, to_f32(targets), net.output().shape(), "targets");
   Tensor loss = Tensor::empty(c, {1}, DType::f32, "loss");
   vk::Recorder rec(c);
@@ -120,7 +132,13 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm) {
   net.record_backward(rec);
   rec.end();
   rec.run();
-  const auto want = net.reference_step(images, targets);
+  const auto want = net.reference_step(images, targets, extras);
+  if (extra > 0) {  // the extra values do reach the output: the reference without them differs
+    const auto without = net.reference_step(images, targets, std::vector<double>(extras.size(), 0.0));
+    double d = 0;
+    for (size_t i = 0; i < without.output.size(); ++i) d = std::max(d, std::abs(without.output[i] - want.output[i]));
+    EXPECT_GT(d, 0.1);
+  }
   EXPECT_NEAR(loss.download<float>()[0], want.loss, 1e-4 * want.loss);
   expect_close(net.output().download<float>(), want.output, 1e-4, "output");
   const auto g = net.grads().download<float>();
@@ -134,6 +152,9 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm) {
 
 TEST_F(VkTest, ResNetGradientMatchesDoubleReference) { check_network_gradient(ctx(), nn::NormKind::Batch); }
 TEST_F(VkTest, ResNetGradientMatchesDoubleReferenceGroupNorm) { check_network_gradient(ctx(), nn::NormKind::Group); }
+TEST_F(VkTest, ResNetWithExtraInputsGradientMatchesDoubleReference) {
+  check_network_gradient(ctx(), nn::NormKind::Group, 6);
+}
 
 TEST_F(VkTest, TinyResNetOverfitsFourImages) {
   nn::ResNet net(ctx(), nn::resnet_config("tiny", 8), 4, 32, 32);

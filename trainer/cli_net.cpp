@@ -161,6 +161,10 @@ void register_net_forward(CLI::App& parent_app, Action& action) {
           throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
         return it->second;
       };
+      if (st.metadata.count("run.landmarks") && st.metadata.at("run.landmarks") == "true")
+        throw InputError(o->checkpoint +
+                         ": this network also reads the face's 68 landmarks (network.landmarks); run it with "
+                         "`auface reconstruct`, which finds them");
       const io::Image img = io::read_image_rgb(o->image);
       if (img.width != img.height)
         throw InputError(o->image + ": the network takes square images (crop it to the face first)");

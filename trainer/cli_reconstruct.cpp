@@ -44,12 +44,14 @@ class Predictor {
       : size_(std::stoll(meta(st, checkpoint, "run.size"))),
         B_(B),
         head_(ctx, m, size_, B),
-        net_(ctx,
-             nn::resnet_config(meta(st, checkpoint, "arch"), head_.outputs(),
-                               meta(st, checkpoint, "run.norm") == "group" ? nn::NormKind::Group : nn::NormKind::Batch),
-             B, size_, size_),
+        net_(
+            ctx,
+            train::face_network_config(meta(st, checkpoint, "arch"), head_.outputs(), meta(st, checkpoint, "run.norm"),
+                                       st.metadata.count("run.landmarks") && st.metadata.at("run.landmarks") == "true"),
+            B, size_, size_),
         rec_(ctx) {
     nn::load_checkpoint(checkpoint, net_, nullptr);
+    if (net_.config().extra_inputs > 0) lm_reference_ = train::reference_landmarks(ctx, m, size_);
     rec_.begin();
     net_.record_forward(rec_, false);
     head_.record_decode(rec_, net_.output());
@@ -61,16 +63,23 @@ class Predictor {
     const auto& l = head_.layout();
     std::vector<render::FaceParams> out;
     for (size_t first = 0; first < jobs.size(); first += size_t(B_)) {
-      std::vector<float> input(size_t(B_ * 3 * size_ * size_));
+      const bool lm = net_.config().extra_inputs > 0;
+      std::vector<float> input(size_t(B_ * 3 * size_ * size_)), extra(lm ? size_t(B_ * train::kLandmarkInputs) : 0);
       for (int64_t i = 0; i < B_; ++i) {
-        const io::Image& crop = in.jobs[jobs[std::min(jobs.size() - 1, first + size_t(i))]].face.crop;
-        if (crop.width != size_)
-          throw Error("reconstruct: crops of " + std::to_string(crop.width) + " for a network of " +
+        const auto& face = in.jobs[jobs[std::min(jobs.size() - 1, first + size_t(i))]].face;
+        if (face.crop.width != size_)
+          throw Error("reconstruct: crops of " + std::to_string(face.crop.width) + " for a network of " +
                       std::to_string(size_));
-        train::normalise_into(crop, input.data() + i * 3 * size_ * size_);
+        train::normalise_into(face.crop, input.data() + i * 3 * size_ * size_);
+        if (lm)
+          train::landmark_input_into(face.landmarks, lm_reference_, size_, extra.data() + i * train::kLandmarkInputs);
       }
       Tensor x = net_.input();
       x.upload(input);
+      if (lm) {
+        Tensor e = net_.extra_input();
+        e.upload(extra);
+      }
       rec_.run();
       const auto flat = head_.params().download<float>();
       for (int64_t i = 0; i < B_ && first + size_t(i) < jobs.size(); ++i) {
@@ -94,6 +103,7 @@ class Predictor {
   nn::FaceHead head_;
   nn::ResNet net_;
   vk::Recorder rec_;
+  std::vector<float> lm_reference_;  // the landmark input's reference (networks with one)
   double seconds_ = 0;
   size_t images_ = 0;
 };

@@ -116,7 +116,13 @@ TrainConfig interpret(const YAML::Node& root, const std::string& path, const std
     c.norm = n.get<std::string>("norm", c.norm);
     c.size = n.get<int64_t>("size", c.size);
     c.pretrained = resolve(dir, n.get<std::string>("pretrained", ""));
+    c.landmark_input = n.get<bool>("landmarks", c.landmark_input);
+    c.landmark_noise_px = n.get<float>("landmark_noise", c.landmark_noise_px);
     n.check_all_known();
+    if (!(c.landmark_noise_px >= 0) || !std::isfinite(c.landmark_noise_px))
+      throw InputError("config: 'network.landmark_noise' must be a number of pixels >= 0");
+    if (c.landmark_noise_px > 0 && !c.landmark_input)
+      throw InputError("config: 'network.landmark_noise' needs 'network.landmarks: true'");
     if (c.size < 32 || c.size > 1024) throw InputError("config: 'network.size' must be in [32, 1024]");
     if (c.norm != "batch" && c.norm != "group") throw InputError("config: 'network.norm' must be batch or group");
   }

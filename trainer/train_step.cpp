@@ -1,5 +1,7 @@
 #include "trainer/train_step.h"
 
+#include "render/face_renderer.h"
+
 #include <cmath>
 
 #include "vk/context.h"
@@ -31,9 +33,35 @@ FaceTrainStep::FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const 
       objective_(ctx, m, batch, square(size), std::move(objective)),
       opt_(ctx, net_->param_count(), net_->decay_end(), optim),
       rec_(ctx, vk::RecorderOptions{timing, 4096, "train step", true}) {
+  if (net.extra_inputs != 0 && net.extra_inputs != kLandmarkInputs)
+    throw InputError("train: a network's extra input is the 68 landmarks (136 values), not " +
+                     std::to_string(net.extra_inputs));
   if (net.outputs != head_.outputs())
     throw InputError("train: the network has " + std::to_string(net.outputs) +
                      " outputs, the face head of this model needs " + std::to_string(head_.outputs()));
+  if (net.extra_inputs > 0) lm_reference_ = reference_landmarks(ctx, m, size);
+}
+
+std::vector<float> reference_landmarks(vk::Context& ctx, const model::FaceModel& m, int64_t size) {
+  ops::RasterOptions ro;
+  ro.width = ro.height = size;
+  render::FaceRenderer r(ctx, m, 1, ro);
+  r.render({render::default_params(m, size)});
+  return r.landmarks_2d(0);
+}
+
+void landmark_input_into(const std::vector<float>& landmarks, const std::vector<float>& reference, int64_t size,
+                         float* out) {
+  if (landmarks.size() != size_t(kLandmarkInputs) || reference.size() != size_t(kLandmarkInputs))
+    throw InputError("network: the landmark input needs 68 landmarks");
+  for (size_t i = 0; i < landmarks.size(); ++i) out[i] = 30.0f * (landmarks[i] - reference[i]) / float(size);
+}
+
+nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, const std::string& norm,
+                                     bool landmark_input) {
+  nn::ResNetConfig c = nn::resnet_config(arch, outputs, norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
+  c.extra_inputs = landmark_input ? kLandmarkInputs : 0;
+  return c;
 }
 
 void FaceTrainStep::set_batch(const Batch& b) {
@@ -82,6 +110,14 @@ void FaceTrainStep::set_batch(const Batch& b) {
   }
   Tensor in = net_->input();
   in.upload(input);
+  if (net_->config().extra_inputs > 0) {
+    std::vector<float> extra(size_t(B_ * kLandmarkInputs));
+    for (int64_t i = 0; i < B_; ++i)
+      landmark_input_into(size_t(i) < b.input_landmarks.size() ? b.input_landmarks[size_t(i)] : b.landmarks[size_t(i)],
+                          lm_reference_, size_, extra.data() + i * kLandmarkInputs);
+    Tensor e = net_->extra_input();
+    e.upload(extra);
+  }
   objective_.images().upload(rgb);
   objective_.landmarks().upload(lms);
   objective_.skin_mask().upload(mask);

@@ -20,16 +20,38 @@ namespace auface::train {
 
 // A batch as the objective and the network read it (crops of the network's input size).
 struct Batch {
-  std::vector<io::Image> images;              // RGB in [0, 1], size x size
-  std::vector<std::vector<float>> landmarks;  // 68 x 2 pixels in the crop
-  std::vector<std::vector<float>> masks;      // size x size skin masks ({} = all ones)
-  std::vector<std::vector<float>> au_labels;  // K per image: 0, 1, other = not coded ({} = none)
-  std::vector<std::vector<float>> shapes;     // ground truth beta (N) then alpha (K) ({} = none: no params term)
-  std::vector<std::string> skipped;           // rows replaced because they could not be read
+  std::vector<io::Image> images;                    // RGB in [0, 1], size x size
+  std::vector<std::vector<float>> landmarks;        // 68 x 2 pixels in the crop
+  std::vector<std::vector<float>> input_landmarks;  // the network's landmark input ({} = landmarks)
+  std::vector<std::vector<float>> masks;            // size x size skin masks ({} = all ones)
+  std::vector<std::vector<float>> au_labels;        // K per image: 0, 1, other = not coded ({} = none)
+  std::vector<std::vector<float>> shapes;           // ground truth beta (N) then alpha (K) ({} = none: no params term)
+  std::vector<std::string> skipped;                 // rows replaced because they could not be read
 };
 
 // ImageNet normalisation (torchvision's): (rgb - mean) / std per channel, NCHW.
 void normalise_into(const io::Image& img, float* nchw);
+
+// The network's landmark input (network.landmarks; not in the paper): the crop's 68 landmarks
+// as offsets from the mean face's (reference_landmarks), 30 * offset / size, x then y of each;
+// appended to the pooled image features before the last layer (nn::ResNetConfig::extra_inputs).
+// The front end finds these landmarks for every photo anyway (its alignment needs them). In
+// these units a pose moves an input by up to about 1 and an identity mode by about 0.1-0.3, so
+// the last layer's zero-initialised weights reach the needed size in a few hundred AdamW steps.
+// Measured on configs/synth-small.yaml's stage 1 (300 steps): the coordinates as 2 p / size - 1
+// learnt nothing of the identity; 100 * offset / size was unstable for the first hundred steps;
+// 10 and 30 gave 2.74 and 2.64 mm aligned vertex error (mean face 3.31; docs/training.md).
+constexpr int64_t kLandmarkInputs = 2 * model::kLandmarks;
+// The mean face's landmarks at the face head's base pose (render::default_params) in a
+// size x size crop: [68, 2] pixels.
+std::vector<float> reference_landmarks(vk::Context& ctx, const model::FaceModel& m, int64_t size);
+void landmark_input_into(const std::vector<float>& landmarks, const std::vector<float>& reference, int64_t size,
+                         float* out);
+
+// The regressor's network: arch and norm by name ("batch" / "group"), the face head's outputs,
+// and the landmark input or not (as the config and a checkpoint's metadata give them).
+nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, const std::string& norm,
+                                     bool landmark_input);
 
 struct StepResult {
   std::array<double, kTerms> terms{};
@@ -77,7 +99,9 @@ class FaceTrainStep {
   vk::Recorder rec_;
   LossWeights recorded_{};
   bool has_recording_ = false;
-  int64_t without_shapes_ = -1;  // the first image of the batch without ground truth (-1: none)
+  int64_t without_shapes_ = -1;
+  std::vector<float>
+      lm_reference_;  // reference_landmarks (with the landmark input)  // the first image of the batch without ground truth (-1: none)
 };
 
 }  // namespace auface::train

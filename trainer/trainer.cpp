@@ -8,6 +8,7 @@
 #include <fstream>
 #include <future>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
 #include "au/detect.h"
@@ -211,13 +212,13 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
                      "' already holds checkpoints: pass --resume to continue, or choose another folder");
 
   const nn::FaceHead probe(ctx, m, c.size, 1);
-  const nn::ResNetConfig rc =
-      nn::resnet_config(c.arch, probe.outputs(), c.norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
+  const nn::ResNetConfig rc = face_network_config(c.arch, probe.outputs(), c.norm, c.landmark_input);
   FaceTrainStep step(ctx, m, rc, c.batch, c.size,
                      nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm},
                      c.objective);
   step.net().init(c.seed);
-  if (!c.pretrained.empty()) step.net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias"});
+  if (!c.pretrained.empty())
+    step.net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias", "fc_extra.weight"});
 
   RunSummary sum;
   for (const auto& s : c.stages) sum.total_steps += s.steps;
@@ -284,6 +285,7 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
                          {"arch", c.arch},
                          {"run.size", std::to_string(c.size)},
                          {"run.norm", c.norm},
+                         {"run.landmarks", c.landmark_input ? "true" : "false"},
                          {"run.model", c.model}});
     sum.last_checkpoint = p.string();
     const auto all = checkpoints(ckdir);
@@ -332,6 +334,15 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
     std::vector<std::string> skipped;
     Batch b = load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lg, &skipped);
     b.skipped = std::move(skipped);
+    if (c.landmark_noise_px > 0) {  // the network's landmark input only; a function of (seed, g)
+      std::mt19937_64 r(c.seed * 0x9E3779B97F4A7C15ull + uint64_t(g));
+      std::normal_distribution<float> n(0.0f, c.landmark_noise_px);
+      for (const auto& l : b.landmarks) {
+        std::vector<float> x = l;
+        for (float& v : x) v += n(r);
+        b.input_landmarks.push_back(std::move(x));
+      }
+    }
     return b;
   };
   std::future<Batch> next;

@@ -318,6 +318,15 @@ void linear_forward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const T
   ops::gemm_strided(rec, ops::GemmStrides{B, out, in, in, 1, 1, in, out, 1}, x, w, y, b);
 }
 
+void linear_accumulate(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& y) {
+  if (x.rank() != 2 || w.rank() != 2)
+    throw InputError("linear: x " + x.describe() + " and weight " + w.describe() + " must be matrices");
+  const int64_t B = x.dim(0), in = x.dim(1), out = w.dim(0);
+  require(w, {out, in}, "linear", "weight");
+  require(y, {B, out}, "linear", "y");
+  ops::gemm_strided(rec, ops::GemmStrides{B, out, in, in, 1, 1, in, out, 1}, x, w, y, {}, 1.0f, 1.0f);
+}
+
 void linear_backward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& dy, const Tensor& dx,
                      const Tensor& dw, const Tensor& db) {
   const int64_t B = x.dim(0), in = x.dim(1), out = w.dim(0);

@@ -105,6 +105,8 @@ void avgpool_backward(vk::Recorder& rec, const Tensor& dy, const Tensor& dx);
 
 // y [B,out] = x [B,in] w[out,in]^T + b[out] (b may be undefined).
 void linear_forward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& b, const Tensor& y);
+// y += x w^T (a second input of the same layer).
+void linear_accumulate(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& y);
 // dx (may be undefined: not computed), dw, db (may be undefined) from dy [B,out].
 void linear_backward(vk::Recorder& rec, const Tensor& x, const Tensor& w, const Tensor& dy, const Tensor& dx,
                      const Tensor& dw, const Tensor& db);

@@ -205,6 +205,11 @@ void ResNet::build() {
   fc.in = x;
   fc.weight = add_param("fc.weight", {cfg_.outputs, channels}, true);
   fc.bias = add_param("fc.bias", {cfg_.outputs}, false);
+  if (cfg_.extra_inputs > 0) {
+    extra_ = slot({B_, cfg_.extra_inputs}, "extra input");
+    fc.in2 = extra_;
+    fc.weight2 = add_param("fc_extra.weight", {cfg_.outputs, cfg_.extra_inputs}, true);
+  }
   fc.out = slot({B_, cfg_.outputs}, "fc");
   nodes_.push_back(fc);
   output_ = fc.out;
@@ -234,7 +239,7 @@ void ResNet::plan_gradients() {
     Node& n = nodes_[i];
     for (int k = 0; k < 2; ++k) {
       const int a = k == 0 ? n.in : n.in2;
-      if (a < 0 || a == input_) continue;
+      if (a < 0 || a == input_ || a == extra_) continue;
       int& g = k == 0 ? n.gin : n.gin2;
       if (grad_of[a] < 0) {
         grad_of[a] = slot(slots_[a].shape, "d " + slots_[a].name);
@@ -263,6 +268,7 @@ void ResNet::plan_lifetimes() {
   const int L = int(nodes_.size()), end = 2 * L;
   auto bwd = [&](int i) { return 2 * L - 1 - i; };
   use(input_, 0), use(input_, end);
+  use(extra_, 0), use(extra_, end);
   use(output_, 0), use(output_, end);
   use(output_grad_, 0), use(output_grad_, end);
   for (int i = 0; i < L; ++i) {
@@ -370,6 +376,10 @@ void ResNet::allocate(const std::vector<uint64_t>& offsets) {
 }
 
 const Tensor& ResNet::input() const { return slots_[input_].t; }
+const Tensor& ResNet::extra_input() const {
+  if (extra_ < 0) throw Error("resnet: this network has no extra input");
+  return slots_[extra_].t;
+}
 const Tensor& ResNet::output() const { return slots_[output_].t; }
 const Tensor& ResNet::output_grad() const { return slots_[output_grad_].t; }
 
@@ -394,6 +404,7 @@ double ResNet::forward_flops() const {
   for (const auto& n : nodes_) {
     if (n.op == Op::Conv) f += n.conv.flops();
     if (n.op == Op::Linear) f += 2.0 * double(shape_numel(params_[n.weight].shape)) * double(B_);
+    if (n.weight2 >= 0) f += 2.0 * double(shape_numel(params_[n.weight2].shape)) * double(B_);
   }
   return f;
 }
@@ -439,7 +450,10 @@ void ResNet::record_forward(vk::Recorder& rec, bool training) const {
       case Op::MaxPool: maxpool_forward(rec, n.pool, act(n.in), act(n.out), act(n.saved)); break;
       case Op::AddRelu: add_relu(rec, act(n.in), act(n.in2), act(n.out)); break;
       case Op::AvgPool: avgpool_forward(rec, act(n.in), act(n.out)); break;
-      case Op::Linear: linear_forward(rec, act(n.in), weight_view(n.weight), weight_view(n.bias), act(n.out)); break;
+      case Op::Linear:
+        linear_forward(rec, act(n.in), weight_view(n.weight), weight_view(n.bias), act(n.out));
+        if (n.in2 >= 0) linear_accumulate(rec, act(n.in2), weight_view(n.weight2), act(n.out));
+        break;
     }
 }
 
@@ -475,6 +489,8 @@ void ResNet::record_backward(vk::Recorder& rec) const {
       case Op::Linear:
         linear_backward(rec, act(n.in), weight_view(n.weight), act(n.gout), target(n, 0), grad_view(n.weight),
                         grad_view(n.bias));
+        if (n.in2 >= 0)
+          linear_backward(rec, act(n.in2), weight_view(n.weight2), act(n.gout), {}, grad_view(n.weight2), {});
         break;
     }
     if (n.tmp >= 0) accumulate(rec, act(n.tmp), act(n.gin));
@@ -482,7 +498,8 @@ void ResNet::record_backward(vk::Recorder& rec) const {
   }
 }
 
-ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const std::vector<double>& targets) const {
+ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const std::vector<double>& targets,
+                                         const std::vector<double>& extra) const {
   using V = std::vector<double>;
   const auto wf = weights_.download<float>();
   auto P = [&](int i) {
@@ -491,6 +508,10 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
   std::vector<V> value(slots_.size()), grad(slots_.size());
   std::vector<std::vector<int32_t>> args(slots_.size());
   value[input_] = input;
+  if (extra_ >= 0) {
+    if (int64_t(extra.size()) != B_ * cfg_.extra_inputs) throw InputError("resnet reference: the extra input's size");
+    value[extra_] = extra;
+  }
   for (const Node& n : nodes_) switch (n.op) {
       case Op::Conv: value[n.out] = ref::conv_forward(n.conv, value[n.in], P(n.weight)); break;
       case Op::Norm: {
@@ -516,6 +537,11 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
       case Op::Linear: {
         const Shape& w = params_[n.weight].shape;
         value[n.out] = ref::linear_forward(B_, w[1], w[0], value[n.in], P(n.weight), P(n.bias));
+        if (n.in2 >= 0) {
+          const Shape& w2 = params_[n.weight2].shape;
+          const V e = ref::linear_forward(B_, w2[1], w2[0], value[n.in2], P(n.weight2), V(size_t(w2[0]), 0.0));
+          for (size_t i = 0; i < e.size(); ++i) value[n.out][i] += e[i];
+        }
         break;
       }
     }
@@ -579,6 +605,11 @@ ResNet::Reference ResNet::reference_step(const std::vector<double>& input, const
         put(n.weight, dw);
         put(n.bias, db);
         add_to(n.in, dx);
+        if (n.in2 >= 0) {
+          const Shape& w2 = params_[n.weight2].shape;
+          ref::linear_backward(B_, w2[1], w2[0], value[n.in2], P(n.weight2), gy, dx, dw, db);
+          put(n.weight2, dw);
+        }
         break;
       }
     }

@@ -31,6 +31,10 @@ struct ResNetConfig {
   int64_t outputs = 1000;  // fc's outputs
   NormKind norm = NormKind::Batch;
   int64_t groups = 32;  // group norm only (clamped to divide each width)
+  // Values per image appended to the pooled features before fc (0 = none): the face
+  // regressor's landmark input (trainer/train_step.h). Their weights are "fc_extra.weight"
+  // [outputs, extra_inputs] beside torchvision's fc.*; no gradient flows to the values.
+  int64_t extra_inputs = 0;
 };
 // InputError for an unknown name (lists the known ones).
 ResNetConfig resnet_config(const std::string& arch, int64_t outputs, NormKind norm = NormKind::Batch);
@@ -71,6 +75,7 @@ class ResNet {
   Tensor grad(const std::string& name) const;
 
   const Tensor& input() const;        // f32[B, C, H, W], written by the caller
+  const Tensor& extra_input() const;  // f32[B, extra_inputs], written by the caller (extra_inputs > 0)
   const Tensor& output() const;       // f32[B, outputs]
   const Tensor& output_grad() const;  // f32[B, outputs], written by the caller's loss
   double forward_flops() const;       // multiply-adds x 2 of the convolutions and fc
@@ -97,7 +102,9 @@ class ResNet {
     std::vector<double> output, grads;
     double loss = 0;
   };
-  Reference reference_step(const std::vector<double>& input, const std::vector<double>& targets) const;
+  // extra: [B, extra_inputs] when the network has them.
+  Reference reference_step(const std::vector<double>& input, const std::vector<double>& targets,
+                           const std::vector<double>& extra = {}) const;
 
   // Parameters, running statistics and num_batches_tracked under torchvision's names.
   io::SafeTensors state_dict() const;
@@ -127,6 +134,7 @@ class ResNet {
     PoolShape pool;
     bool relu = false;
     int weight = -1, bias = -1, running_mean = -1, running_var = -1;  // param / buffer indices
+    int weight2 = -1;  // Linear: the weights of in2 (the extra input), accumulated into out
     int saved = -1, saved2 = -1, scratch = -1;
   };
   int slot(Shape s, std::string name, DType d = DType::f32);
@@ -155,7 +163,7 @@ class ResNet {
   std::vector<Node> nodes_;
   std::vector<ParamInfo> params_, buffers_;  // buffers_: running statistics (not optimised)
   int64_t n_params_ = 0, n_buffers_ = 0, decay_end_ = 0;
-  int input_ = -1, output_ = -1, output_grad_ = -1;
+  int input_ = -1, extra_ = -1, output_ = -1, output_grad_ = -1;
   Tensor weights_, grads_, buffer_store_, always_ok_;
   MemoryPlan plan_;
 };
