@@ -161,7 +161,7 @@ void register_net_forward(CLI::App& parent_app, Action& action) {
           throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
         return it->second;
       };
-      if (st.metadata.count("run.landmarks") && st.metadata.at("run.landmarks") == "true")
+      if (train::has_landmark_input(st))
         throw InputError(o->checkpoint +
                          ": this network also reads the face's 68 landmarks (network.landmarks); run it with "
                          "`auface reconstruct`, which finds them");

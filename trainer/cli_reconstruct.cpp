@@ -44,11 +44,10 @@ class Predictor {
       : size_(std::stoll(meta(st, checkpoint, "run.size"))),
         B_(B),
         head_(ctx, m, size_, B),
-        net_(
-            ctx,
-            train::face_network_config(meta(st, checkpoint, "arch"), head_.outputs(), meta(st, checkpoint, "run.norm"),
-                                       st.metadata.count("run.landmarks") && st.metadata.at("run.landmarks") == "true"),
-            B, size_, size_),
+        net_(ctx,
+             train::face_network_config(meta(st, checkpoint, "arch"), head_.outputs(), meta(st, checkpoint, "run.norm"),
+                                        train::has_landmark_input(st)),
+             B, size_, size_),
         rec_(ctx) {
     nn::load_checkpoint(checkpoint, net_, nullptr);
     if (net_.config().extra_inputs > 0) lm_reference_ = train::reference_landmarks(ctx, m, size_);

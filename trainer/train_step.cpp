@@ -1,9 +1,8 @@
 #include "trainer/train_step.h"
 
-#include "render/face_renderer.h"
-
 #include <cmath>
 
+#include "render/face_renderer.h"
 #include "vk/context.h"
 
 namespace auface::train {
@@ -62,6 +61,11 @@ nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, c
   nn::ResNetConfig c = nn::resnet_config(arch, outputs, norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
   c.extra_inputs = landmark_input ? kLandmarkInputs : 0;
   return c;
+}
+
+bool has_landmark_input(const io::SafeTensors& checkpoint) {
+  const auto it = checkpoint.metadata.find("run.landmarks");
+  return it != checkpoint.metadata.end() && it->second == "true";
 }
 
 void FaceTrainStep::set_batch(const Batch& b) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "io/image.h"
+#include "io/safetensors.h"
 #include "nn/head.h"
 #include "nn/optim.h"
 #include "nn/resnet.h"
@@ -52,6 +53,9 @@ void landmark_input_into(const std::vector<float>& landmarks, const std::vector<
 // and the landmark input or not (as the config and a checkpoint's metadata give them).
 nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, const std::string& norm,
                                      bool landmark_input);
+// Whether a checkpoint's network has the landmark input (its metadata "run.landmarks"; absent
+// in checkpoints from before the option: no).
+bool has_landmark_input(const io::SafeTensors& checkpoint);
 
 struct StepResult {
   std::array<double, kTerms> terms{};
