@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "cli_util.h"
+#include "model_fixtures.h"
 
 namespace fs = std::filesystem;
 
@@ -310,10 +311,9 @@ TEST(CliTrain, ALandmarkInputNetworkTrainsAndReconstructs) {
 // The training process runs without the validation layer (timing; its code paths are validated
 // by the small runs above).
 TEST(CliTrain, SynthSmallConfigLearnsIdentityAndAus) {
-  const char* ict = std::getenv("AUFACE_ICT_DIR");
-  if (!ict) GTEST_SKIP() << "AUFACE_ICT_DIR is not set (tools/test.sh sets it from the ICT-FaceKit archive)";
+  AUFACE_REQUIRE_ICT();
   const fs::path d = work(), model = d / "ict.h5", synth = d / "synth-small";
-  ASSERT_EQ(run(kAuface + " model import-ict " + ict + " -o " + model.string()).status, 0);
+  ASSERT_EQ(run(kAuface + " model import-ict " + ict_dir() + " -o " + model.string()).status, 0);
   const Proc s = run(kAuface + " synth --model " + model.string() + " -o " + synth.string() +
                      " --subjects 1000 --frames 3 --size 64 --val-share 0.1");
   ASSERT_EQ(s.status, 0) << s.out;
