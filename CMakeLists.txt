@@ -44,6 +44,7 @@ endif()
 
 add_subdirectory(engine)
 add_subdirectory(trainer)
+add_subdirectory(app)
 if(AUFACE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -8,14 +8,14 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "data/dataset.h"
+#include "data/synth.h"
+#include "fit/fitter.h"
 #include "frontend/detect.h"
 #include "frontend/prepare.h"
 #include "harness.h"
 #include "io/image.h"
 #include "model/import.h"
-#include "trainer/dataset.h"
-#include "trainer/fitter.h"
-#include "trainer/synth.h"
 
 namespace auface::bench {
 
@@ -44,21 +44,21 @@ std::vector<Result> loader_bench(vk::Context& ctx, const Config& cfg) {
   const model::FaceModel m = model::make_test_model();
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("auface_bench_loader_" + std::to_string(::getpid()));
-  train::SynthOptions so;
+  data::SynthOptions so;
   so.subjects = 4, so.frames = cfg.quick ? 2 : 4, so.size = 256, so.seed = 3;
   so.jpeg_share = 0;  // PNG only, so the figure stays comparable across versions
-  train::synthesize(ctx, m, dir.string(), so);
-  const train::Manifest man = train::read_manifest((dir / "manifest.jsonl").string());
+  data::synthesize(ctx, m, dir.string(), so);
+  const data::Manifest man = data::read_manifest((dir / "manifest.jsonl").string());
   std::vector<size_t> rows(man.rows.size());
   for (size_t i = 0; i < rows.size(); ++i) rows[i] = i;
   std::vector<Result> out;
   std::vector<float> first;
   for (int threads : {1, 2}) {
-    const train::LoadOptions lo{224, true, true, threads};
+    const data::LoadOptions lo{224, true, true, threads};
     std::vector<double> ns;
     for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
-      const train::Batch b = train::load_batch(man, rows, m, lo);
+      const data::Batch b = data::load_batch(man, rows, m, lo);
       const double t = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
       if (i >= cfg.warmup) ns.push_back(t);
       require(b.images.size() == rows.size(), "loader: a row is missing from the batch");
@@ -79,7 +79,7 @@ std::vector<Result> loader_bench(vk::Context& ctx, const Config& cfg) {
 // params, labels and the manifest. The test model, so the figure is the pipeline's, not ICT's.
 std::vector<Result> synth_bench(vk::Context& ctx, const Config& cfg) {
   const model::FaceModel m = model::make_test_model();
-  train::SynthOptions so;
+  data::SynthOptions so;
   so.subjects = cfg.quick ? 2 : 4, so.frames = 4, so.size = cfg.quick ? 64 : 224, so.seed = 3;
   std::vector<double> ns;
   int64_t images = 0;
@@ -87,11 +87,11 @@ std::vector<Result> synth_bench(vk::Context& ctx, const Config& cfg) {
     const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                       ("auface_bench_synth_" + std::to_string(::getpid()) + "_" + std::to_string(i));
     const auto t0 = std::chrono::steady_clock::now();
-    const train::SynthReport rep = train::synthesize(ctx, m, dir.string(), so);
+    const data::SynthReport rep = data::synthesize(ctx, m, dir.string(), so);
     const double t = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     if (i >= cfg.warmup) ns.push_back(t);
     images = rep.images;
-    require(train::read_manifest(rep.manifest).rows.size() == size_t(so.subjects * so.frames),
+    require(data::read_manifest(rep.manifest).rows.size() == size_t(so.subjects * so.frames),
             "synth: the manifest does not list every image");
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
@@ -122,7 +122,7 @@ std::vector<Result> photo_bench(vk::Context& ctx, const Config& cfg) {
   frontend::FaceDetector detector;
   out.push_back(host_result("photo/load_landmark_model", {{"model", frontend::default_landmark_model()}},
                             {seconds_since(t0) * 1e9}, "loaded once per process"));
-  train::FitOptions fo;
+  fit::FitOptions fo;
   if (cfg.quick) fo.landmark_steps = 10, fo.photo_steps = 10;
   for (const std::string& path : photos) {
     const io::Image photo = io::read_image_rgb(path);
@@ -140,8 +140,8 @@ std::vector<Result> photo_bench(vk::Context& ctx, const Config& cfg) {
       face = frontend::prepare_face(photo, found[0].landmarks, frontend::PrepareOptions{});
       const double tp = seconds_since(t0);
       t0 = std::chrono::steady_clock::now();
-      train::FaceFitter fitter(ctx, m, {face.crop}, {face.landmarks}, face.mask);
-      const train::FitReport rep = fitter.fit(fo);
+      fit::FaceFitter fitter(ctx, m, {face.crop}, {face.landmarks}, face.mask);
+      const fit::FitReport rep = fitter.fit(fo);
       const double tf = seconds_since(t0);
       rmse = rep.landmark_rmse_px;
       require(std::isfinite(rmse), "photo: " + stem + ": the fit diverged");

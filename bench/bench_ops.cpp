@@ -9,6 +9,8 @@
 #include <random>
 
 #include <map>
+#include "fit/fitter.h"
+#include "fit/sequence.h"
 #include "harness.h"
 #include "model/device_model.h"
 #include "model/import.h"
@@ -19,9 +21,7 @@
 #include "ops/project.h"
 #include "ops/shade.h"
 #include "tensor.h"
-#include "trainer/fitter.h"
-#include "trainer/sequence.h"
-#include "trainer/train_step.h"
+#include "train/train_step.h"
 
 namespace auface::bench {
 
@@ -297,15 +297,15 @@ std::vector<Result> fit_bench(vk::Context& ctx, const Config& cfg) {
   const auto& fm = bench_model();
   const int64_t size = cfg.quick ? 64 : 224;
   const FitTarget t = render_fit_target(ctx, fm, size, true);
-  train::FitOptions o;
+  fit::FitOptions o;
   if (cfg.quick) o.landmark_steps = o.photo_steps = 20;
   std::vector<double> total, rmse;
   std::map<std::string, std::vector<double>> per_stage;
   std::vector<std::string> order;
   for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    train::FaceFitter fitter(ctx, fm, {t.photo}, {t.landmarks}, t.coverage);
-    const train::FitReport rep = fitter.fit(o);
+    fit::FaceFitter fitter(ctx, fm, {t.photo}, {t.landmarks}, t.coverage);
+    const fit::FitReport rep = fitter.fit(o);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (i < cfg.warmup) continue;
     total.push_back(s);
@@ -359,10 +359,10 @@ std::vector<Result> step_bench(vk::Context& ctx, const Config& cfg) {
   for (int64_t B : cfg.batches_or({1}, {1, 8, 30})) {
     std::vector<float> mask;
     for (int64_t b = 0; b < B; ++b) mask.insert(mask.end(), cov.begin(), cov.end());
-    train::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo),
-                             std::vector<std::vector<float>>(size_t(B), lm), mask);
-    train::FitOptions o;
-    const train::Stage photo_stage = train::fit_stages(o)[1];
+    fit::FaceFitter fitter(ctx, fm, std::vector<io::Image>(size_t(B), photo),
+                           std::vector<std::vector<float>>(size_t(B), lm), mask);
+    fit::FitOptions o;
+    const objective::Stage photo_stage = fit::fit_stages(o)[1];
     fitter.prepare(o, photo_stage);
     {
       vk::Recorder rec(ctx, timed("fit step"));
@@ -431,21 +431,21 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
   std::vector<render::FaceParams> ps(size_t(B), render::default_params(fm, size));
   for (int64_t b = 0; b < B; ++b) ps[size_t(b)].pose[1] = 0.2f * float(b - 1);
   faces.render(ps);
-  train::Batch batch;
+  data::Batch batch;
   for (int64_t b = 0; b < B; ++b) {
     batch.images.push_back(faces.image(b, {0.3f, 0.4f, 0.5f}));
     batch.landmarks.push_back(faces.landmarks_2d(b));
   }
-  train::LossWeights w;
-  for (auto [t, v] : {std::pair{train::Term::Image, 1.0f},
-                      {train::Term::Landmark, 3e-2f},
-                      {train::Term::Deformation, 1e-2f},
-                      {train::Term::Identity, 1e-2f},
-                      {train::Term::SparseBeta, 1e-4f},
-                      {train::Term::SparseAlpha, 1e-4f},
-                      {train::Term::SparseDelta, 1e-3f}})
+  objective::LossWeights w;
+  for (auto [t, v] : {std::pair{objective::Term::Image, 1.0f},
+                      {objective::Term::Landmark, 3e-2f},
+                      {objective::Term::Deformation, 1e-2f},
+                      {objective::Term::Identity, 1e-2f},
+                      {objective::Term::SparseBeta, 1e-4f},
+                      {objective::Term::SparseAlpha, 1e-4f},
+                      {objective::Term::SparseDelta, 1e-3f}})
     w[t] = v;
-  const nn::FaceHead probe(ctx, fm, size, B);
+  const objective::FaceHead probe(ctx, fm, size, B);
   std::vector<Result> out;
   for (vk::Timing timing : {vk::Timing::Total, vk::Timing::PerOp}) {
     train::FaceTrainStep step(ctx, fm, nn::resnet_config(arch, probe.outputs()), B, size, nn::AdamWOptions{1e-4f}, {},
@@ -454,7 +454,7 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
     step.set_batch(batch);
     step.record(w);
     const auto first = step.run();
-    require(std::isfinite(first.loss) && first.terms[size_t(train::Term::Image)] > 0 && first.optim.last_ok,
+    require(std::isfinite(first.loss) && first.terms[size_t(objective::Term::Image)] > 0 && first.optim.last_ok,
             "train step: the first step's loss is not finite or the step was skipped");
     if (timing == vk::Timing::Total) {
       Result r = time_recording(step.recorder(), cfg, arch + " face training step (stage 1 terms)",
@@ -495,7 +495,7 @@ std::vector<Result> train_step_bench(vk::Context& ctx, const Config& cfg) {
   return out;
 }
 
-// A clip as `auface fit` fits a sequence (trainer/sequence.h): 8 frames of the bench model at
+// A clip as `auface fit` fits a sequence (trainer/fit/sequence.h): 8 frames of the bench model at
 // 224 x 224 (the head turning, a smile coming and going), the identity from 4 keyframes, then
 // windows of 2 frames warm-started with a third of the photometric steps; against a cold fit
 // of one frame (fitter built, both stages). Reported per frame, with the ratio.
@@ -505,7 +505,7 @@ std::vector<Result> sequence_bench(vk::Context& ctx, const Config& cfg) {
   ops::RasterOptions ro;
   ro.width = ro.height = size;
   render::FaceRenderer r(ctx, fm, 1, ro);
-  train::WindowInputs clip;
+  fit::WindowInputs clip;
   for (int64_t f = 0; f < n; ++f) {
     const double t = 2 * 3.14159265358979 * double(f) / double(n);
     render::FaceParams p = render::default_params(fm, size);
@@ -518,27 +518,27 @@ std::vector<Result> sequence_bench(vk::Context& ctx, const Config& cfg) {
     const auto cov = r.coverage(0);
     clip.masks.insert(clip.masks.end(), cov.begin(), cov.end());
   }
-  train::FitOptions o;
+  fit::FitOptions o;
   if (cfg.quick) o.landmark_steps = o.photo_steps = 20;
-  train::SequenceOptions so;
+  fit::SequenceOptions so;
   so.window = 2;
   so.identity_frames = 4;
   const size_t px = size_t(size * size);
-  const auto load = [&](const std::vector<size_t>& frames) { return train::select_frames(clip, frames); };
+  const auto load = [&](const std::vector<size_t>& frames) { return fit::select_frames(clip, frames); };
   double worst = 0;
-  const auto done = [&](const train::WindowInputs&, const train::FitReport& rep, train::FaceFitter&) {
+  const auto done = [&](const fit::WindowInputs&, const fit::FitReport& rep, fit::FaceFitter&) {
     worst = std::max(worst, rep.landmark_rmse_px);
   };
   std::vector<double> cold, identity, per_frame, ratio;
   for (int i = 0; i < cfg.warmup + cfg.reps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    train::FaceFitter fitter(ctx, fm, {clip.crops[0]}, {clip.landmarks[0]},
-                             std::vector<float>(clip.masks.begin(), clip.masks.begin() + long(px)));
-    const train::FitReport one = fitter.fit(o);
+    fit::FaceFitter fitter(ctx, fm, {clip.crops[0]}, {clip.landmarks[0]},
+                           std::vector<float>(clip.masks.begin(), clip.masks.begin() + long(px)));
+    const fit::FitReport one = fitter.fit(o);
     const double c = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     worst = std::max(worst, one.landmark_rmse_px);
-    const train::SequenceReport seq =
-        train::fit_sequence(ctx, fm, train::consecutive_windows(size_t(n), so.window), o, so, load, done);
+    const fit::SequenceReport seq =
+        fit::fit_sequence(ctx, fm, fit::consecutive_windows(size_t(n), so.window), o, so, load, done);
     if (i < cfg.warmup) continue;
     cold.push_back(c * 1e9);
     identity.push_back(seq.identity.seconds * 1e9);

@@ -26,7 +26,7 @@ for arg in "$@"; do
 done
 reps() { if ((${#quick[@]})); then echo "--quick --reps 1 --warmup 0"; else echo "--reps $1 --warmup $2"; fi; }
 bench=${AUFACE_BENCH_BIN:-build/bench/auface-bench}
-auface=${AUFACE_BIN:-build/trainer/auface}
+auface=${AUFACE_BIN:-build/app/auface}
 [ -x "$bench" ] && [ -x "$auface" ] || { echo "gpu.sh: build first (bash tools/setup.sh --no-run)" >&2; exit 2; }
 mkdir -p "$out"
 model=${AUFACE_BENCH_MODEL:-build/models/ict_narrow.h5}

@@ -25,7 +25,7 @@ if(NOT nlohmann_json_FOUND)
   message(FATAL_ERROR "auface: nlohmann_json not found: install the Debian package 'nlohmann-json3-dev'")
 endif()
 
-# yaml-cpp: the training configs (trainer/config.h).
+# yaml-cpp: the training configs (trainer/train/config.h).
 find_package(yaml-cpp CONFIG QUIET)
 if(NOT yaml-cpp_FOUND)
   message(FATAL_ERROR "auface: yaml-cpp not found: install the Debian package 'libyaml-cpp-dev'")

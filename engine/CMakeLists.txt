@@ -55,7 +55,6 @@ add_library(auface_engine STATIC
   nn/layers.cpp
   nn/optim.cpp
   nn/resnet.cpp
-  nn/head.cpp
   nn/checkpoint.cpp
   nn/train_step.cpp
   model/face_model.cpp

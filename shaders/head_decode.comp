@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // The regression head's output raw[B, R] -> face parameters, and back. Column j belongs to
-// group g (pose, beta, eta, alpha, delta, gamma ...: engine/nn/head.h) and is decoded as
+// group g (pose, beta, eta, alpha, delta, gamma ...: trainer/objective/head.h) and is decoded as
 //   kind 0: out = base[j] + scale[j] raw          kind 1: out = base[j] exp(scale[j] raw)
 // and written group-major into `out`: group g's tensor [B, width_g] starts at offset_g, so
 // each group is one contiguous tensor the rendering ops read. mode 0 decodes; mode 1 maps

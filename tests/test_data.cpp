@@ -1,4 +1,4 @@
-// Training data (trainer/dataset.h, trainer/synth.h) and configs (trainer/config.h): the
+// Training data (trainer/data/dataset.h, trainer/data/synth.h) and configs (trainer/train/config.h): the
 // manifest round trip and its errors, the sampler's determinism and triplets, synthetic rows
 // that agree with their ground truth, and configs that fail with the key named.
 #include <filesystem>
@@ -7,12 +7,12 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "data/dataset.h"
+#include "data/synth.h"
 #include "io/landmarks.h"
 #include "model_fixtures.h"
 #include "render/face_renderer.h"
-#include "trainer/config.h"
-#include "trainer/dataset.h"
-#include "trainer/synth.h"
+#include "train/config.h"
 #include "vk_test.h"
 
 namespace fs = std::filesystem;
@@ -36,16 +36,16 @@ void write_text(const fs::path& p, const std::string& s) {
 const fs::path& synth_set() {
   static const fs::path dir = [] {
     const fs::path d = fresh_dir("synth");
-    train::SynthOptions o;
+    data::SynthOptions o;
     o.subjects = 6, o.frames = 4, o.size = 48, o.seed = 5, o.val_share = 0.34;
-    train::synthesize(shared_context(), test_model(), d.string(), o);
+    data::synthesize(shared_context(), test_model(), d.string(), o);
     return d;
   }();
   return dir;
 }
 
 TEST_F(VkTest, SynthRowsAgreeWithTheirGroundTruth) {
-  const train::Manifest m = train::read_manifest((synth_set() / "manifest.jsonl").string());
+  const data::Manifest m = data::read_manifest((synth_set() / "manifest.jsonl").string());
   ASSERT_EQ(m.rows.size(), 24u);
   EXPECT_EQ(m.select("val").rows.size(), 8u);  // floor(0.34 x 6) = 2 subjects
   std::set<std::string> val_subjects, train_subjects;
@@ -86,7 +86,7 @@ TEST_F(VkTest, SynthRowsAgreeWithTheirGroundTruth) {
 
 TEST(Manifest, RoundTripsAndNamesTheLineOfABadRow) {
   const fs::path d = fresh_dir("manifest");
-  train::Sample s;
+  data::Sample s;
   s.image = (d / "a.png").string();
   s.subject = s.sequence = "x";
   s.frame = 3;
@@ -94,8 +94,8 @@ TEST(Manifest, RoundTripsAndNamesTheLineOfABadRow) {
   s.au = {{1, 0}, {12, 1}};
   s.split = "val";
   s.fold = 2;
-  train::write_manifest((d / "m.jsonl").string(), {s, s});
-  const auto m = train::read_manifest((d / "m.jsonl").string());
+  data::write_manifest((d / "m.jsonl").string(), {s, s});
+  const auto m = data::read_manifest((d / "m.jsonl").string());
   ASSERT_EQ(m.rows.size(), 2u);
   EXPECT_EQ(m.rows[1].image, s.image);
   EXPECT_EQ(m.rows[1].au, s.au);
@@ -104,25 +104,25 @@ TEST(Manifest, RoundTripsAndNamesTheLineOfABadRow) {
   EXPECT_EQ(m.select("train").rows.size(), 0u);
   write_text(d / "bad.jsonl", "{\"image\": \"a.png\"}\n{\"image\": \"b.png\", \"au\": {\"12\": 3}}\n");
   try {
-    train::read_manifest((d / "bad.jsonl").string());
+    data::read_manifest((d / "bad.jsonl").string());
     FAIL() << "an AU value of 3 was accepted";
   } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("bad.jsonl:2"), std::string::npos) << e.what(); }
   write_text(d / "bad2.jsonl", "{\"image\": \"a.png\", \"colour\": 1}\n");
-  EXPECT_THROW(train::read_manifest((d / "bad2.jsonl").string()), InputError);
-  EXPECT_THROW(train::read_manifest((d / "missing.jsonl").string()), InputError);
+  EXPECT_THROW(data::read_manifest((d / "bad2.jsonl").string()), InputError);
+  EXPECT_THROW(data::read_manifest((d / "missing.jsonl").string()), InputError);
 }
 
 TEST(Sampler, IsAFunctionOfSeedAndIndexAndTripletsShareASubject) {
-  train::Manifest m;
+  data::Manifest m;
   for (int s = 0; s < 5; ++s)
     for (int f = 0; f < 4; ++f) {
-      train::Sample r;
+      data::Sample r;
       r.subject = "s" + std::to_string(s);
       r.image = r.subject + "_" + std::to_string(f);
       if (f % 2 == 0) r.au[12] = 1;
       m.rows.push_back(r);
     }
-  const train::Sampler a(m, train::Sampling::Triplets, 6, 3, 11), b(m, train::Sampling::Triplets, 6, 3, 11);
+  const data::Sampler a(m, data::Sampling::Triplets, 6, 3, 11), b(m, data::Sampling::Triplets, 6, 3, 11);
   EXPECT_EQ(a.batches_per_epoch(), 2);
   std::set<std::vector<size_t>> distinct;
   for (int64_t i = 0; i < 10; ++i) {
@@ -140,31 +140,31 @@ TEST(Sampler, IsAFunctionOfSeedAndIndexAndTripletsShareASubject) {
     distinct.insert(x);
   }
   EXPECT_GT(distinct.size(), 5u);
-  const train::Sampler c(m, train::Sampling::Triplets, 6, 3, 12);
+  const data::Sampler c(m, data::Sampling::Triplets, 6, 3, 12);
   bool differs = false;
   for (int64_t i = 0; i < 4; ++i) differs |= c.batch(i) != a.batch(i);
   EXPECT_TRUE(differs) << "another seed, other batches";
-  const train::Sampler l(m, train::Sampling::Labelled, 4, 3, 1);
+  const data::Sampler l(m, data::Sampling::Labelled, 4, 3, 1);
   for (int64_t i = 0; i < 6; ++i)
     for (size_t r : l.batch(i)) EXPECT_FALSE(m.rows[r].au.empty());
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Triplets, 6, 4, 1), InputError);  // 4 does not divide 6
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 21, 3, 1), InputError);    // more than the rows
+  EXPECT_THROW(data::Sampler(m, data::Sampling::Triplets, 6, 4, 1), InputError);  // 4 does not divide 6
+  EXPECT_THROW(data::Sampler(m, data::Sampling::Plain, 21, 3, 1), InputError);    // more than the rows
 }
 
 // Mixed batches: each batch takes its share of same-subject groups from each source, every
 // source cycling through its own epochs; a share of a source no row has is an error.
 TEST(Sampler, MixedBatchesTakeTheirShareFromEachSource) {
-  train::Manifest m;
+  data::Manifest m;
   for (int s = 0; s < 9; ++s)
     for (int f = 0; f < 3; ++f) {
-      train::Sample r;
+      data::Sample r;
       r.source = s < 3 ? "small" : "large";
       r.subject = r.source + std::to_string(s);
       r.image = r.subject + "_" + std::to_string(f);
       m.rows.push_back(r);
     }
   const std::map<std::string, double> mix = {{"small", 1.0}, {"large", 2.0}};
-  const train::Sampler a(m, train::Sampling::Mixed, 9, 3, 4, mix), b(m, train::Sampling::Mixed, 9, 3, 4, mix);
+  const data::Sampler a(m, data::Sampling::Mixed, 9, 3, 4, mix), b(m, data::Sampling::Mixed, 9, 3, 4, mix);
   EXPECT_EQ(a.batches_per_epoch(), 3) << "the large source's 6 subjects, 2 per batch";
   std::set<std::string> small_seen;
   for (int64_t i = 0; i < 6; ++i) {
@@ -182,20 +182,20 @@ TEST(Sampler, MixedBatchesTakeTheirShareFromEachSource) {
   }
   EXPECT_EQ(small_seen.size(), 3u) << "the small source cycles through all its subjects";
   // Plain rows mixed by source (group 1).
-  const train::Sampler p(m, train::Sampling::Mixed, 4, 1, 4, {{"small", 1.0}, {"large", 1.0}});
+  const data::Sampler p(m, data::Sampling::Mixed, 4, 1, 4, {{"small", 1.0}, {"large", 1.0}});
   int small = 0;
   for (size_t r : p.batch(0)) small += m.rows[r].source == "small";
   EXPECT_EQ(small, 2);
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Mixed, 9, 3, 4, {{"celeba", 1.0}}), InputError);  // no such rows
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Mixed, 9, 3, 4), InputError);       // mixed needs shares
-  EXPECT_THROW(train::Sampler(m, train::Sampling::Plain, 9, 3, 4, mix), InputError);  // shares need mixed
+  EXPECT_THROW(data::Sampler(m, data::Sampling::Mixed, 9, 3, 4, {{"celeba", 1.0}}), InputError);  // no such rows
+  EXPECT_THROW(data::Sampler(m, data::Sampling::Mixed, 9, 3, 4), InputError);                     // mixed needs shares
+  EXPECT_THROW(data::Sampler(m, data::Sampling::Plain, 9, 3, 4, mix), InputError);                // shares need mixed
 }
 
 // A missing and a corrupt image: with a `skipped` list the batch keeps its size, each bad row
 // replaced by the next readable row of its group, and both are named; without it, an error.
 TEST(Loader, UnreadableImagesAreReplacedInTheirGroupAndCounted) {
-  const train::Manifest full = train::read_manifest((synth_set() / "manifest.jsonl").string());
-  train::Manifest m = full.select("train");
+  const data::Manifest full = data::read_manifest((synth_set() / "manifest.jsonl").string());
+  data::Manifest m = full.select("train");
   ASSERT_GE(m.rows.size(), 8u);
   m.rows.resize(6);  // two groups of 3 rows, as a sampler hands them over
   const fs::path d = fresh_dir("unreadable");
@@ -203,12 +203,12 @@ TEST(Loader, UnreadableImagesAreReplacedInTheirGroupAndCounted) {
   m.rows[1].image = (d / "missing.png").string();
   m.rows[3].image = (d / "corrupt.png").string();
   const std::vector<size_t> rows = {0, 1, 2, 3, 4, 5};
-  train::LoadOptions lo;
+  data::LoadOptions lo;
   lo.size = 32;
   lo.group = 3;
-  EXPECT_THROW(train::load_batch(m, rows, test_model(), lo), InputError);
+  EXPECT_THROW(data::load_batch(m, rows, test_model(), lo), InputError);
   std::vector<std::string> skipped;
-  const train::Batch b = train::load_batch(m, rows, test_model(), lo, &skipped);
+  const data::Batch b = data::load_batch(m, rows, test_model(), lo, &skipped);
   ASSERT_EQ(b.images.size(), 6u);
   ASSERT_EQ(skipped.size(), 2u);
   EXPECT_NE(skipped[0].find("missing.png"), std::string::npos) << skipped[0];
@@ -219,7 +219,7 @@ TEST(Loader, UnreadableImagesAreReplacedInTheirGroupAndCounted) {
   // A group with nothing readable cannot be filled.
   m.rows[4].image = m.rows[5].image = (d / "missing.png").string();
   skipped.clear();
-  EXPECT_THROW(train::load_batch(m, rows, test_model(), lo, &skipped), InputError);
+  EXPECT_THROW(data::load_batch(m, rows, test_model(), lo, &skipped), InputError);
 }
 
 // Configs: each bad key is named; nothing else is needed to see the error.
@@ -233,7 +233,7 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   write_text(d / "good.yaml", good);
   const auto c = train::read_config((d / "good.yaml").string());
   EXPECT_EQ(c.stages.size(), 1u);
-  EXPECT_EQ(c.stages[0].weights[train::Term::Identity], 0.01f);
+  EXPECT_EQ(c.stages[0].weights[objective::Term::Identity], 0.01f);
   EXPECT_EQ(c.model, (d / "x.h5").string());
   auto expect_error = [&](const std::string& text, const std::string& key) {
     write_text(d / "bad.yaml", text);

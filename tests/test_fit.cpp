@@ -4,9 +4,9 @@
 
 #include <Eigen/Dense>
 
+#include "fit/fitter.h"
+#include "fit/landmark_solver.h"
 #include "model_fixtures.h"
-#include "trainer/fitter.h"
-#include "trainer/landmark_solver.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -95,8 +95,8 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
   const auto& m = test_model();
   const int64_t size = 96;
   const Target t = make_target(ctx(), m, size, 5);
-  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  train::FitOptions o;
+  fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  fit::FitOptions o;
   o.landmark_steps = 150;
   o.photo_steps = 200;
   const auto rep = fitter.fit(o);
@@ -127,8 +127,8 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
   const Target b = make_target(ctx(), m, 64, 22, &a.gt.beta, -0.3f);
   std::vector<float> mask = a.coverage;
   mask.insert(mask.end(), b.coverage.begin(), b.coverage.end());
-  train::FaceFitter fitter(ctx(), m, {a.image, b.image}, {a.landmarks, b.landmarks}, mask);
-  train::FitOptions o;
+  fit::FaceFitter fitter(ctx(), m, {a.image, b.image}, {a.landmarks, b.landmarks}, mask);
+  fit::FitOptions o;
   o.landmark_steps = 120;
   o.photo_steps = 120;
   const auto rep = fitter.fit(o);
@@ -148,8 +148,8 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
 TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
   const auto& m = test_model();
   const Target t = make_target(ctx(), m, 64, 8);
-  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  train::FitOptions o;
+  fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  fit::FitOptions o;
   o.landmark_steps = 60;
   o.photo_steps = 60;
   o.fit_eta = true;
@@ -185,7 +185,7 @@ Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float
   r.render({t.gt});
   t.image = r.image(0, {0.2f, 0.3f, 0.4f});
   if (contour == "silhouette")
-    r.set_landmark_vertices(0, train::detector_landmark_vertices(m, model::contour_lines(m), {t.gt}, r.center()));
+    r.set_landmark_vertices(0, fit::detector_landmark_vertices(m, model::contour_lines(m), {t.gt}, r.center()));
   t.landmarks = r.landmarks_2d(0);
   t.coverage = r.coverage(0);
   t.shape = r.shape(0);
@@ -196,8 +196,8 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   const Target t = ict_target(ctx(), m);
-  train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-  train::FitOptions o;  // the defaults of `auface fit`, but for the landmarks' noise: these are exact
+  fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+  fit::FitOptions o;  // the defaults of `auface fit`, but for the landmarks' noise: these are exact
   o.landmark_sigma_px = 0.5f;
   const auto rep = fitter.fit(o);
   const io::Image fitted = fitter.renderer().image(0, {0.2f, 0.3f, 0.4f});
@@ -225,8 +225,8 @@ TEST_F(VkTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
   std::mt19937 rng(99);
   std::normal_distribution<float> noise(0.0f, 1.5f);
   for (auto& v : lm) v += noise(rng);
-  train::FaceFitter fitter(ctx(), m, {t.image}, {lm}, t.coverage);
-  const auto rep = fitter.fit(train::FitOptions{});
+  fit::FaceFitter fitter(ctx(), m, {t.image}, {lm}, t.coverage);
+  const auto rep = fitter.fit(fit::FitOptions{});
   const double err_mm = 10.0 * aligned_error(fitter.renderer().shape(0), t.shape);
   RecordProperty("vertex_error_mm", std::to_string(err_mm));
   std::printf("noisy-landmark ICT fit: vertex error %.3f mm, landmark RMSE %.2f px\n", err_mm, rep.landmark_rmse_px);
@@ -246,10 +246,10 @@ TEST_F(VkTest, FitWithThePinholeCameraRecoversAPerspectiveFace) {
   // refined by the landmark stage under the log-normal prior.
   double err_mm[3] = {0, 0, 0}, rmse[3] = {0, 0, 0}, focal = 0;
   for (int run = 0; run < 3; ++run) {
-    train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+    fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
     if (run == 1) fitter.set_cameras({cam});
     if (run == 2) fitter.set_cameras({render::pinhole(900.0, 112.0, 112.0)});
-    train::FitOptions o;
+    fit::FitOptions o;
     o.landmark_sigma_px = 0.5f;
     o.focal_log_sigma = run == 2 ? 1.0f : 0.0f;
     const auto rep = fitter.fit(o);
@@ -311,10 +311,10 @@ TEST(Contour, SilhouetteLandmarksSlideOnTheFarSideOfATurnedFace) {
   const model::ContourLines c = model::contour_lines(m);
   const ops::Center centre = ops::model_center(m.mean, m.landmarks);
   render::FaceParams q = render::default_params(m, 224);
-  EXPECT_EQ(train::detector_landmark_vertices(m, c, {q}, centre), m.landmarks);  // frontal: the model's own
+  EXPECT_EQ(fit::detector_landmark_vertices(m, c, {q}, centre), m.landmarks);  // frontal: the model's own
   for (const float yaw : {-0.5f, 0.5f}) {
     q.pose[1] = yaw;
-    const auto v = train::detector_landmark_vertices(m, c, {q}, centre);
+    const auto v = fit::detector_landmark_vertices(m, c, {q}, centre);
     // The side turned away (x < 0 in the image, 0 ... 7, for one sign of yaw; 9 ... 16 for the
     // other) slides, the other keeps its vertices; the inner 51 never change.
     int moved_low = 0, moved_high = 0;
@@ -335,8 +335,8 @@ TEST_F(VkTest, FitWithSilhouetteContoursMatchesADetectorsOutline) {
   double err_mm[2] = {0, 0}, rmse[2] = {0, 0};
   const char* embedding[2] = {"model", "detector"};
   for (int run = 0; run < 2; ++run) {
-    train::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
-    train::FitOptions o;
+    fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
+    fit::FitOptions o;
     o.landmark_sigma_px = 0.5f;
     o.landmark_embedding = embedding[run];
     const auto rep = fitter.fit(o);

@@ -11,6 +11,8 @@
 #include <Eigen/Dense>
 
 #include "error.h"
+#include "fit/fitter.h"
+#include "fit/sequence.h"
 #include "frontend/align.h"
 #include "frontend/detect.h"
 #include "frontend/draw.h"
@@ -20,8 +22,6 @@
 #include "io/atomic_file.h"
 #include "model_fixtures.h"
 #include "ops/project.h"
-#include "trainer/fitter.h"
-#include "trainer/sequence.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -428,8 +428,8 @@ TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   // Alignment and back-mapping with the true landmarks: only the crop's resampling and the
   // fit stand between the result and the truth.
   const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, {});
-  train::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
-  const auto rep = fitter.fit(train::FitOptions{});
+  fit::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
+  const auto rep = fitter.fit(fit::FitOptions{});
   const double err = rms(f.to_photo.map(fitter.renderer().landmarks_2d(0)), p.landmarks);
   const double mm = aligned_error_mm(fitter.renderer().shape(0), p.shape);
   std::printf(
@@ -474,8 +474,8 @@ TEST_F(VkTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
     frontend::PrepareOptions po;
     po.skin_mask = with_mask == 1;
     const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, po);
-    train::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
-    const auto rep = fitter.fit(train::FitOptions{});
+    fit::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
+    const auto rep = fitter.fit(fit::FitOptions{});
     mm[with_mask] = aligned_error_mm(fitter.renderer().shape(0), p.shape);
     photo[with_mask] = rep.photo_loss;
   }
@@ -521,8 +521,8 @@ TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
   }
   double mm[2];
   for (int shared = 0; shared < 2; ++shared) {
-    train::FaceFitter fitter(ctx(), m, frames, lms, masks);
-    train::FitOptions o;
+    fit::FaceFitter fitter(ctx(), m, frames, lms, masks);
+    fit::FitOptions o;
     o.share_identity = shared == 1;
     fitter.fit(o);
     double e = 0;
@@ -550,7 +550,7 @@ TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
   ops::RasterOptions ro;
   ro.width = ro.height = S;
   render::FaceRenderer r(ctx(), m, 1, ro);
-  train::WindowInputs clip;
+  fit::WindowInputs clip;
   std::vector<std::vector<float>> shapes;
   for (int64_t f = 0; f < n; ++f) {
     const double t = 2 * 3.14159265358979 * double(f) / double(n);
@@ -573,18 +573,18 @@ TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
     double mm = 0, seconds = 0;
   };
   const auto run = [&](int64_t window, bool shared, int warm_steps) {
-    train::FitOptions o;
+    fit::FitOptions o;
     o.share_identity = shared;
     o.landmark_sigma_px = 0.5f;  // exact landmarks
-    train::SequenceOptions so;
+    fit::SequenceOptions so;
     so.window = window;
     so.identity_frames = 4;
     so.window_photo_steps = warm_steps;
     std::vector<size_t> seen;
     std::vector<std::vector<float>> betas;
     Run out;
-    const auto load = [&](const std::vector<size_t>& frames) { return train::select_frames(clip, frames); };
-    const auto done = [&](const train::WindowInputs& w, const train::FitReport& rep, train::FaceFitter& fitter) {
+    const auto load = [&](const std::vector<size_t>& frames) { return fit::select_frames(clip, frames); };
+    const auto done = [&](const fit::WindowInputs& w, const fit::FitReport& rep, fit::FaceFitter& fitter) {
       EXPECT_LE(int64_t(w.frames.size()), window);
       for (size_t k = 0; k < w.frames.size(); ++k) {
         seen.push_back(w.frames[k]);
@@ -592,8 +592,8 @@ TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
         out.mm += aligned_error_mm(fitter.renderer().shape(int64_t(k)), shapes[w.frames[k]]) / double(n);
       }
     };
-    const train::SequenceReport rep =
-        train::fit_sequence(ctx(), m, train::consecutive_windows(size_t(n), window), o, so, load, done);
+    const fit::SequenceReport rep =
+        fit::fit_sequence(ctx(), m, fit::consecutive_windows(size_t(n), window), o, so, load, done);
     out.seconds = rep.seconds;
     std::vector<size_t> order;
     for (size_t f = 0; f < size_t(n); ++f) order.push_back(f);

@@ -1,4 +1,4 @@
-// Dataset importers (trainer/importers.h) on fixtures written here in each dataset's real
+// Dataset importers (trainer/data/importers.h) on fixtures written here in each dataset's real
 // layout, `auface data info`'s counts, and `auface data landmarks` on the Debian portraits.
 #include <gtest/gtest.h>
 
@@ -8,16 +8,16 @@
 #include <set>
 
 #include "cli_util.h"
+#include "data/importers.h"
 #include "error.h"
 #include "io/image.h"
 #include "io/landmarks.h"
-#include "trainer/importers.h"
 
 namespace fs = std::filesystem;
 using auface::test::kAuface;
 using auface::test::run;
 
-namespace auface::train {
+namespace auface::data {
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
@@ -284,4 +284,4 @@ TEST(Importers, DataCommandsImportDescribeAndDetect) {
 }
 
 }  // namespace
-}  // namespace auface::train
+}  // namespace auface::data

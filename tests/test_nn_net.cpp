@@ -11,9 +11,9 @@
 
 #include "model_fixtures.h"
 #include "nn/checkpoint.h"
-#include "nn/head.h"
 #include "nn/resnet.h"
 #include "nn/train_step.h"
+#include "objective/head.h"
 #include "render/face_renderer.h"
 #include "vk_test.h"
 
@@ -359,7 +359,7 @@ TEST_F(VkTest, SafetensorsFormatAndCheckpointErrors) {
 TEST_F(VkTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
   const auto& m = test_model();
   const int64_t B = 2;
-  nn::FaceHead head(ctx(), m, 224, B);
+  objective::FaceHead head(ctx(), m, 224, B);
   EXPECT_EQ(head.outputs(),
             6 + m.identity_modes() + m.au_count() * m.expression_shapes() + m.au_count() + m.albedo_modes() + 27);
   const auto base = render::default_params(m, 224);

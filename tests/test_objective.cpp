@@ -1,4 +1,4 @@
-// The shared objective (trainer/objective.h) and the optimiser the fit uses with it
+// The shared objective (trainer/objective/objective.h) and the optimiser the fit uses with it
 // (nn::AdamW with per-element rules): terms add up, the landmark chain matches the double
 // reference, repeated recordings are bit-identical, a landmark fit recorded once and
 // resubmitted recovers a face, and AdamW's rules (learning-rate scale, freeze, bounds) follow
@@ -9,22 +9,22 @@
 #include <numeric>
 #include <random>
 
+#include "fit/fitter.h"
+#include "fit/landmark_solver.h"
 #include "model/contour.h"
 #include "model_fixtures.h"
 #include "nn/optim.h"
+#include "objective/objective.h"
 #include "ops/assemble.h"
 #include "ops/losses.h"
 #include "ops/project.h"
-#include "trainer/fitter.h"
-#include "trainer/landmark_solver.h"
-#include "trainer/objective.h"
 #include "vk_test.h"
 
 namespace auface::test {
 namespace {
 
+using objective::Term;
 using render::Group;
-using train::Term;
 
 // Coefficients of B faces of the test model near the default: random identity, AUs, pose.
 std::vector<render::FaceParams> random_faces(const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
@@ -47,7 +47,7 @@ std::vector<render::FaceParams> random_faces(const model::FaceModel& m, int64_t 
 // An objective over B = 2 faces at 40 x 40 whose targets (image, landmarks) are renders of
 // other faces, with AU labels for L_au-label.
 struct Rig {
-  train::Objective obj;
+  objective::Objective obj;
   Tensor grad;
   render::Coefficients g;
   // pinhole: both faces seen through pinholes of focal 60 and 90 px (strong perspective on 40 px).
@@ -91,7 +91,7 @@ struct Rig {
     o.width = o.height = 40;
     return o;
   }
-  std::vector<float> run(vk::Context& ctx, const train::LossWeights& w) {
+  std::vector<float> run(vk::Context& ctx, const objective::LossWeights& w) {
     vk::Recorder rec(ctx);
     rec.begin();
     obj.record(rec, obj.renderer().coefficients(), g, w);
@@ -101,8 +101,8 @@ struct Rig {
   }
 };
 
-train::LossWeights all_terms() {
-  train::LossWeights w;
+objective::LossWeights all_terms() {
+  objective::LossWeights w;
   w[Term::Image] = 1.0f;
   w[Term::Landmark] = 3e-2f;
   w[Term::Deformation] = 1e-2f;
@@ -123,20 +123,20 @@ train::LossWeights all_terms() {
 void check_terms_add_up(vk::Context& ctx, bool pinhole) {
   Rig s(ctx, test_model(), pinhole);
   ASSERT_EQ(s.obj.renderer().perspective(), pinhole);
-  const train::LossWeights w = all_terms();
+  const objective::LossWeights w = all_terms();
   const auto g_all = s.run(ctx, w);
   const auto v_all = s.obj.values();
   EXPECT_EQ(0, std::memcmp(g_all.data(), s.run(ctx, w).data(), g_all.size() * 4)) << "bit-identical repeat";
   std::vector<double> sum(g_all.size(), 0.0);
-  for (int t = 0; t < train::kTerms; ++t) {
-    train::LossWeights one;
+  for (int t = 0; t < objective::kTerms; ++t) {
+    objective::LossWeights one;
     one[Term(t)] = w[Term(t)];
     const auto g = s.run(ctx, one);
     const auto v = s.obj.values();
-    EXPECT_GT(v[size_t(t)], 0.0) << train::term_name(Term(t));
-    EXPECT_NEAR(v[size_t(t)], v_all[size_t(t)], 1e-5 * std::abs(v_all[size_t(t)])) << train::term_name(Term(t));
-    for (int u = 0; u < train::kTerms; ++u) {
-      if (u != t) { EXPECT_EQ(v[size_t(u)], 0.0) << "term " << train::term_name(Term(u)) << " was not recorded"; }
+    EXPECT_GT(v[size_t(t)], 0.0) << objective::term_name(Term(t));
+    EXPECT_NEAR(v[size_t(t)], v_all[size_t(t)], 1e-5 * std::abs(v_all[size_t(t)])) << objective::term_name(Term(t));
+    for (int u = 0; u < objective::kTerms; ++u) {
+      if (u != t) { EXPECT_EQ(v[size_t(u)], 0.0) << "term " << objective::term_name(Term(u)) << " was not recorded"; }
     }
     for (size_t i = 0; i < g.size(); ++i) sum[i] += g[i];
   }
@@ -147,7 +147,7 @@ void check_terms_add_up(vk::Context& ctx, bool pinhole) {
     expect_close(std::vector<float>(g_all.begin() + o, g_all.begin() + o + n),
                  std::vector<double>(sum.begin() + o, sum.begin() + o + n), 1e-4, render::group_name(Group(gi)));
   }
-  EXPECT_NEAR(train::Objective::total(v_all), std::accumulate(v_all.begin(), v_all.end(), 0.0), 1e-12);
+  EXPECT_NEAR(objective::Objective::total(v_all), std::accumulate(v_all.begin(), v_all.end(), 0.0), 1e-12);
 }
 
 TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) { check_terms_add_up(ctx(), false); }
@@ -159,7 +159,7 @@ TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTermsWithPinholeCameras) { check_te
 void check_landmark_chain(vk::Context& ctx, bool pinhole) {
   const auto& m = test_model();
   Rig s(ctx, m, pinhole);
-  train::LossWeights w;
+  objective::LossWeights w;
   w[Term::Landmark] = 0.5f;
   const auto g = s.run(ctx, w);
   const auto& l = s.obj.layout();
@@ -202,20 +202,20 @@ TEST_F(VkTest, ObjectiveRejectsBadWeightsAndGroups) {
   Rig s(ctx(), test_model());
   vk::Recorder rec(ctx());
   rec.begin();
-  train::LossWeights w;
+  objective::LossWeights w;
   w[Term::Landmark] = -1.0f;
   EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
   w[Term::Landmark] = NAN;
   EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
   w[Term::Landmark] = 1.0f;
   w[Term::Identity] = 1.0f;
-  train::ObjectiveOptions o;
+  objective::ObjectiveOptions o;
   o.identity_group = 3;  // does not divide the batch of 2
   s.obj.set_options(o);
   EXPECT_THROW(s.obj.record(rec, s.obj.renderer().coefficients(), s.g, w), InputError);
   rec.end();
-  EXPECT_EQ(train::term_from_name("au_corr"), Term::AuCorr);
-  EXPECT_THROW(train::term_from_name("lmks"), InputError);
+  EXPECT_EQ(objective::term_from_name("au_corr"), Term::AuCorr);
+  EXPECT_THROW(objective::term_from_name("lmks"), InputError);
 }
 
 // Landmarks of faces with known identity, AUs and pose; pose, beta and alpha fitted from the
@@ -240,9 +240,9 @@ TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
     for (uint32_t l : fm.landmarks)
       for (int c = 0; c < 2; ++c) target.push_back(float(X_gt[(b * V + l) * 3 + c]));
 
-  train::ObjectiveOptions oo;
+  objective::ObjectiveOptions oo;
   oo.landmark_weights = "uniform";
-  train::Objective obj(ctx(), fm, B, ops::RasterOptions{});
+  objective::Objective obj(ctx(), fm, B, ops::RasterOptions{});
   obj.set_options(oo);
   obj.landmarks().upload(target);
   auto& r = obj.renderer();
@@ -263,7 +263,7 @@ TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
   for (int64_t i = 0; i < B * l.K; ++i) rules[size_t(l.offset_of(Group::Alpha) + i)].lr_scale = 2;
   nn::AdamW opt(ctx(), l.size, 0, nn::AdamWOptions{0.01f, 0.9f, 0.999f, 1e-8f, 0.0f, 0.0f});
   opt.set_rules(rules);
-  train::LossWeights w;
+  objective::LossWeights w;
   w[Term::Landmark] = 1.0f;
   w[Term::SparseBeta] = 1e-3f;
   vk::Recorder rec(ctx());
@@ -348,7 +348,7 @@ TEST_F(VkTest, ObjectiveTemporalTermMatchesItsFormula) {
   const int64_t K = m.au_count(), B = 2;
   ASSERT_GT(K, 1);
   const float w = 0.7f;
-  train::LossWeights tw;
+  objective::LossWeights tw;
   tw[Term::Temporal] = w;
   const auto& l = s.obj.layout();
   const int64_t a0 = l.offset_of(Group::Alpha);
@@ -410,7 +410,7 @@ TEST_F(VkTest, ObjectiveParamsTermMatchesItsFormula) {
   ASSERT_GT(K, 1);
   ASSERT_GT(N, 1);
   const float w = 0.3f;
-  train::LossWeights pw;
+  objective::LossWeights pw;
   pw[Term::Params] = w;
   const auto g = s.run(ctx(), pw);
   const double value = s.obj.values()[size_t(Term::Params)];
@@ -469,7 +469,7 @@ TEST_F(VkTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
     f.eta = faces[0].eta;
     s.obj.renderer().set_params(b, f);
   }
-  train::LossWeights w = all_terms();
+  objective::LossWeights w = all_terms();
   w[Term::Deformation] = 0;  // L_G reads eta itself; without it no term but the chain sees eta
   const auto g_general = s.run(ctx(), w);
   const auto v_general = s.obj.values();
@@ -477,9 +477,9 @@ TEST_F(VkTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
   const auto g_frozen = s.run(ctx(), w);
   const auto v_frozen = s.obj.values();
   EXPECT_EQ(0, std::memcmp(g_frozen.data(), s.run(ctx(), w).data(), g_frozen.size() * 4)) << "bit-identical repeat";
-  for (int t = 0; t < train::kTerms; ++t)
+  for (int t = 0; t < objective::kTerms; ++t)
     EXPECT_NEAR(v_frozen[size_t(t)], v_general[size_t(t)], 1e-4 * std::abs(v_general[size_t(t)]) + 1e-9)
-        << train::term_name(Term(t));
+        << objective::term_name(Term(t));
   const auto& l = s.obj.layout();
   for (int gi = 0; gi < render::kGroups; ++gi) {
     const int64_t o = l.offset[size_t(gi)], n = l.B * l.width[size_t(gi)];
@@ -519,10 +519,10 @@ TEST_F(VkTest, L2RegularizerMatchesItsFormula) {
   expect_close(tg.download<float>(), want_g, 1e-6, "gbeta");
 }
 
-// The landmark stage's CPU solver (trainer/landmark_solver.h) minimises the objective's own
+// The landmark stage's CPU solver (trainer/fit/landmark_solver.h) minimises the objective's own
 // terms: its energy equals what the GPU objective reports for the same coefficients.
-train::LandmarkProblem landmark_problem(Rig& s, float w_lmk) {
-  train::LandmarkProblem p;
+fit::LandmarkProblem landmark_problem(Rig& s, float w_lmk) {
+  fit::LandmarkProblem p;
   p.targets = s.obj.landmarks().download<float>();
   p.landmark_weights = ops::landmark_weights("deep3d");
   p.center = s.obj.renderer().center();
@@ -534,20 +534,20 @@ train::LandmarkProblem landmark_problem(Rig& s, float w_lmk) {
 TEST_F(VkTest, LandmarkSolverEnergyIsTheObjectives) {
   const auto& m = test_model();
   Rig s(ctx(), m);
-  train::LossWeights w;
+  objective::LossWeights w;
   w[Term::Landmark] = 3e-2f;
   w[Term::SparseBeta] = w[Term::SparseAlpha] = 1e-3f;
   s.obj.set_options({"deep3d"});
   s.run(ctx(), w);
   const auto v = s.obj.values();
-  const auto e = train::landmark_energy(m, landmark_problem(s, 3e-2f), random_faces(m, 2, 40, 9));
+  const auto e = fit::landmark_energy(m, landmark_problem(s, 3e-2f), random_faces(m, 2, 40, 9));
   EXPECT_NEAR(e.landmark, v[size_t(Term::Landmark)], 1e-5 * v[size_t(Term::Landmark)]);
   EXPECT_NEAR(e.sp_beta, v[size_t(Term::SparseBeta)], 1e-5 * v[size_t(Term::SparseBeta)]);
   EXPECT_NEAR(e.sp_alpha, v[size_t(Term::SparseAlpha)], 1e-5 * v[size_t(Term::SparseAlpha)]);
   // Each image with its own landmark vertices (contour landmarks on the lines of
   // model/contour.h): image 0 the innermost vertex of every line, image 1 the second.
   const model::ContourLines c = model::contour_lines(m);
-  train::LandmarkProblem p = landmark_problem(s, 3e-2f);
+  fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
   int moved = 0;
   for (int64_t b = 0; b < 2; ++b) {
     std::vector<uint32_t> lv = m.landmarks;
@@ -563,7 +563,7 @@ TEST_F(VkTest, LandmarkSolverEnergyIsTheObjectives) {
   EXPECT_GT(moved, 8);  // the test model's lines are not empty
   s.run(ctx(), w);
   const auto v2 = s.obj.values();
-  const auto e2 = train::landmark_energy(m, p, random_faces(m, 2, 40, 9));
+  const auto e2 = fit::landmark_energy(m, p, random_faces(m, 2, 40, 9));
   EXPECT_NE(v2[size_t(Term::Landmark)], v[size_t(Term::Landmark)]);
   EXPECT_NEAR(e2.landmark, v2[size_t(Term::Landmark)], 1e-5 * v2[size_t(Term::Landmark)]);
   // The full render chain (with the image term) reads the same vertices.
@@ -587,12 +587,12 @@ TEST_F(VkTest, LandmarkSolverEnergyIsTheObjectives) {
 TEST_F(VkTest, LandmarkSolverReachesAStationaryPoint) {
   const auto& m = test_model();
   Rig s(ctx(), m);
-  const train::LandmarkProblem p = landmark_problem(s, 3e-2f);
+  const fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
   std::vector<render::FaceParams> x;
   for (int b = 0; b < 2; ++b) x.push_back(random_faces(m, 1, 40, 30)[0]);
   for (auto& q : x) std::fill(q.beta.begin(), q.beta.end(), 0.0f), std::fill(q.alpha.begin(), q.alpha.end(), 0.0f);
   const auto total = [&](const std::vector<render::FaceParams>& y) {
-    const auto e = train::landmark_energy(m, p, y);
+    const auto e = fit::landmark_energy(m, p, y);
     return e.landmark + e.sp_beta + e.sp_alpha;
   };
   // Numeric derivatives along each unknown (a shared beta moves in both photos at once).
@@ -617,7 +617,7 @@ TEST_F(VkTest, LandmarkSolverReachesAStationaryPoint) {
     return std::sqrt(s2);
   };
   const double g0 = norm(gradient(x, false)), e0 = total(x);
-  const auto rep = train::solve_landmarks(m, p, x);
+  const auto rep = fit::solve_landmarks(m, p, x);
   ASSERT_GE(rep.energy.size(), 3u);
   EXPECT_DOUBLE_EQ(rep.energy.front(), e0);
   for (size_t i = 1; i < rep.energy.size(); ++i) EXPECT_LT(rep.energy[i], rep.energy[i - 1]) << "step " << i;
@@ -643,25 +643,25 @@ TEST_F(VkTest, LandmarkSolverReachesAStationaryPoint) {
 TEST_F(VkTest, LandmarkSolverFreezesSeparatesAndRefuses) {
   const auto& m = test_model();
   Rig s(ctx(), m);
-  train::LandmarkProblem p = landmark_problem(s, 3e-2f);
+  fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
   const auto start = random_faces(m, 2, 40, 31);
   p.train_beta = false;
   auto x = start;
-  train::solve_landmarks(m, p, x);
+  fit::solve_landmarks(m, p, x);
   EXPECT_EQ(x[0].beta, start[0].beta);
   EXPECT_EQ(x[1].beta, start[1].beta);
   EXPECT_NE(x[0].pose, start[0].pose);
   p.train_beta = true;
   p.share_identity = false;
   x = start;
-  train::solve_landmarks(m, p, x);
+  fit::solve_landmarks(m, p, x);
   EXPECT_NE(x[0].beta, x[1].beta);
   // Photo 1 solved alone (its own problem, the same weights) lands where it landed in the pair.
-  train::LandmarkProblem p1 = p;
+  fit::LandmarkProblem p1 = p;
   p1.targets.erase(p1.targets.begin(), p1.targets.begin() + 2 * model::kLandmarks);
   p1.w_landmark = p.w_landmark / 2, p1.w_beta = p.w_beta / 2, p1.w_alpha = p.w_alpha / 2;  // the 1 / B of each term
   std::vector<render::FaceParams> y = {start[1]};
-  train::solve_landmarks(m, p1, y);
+  fit::solve_landmarks(m, p1, y);
   EXPECT_EQ(y[0].beta, x[1].beta);
   EXPECT_EQ(y[0].pose, x[1].pose);
 
@@ -670,33 +670,33 @@ TEST_F(VkTest, LandmarkSolverFreezesSeparatesAndRefuses) {
   x = start;
   x[0].beta[0] = x[1].beta[0] = 5.0f;
   x[0].alpha[0] = -2.0f;
-  const auto rep = train::solve_landmarks(m, p, x);
+  const auto rep = fit::solve_landmarks(m, p, x);
   EXPECT_GT(rep.energy.size(), 1u);
   for (const auto& q : x) {
     for (float b : q.beta) EXPECT_LE(std::abs(b), 1.0f);
     for (float a : q.alpha) EXPECT_GE(a, 0.0f);
   }
 
-  train::FitOptions o;
-  EXPECT_EQ(train::fit_stages(o)[0].solver, "gauss-newton");
+  fit::FitOptions o;
+  EXPECT_EQ(fit::fit_stages(o)[0].solver, "gauss-newton");
   // The landmark stage's identity prior is the MAP weight of its noise; the image stage keeps w_beta.
-  EXPECT_FLOAT_EQ(train::fit_stages(o)[0].weights[Term::SparseBeta], 1.5f * 1.5f * 3e-2f / 68);
-  EXPECT_FLOAT_EQ(train::fit_stages(o)[1].weights[Term::SparseBeta], 1e-4f);
+  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseBeta], 1.5f * 1.5f * 3e-2f / 68);
+  EXPECT_FLOAT_EQ(fit::fit_stages(o)[1].weights[Term::SparseBeta], 1e-4f);
   o.landmark_sigma_px = 0;
-  EXPECT_FLOAT_EQ(train::fit_stages(o)[0].weights[Term::SparseBeta], 1e-4f);
+  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseBeta], 1e-4f);
   o.landmark_sigma_px = -1;
-  EXPECT_THROW(train::fit_stages(o), InputError);
+  EXPECT_THROW(fit::fit_stages(o), InputError);
   o.landmark_sigma_px = 1.5f;
   o.w_au_corr = 1e-3f;
-  EXPECT_EQ(train::fit_stages(o)[0].solver, "adam");
+  EXPECT_EQ(fit::fit_stages(o)[0].solver, "adam");
   o.landmark_solver = "gauss-newton";
-  EXPECT_THROW(train::fit_stages(o), InputError);
+  EXPECT_THROW(fit::fit_stages(o), InputError);
   o.w_au_corr = 0, o.fit_eta = true;
-  EXPECT_THROW(train::fit_stages(o), InputError);
+  EXPECT_THROW(fit::fit_stages(o), InputError);
   o.fit_eta = false, o.landmark_solver = "newton";
-  EXPECT_THROW(train::fit_stages(o), InputError);
+  EXPECT_THROW(fit::fit_stages(o), InputError);
   o.landmark_solver = "adam";
-  EXPECT_EQ(train::fit_stages(o)[0].solver, "adam");
+  EXPECT_EQ(fit::fit_stages(o)[0].solver, "adam");
 }
 
 }  // namespace

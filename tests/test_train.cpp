@@ -1,4 +1,4 @@
-// The training step (trainer/train_step.h): ResNet -> face head -> objective -> backward ->
+// The training step (trainer/train/train_step.h): ResNet -> face head -> objective -> backward ->
 // AdamW. Its parameter gradient against central differences of the whole loss, and a few
 // steps lowering the objective on a tiny network and image.
 #include <algorithm>
@@ -7,16 +7,16 @@
 #include <random>
 
 #include "model_fixtures.h"
-#include "trainer/train_step.h"
+#include "train/train_step.h"
 #include "vk_test.h"
 
 namespace auface::test {
 namespace {
 
-using train::Term;
+using objective::Term;
 
 // B renders of random faces of the test model at size x size, with their landmarks.
-train::Batch rendered_batch(vk::Context& ctx, const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
+data::Batch rendered_batch(vk::Context& ctx, const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1, 1);
   ops::RasterOptions o;
@@ -31,7 +31,7 @@ train::Batch rendered_batch(vk::Context& ctx, const model::FaceModel& m, int64_t
     faces.push_back(p);
   }
   r.render(faces);
-  train::Batch batch;
+  data::Batch batch;
   for (int64_t b = 0; b < B; ++b) {
     batch.images.push_back(r.image(b, {0.3f + 0.2f * float(b), 0.4f, 0.5f}));
     batch.landmarks.push_back(r.landmarks_2d(b));
@@ -39,8 +39,8 @@ train::Batch rendered_batch(vk::Context& ctx, const model::FaceModel& m, int64_t
   return batch;
 }
 
-train::LossWeights smooth_terms() {  // the terms without the rasteriser's discontinuities
-  train::LossWeights w;
+objective::LossWeights smooth_terms() {  // the terms without the rasteriser's discontinuities
+  objective::LossWeights w;
   w[Term::Landmark] = 1e-2f;
   w[Term::SparseBeta] = 1e-2f;
   w[Term::SparseAlpha] = 1e-2f;
@@ -58,7 +58,7 @@ train::LossWeights smooth_terms() {  // the terms without the rasteriser's disco
 TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
   const auto& m = test_model();
   const int64_t B = 2, size = 64;
-  const nn::FaceHead probe(ctx(), m, size, B);
+  const objective::FaceHead probe(ctx(), m, size, B);
   train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size, nn::AdamWOptions{});
   nn::ResNet& net = step.net();
   net.init(7);
@@ -106,12 +106,12 @@ TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
 TEST_F(VkTest, TrainStepLowersTheObjective) {
   const auto& m = test_model();
   const int64_t B = 2, size = 32;
-  const nn::FaceHead probe(ctx(), m, size, B);
+  const objective::FaceHead probe(ctx(), m, size, B);
   train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size,
                             nn::AdamWOptions{3e-3f, 0.9f, 0.999f, 1e-8f, 1e-4f, 10.0f});
   step.net().init(2);
   step.set_batch(rendered_batch(ctx(), m, B, size, 4));
-  train::LossWeights w;
+  objective::LossWeights w;
   w[Term::Image] = 1.0f;
   w[Term::Landmark] = 3e-2f;
   w[Term::SparseBeta] = 1e-4f;

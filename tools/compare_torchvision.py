@@ -4,7 +4,7 @@ resnet18/resnet50 (random weights, randomised batch-norm statistics, evaluation 
 converts them with tools/torch_to_safetensors.py, runs `auface net forward` on IMAGE and
 compares the 1000 outputs with PyTorch's on the same pixels.
 
-    /usr/bin/python3 tools/compare_torchvision.py build/trainer/auface face224.png
+    /usr/bin/python3 tools/compare_torchvision.py build/app/auface face224.png
 
 Needs python3-torch, python3-torchvision, python3-pil (not part of CI).
 """

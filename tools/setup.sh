@@ -55,28 +55,28 @@ cmake --build build -j "$(nproc)"
 
 if ((run)); then
   export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
-  ./build/trainer/auface devices
+  ./build/app/auface devices
   # The face model: ICT-FaceKit imported with the paper's AU masks and templates.
   if ict=$(bash tools/ict.sh); then
     mkdir -p build/models build/demo
-    ./build/trainer/auface model import-ict "$ict" -o build/models/ict_narrow.h5
+    ./build/app/auface model import-ict "$ict" -o build/models/ict_narrow.h5
     # A synthetic photo from known parameters (assets/demo_params.json: the ICT narrow model's
     # 100 identity modes), then the analysis-by-synthesis fit of it from the mean face.
-    ./build/trainer/auface render --model build/models/ict_narrow.h5 --params assets/demo_params.json \
+    ./build/app/auface render --model build/models/ict_narrow.h5 --params assets/demo_params.json \
       -o build/demo/target.png --landmarks-out build/demo/target.pts --mesh-out build/demo/target.obj
-    ./build/trainer/auface fit --model build/models/ict_narrow.h5 build/demo/target.png \
+    ./build/app/auface fit --model build/models/ict_narrow.h5 build/demo/target.png \
       --landmarks build/demo/target.pts --landmark-embedding model -o build/demo/fit
-    ./build/trainer/auface model render-masks build/models/ict_narrow.h5 -o build/demo/masks
+    ./build/app/auface model render-masks build/models/ict_narrow.h5 -o build/demo/masks
     # A real photo, raw: dlib finds the face, the fit runs on the aligned crop, the results
     # come back in the photo's frame (overlay, shape picture, skin mask, aus.csv).
     if portraits=$(bash tools/portraits.sh); then
-      ./build/trainer/auface fit --model build/models/ict_narrow.h5 "$portraits/astronaut.png" -o build/demo/astronaut
+      ./build/app/auface fit --model build/models/ict_narrow.h5 "$portraits/astronaut.png" -o build/demo/astronaut
     else
       echo "setup: the Debian portraits could not be fetched; skipping the photo fit"
     fi
   else
     echo "setup: no ICT-FaceKit archive found (AUFACE_ICT_ARCHIVE); writing the procedural test model instead"
     mkdir -p build/models
-    ./build/trainer/auface model make-test -o build/models/test_model.h5
+    ./build/app/auface model make-test -o build/models/test_model.h5
   fi
 fi

@@ -32,7 +32,7 @@ struct ResNetConfig {
   NormKind norm = NormKind::Batch;
   int64_t groups = 32;  // group norm only (clamped to divide each width)
   // Values per image appended to the pooled features before fc (0 = none): the face
-  // regressor's landmark input (trainer/train_step.h). Their weights are "fc_extra.weight"
+  // regressor's landmark input (trainer/train/train_step.h). Their weights are "fc_extra.weight"
   // [outputs, extra_inputs] beside torchvision's fc.*; no gradient flows to the values.
   int64_t extra_inputs = 0;
 };

@@ -1,7 +1,7 @@
 #pragma once
 // One face's parameters as plain data (paper Sec. 3.2) and their JSON form, the synthetic-data
 // format of `auface render`; the renderer (render/face_renderer.h) and the network's head
-// (nn/head.h) both read them.
+// (objective/head.h) both read them.
 #include <nlohmann/json_fwd.hpp>
 #include <vector>
 

@@ -5,6 +5,7 @@
 
 #include "au/labels.h"
 #include "au/prior.h"
+#include "data/dataset.h"
 #include "eval/mesh_io.h"
 #include "frontend/predictor_io.h"
 #include "fuzz_common.h"
@@ -15,8 +16,7 @@
 #include "model/face_model.h"
 #include "model/import.h"
 #include "render/face_renderer.h"
-#include "trainer/config.h"
-#include "trainer/dataset.h"
+#include "train/config.h"
 
 using namespace auface;
 
@@ -53,6 +53,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     frontend::read_shape_predictor(std::string_view(reinterpret_cast<const char*>(data), size), sp);
     return 0;
   }
-  if (t == "manifest") return fuzz::run(data, size, ".jsonl", [](const std::string& p) { train::read_manifest(p); });
+  if (t == "manifest") return fuzz::run(data, size, ".jsonl", [](const std::string& p) { data::read_manifest(p); });
   return 0;
 }

@@ -7,7 +7,7 @@ lights; `render_set.py` renders them with Blender Cycles (not auface's renderer)
 `score_set.py` fits and scores them.
 
   /usr/bin/python3 tools/blender_eval/make_set.py --model build/models/ict_narrow.h5 \
-      --auface build/trainer/auface -o evalset/ --samples 12 --seed 1
+      --auface build/app/auface -o evalset/ --samples 12 --seed 1
 
 Writes evalset/jobs.json and evalset/<name>/{params.json, gt.obj, gt_now7.txt} and the identity's
 neutral face {params_neutral.json, gt_neutral.obj, gt_neutral_now7.txt}.
@@ -55,7 +55,7 @@ def write_truth(a, d, params, stem, now7, preview=False):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", required=True, help="auface face model (.h5), e.g. build/models/ict_narrow.h5")
-    ap.add_argument("--auface", default="build/trainer/auface", help="the auface binary")
+    ap.add_argument("--auface", default="build/app/auface", help="the auface binary")
     ap.add_argument("-o", "--output", required=True, help="folder for the set")
     ap.add_argument("--samples", type=int, default=12)
     ap.add_argument("--seed", type=int, default=1)

@@ -4,7 +4,7 @@
 protocol (`auface eval geometry`: 7-landmark similarity, then scan-to-mesh refinement, mm),
 and the AUs against the sampled intensities.
 
-  /usr/bin/python3 tools/blender_eval/score_set.py evalset/ --auface build/trainer/auface \
+  /usr/bin/python3 tools/blender_eval/score_set.py evalset/ --auface build/app/auface \
       --model build/models/ict_narrow.h5 [--json scores.json]
 
 Settings: weak (Eq. 11), pinhole-true (the render's focal length, --focal-mm),
@@ -87,7 +87,7 @@ def au_f1(rows, setting, tau):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("set_dir")
-    ap.add_argument("--auface", default="build/trainer/auface")
+    ap.add_argument("--auface", default="build/app/auface")
     ap.add_argument("--model", required=True)
     ap.add_argument("--json", help="write the scores here")
     ap.add_argument("--settings", default=",".join(SETTINGS), help="comma-separated subset of " + ", ".join(SETTINGS))

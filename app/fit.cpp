@@ -1,0 +1,353 @@
+// auface fit: analysis-by-synthesis fitting of the face model to photos. Each photo's faces
+// are found (dlib) or read from --landmarks, aligned and cropped (frontend/), fitted together
+// (photos of one person share the identity), and the results mapped back to each photo.
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <future>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "au/detect.h"
+#include "cli.h"
+#include "error.h"
+#include "fit/fitter.h"
+#include "fit/sequence.h"
+#include "frontend/draw.h"
+#include "frontend/prepare.h"
+#include "io/atomic_file.h"
+#include "io/codec.h"
+#include "io/image.h"
+#include "io/landmarks.h"
+#include "io/output_folder.h"
+#include "model/face_model.h"
+#include "model/obj.h"
+#include "ops/shade.h"
+#include "results/face_results.h"
+#include "vk/context.h"
+
+namespace auface::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct FitCommand {
+  DeviceOptions dev;
+  std::string model, out;
+  std::vector<std::string> images;
+  results::FaceFinding find;
+  results::InputReading reading{{1, 100}};
+  frontend::PrepareOptions prep;
+  bool no_align = false, no_skin = false;
+  fit::FitOptions fit;
+  fit::SequenceOptions seq;
+  results::CameraChoice camera;
+  bool quiet = false, overwrite = false;
+};
+
+std::string clock(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char b[32];
+  if (s >= 3600)
+    std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", s / 3600, s / 60 % 60, s % 60);
+  else
+    std::snprintf(b, sizeof b, "%ld:%02ld", s / 60, s % 60);
+  return b;
+}
+
+// The run's fit figures for report.json: one window's as they are; several windows' summed
+// (steps, stage times) or averaged over the frames (losses; the landmark error as an RMS).
+nlohmann::json fit_summary(const fit::SequenceReport& seq) {
+  size_t frames = 0;
+  double se = 0, photo = 0, loss = 0;
+  std::array<double, objective::kTerms> terms{};
+  int steps = 0;
+  std::vector<std::pair<std::string, nlohmann::json>> stages;  // by name, in first-seen order
+  const auto add_stages = [&](const fit::FitReport& r, const std::string& prefix) {
+    for (const auto& st : r.stages) {
+      const std::string name = prefix + st.name;
+      auto it = std::find_if(stages.begin(), stages.end(), [&](const auto& e) { return e.first == name; });
+      if (it == stages.end()) {
+        stages.push_back({name, {{"name", name}, {"solver", st.solver}, {"steps", 0}, {"seconds", 0.0}, {"runs", 0}}});
+        it = stages.end() - 1;
+      }
+      it->second["steps"] = it->second["steps"].get<int>() + st.steps;
+      it->second["seconds"] = it->second["seconds"].get<double>() + st.seconds;
+      it->second["runs"] = it->second["runs"].get<int>() + 1;
+    }
+  };
+  if (!seq.identity_frames.empty()) add_stages(seq.identity, "identity ");
+  nlohmann::json windows = nlohmann::json::array();
+  for (const auto& w : seq.windows) {
+    const double n = double(w.frames.size());
+    frames += w.frames.size();
+    se += w.fit.landmark_rmse_px * w.fit.landmark_rmse_px * n;
+    photo += w.fit.photo_loss * n;
+    loss += w.fit.final_loss * n;
+    for (int t = 0; t < objective::kTerms; ++t) terms[size_t(t)] += w.fit.final_terms[size_t(t)] * n;
+    steps += w.fit.steps;
+    add_stages(w.fit, "");
+    windows.push_back({{"first", w.frames.front()},
+                       {"frames", w.frames.size()},
+                       {"steps", w.fit.steps},
+                       {"seconds", w.fit.seconds},
+                       {"landmark_rmse_crop_px", w.fit.landmark_rmse_px},
+                       {"photometric_loss", w.fit.photo_loss}});
+  }
+  const double n = double(std::max<size_t>(1, frames));
+  nlohmann::json t = nlohmann::json::object();  // the last step's weighted loss terms
+  for (int i = 0; i < objective::kTerms; ++i) t[objective::term_name(objective::Term(i))] = terms[size_t(i)] / n;
+  nlohmann::json st = nlohmann::json::array();
+  for (auto& e : stages) {
+    if (e.second["runs"].get<int>() == 1) e.second.erase("runs");
+    st.push_back(e.second);
+  }
+  nlohmann::json out = {{"landmark_rmse_crop_px", std::sqrt(se / n)},
+                        {"photometric_loss", photo / n},
+                        {"final_loss", loss / n},
+                        {"final_terms", t},
+                        {"steps", steps},
+                        {"stages", st}};
+  if (seq.windows.size() == 1) {
+    out["loss_history"] = seq.windows[0].fit.loss_history;
+  } else {
+    out["windows"] = windows;
+    if (!seq.identity_frames.empty())
+      out["identity_pass"] = {{"keyframes", seq.identity_frames},
+                              {"steps", seq.identity.steps},
+                              {"seconds", seq.identity.seconds},
+                              {"landmark_rmse_crop_px", seq.identity.landmark_rmse_px},
+                              {"photometric_loss", seq.identity.photo_loss}};
+  }
+  return out;
+}
+
+// The whole command once its options are parsed: faces found, fitted window by window, every
+// output written.
+int run_fit(FitCommand& o) {
+  if (o.model.empty()) {
+    const char* env = std::getenv("AUFACE_MODEL");
+    if (!env || !*env)
+      throw InputError(
+          "fit: no face model: give --model FILE or set AUFACE_MODEL (tools/setup.sh writes "
+          "build/models/ict_narrow.h5)");
+    o.model = env;
+  }
+  o.prep.align = !o.no_align;
+  o.prep.skin_mask = !o.no_skin;
+  if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
+    throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
+  results::check_camera_choice(o.camera);
+  // The destination is checked first and written as one transaction (io/output_folder.h).
+  std::vector<std::string> inputs = o.images;
+  inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
+  inputs.push_back(o.model);
+  io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
+  // dlib's detector and 100 MB shape predictor load (about 0.2 s of a core) while the face model
+  // is read and the device opened; then the image codecs load on the other core. Not at once:
+  // the dynamic loader serialises OpenImageIO's 260 libraries and the Vulkan driver's, and the
+  // device (0.1 s alone) waited 0.3 s behind them.
+  std::future<std::unique_ptr<results::FaceFinder>> finding =
+      std::async(std::launch::async, [find = o.find] { return std::make_unique<results::FaceFinder>(find); });
+  const model::FaceModel m = model::load_model(o.model);
+  vk::Context ctx(context_options(o.dev));
+  io::preload_codecs();
+
+  // 1. Faces and landmarks of every photo or frame; an image that fails is reported and
+  // skipped. Past one window of photos, their pixels are let go and read again in their window.
+  const std::unique_ptr<results::FaceFinder> finder = finding.get();
+  results::PreparedInputs in = results::scan_inputs(o.images, o.reading, *finder, size_t(o.seq.window), "fit");
+  // 2. The fit, a window at a time (trainer/fit/sequence.h). Faces of one photo are different people.
+  o.fit.share_identity = !in.several_in_one;
+  const std::vector<std::vector<size_t>> windows = results::photo_windows(in, o.seq.window);
+  results::ResultsWriter writer(ctx, m, out.path(), o.fit.au_probability);
+  std::vector<size_t> loaded;  // the jobs prepared last (their crops and pixels)
+  double write_seconds = 0;    // the outputs: pictures, meshes, tables
+  std::vector<std::string> camera_source(in.jobs.size()), focal_source;  // per job; per face written
+  const auto load = [&](const std::vector<size_t>& frames) {
+    next_window(in, loaded, frames, o.reading, o.prep, "fit");
+    fit::WindowInputs w;
+    w.frames = loaded;
+    for (size_t j : loaded) {
+      const frontend::PreparedFace& f = in.jobs[j].face;
+      w.crops.push_back(f.crop);
+      w.landmarks.push_back(f.landmarks);
+      w.masks.insert(w.masks.end(), f.mask.begin(), f.mask.end());
+    }
+    const results::JobCameras cams = results::job_cameras(in, loaded, o.camera, m);
+    w.cameras = cams.cameras;
+    for (size_t k = 0; k < loaded.size(); ++k) camera_source[loaded[k]] = cams.source[k];
+    return w;
+  };
+  const auto done = [&](const fit::WindowInputs& w, const fit::FitReport& rep, fit::FaceFitter& fitter) {
+    const auto t0 = std::chrono::steady_clock::now();
+    writer.add(in, w.frames, rep.params, fitter.renderer());
+    write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (size_t j : w.frames) focal_source.push_back(camera_source[j]);
+  };
+  auto last = std::chrono::steady_clock::now();
+  const bool several = windows.size() > 1;
+  if (!o.quiet)
+    o.seq.progress = [&](const fit::SequenceProgress& p) {
+      const auto now = std::chrono::steady_clock::now();
+      const bool end = p.step == p.steps;
+      if (!end && std::chrono::duration<double>(now - last).count() < 0.5) return;
+      last = now;
+      if (!several) {
+        std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", in.jobs.size(), p.step, p.steps, p.loss);
+      } else if (p.phase == "identity") {
+        std::fprintf(stderr, "\rfit: identity from %lld keyframes, step %d/%d   ",
+                     static_cast<long long>(std::min<int64_t>(o.seq.identity_frames, int64_t(in.jobs.size()))), p.step,
+                     p.steps);
+      } else {
+        const double rate = p.frame_seconds > 0 ? double(p.frames_done) / p.frame_seconds : 0;
+        std::fprintf(stderr, "\rfit: frame %zu/%zu, %.2f frames/s, ETA %s   ", p.frames_done, p.frames_total, rate,
+                     rate > 0 ? clock(double(p.frames_total - p.frames_done) / rate).c_str() : "-");
+      }
+    };
+  const fit::SequenceReport seq = fit::fit_sequence(ctx, m, windows, o.fit, o.seq, load, done);
+  if (!o.quiet) std::fprintf(stderr, "\n");
+
+  // 3. The run's files.
+  const bool shared = o.fit.share_identity && writer.faces() > 1;
+  const auto t_finish = std::chrono::steady_clock::now();
+  const results::WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta);
+  write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_finish).count();
+  const double rmse = w.landmark_rmse_px;
+  nlohmann::json report = {
+      {"images", o.images},
+      {"faces", w.faces},
+      {"failures", w.failures},
+      {"shared_identity", shared},
+      {"landmark_rmse_px", rmse},
+      {"landmark_steps", o.fit.landmark_steps},
+      {"photo_steps", o.fit.photo_steps},
+      {"window", o.seq.window},
+      {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
+      {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", focal_source}}},
+      {"prepare_seconds", in.seconds},
+      {"seconds", seq.seconds},
+      {"write_seconds", write_seconds},
+      {"device", ctx.caps().name}};
+  report.update(fit_summary(seq));
+  io::write_json((out.path() / "report.json").string(), report);
+  out.commit();
+  std::printf(
+      "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
+      writer.faces(), report["steps"].get<int>(), seq.seconds, ctx.caps().name.c_str(), in.seconds, rmse,
+      o.out.c_str());
+  return in.failed.empty() ? 0 : 2;
+}
+
+}  // namespace
+
+void register_fit(CLI::App& app, Action& action) {
+  auto o = std::make_shared<FitCommand>();
+  CLI::App* sub = app.add_subcommand(
+      "fit", "Fit pose, identity, AUs, albedo and light to photos (faces found by dlib, or --landmarks)");
+  add_device_options(*sub, o->dev);
+  sub->add_option("--model", o->model, "Face model file (default: $AUFACE_MODEL)");
+  sub->add_flag("--overwrite", o->overwrite,
+                "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
+                "whole anyway)");
+  sub->add_option("IMAGE", o->images,
+                  "Photos of one person (any size), folders of frames or video files; all share the identity")
+      ->required();
+  add_input_options(*sub, o->reading, "Frames kept per folder or video (default 100; 0: all)");
+  sub->add_option("--window", o->seq.window,
+                  "Faces fitted together (device memory and time per window); a longer sequence is fitted window "
+                  "by window with the identity from --identity-frames keyframes")
+      ->check(CLI::Range(1, 4096));
+  sub->add_option("--identity-frames", o->seq.identity_frames,
+                  "Keyframes, spread over a sequence longer than one window, that the shared identity is fitted to")
+      ->check(CLI::Range(1, 4096));
+  sub->add_option("--window-photo-steps", o->seq.window_photo_steps,
+                  "Photometric steps of each window once the identity is known (they start warm from the frame "
+                  "before; default: a third of --photo-steps)")
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--landmarks", o->find.landmark_files,
+                  "68 landmarks per photo, in order (iBUG .pts or 'x y' lines); default: detected by dlib");
+  sub->add_option("-o,--output", o->out,
+                  "Folder for params.json, aus.csv, report.json and per face mesh_N.obj, overlay_N.png, shape_N.png, "
+                  "mask_N.png, landmarks_N.pts")
+      ->required();
+  sub->add_option("--face", o->find.face,
+                  "Faces to fit: largest, all (each its own identity), or a number (0 = largest)");
+  sub->add_option("--landmark-model", o->find.landmark_model,
+                  "dlib 68-point shape predictor (default: $AUFACE_LANDMARK_MODEL, else libdlib-data's)");
+  sub->add_option("--size", o->prep.size, "Side of the aligned face crop the fit works on, pixels")
+      ->check(CLI::Range(64, 1024));
+  sub->add_flag("--no-align", o->no_align, "Fit the photos as they are (no crop; they must have one size)");
+  sub->add_flag("--no-skin-mask", o->no_skin, "Let every covered pixel count in the photometric loss");
+  sub->add_option("--camera", o->camera.model,
+                  "Camera model: weak (default: the paper's weak perspective, Eq. 11) or pinhole (focal length from "
+                  "--focal-mm or the photo's EXIF, else the face on the axis 1.5 m away)")
+      ->check(CLI::IsMember({"weak", "pinhole"}));
+  sub->add_option(
+         "--focal-mm", o->camera.focal_35mm,
+         "The photos' focal length, 35 mm equivalent, mm (a pinhole camera; with --camera pinhole the default is "
+         "the EXIF's)")
+      ->check(positive());
+  sub->add_option("--focal-sigma", o->fit.focal_log_sigma,
+                  "Refine the pinhole's focal length in the landmark stage, with a log-normal prior of this width "
+                  "(standard deviation of log f; default 0: fixed; 1 lets the distance range over a factor e)")
+      ->check(non_negative());
+  sub->add_option("--landmark-steps", o->fit.landmark_steps,
+                  "Steps of the landmark stage (gauss-newton: at most this many iterations; it stops when converged)")
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--landmark-solver", o->fit.landmark_solver,
+                  "Landmark stage: gauss-newton (CPU, a few iterations), adam (GPU steps), or auto (gauss-newton "
+                  "unless --fit-eta or an AU term asks for adam)")
+      ->check(CLI::IsMember({"auto", "gauss-newton", "adam"}));
+  sub->add_option("--photo-steps", o->fit.photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
+  sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(positive());
+  sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
+  sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight")->check(non_negative());
+  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")
+      ->check(non_negative());
+  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")
+      ->check(non_negative());
+  sub->add_option("--w-temporal", o->fit.w_temporal,
+                  "Weight of the temporal smoothness of the AU intensities over consecutive frames of a video or frame "
+                  "folder (photometric stage; default 0: off; docs/frontend.md)")
+      ->check(non_negative());
+  sub->add_option("--alpha-min", o->fit.alpha_lower,
+                  "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
+  sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
+      ->check(positive());
+  sub->add_option("--landmark-sigma", o->fit.landmark_sigma_px,
+                  "Noise of the landmarks, pixels of the fitted crop (sets the landmark stage's identity prior; "
+                  "default 1.5 for a detector at --size 224, about 0.5 for exact landmarks)")
+      ->check(non_negative());
+  sub->add_option("--beta-bound", o->fit.beta_bound,
+                  "Bound on every identity coefficient, in standard deviations (default 3)")
+      ->check(positive());
+  sub->add_option("--landmark-weights", o->fit.landmark_weights,
+                  "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
+      ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
+  o->fit.landmark_embedding = "detector";  // photos' landmarks come from 2D detectors
+  sub->add_option("--landmark-embedding", o->fit.landmark_embedding,
+                  "Which model vertices the landmarks are: detector (default: where 2D detectors such as dlib put "
+                  "them; the jaw contour on the face's outline for each pose) or model (the model's own landmark "
+                  "vertices: for landmarks projected from the model, e.g. its renders)")
+      ->check(CLI::IsMember({"detector", "model"}));
+  sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
+  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
+      ->check(non_negative());
+  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)")
+      ->check(non_negative());
+  sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--tau", o->fit.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
+  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
+      ->check(positive());
+  sub->add_flag("--quiet", o->quiet, "No progress output");
+  sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
+}
+
+}  // namespace auface::app
