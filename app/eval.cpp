@@ -70,15 +70,138 @@ void write_error_points(const std::string& path, const std::vector<double>& pts,
   });
 }
 
-void register_geometry(CLI::App& eval, Action& action) {
-  struct Opt {
-    std::string pairs, out, model, protocol = "now", unit = "mm";
-    Pair one;
-    bool neutral = false, save_aligned = false, overwrite = false;
-    int face = 0;
-    double icp_distance = 10;
+struct GeometryCommand {
+  std::string pairs, out, model, protocol = "now", unit = "mm";
+  Pair one;
+  bool neutral = false, save_aligned = false, overwrite = false;
+  int face = 0;
+  double icp_distance = 10;
+};
+
+// What the pairs scored so far add up to: geometry.json's rows, the failures, every distance.
+struct GeometryScores {
+  nlohmann::json images = nlohmann::json::array(), failed = nlohmann::json::array();
+  std::vector<double> all;
+  std::string csv = "name,points,median_mm,mean_mm,std_mm,landmark_rmse_mm,scale,iterations\n";
+};
+
+// The pairs to score: the PAIRS table, or the one pair of --prediction / --scan.
+std::vector<Pair> geometry_pairs(GeometryCommand& o) {
+  std::vector<Pair> pairs;
+  if (!o.pairs.empty()) {
+    if (!o.one.prediction.empty() || !o.one.scan.empty())
+      throw InputError("give either a PAIRS table or --prediction/--scan/--scan-landmarks, not both");
+    pairs = read_pairs(o.pairs);
+  } else {
+    if (o.one.prediction.empty() || o.one.scan.empty())
+      throw InputError("eval geometry: give a PAIRS table, or --prediction and --scan (with --scan-landmarks)");
+    if (o.one.name.empty()) o.one.name = fs::path(o.one.prediction).filename().string();
+    pairs.push_back(o.one);
+  }
+  return pairs;
+}
+
+// Scores one pair into `scores` (and its aligned meshes into dir/aligned with --save-aligned).
+void score_pair(const GeometryCommand& o, const Pair& p, const model::FaceModel& m, const std::vector<uint32_t>& now7,
+                const eval::ScoreOptions& so, const fs::path& dir, GeometryScores& scores) {
+  std::string pred = p.prediction;
+  if (io::is_folder(pred))
+    pred = (fs::path(pred) / ((o.neutral ? "neutral_" : "mesh_") + std::to_string(o.face) + ".obj")).string();
+  const eval::Mesh pm = eval::read_mesh(pred), sm = eval::read_mesh(p.scan);
+  // A mesh's 7 landmarks: its landmark file, else the model's vertices for its topology.
+  auto landmarks = [&](const eval::Mesh& mesh, const std::string& file, const std::string& mesh_path,
+                       const char* column) {
+    if (!file.empty()) return eval::read_landmarks_3d(file, 7);
+    if (!now7.empty() && mesh.vertex_count() == m.vertices)
+      return eval::vertex_landmarks(mesh, now7, "'" + mesh_path + "'");
+    throw InputError("'" + mesh_path + "': no landmarks (give " + column +
+                     ", or --model for meshes in the model's topology, e.g. ground truth of synthetic data)");
   };
-  auto o = std::make_shared<Opt>();
+  const std::vector<double> pl = landmarks(pm, p.prediction_landmarks, pred, "prediction_landmarks"),
+                            sl = landmarks(sm, p.scan_landmarks, p.scan, "scan_landmarks");
+  const eval::ScoreResult r = eval::score(pm, pl, sm, sl, so);
+  const eval::Summary s = eval::summarise(r.distances_mm);
+  scores.all.insert(scores.all.end(), r.distances_mm.begin(), r.distances_mm.end());
+  scores.images.push_back({{"name", p.name},
+                           {"prediction", pred},
+                           {"scan", p.scan},
+                           {"points", s.n},
+                           {"median_mm", s.median},
+                           {"mean_mm", s.mean},
+                           {"std_mm", s.std},
+                           {"landmark_rmse_mm", r.landmark_rmse_mm},
+                           {"scale", r.alignment.s},
+                           {"iterations", r.iterations},
+                           {"alignment", {{"s", r.alignment.s}, {"R", r.alignment.R}, {"t", r.alignment.t}}}});
+  if (r.icp_fitness >= 0) scores.images.back()["icp_fitness"] = r.icp_fitness;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, ",%lld,%.6f,%.6f,%.6f,%.6f,%.6g,%d\n", static_cast<long long>(s.n), s.median, s.mean,
+                s.std, r.landmark_rmse_mm, r.alignment.s, r.iterations);
+  scores.csv += io::csv_cell(p.name) + buf;
+  if (o.save_aligned) {
+    const std::string stem = (dir / "aligned" / eval::aligned_stem(p.name)).string();
+    std::vector<float> v(r.aligned.begin(), r.aligned.end());
+    model::write_obj(stem + ".obj", v, pm.f);
+    write_error_points(stem + "_errors.obj", r.points, r.distances_mm);
+  }
+  std::printf("%-40s %7lld points  median %.3f  mean %.3f  std %.3f mm\n", p.name.c_str(), static_cast<long long>(s.n),
+              s.median, s.mean, s.std);
+}
+
+int run_eval_geometry(GeometryCommand& o) {
+  const std::vector<Pair> pairs = geometry_pairs(o);
+  model::FaceModel m;
+  std::vector<uint32_t> now7;
+  if (!o.model.empty()) {
+    m = model::load_model(o.model);
+    for (int i : model::kNow7) now7.push_back(m.landmarks[size_t(i)]);
+  }
+  eval::ScoreOptions so;
+  so.protocol = o.protocol == "now" ? eval::Protocol::Now : eval::Protocol::Bu3dfe;
+  so.unit_to_mm = o.unit == "mm" ? 1.0 : (o.unit == "cm" ? 10.0 : 1000.0);
+  so.icp_max_distance_mm = o.icp_distance;
+  std::vector<std::string> inputs{o.pairs, o.model};
+  for (const Pair& p : pairs)
+    inputs.insert(inputs.end(), {p.prediction, p.scan, p.scan_landmarks, p.prediction_landmarks});
+  io::OutputFolder out(o.out, o.overwrite, inputs, "eval geometry");
+  const fs::path dir = out.path();
+  if (o.save_aligned) fs::create_directories(dir / "aligned");
+
+  GeometryScores scores;
+  for (const Pair& p : pairs) {
+    try {
+      score_pair(o, p, m, now7, so, dir, scores);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "auface: eval geometry: %s: %s\n", p.name.c_str(), e.what());
+      scores.failed.push_back({{"name", p.name}, {"error", e.what()}});
+    }
+  }
+  nlohmann::json& images = scores.images;
+  const std::vector<double>& all = scores.all;
+  const nlohmann::json& failed = scores.failed;
+  const std::string& csv = scores.csv;
+  const eval::Summary s = eval::summarise(all);
+  const double step = 0.05, max_mm = 10;
+  nlohmann::json j = {
+      {"protocol", eval::protocol_name(so.protocol)},
+      {"scan_unit", o.unit},
+      {"neutral", o.neutral},
+      {"overall",
+       {{"images", images.size()}, {"points", s.n}, {"median_mm", s.median}, {"mean_mm", s.mean}, {"std_mm", s.std}}},
+      {"cumulative", {{"step_mm", step}, {"max_mm", max_mm}, {"percent", eval::cumulative_percent(all, max_mm, step)}}},
+      {"images", images},
+      {"failed", failed}};
+  io::write_atomically((dir / "geometry.csv").string(), [&](std::ostream& f) { f << csv; });
+  io::write_json((dir / "geometry.json").string(), j);
+  out.commit();
+  std::printf("%s: %zu of %zu scored, %lld points: median %.3f  mean %.3f  std %.3f mm -> %s\n",
+              eval::protocol_name(so.protocol), images.size(), pairs.size(), static_cast<long long>(s.n), s.median,
+              s.mean, s.std, (out.destination() / "geometry.json").c_str());
+  return failed.empty() ? 0 : 2;
+}
+
+void register_geometry(CLI::App& eval, Action& action) {
+  auto o = std::make_shared<GeometryCommand>();
   CLI::App* sub = eval.add_subcommand("geometry", "Score predicted meshes against scans (NoW or BU-3DFE protocol)");
   sub->add_option("PAIRS", o->pairs,
                   "CSV with columns name,prediction,scan,scan_landmarks[,prediction_landmarks]; paths relative to it; "
@@ -104,113 +227,7 @@ void register_geometry(CLI::App& eval, Action& action) {
   sub->add_flag("--overwrite", o->overwrite,
                 "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
                 "whole anyway)");
-  sub->callback([o, &action] {
-    action = [o] {
-      std::vector<Pair> pairs;
-      if (!o->pairs.empty()) {
-        if (!o->one.prediction.empty() || !o->one.scan.empty())
-          throw InputError("give either a PAIRS table or --prediction/--scan/--scan-landmarks, not both");
-        pairs = read_pairs(o->pairs);
-      } else {
-        if (o->one.prediction.empty() || o->one.scan.empty())
-          throw InputError("eval geometry: give a PAIRS table, or --prediction and --scan (with --scan-landmarks)");
-        if (o->one.name.empty()) o->one.name = fs::path(o->one.prediction).filename().string();
-        pairs.push_back(o->one);
-      }
-      model::FaceModel m;
-      std::vector<uint32_t> now7;
-      if (!o->model.empty()) {
-        m = model::load_model(o->model);
-        for (int i : model::kNow7) now7.push_back(m.landmarks[size_t(i)]);
-      }
-      eval::ScoreOptions so;
-      so.protocol = o->protocol == "now" ? eval::Protocol::Now : eval::Protocol::Bu3dfe;
-      so.unit_to_mm = o->unit == "mm" ? 1.0 : (o->unit == "cm" ? 10.0 : 1000.0);
-      so.icp_max_distance_mm = o->icp_distance;
-      std::vector<std::string> inputs{o->pairs, o->model};
-      for (const Pair& p : pairs)
-        inputs.insert(inputs.end(), {p.prediction, p.scan, p.scan_landmarks, p.prediction_landmarks});
-      io::OutputFolder out(o->out, o->overwrite, inputs, "eval geometry");
-      const fs::path dir = out.path();
-      if (o->save_aligned) fs::create_directories(dir / "aligned");
-
-      nlohmann::json images = nlohmann::json::array(), failed = nlohmann::json::array();
-      std::vector<double> all;
-      std::string csv = "name,points,median_mm,mean_mm,std_mm,landmark_rmse_mm,scale,iterations\n";
-      for (const Pair& p : pairs) {
-        try {
-          std::string pred = p.prediction;
-          if (io::is_folder(pred))
-            pred = (fs::path(pred) / ((o->neutral ? "neutral_" : "mesh_") + std::to_string(o->face) + ".obj")).string();
-          const eval::Mesh pm = eval::read_mesh(pred), sm = eval::read_mesh(p.scan);
-          // A mesh's 7 landmarks: its landmark file, else the model's vertices for its topology.
-          auto landmarks = [&](const eval::Mesh& mesh, const std::string& file, const std::string& mesh_path,
-                               const char* column) {
-            if (!file.empty()) return eval::read_landmarks_3d(file, 7);
-            if (!now7.empty() && mesh.vertex_count() == m.vertices)
-              return eval::vertex_landmarks(mesh, now7, "'" + mesh_path + "'");
-            throw InputError("'" + mesh_path + "': no landmarks (give " + column +
-                             ", or --model for meshes in the model's topology, e.g. ground truth of synthetic data)");
-          };
-          const std::vector<double> pl = landmarks(pm, p.prediction_landmarks, pred, "prediction_landmarks"),
-                                    sl = landmarks(sm, p.scan_landmarks, p.scan, "scan_landmarks");
-          const eval::ScoreResult r = eval::score(pm, pl, sm, sl, so);
-          const eval::Summary s = eval::summarise(r.distances_mm);
-          all.insert(all.end(), r.distances_mm.begin(), r.distances_mm.end());
-          images.push_back({{"name", p.name},
-                            {"prediction", pred},
-                            {"scan", p.scan},
-                            {"points", s.n},
-                            {"median_mm", s.median},
-                            {"mean_mm", s.mean},
-                            {"std_mm", s.std},
-                            {"landmark_rmse_mm", r.landmark_rmse_mm},
-                            {"scale", r.alignment.s},
-                            {"iterations", r.iterations},
-                            {"alignment", {{"s", r.alignment.s}, {"R", r.alignment.R}, {"t", r.alignment.t}}}});
-          if (r.icp_fitness >= 0) images.back()["icp_fitness"] = r.icp_fitness;
-          char buf[256];
-          std::snprintf(buf, sizeof buf, ",%lld,%.6f,%.6f,%.6f,%.6f,%.6g,%d\n", static_cast<long long>(s.n), s.median,
-                        s.mean, s.std, r.landmark_rmse_mm, r.alignment.s, r.iterations);
-          csv += io::csv_cell(p.name) + buf;
-          if (o->save_aligned) {
-            const std::string stem = (dir / "aligned" / eval::aligned_stem(p.name)).string();
-            std::vector<float> v(r.aligned.begin(), r.aligned.end());
-            model::write_obj(stem + ".obj", v, pm.f);
-            write_error_points(stem + "_errors.obj", r.points, r.distances_mm);
-          }
-          std::printf("%-40s %7lld points  median %.3f  mean %.3f  std %.3f mm\n", p.name.c_str(),
-                      static_cast<long long>(s.n), s.median, s.mean, s.std);
-        } catch (const InputError& e) {
-          std::fprintf(stderr, "auface: eval geometry: %s: %s\n", p.name.c_str(), e.what());
-          failed.push_back({{"name", p.name}, {"error", e.what()}});
-        }
-      }
-      const eval::Summary s = eval::summarise(all);
-      const double step = 0.05, max_mm = 10;
-      nlohmann::json j = {
-          {"protocol", eval::protocol_name(so.protocol)},
-          {"scan_unit", o->unit},
-          {"neutral", o->neutral},
-          {"overall",
-           {{"images", images.size()},
-            {"points", s.n},
-            {"median_mm", s.median},
-            {"mean_mm", s.mean},
-            {"std_mm", s.std}}},
-          {"cumulative",
-           {{"step_mm", step}, {"max_mm", max_mm}, {"percent", eval::cumulative_percent(all, max_mm, step)}}},
-          {"images", images},
-          {"failed", failed}};
-      io::write_atomically((dir / "geometry.csv").string(), [&](std::ostream& f) { f << csv; });
-      io::write_json((dir / "geometry.json").string(), j);
-      out.commit();
-      std::printf("%s: %zu of %zu scored, %lld points: median %.3f  mean %.3f  std %.3f mm -> %s\n",
-                  eval::protocol_name(so.protocol), images.size(), pairs.size(), static_cast<long long>(s.n), s.median,
-                  s.mean, s.std, (out.destination() / "geometry.json").c_str());
-      return failed.empty() ? 0 : 2;
-    };
-  });
+  sub->callback([o, &action] { action = [o] { return run_eval_geometry(*o); }; });
 }
 
 // The manifest's AU labels as a label table keyed by image path.
@@ -270,14 +287,64 @@ void print_evaluation(const au::Evaluation& e, const std::string& title) {
   std::printf("  mean F1 %.4f over %zu AUs\n", e.mean_f1, e.aus.size());
 }
 
+struct AusCommand {
+  std::string predictions, labels, manifest, json, pred_key, label_key, match = "auto";
+  std::vector<int32_t> aus;
+  double threshold = 0.5;
+  bool folds = false;
+};
+
+int run_aus(const AusCommand& o) {
+  if (o.labels.empty() == o.manifest.empty()) throw InputError("eval aus: give either a LABELS table or --manifest");
+  if (o.folds && o.manifest.empty()) throw InputError("eval aus: --folds needs --manifest (folds come from its rows)");
+  const au::AuTable pred = au::read_au_table(o.predictions, au::Role::Predictions, o.pred_key, o.threshold);
+  data::Manifest man;
+  const au::AuTable lab = o.manifest.empty() ? au::read_au_table(o.labels, au::Role::Labels, o.label_key)
+                                             : manifest_labels(man = data::read_manifest(o.manifest));
+  const au::Match match = au::match_from_name(o.match);
+  const au::Evaluation all = au::evaluate(pred, lab, match, o.aus);
+  if (all.matched == 0)
+    throw InputError("eval aus: no prediction row pairs with a label row (prediction keys like '" +
+                     (pred.keys.empty() ? std::string() : pred.keys[0]) + "' in column '" + pred.key_column +
+                     "', label keys like '" + (lab.keys.empty() ? std::string() : lab.keys[0]) + "' in column '" +
+                     lab.key_column +
+                     "'): choose the key columns with --pred-key / --label-key or the rule with --match");
+  print_evaluation(all, "all rows");
+  nlohmann::json j = evaluation_json(all);
+  j["predictions"] = o.predictions;
+  j["labels"] = o.manifest.empty() ? o.labels : o.manifest;
+  j["kind"] = pred.kind;
+  if (pred.kind == "probability") j["threshold"] = o.threshold;
+  if (o.folds) {
+    std::map<int, std::vector<size_t>> folds;
+    for (size_t r = 0; r < man.rows.size(); ++r)
+      if (man.rows[r].fold >= 0) folds[man.rows[r].fold].push_back(r);
+    if (folds.empty()) throw InputError("'" + o.manifest + "' assigns no row a fold (\"fold\": 0, 1, 2)");
+    nlohmann::json fj = nlohmann::json::array();
+    double sum = 0;
+    std::map<int32_t, double> per_au;
+    for (const auto& [f, rows] : folds) {
+      const au::Evaluation e = au::evaluate(pred, lab, all.match, all.aus, rows);
+      print_evaluation(e, "fold " + std::to_string(f));
+      nlohmann::json x = evaluation_json(e);
+      x["fold"] = f;
+      fj.push_back(x);
+      sum += e.mean_f1;
+      for (size_t k = 0; k < e.aus.size(); ++k) per_au[e.aus[k]] += e.scores[k].f1() / double(folds.size());
+    }
+    j["folds"] = fj;
+    j["mean_f1_over_folds"] = sum / double(folds.size());
+    nlohmann::json pa = nlohmann::json::object();
+    for (const auto& [au, f1] : per_au) pa[std::to_string(au)] = f1;
+    j["per_au_f1_over_folds"] = pa;
+    std::printf("mean F1 over %zu folds: %.4f\n", folds.size(), sum / double(folds.size()));
+  }
+  if (!o.json.empty()) io::write_json(o.json, j);
+  return 0;
+}
+
 void register_aus(CLI::App& eval, Action& action) {
-  struct Opt {
-    std::string predictions, labels, manifest, json, pred_key, label_key, match = "auto";
-    std::vector<int32_t> aus;
-    double threshold = 0.5;
-    bool folds = false;
-  };
-  auto o = std::make_shared<Opt>();
+  auto o = std::make_shared<AusCommand>();
   CLI::App* sub = eval.add_subcommand("aus", "Per-AU precision, recall and F1 of predicted occurrences against labels");
   sub->add_option("PREDICTIONS", o->predictions, "aus.csv from fit / reconstruct, or an OpenFace-style CSV")
       ->required();
@@ -293,58 +360,7 @@ void register_aus(CLI::App& eval, Action& action) {
   sub->add_option("--match", o->match, "How rows pair: auto (default), exact, stem (file names) or frame (last number)")
       ->check(CLI::IsMember({"auto", "exact", "stem", "frame"}));
   sub->add_option("--json", o->json, "Write the scores as JSON here");
-  sub->callback([o, &action] {
-    action = [o] {
-      if (o->labels.empty() == o->manifest.empty())
-        throw InputError("eval aus: give either a LABELS table or --manifest");
-      if (o->folds && o->manifest.empty())
-        throw InputError("eval aus: --folds needs --manifest (folds come from its rows)");
-      const au::AuTable pred = au::read_au_table(o->predictions, au::Role::Predictions, o->pred_key, o->threshold);
-      data::Manifest man;
-      const au::AuTable lab = o->manifest.empty() ? au::read_au_table(o->labels, au::Role::Labels, o->label_key)
-                                                  : manifest_labels(man = data::read_manifest(o->manifest));
-      const au::Match match = au::match_from_name(o->match);
-      const au::Evaluation all = au::evaluate(pred, lab, match, o->aus);
-      if (all.matched == 0)
-        throw InputError("eval aus: no prediction row pairs with a label row (prediction keys like '" +
-                         (pred.keys.empty() ? std::string() : pred.keys[0]) + "' in column '" + pred.key_column +
-                         "', label keys like '" + (lab.keys.empty() ? std::string() : lab.keys[0]) + "' in column '" +
-                         lab.key_column +
-                         "'): choose the key columns with --pred-key / --label-key or the rule with --match");
-      print_evaluation(all, "all rows");
-      nlohmann::json j = evaluation_json(all);
-      j["predictions"] = o->predictions;
-      j["labels"] = o->manifest.empty() ? o->labels : o->manifest;
-      j["kind"] = pred.kind;
-      if (pred.kind == "probability") j["threshold"] = o->threshold;
-      if (o->folds) {
-        std::map<int, std::vector<size_t>> folds;
-        for (size_t r = 0; r < man.rows.size(); ++r)
-          if (man.rows[r].fold >= 0) folds[man.rows[r].fold].push_back(r);
-        if (folds.empty()) throw InputError("'" + o->manifest + "' assigns no row a fold (\"fold\": 0, 1, 2)");
-        nlohmann::json fj = nlohmann::json::array();
-        double sum = 0;
-        std::map<int32_t, double> per_au;
-        for (const auto& [f, rows] : folds) {
-          const au::Evaluation e = au::evaluate(pred, lab, all.match, all.aus, rows);
-          print_evaluation(e, "fold " + std::to_string(f));
-          nlohmann::json x = evaluation_json(e);
-          x["fold"] = f;
-          fj.push_back(x);
-          sum += e.mean_f1;
-          for (size_t k = 0; k < e.aus.size(); ++k) per_au[e.aus[k]] += e.scores[k].f1() / double(folds.size());
-        }
-        j["folds"] = fj;
-        j["mean_f1_over_folds"] = sum / double(folds.size());
-        nlohmann::json pa = nlohmann::json::object();
-        for (const auto& [au, f1] : per_au) pa[std::to_string(au)] = f1;
-        j["per_au_f1_over_folds"] = pa;
-        std::printf("mean F1 over %zu folds: %.4f\n", folds.size(), sum / double(folds.size()));
-      }
-      if (!o->json.empty()) io::write_json(o->json, j);
-      return 0;
-    };
-  });
+  sub->callback([o, &action] { action = [o] { return run_aus(*o); }; });
 }
 
 }  // namespace

@@ -127,9 +127,8 @@ nlohmann::json fit_summary(const fit::SequenceReport& seq) {
   return out;
 }
 
-// The whole command once its options are parsed: faces found, fitted window by window, every
-// output written.
-int run_fit(FitCommand& o) {
+// The face model (--model, else $AUFACE_MODEL) and the options that depend on each other.
+void resolve_options(FitCommand& o) {
   if (o.model.empty()) {
     const char* env = std::getenv("AUFACE_MODEL");
     if (!env || !*env)
@@ -143,6 +142,35 @@ int run_fit(FitCommand& o) {
   if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
     throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
   results::check_camera_choice(o.camera);
+}
+
+// The progress line on stderr, at most twice a second: the steps of a single window, else the
+// identity pass and then frames per second with the time left.
+std::function<void(const fit::SequenceProgress&)> progress_printer(size_t faces, bool several,
+                                                                   int64_t identity_frames) {
+  auto last = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [=](const fit::SequenceProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    const bool end = p.step == p.steps;
+    if (!end && std::chrono::duration<double>(now - *last).count() < 0.5) return;
+    *last = now;
+    if (!several) {
+      std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", faces, p.step, p.steps, p.loss);
+    } else if (p.phase == "identity") {
+      std::fprintf(stderr, "\rfit: identity from %lld keyframes, step %d/%d   ",
+                   static_cast<long long>(std::min<int64_t>(identity_frames, int64_t(faces))), p.step, p.steps);
+    } else {
+      const double rate = p.frame_seconds > 0 ? double(p.frames_done) / p.frame_seconds : 0;
+      std::fprintf(stderr, "\rfit: frame %zu/%zu, %.2f frames/s, ETA %s   ", p.frames_done, p.frames_total, rate,
+                   rate > 0 ? clock(double(p.frames_total - p.frames_done) / rate).c_str() : "-");
+    }
+  };
+}
+
+// The whole command once its options are parsed: faces found, fitted window by window, every
+// output written.
+int run_fit(FitCommand& o) {
+  resolve_options(o);
   // The destination is checked first and written as one transaction (io/output_folder.h).
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
@@ -190,26 +218,7 @@ int run_fit(FitCommand& o) {
     write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (size_t j : w.frames) focal_source.push_back(camera_source[j]);
   };
-  auto last = std::chrono::steady_clock::now();
-  const bool several = windows.size() > 1;
-  if (!o.quiet)
-    o.seq.progress = [&](const fit::SequenceProgress& p) {
-      const auto now = std::chrono::steady_clock::now();
-      const bool end = p.step == p.steps;
-      if (!end && std::chrono::duration<double>(now - last).count() < 0.5) return;
-      last = now;
-      if (!several) {
-        std::fprintf(stderr, "\rfit: %zu face(s), step %d/%d  loss %.5f", in.jobs.size(), p.step, p.steps, p.loss);
-      } else if (p.phase == "identity") {
-        std::fprintf(stderr, "\rfit: identity from %lld keyframes, step %d/%d   ",
-                     static_cast<long long>(std::min<int64_t>(o.seq.identity_frames, int64_t(in.jobs.size()))), p.step,
-                     p.steps);
-      } else {
-        const double rate = p.frame_seconds > 0 ? double(p.frames_done) / p.frame_seconds : 0;
-        std::fprintf(stderr, "\rfit: frame %zu/%zu, %.2f frames/s, ETA %s   ", p.frames_done, p.frames_total, rate,
-                     rate > 0 ? clock(double(p.frames_total - p.frames_done) / rate).c_str() : "-");
-      }
-    };
+  if (!o.quiet) o.seq.progress = progress_printer(in.jobs.size(), windows.size() > 1, o.seq.identity_frames);
   const fit::SequenceReport seq = fit::fit_sequence(ctx, m, windows, o.fit, o.seq, load, done);
   if (!o.quiet) std::fprintf(stderr, "\n");
 
@@ -245,6 +254,8 @@ int run_fit(FitCommand& o) {
 }
 
 }  // namespace
+
+void add_fit_stage_options(CLI::App& app, fit::FitOptions& f);
 
 void register_fit(CLI::App& app, Action& action) {
   auto o = std::make_shared<FitCommand>();
@@ -297,57 +308,62 @@ void register_fit(CLI::App& app, Action& action) {
                   "Refine the pinhole's focal length in the landmark stage, with a log-normal prior of this width "
                   "(standard deviation of log f; default 0: fixed; 1 lets the distance range over a factor e)")
       ->check(non_negative());
-  sub->add_option("--landmark-steps", o->fit.landmark_steps,
-                  "Steps of the landmark stage (gauss-newton: at most this many iterations; it stops when converged)")
-      ->check(CLI::Range(0, 100000));
-  sub->add_option("--landmark-solver", o->fit.landmark_solver,
-                  "Landmark stage: gauss-newton (CPU, a few iterations), adam (GPU steps), or auto (gauss-newton "
-                  "unless --fit-eta or an AU term asks for adam)")
-      ->check(CLI::IsMember({"auto", "gauss-newton", "adam"}));
-  sub->add_option("--photo-steps", o->fit.photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
-  sub->add_option("--lr", o->fit.lr, "Adam learning rate")->check(positive());
-  sub->add_option("--w-landmark", o->fit.w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
-  sub->add_option("--w-photo", o->fit.w_photo, "Photometric loss weight")->check(non_negative());
-  sub->add_option("--w-beta", o->fit.w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")
-      ->check(non_negative());
-  sub->add_option("--w-alpha", o->fit.w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")
-      ->check(non_negative());
-  sub->add_option("--w-temporal", o->fit.w_temporal,
-                  "Weight of the temporal smoothness of the AU intensities over consecutive frames of a video or frame "
-                  "folder (photometric stage; default 0: off; docs/frontend.md)")
-      ->check(non_negative());
-  sub->add_option("--alpha-min", o->fit.alpha_lower,
-                  "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
-  sub->add_option("--alpha-max", o->fit.alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
-      ->check(positive());
-  sub->add_option("--landmark-sigma", o->fit.landmark_sigma_px,
-                  "Noise of the landmarks, pixels of the fitted crop (sets the landmark stage's identity prior; "
-                  "default 1.5 for a detector at --size 224, about 0.5 for exact landmarks)")
-      ->check(non_negative());
-  sub->add_option("--beta-bound", o->fit.beta_bound,
-                  "Bound on every identity coefficient, in standard deviations (default 3)")
-      ->check(positive());
-  sub->add_option("--landmark-weights", o->fit.landmark_weights,
-                  "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
-      ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
-  o->fit.landmark_embedding = "detector";  // photos' landmarks come from 2D detectors
-  sub->add_option("--landmark-embedding", o->fit.landmark_embedding,
-                  "Which model vertices the landmarks are: detector (default: where 2D detectors such as dlib put "
-                  "them; the jaw contour on the face's outline for each pose) or model (the model's own landmark "
-                  "vertices: for landmarks projected from the model, e.g. its renders)")
-      ->check(CLI::IsMember({"detector", "model"}));
-  sub->add_flag("--fit-eta", o->fit.fit_eta, "Also fit the AU-blendshape coefficients eta");
-  sub->add_option("--w-au-corr", o->fit.w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
-      ->check(non_negative());
-  sub->add_option("--w-deformation", o->fit.w_deformation, "Weight of the deformation-gradient term (Eq. 15)")
-      ->check(non_negative());
-  sub->add_option("--prior", o->fit.prior_file, "AU prior file (default: the data-free prior)")
-      ->check(CLI::ExistingFile);
+  add_fit_stage_options(*sub, o->fit);
   sub->add_option("--tau", o->fit.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
   sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
+}
+
+// The fit's stages: steps, solver, loss weights, bounds and priors (fit::FitOptions).
+void add_fit_stage_options(CLI::App& app, fit::FitOptions& f) {
+  CLI::App* sub = &app;
+  fit::FitOptions* o = &f;
+  sub->add_option("--landmark-steps", o->landmark_steps,
+                  "Steps of the landmark stage (gauss-newton: at most this many iterations; it stops when converged)")
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--landmark-solver", o->landmark_solver,
+                  "Landmark stage: gauss-newton (CPU, a few iterations), adam (GPU steps), or auto (gauss-newton "
+                  "unless --fit-eta or an AU term asks for adam)")
+      ->check(CLI::IsMember({"auto", "gauss-newton", "adam"}));
+  sub->add_option("--photo-steps", o->photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
+  sub->add_option("--lr", o->lr, "Adam learning rate")->check(positive());
+  sub->add_option("--w-landmark", o->w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
+  sub->add_option("--w-photo", o->w_photo, "Photometric loss weight")->check(non_negative());
+  sub->add_option("--w-beta", o->w_beta, "Weight of the identity coefficients' L2 term (Eq. 16)")
+      ->check(non_negative());
+  sub->add_option("--w-alpha", o->w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")->check(non_negative());
+  sub->add_option("--w-temporal", o->w_temporal,
+                  "Weight of the temporal smoothness of the AU intensities over consecutive frames of a video or frame "
+                  "folder (photometric stage; default 0: off; docs/frontend.md)")
+      ->check(non_negative());
+  sub->add_option("--alpha-min", o->alpha_lower,
+                  "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");
+  sub->add_option("--alpha-max", o->alpha_upper, "Upper bound of the AU intensities alpha (default: none)")
+      ->check(positive());
+  sub->add_option("--landmark-sigma", o->landmark_sigma_px,
+                  "Noise of the landmarks, pixels of the fitted crop (sets the landmark stage's identity prior; "
+                  "default 1.5 for a detector at --size 224, about 0.5 for exact landmarks)")
+      ->check(non_negative());
+  sub->add_option("--beta-bound", o->beta_bound,
+                  "Bound on every identity coefficient, in standard deviations (default 3)")
+      ->check(positive());
+  sub->add_option("--landmark-weights", o->landmark_weights,
+                  "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
+      ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
+  o->landmark_embedding = "detector";  // photos' landmarks come from 2D detectors
+  sub->add_option("--landmark-embedding", o->landmark_embedding,
+                  "Which model vertices the landmarks are: detector (default: where 2D detectors such as dlib put "
+                  "them; the jaw contour on the face's outline for each pose) or model (the model's own landmark "
+                  "vertices: for landmarks projected from the model, e.g. its renders)")
+      ->check(CLI::IsMember({"detector", "model"}));
+  sub->add_flag("--fit-eta", o->fit_eta, "Also fit the AU-blendshape coefficients eta");
+  sub->add_option("--w-au-corr", o->w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
+      ->check(non_negative());
+  sub->add_option("--w-deformation", o->w_deformation, "Weight of the deformation-gradient term (Eq. 15)")
+      ->check(non_negative());
+  sub->add_option("--prior", o->prior_file, "AU prior file (default: the data-free prior)")->check(CLI::ExistingFile);
 }
 
 }  // namespace auface::app

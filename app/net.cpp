@@ -13,6 +13,7 @@
 #include "nn/resnet.h"
 #include "objective/head.h"
 #include "render/face_renderer.h"
+#include "train/checkpoint_info.h"
 #include "train/train_step.h"
 
 namespace auface::app {
@@ -32,14 +33,50 @@ std::vector<float> image_tensor(const io::Image& img) {
   return t;
 }
 
+struct NetInfoCommand {
+  std::string arch = "resnet50", model, norm = "batch";
+  int64_t outputs = 0, batch = 30, size = 224;
+  bool json = false;
+  DeviceOptions dev;
+};
+
+int run_net_info(const NetInfoCommand& o) {
+  vk::Context ctx(context_options(o.dev));
+  int64_t outputs = o.outputs ? o.outputs : 1000;
+  if (!o.model.empty()) outputs = objective::FaceHead(ctx, model::load_model(o.model), o.size, 1).outputs();
+  const nn::ResNet r(ctx, nn::resnet_config(o.arch, outputs, norm_kind(o.norm)), o.batch, o.size, o.size, true);
+  int64_t params = 0;
+  for (const auto& p : r.params()) params += shape_numel(p.shape);
+  const auto& p = r.plan();
+  if (o.json) {
+    std::printf("%s\n", nlohmann::json{{"arch", o.arch},
+                                       {"outputs", outputs},
+                                       {"parameters", params},
+                                       {"tensors", r.params().size()},
+                                       {"batch", o.batch},
+                                       {"size", o.size},
+                                       {"forward_gflop", r.forward_flops() / 1e9},
+                                       {"memory_bytes",
+                                        {{"total", p.total()},
+                                         {"weights", p.weights},
+                                         {"gradients", p.gradients},
+                                         {"optimizer", p.optimizer},
+                                         {"arena", p.arena},
+                                         {"arena_unshared", p.arena_unshared},
+                                         {"kept_for_backward", p.activations_saved}}}}
+                            .dump(2)
+                            .c_str());
+  } else {
+    std::printf("%s: %lld parameters in %zu tensors, %lld outputs; forward %.2f GFLOP at batch %lld, %lldx%lld\n",
+                o.arch.c_str(), (long long)params, r.params().size(), (long long)outputs, r.forward_flops() / 1e9,
+                (long long)o.batch, (long long)o.size, (long long)o.size);
+    std::printf("training step memory: %s\n", p.describe().c_str());
+  }
+  return 0;
+}
+
 void register_net_info(CLI::App& parent_app, Action& action) {
-  struct Opt {
-    std::string arch = "resnet50", model, norm = "batch";
-    int64_t outputs = 0, batch = 30, size = 224;
-    bool json = false;
-    DeviceOptions dev;
-  };
-  auto o = std::make_shared<Opt>();
+  auto o = std::make_shared<NetInfoCommand>();
   CLI::App* c = parent_app.add_subcommand("info", "Parameters and the planned device memory of one training step");
   c->add_option("--arch", o->arch, "resnet18 | resnet34 | resnet50 | resnet101 | tiny");
   c->add_option("--model", o->model, "Face model whose parameters the head regresses (sets --outputs)")
@@ -50,43 +87,7 @@ void register_net_info(CLI::App& parent_app, Action& action) {
   c->add_option("--norm", o->norm, "batch | group");
   c->add_flag("--json", o->json, "Print JSON");
   add_device_options(*c, o->dev);
-  c->callback([o, &action] {
-    action = [o] {
-      vk::Context ctx(context_options(o->dev));
-      int64_t outputs = o->outputs ? o->outputs : 1000;
-      if (!o->model.empty()) outputs = objective::FaceHead(ctx, model::load_model(o->model), o->size, 1).outputs();
-      const nn::ResNet r(ctx, nn::resnet_config(o->arch, outputs, norm_kind(o->norm)), o->batch, o->size, o->size,
-                         true);
-      int64_t params = 0;
-      for (const auto& p : r.params()) params += shape_numel(p.shape);
-      const auto& p = r.plan();
-      if (o->json) {
-        std::printf("%s\n", nlohmann::json{{"arch", o->arch},
-                                           {"outputs", outputs},
-                                           {"parameters", params},
-                                           {"tensors", r.params().size()},
-                                           {"batch", o->batch},
-                                           {"size", o->size},
-                                           {"forward_gflop", r.forward_flops() / 1e9},
-                                           {"memory_bytes",
-                                            {{"total", p.total()},
-                                             {"weights", p.weights},
-                                             {"gradients", p.gradients},
-                                             {"optimizer", p.optimizer},
-                                             {"arena", p.arena},
-                                             {"arena_unshared", p.arena_unshared},
-                                             {"kept_for_backward", p.activations_saved}}}}
-                                .dump(2)
-                                .c_str());
-      } else {
-        std::printf("%s: %lld parameters in %zu tensors, %lld outputs; forward %.2f GFLOP at batch %lld, %lldx%lld\n",
-                    o->arch.c_str(), (long long)params, r.params().size(), (long long)outputs, r.forward_flops() / 1e9,
-                    (long long)o->batch, (long long)o->size, (long long)o->size);
-        std::printf("training step memory: %s\n", p.describe().c_str());
-      }
-      return 0;
-    };
-  });
+  c->callback([o, &action] { action = [o] { return run_net_info(*o); }; });
 }
 
 void register_net_init(CLI::App& parent_app, Action& action) {
@@ -127,13 +128,72 @@ void register_net_init(CLI::App& parent_app, Action& action) {
   });
 }
 
-void register_net_forward(CLI::App& parent_app, Action& action) {
-  struct Opt {
-    std::string checkpoint, image, model, out, arch, norm;
-    int64_t outputs = 0;
-    DeviceOptions dev;
+struct NetForwardCommand {
+  std::string checkpoint, image, model, out, arch, norm;
+  int64_t outputs = 0;
+  DeviceOptions dev;
+};
+
+int run_net_forward(const NetForwardCommand& o) {
+  const io::SafeTensors st = io::read_safetensors(o.checkpoint);
+  auto meta = [&](const char* k) -> std::string {
+    if (std::string(k) == "arch" && !o.arch.empty()) return o.arch;
+    if (std::string(k) == "outputs" && o.outputs > 0) return std::to_string(o.outputs);
+    if (std::string(k) == "norm" && !o.norm.empty()) return o.norm;
+    if (std::string(k) == "norm" && !st.metadata.count("norm")) return "batch";
+    auto it = st.metadata.find(k);
+    if (it == st.metadata.end())
+      throw InputError(o.checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
+    return it->second;
   };
-  auto o = std::make_shared<Opt>();
+  if (st.metadata.count("run.step") && train::read_checkpoint_info(st.metadata, o.checkpoint).landmarks)
+    throw InputError(o.checkpoint +
+                     ": this network also reads the face's 68 landmarks (network.landmarks); run it with "
+                     "`auface reconstruct`, which finds them");
+  const io::Image img = io::read_image_rgb(o.image);
+  if (img.width != img.height)
+    throw InputError(o.image + ": the network takes square images (crop it to the face first)");
+  vk::Context ctx(context_options(o.dev));
+  const int64_t outputs = std::stoll(meta("outputs"));
+  nn::ResNet r(ctx, nn::resnet_config(meta("arch"), outputs, norm_kind(meta("norm"))), 1, img.height, img.width);
+  r.load_state_dict(st);
+  Tensor input = r.input();
+  input.upload(image_tensor(img));
+  vk::Recorder rec(ctx);
+  rec.begin();
+  r.record_forward(rec, false);
+  rec.end();
+  rec.run();
+  const auto raw = r.output().download<float>();
+  for (float v : raw)
+    if (!std::isfinite(v)) throw Error("the network's output is not finite (a corrupt checkpoint?)");
+  nlohmann::json j;
+  if (!o.model.empty()) {
+    const auto m = model::load_model(o.model);
+    const objective::FaceHead head(ctx, m, img.width, 1);
+    if (head.outputs() != outputs)
+      throw InputError(o.checkpoint + ": " + std::to_string(outputs) + " outputs, the face head of " + o.model +
+                       " needs " + std::to_string(head.outputs()));
+    const auto rho = head.decode_row(raw);
+    render::FaceParams p;
+    auto take = [&](const std::string& g) {
+      for (const auto& gr : head.groups())
+        if (gr.name == g) return std::vector<float>(rho.begin() + gr.first, rho.begin() + gr.first + gr.width);
+      return std::vector<float>();
+    };
+    p.pose = take("pose"), p.beta = take("beta"), p.eta = take("eta"), p.alpha = take("alpha");
+    p.delta = take("delta"), p.gamma = take("gamma");
+    j = render::params_to_json(p, m);
+  } else {
+    j = {{"outputs", raw}};
+  }
+  io::write_json(o.out, j);
+  std::printf("wrote %s\n", o.out.c_str());
+  return 0;
+}
+
+void register_net_forward(CLI::App& parent_app, Action& action) {
+  auto o = std::make_shared<NetForwardCommand>();
   CLI::App* c =
       parent_app.add_subcommand("forward", "Run a checkpoint on an image (evaluation mode, ImageNet normalisation)");
   c->add_option("--checkpoint", o->checkpoint, "Checkpoint (.safetensors)")->required()->check(CLI::ExistingFile);
@@ -148,65 +208,7 @@ void register_net_forward(CLI::App& parent_app, Action& action) {
   c->add_option("--outputs", o->outputs, "Outputs of the last layer, likewise");
   c->add_option("--norm", o->norm, "batch | group, likewise");
   add_device_options(*c, o->dev);
-  c->callback([o, &action] {
-    action = [o] {
-      const io::SafeTensors st = io::read_safetensors(o->checkpoint);
-      auto meta = [&](const char* k) -> std::string {
-        if (std::string(k) == "arch" && !o->arch.empty()) return o->arch;
-        if (std::string(k) == "outputs" && o->outputs > 0) return std::to_string(o->outputs);
-        if (std::string(k) == "norm" && !o->norm.empty()) return o->norm;
-        if (std::string(k) == "norm" && !st.metadata.count("norm")) return "batch";
-        auto it = st.metadata.find(k);
-        if (it == st.metadata.end())
-          throw InputError(o->checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
-        return it->second;
-      };
-      if (train::has_landmark_input(st))
-        throw InputError(o->checkpoint +
-                         ": this network also reads the face's 68 landmarks (network.landmarks); run it with "
-                         "`auface reconstruct`, which finds them");
-      const io::Image img = io::read_image_rgb(o->image);
-      if (img.width != img.height)
-        throw InputError(o->image + ": the network takes square images (crop it to the face first)");
-      vk::Context ctx(context_options(o->dev));
-      const int64_t outputs = std::stoll(meta("outputs"));
-      nn::ResNet r(ctx, nn::resnet_config(meta("arch"), outputs, norm_kind(meta("norm"))), 1, img.height, img.width);
-      r.load_state_dict(st);
-      Tensor input = r.input();
-      input.upload(image_tensor(img));
-      vk::Recorder rec(ctx);
-      rec.begin();
-      r.record_forward(rec, false);
-      rec.end();
-      rec.run();
-      const auto raw = r.output().download<float>();
-      for (float v : raw)
-        if (!std::isfinite(v)) throw Error("the network's output is not finite (a corrupt checkpoint?)");
-      nlohmann::json j;
-      if (!o->model.empty()) {
-        const auto m = model::load_model(o->model);
-        const objective::FaceHead head(ctx, m, img.width, 1);
-        if (head.outputs() != outputs)
-          throw InputError(o->checkpoint + ": " + std::to_string(outputs) + " outputs, the face head of " + o->model +
-                           " needs " + std::to_string(head.outputs()));
-        const auto rho = head.decode_row(raw);
-        render::FaceParams p;
-        auto take = [&](const std::string& g) {
-          for (const auto& gr : head.groups())
-            if (gr.name == g) return std::vector<float>(rho.begin() + gr.first, rho.begin() + gr.first + gr.width);
-          return std::vector<float>();
-        };
-        p.pose = take("pose"), p.beta = take("beta"), p.eta = take("eta"), p.alpha = take("alpha");
-        p.delta = take("delta"), p.gamma = take("gamma");
-        j = render::params_to_json(p, m);
-      } else {
-        j = {{"outputs", raw}};
-      }
-      io::write_json(o->out, j);
-      std::printf("wrote %s\n", o->out.c_str());
-      return 0;
-    };
-  });
+  c->callback([o, &action] { action = [o] { return run_net_forward(*o); }; });
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -16,112 +15,117 @@
 #include "io/codec.h"
 #include "io/output_folder.h"
 #include "io/safetensors.h"
-#include "nn/checkpoint.h"
-#include "nn/resnet.h"
-#include "objective/head.h"
 #include "results/face_results.h"
-#include "train/train_step.h"
+#include "train/predictor.h"
 
 namespace auface::app {
 
-namespace fs = std::filesystem;
-
 namespace {
 
-std::string meta(const io::SafeTensors& st, const std::string& path, const std::string& key) {
-  const auto it = st.metadata.find(key);
-  if (it == st.metadata.end())
-    throw InputError(path + ": metadata '" + key + "' is missing (not a checkpoint written by `auface train`)");
-  return it->second;
+struct ReconstructCommand {
+  DeviceOptions dev;
+  std::string checkpoint, model, out;
+  std::vector<std::string> inputs;
+  results::FaceFinding find;
+  results::InputReading reading{{1, 100}};
+  int64_t batch = 8;
+  int refine = 0;
+  ops::AuProbability f;
+  bool quiet = false, overwrite = false;
+};
+
+// The coefficients of the faces `ready`: the network's prediction, then `refine` photometric
+// steps from it; the writer gets them with the renderer that drew them.
+void reconstruct_window(vk::Context& ctx, const model::FaceModel& m, const ReconstructCommand& o, train::Predictor& net,
+                        results::PreparedInputs& in, const std::vector<size_t>& ready, results::ResultsWriter& writer) {
+  std::vector<const frontend::PreparedFace*> faces;
+  for (size_t j : ready) faces.push_back(&in.jobs[j].face);
+  std::vector<render::FaceParams> params = net.predict(faces);
+  if (o.refine == 0) {
+    ops::RasterOptions ro;
+    ro.width = ro.height = net.size();
+    render::FaceRenderer renderer(ctx, m, int64_t(ready.size()), ro);
+    renderer.render(params);
+    writer.add(in, ready, params, renderer);
+    return;
+  }
+  std::vector<io::Image> crops;
+  std::vector<std::vector<float>> lms;
+  std::vector<float> masks;
+  for (const frontend::PreparedFace* f : faces) {
+    crops.push_back(f->crop);
+    lms.push_back(f->landmarks);
+    masks.insert(masks.end(), f->mask.begin(), f->mask.end());
+  }
+  fit::FaceFitter fitter(ctx, m, crops, lms, masks);
+  fitter.set_start(params);
+  fit::FitOptions fo;
+  fo.landmark_steps = 0;
+  fo.photo_steps = o.refine;
+  fo.share_identity = false;
+  fo.landmark_embedding = "detector";  // detected landmarks
+  params = fitter.fit(fo).params;
+  writer.add(in, ready, params, fitter.renderer());
 }
 
-// The network, loaded once: the coefficients of any number of prepared faces, in batches of B
-// (the last one padded).
-class Predictor {
- public:
-  Predictor(vk::Context& ctx, const model::FaceModel& m, const std::string& checkpoint, const io::SafeTensors& st,
-            int64_t B)
-      : size_(std::stoll(meta(st, checkpoint, "run.size"))),
-        B_(B),
-        head_(ctx, m, size_, B),
-        net_(ctx,
-             train::face_network_config(meta(st, checkpoint, "arch"), head_.outputs(), meta(st, checkpoint, "run.norm"),
-                                        train::has_landmark_input(st)),
-             B, size_, size_),
-        rec_(ctx) {
-    nn::load_checkpoint(checkpoint, net_, nullptr);
-    if (net_.config().extra_inputs > 0) lm_reference_ = train::reference_landmarks(ctx, m, size_);
-    rec_.begin();
-    net_.record_forward(rec_, false);
-    head_.record_decode(rec_, net_.output());
-    rec_.end();
+int run_reconstruct(const ReconstructCommand& cmd) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ReconstructCommand o = cmd;
+  const io::SafeTensors st = io::read_safetensors(o.checkpoint);
+  const train::CheckpointInfo info = train::read_checkpoint_info(st.metadata, o.checkpoint);
+  if (o.model.empty() && !info.model.empty() && io::path_exists(info.model)) o.model = info.model;
+  if (o.model.empty())
+    if (const char* e = std::getenv("AUFACE_MODEL")) o.model = e;
+  if (o.model.empty()) throw InputError("reconstruct: no face model: give --model FILE or set AUFACE_MODEL");
+  std::vector<std::string> inputs = o.inputs;
+  inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
+  inputs.insert(inputs.end(), {o.model, o.checkpoint});
+  io::OutputFolder out(o.out, o.overwrite, inputs, "reconstruct");
+  // dlib's models load while the face model is read and the device opened (as in `auface fit`).
+  std::future<std::unique_ptr<results::FaceFinder>> finding =
+      std::async(std::launch::async, [find = o.find] { return std::make_unique<results::FaceFinder>(find); });
+  const model::FaceModel m = model::load_model(o.model);
+  frontend::PrepareOptions prep;
+  prep.size = info.size;
+  vk::Context ctx(context_options(o.dev));
+  io::preload_codecs();  // after the device: see `auface fit`
+  const std::unique_ptr<results::FaceFinder> finder = finding.get();
+  // A batch of faces at a time, from finding to outputs: a long video is never held whole.
+  results::PreparedInputs in = results::scan_inputs(o.inputs, o.reading, *finder, size_t(o.batch), "reconstruct");
+  train::Predictor net(ctx, m, o.checkpoint, info, std::min<int64_t>(o.batch, int64_t(in.jobs.size())));
+  results::ResultsWriter writer(ctx, m, out.path(), o.f);
+  std::vector<size_t> loaded;
+  for (const std::vector<size_t>& window : results::photo_windows(in, o.batch)) {
+    const std::vector<size_t> ready = next_window(in, loaded, window, o.reading, prep, "reconstruct");
+    if (!ready.empty()) reconstruct_window(ctx, m, o, net, in, ready, writer);
   }
-  // jobs: indices into in.jobs, prepared.
-  std::vector<render::FaceParams> predict(const results::PreparedInputs& in, const std::vector<size_t>& jobs) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto& l = head_.layout();
-    std::vector<render::FaceParams> out;
-    for (size_t first = 0; first < jobs.size(); first += size_t(B_)) {
-      const bool lm = net_.config().extra_inputs > 0;
-      std::vector<float> input(size_t(B_ * 3 * size_ * size_)), extra(lm ? size_t(B_ * train::kLandmarkInputs) : 0);
-      for (int64_t i = 0; i < B_; ++i) {
-        const auto& face = in.jobs[jobs[std::min(jobs.size() - 1, first + size_t(i))]].face;
-        if (face.crop.width != size_)
-          throw Error("reconstruct: crops of " + std::to_string(face.crop.width) + " for a network of " +
-                      std::to_string(size_));
-        train::normalise_into(face.crop, input.data() + i * 3 * size_ * size_);
-        if (lm)
-          train::landmark_input_into(face.landmarks, lm_reference_, size_, extra.data() + i * train::kLandmarkInputs);
-      }
-      Tensor x = net_.input();
-      x.upload(input);
-      if (lm) {
-        Tensor e = net_.extra_input();
-        e.upload(extra);
-      }
-      rec_.run();
-      const auto flat = head_.params().download<float>();
-      for (int64_t i = 0; i < B_ && first + size_t(i) < jobs.size(); ++i) {
-        auto row = [&](render::Group g) {
-          const int64_t w = l.width_of(g), o = l.offset_of(g) + i * w;
-          return std::vector<float>(flat.begin() + o, flat.begin() + o + w);
-        };
-        using render::Group;
-        out.push_back(render::FaceParams{row(Group::Pose), row(Group::Beta), row(Group::Alpha), row(Group::Eta),
-                                         row(Group::Delta), row(Group::Gamma)});
-      }
-    }
-    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    images_ += jobs.size();
-    return out;
-  }
-  double images_per_s() const { return double(images_) / std::max(1e-9, seconds_); }
-
- private:
-  int64_t size_, B_;
-  objective::FaceHead head_;
-  nn::ResNet net_;
-  vk::Recorder rec_;
-  std::vector<float> lm_reference_;  // the landmark input's reference (networks with one)
-  double seconds_ = 0;
-  size_t images_ = 0;
-};
+  if (writer.faces() == 0) throw InputError("reconstruct: no image had a usable face");
+  const results::WrittenResults w = writer.finish(in, nullptr, false);
+  const double ips = net.images_per_s();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  io::write_json((out.path() / "report.json").string(), {{"inputs", o.inputs},
+                                                         {"checkpoint", o.checkpoint},
+                                                         {"network", info.arch},
+                                                         {"faces", w.faces},
+                                                         {"failures", w.failures},
+                                                         {"landmark_rmse_px", w.landmark_rmse_px},
+                                                         {"network_images_per_s", ips},
+                                                         {"refine_steps", o.refine},
+                                                         {"prepare_seconds", in.seconds},
+                                                         {"seconds", secs},
+                                                         {"device", ctx.caps().name},
+                                                         {"au_probability", {{"tau", o.f.tau}, {"epsilon", o.f.eps}}}});
+  std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
+              writer.faces(), ips, ctx.caps().name.c_str(), o.refine ? " + refinement" : "", w.landmark_rmse_px,
+              o.out.c_str());
+  out.commit();
+  return in.failed.empty() ? 0 : 2;
+}
 
 }  // namespace
 
 void register_reconstruct(CLI::App& app, Action& action) {
-  struct Opt {
-    DeviceOptions dev;
-    std::string checkpoint, model, out;
-    std::vector<std::string> inputs;
-    results::FaceFinding find;
-    results::InputReading reading{{1, 100}};
-    int64_t batch = 8;
-    int refine = 0;
-    ops::AuProbability f;
-    bool quiet = false, overwrite = false;
-  };
-  auto o = std::make_shared<Opt>();
+  auto o = std::make_shared<ReconstructCommand>();
   CLI::App* c = app.add_subcommand("reconstruct", "Run a trained checkpoint on photos, frame folders or videos");
   add_device_options(*c, o->dev);
   c->add_option("--checkpoint", o->checkpoint,
@@ -144,89 +148,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
   c->add_flag("--overwrite", o->overwrite,
               "Replace an existing output folder that holds files auface did not write (auface's own are replaced "
               "whole anyway)");
-  c->callback([o, &action] {
-    action = [o] {
-      const auto t0 = std::chrono::steady_clock::now();
-      const io::SafeTensors st = io::read_safetensors(o->checkpoint);
-      if (o->model.empty() && st.metadata.count("run.model") && io::path_exists(st.metadata.at("run.model")))
-        o->model = st.metadata.at("run.model");
-      if (o->model.empty())
-        if (const char* e = std::getenv("AUFACE_MODEL")) o->model = e;
-      if (o->model.empty()) throw InputError("reconstruct: no face model: give --model FILE or set AUFACE_MODEL");
-      std::vector<std::string> inputs = o->inputs;
-      inputs.insert(inputs.end(), o->find.landmark_files.begin(), o->find.landmark_files.end());
-      inputs.insert(inputs.end(), {o->model, o->checkpoint});
-      io::OutputFolder out(o->out, o->overwrite, inputs, "reconstruct");
-      // dlib's models load while the face model is read and the device opened (as in `auface fit`).
-      std::future<std::unique_ptr<results::FaceFinder>> finding =
-          std::async(std::launch::async, [find = o->find] { return std::make_unique<results::FaceFinder>(find); });
-      const model::FaceModel m = model::load_model(o->model);
-      frontend::PrepareOptions prep;
-      prep.size = std::stoll(meta(st, o->checkpoint, "run.size"));
-      vk::Context ctx(context_options(o->dev));
-      io::preload_codecs();  // after the device: see `auface fit`
-      const std::unique_ptr<results::FaceFinder> finder = finding.get();
-      // A batch of faces at a time, from finding to outputs: a long video is never held whole.
-      results::PreparedInputs in =
-          results::scan_inputs(o->inputs, o->reading, *finder, size_t(o->batch), "reconstruct");
-      Predictor net(ctx, m, o->checkpoint, st, std::min<int64_t>(o->batch, int64_t(in.jobs.size())));
-      ops::RasterOptions ro;
-      ro.width = ro.height = prep.size;
-      results::ResultsWriter writer(ctx, m, out.path(), o->f);
-      std::vector<size_t> loaded;
-      for (const std::vector<size_t>& window : results::photo_windows(in, o->batch)) {
-        const std::vector<size_t> ready = next_window(in, loaded, window, o->reading, prep, "reconstruct");
-        if (ready.empty()) continue;
-        std::vector<render::FaceParams> params = net.predict(in, ready);
-        if (o->refine > 0) {
-          std::vector<io::Image> crops;
-          std::vector<std::vector<float>> lms;
-          std::vector<float> masks;
-          for (size_t j : ready) {
-            const frontend::PreparedFace& f = in.jobs[j].face;
-            crops.push_back(f.crop);
-            lms.push_back(f.landmarks);
-            masks.insert(masks.end(), f.mask.begin(), f.mask.end());
-          }
-          fit::FaceFitter fitter(ctx, m, crops, lms, masks);
-          fitter.set_start(params);
-          fit::FitOptions fo;
-          fo.landmark_steps = 0;
-          fo.photo_steps = o->refine;
-          fo.share_identity = false;
-          fo.landmark_embedding = "detector";  // detected landmarks
-          params = fitter.fit(fo).params;
-          writer.add(in, ready, params, fitter.renderer());
-        } else {
-          render::FaceRenderer renderer(ctx, m, int64_t(ready.size()), ro);
-          renderer.render(params);
-          writer.add(in, ready, params, renderer);
-        }
-      }
-      if (writer.faces() == 0) throw InputError("reconstruct: no image had a usable face");
-      const results::WrittenResults w = writer.finish(in, nullptr, false);
-      const double ips = net.images_per_s();
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      io::write_json((out.path() / "report.json").string(),
-                     {{"inputs", o->inputs},
-                      {"checkpoint", o->checkpoint},
-                      {"network", meta(st, o->checkpoint, "arch")},
-                      {"faces", w.faces},
-                      {"failures", w.failures},
-                      {"landmark_rmse_px", w.landmark_rmse_px},
-                      {"network_images_per_s", ips},
-                      {"refine_steps", o->refine},
-                      {"prepare_seconds", in.seconds},
-                      {"seconds", secs},
-                      {"device", ctx.caps().name},
-                      {"au_probability", {{"tau", o->f.tau}, {"epsilon", o->f.eps}}}});
-      std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
-                  writer.faces(), ips, ctx.caps().name.c_str(), o->refine ? " + refinement" : "", w.landmark_rmse_px,
-                  o->out.c_str());
-      out.commit();
-      return in.failed.empty() ? 0 : 2;
-    };
-  });
+  c->callback([o, &action] { action = [o] { return run_reconstruct(*o); }; });
 }
 
 }  // namespace auface::app

@@ -1,4 +1,5 @@
 // auface train CONFIG -o RUN_DIR [--resume]: the multi-stage training (train/run.h).
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +17,44 @@ struct TrainCommand {
   bool resume = false, quiet = false, no_prefetch = false;
   int64_t stop_after = -1;
   DeviceOptions dev;
+};
+
+std::string eta_text(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  char b[32];
+  std::snprintf(b, sizeof b, "%d:%02d:%02d", int(s / 3600), int(std::fmod(s, 3600) / 60), int(std::fmod(s, 60)));
+  return b;
+}
+
+// The run's progress on the terminal (stderr); --quiet keeps the warnings and notices only.
+class TerminalEvents : public train::RunEvents {
+ public:
+  explicit TerminalEvents(bool quiet) : quiet_(quiet) {}
+  void warning(const std::string& text) override { std::fprintf(stderr, "auface: warning: %s\n", text.c_str()); }
+  void notice(const std::string& text) override { std::fprintf(stderr, "auface: %s\n", text.c_str()); }
+  void unreadable(const std::string& why) override {
+    if (!quiet_) std::fprintf(stderr, "\ntrain: warning: skipped an unreadable image: %s\n", why.c_str());
+  }
+  void progress(const train::StepProgress& p) override {
+    if (quiet_) return;
+    std::fprintf(stderr, "\rtrain: stage %d/%d (%s) step %lld/%d  %.1f img/s  ETA %s  loss %.5f  skipped %u   ",
+                 p.stage + 1, p.stages, p.stage_name.c_str(), (long long)p.stage_step, p.stage_steps, p.images_per_s,
+                 eta_text(p.eta_seconds).c_str(), p.loss, p.skipped);
+  }
+  void validated(int64_t step, const train::Validation& v) override {
+    if (quiet_) return;
+    std::fprintf(stderr,
+                 "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), aligned "
+                 "%.3f mm (mean face %.3f), AU F1 %.3f\n",
+                 (long long)step, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.aligned_error_mm,
+                 v.mean_face_aligned_error_mm, v.au_f1);
+  }
+  void finished() override {
+    if (!quiet_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool quiet_;
 };
 
 void print_summary(const train::RunSummary& s, const std::string& device) {
@@ -40,8 +79,9 @@ int run_train(const TrainCommand& o) {
     if (const char* e = std::getenv("AUFACE_MODEL")) cfg.model = e;
   if (!cfg.model.empty()) cfg.model = std::filesystem::absolute(cfg.model).string();  // checkpoints name it
   vk::Context ctx(context_options(o.dev));
+  TerminalEvents events(o.quiet);
   const train::RunSummary s =
-      train::run_training(ctx, cfg, train::RunOptions{o.out, o.resume, o.quiet, o.stop_after, !o.no_prefetch});
+      train::run_training(ctx, cfg, train::RunOptions{o.out, o.resume, o.stop_after, !o.no_prefetch, &events});
   print_summary(s, ctx.caps().name);
   return 0;
 }

@@ -50,6 +50,12 @@ gtest_discover_tests(auface_tests
 # the C++ sources match .clang-format (clang-format 14, installed by tools/setup.sh).
 add_test(NAME Conventions.Layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh)
 add_test(NAME Conventions.Format COMMAND bash ${PROJECT_SOURCE_DIR}/tools/format.sh --check)
+# No function in trainer/ or app/ over 100 lines beyond the allow-list, no action lambda over 15.
+add_executable(auface_function_length ${PROJECT_SOURCE_DIR}/tools/conventions/function_length.cpp)
+target_link_libraries(auface_function_length PRIVATE auface_warnings)
+add_test(NAME Conventions.FunctionLength
+         COMMAND auface_function_length ${PROJECT_SOURCE_DIR} 100
+                 ${PROJECT_SOURCE_DIR}/tools/conventions/function_length_allow.txt)
 if(TARGET auface-bench)
   # The prepared GPU benchmark at small sizes: it runs here and its JSON is complete.
   add_test(NAME Bench.GpuScriptQuick

@@ -20,6 +20,8 @@ add_library(auface_train STATIC
   train/config.cpp
   train/train_step.cpp
   train/run.cpp
+  train/checkpoint_info.cpp
+  train/predictor.cpp
 )
 target_include_directories(auface_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(auface_train PUBLIC auface_engine auface_eval PRIVATE auface_warnings Eigen3::Eigen ${YAML_CPP_LIBRARIES})

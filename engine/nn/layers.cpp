@@ -10,6 +10,14 @@
 
 namespace auface::nn {
 
+const char* norm_name(NormKind k) { return k == NormKind::Group ? "group" : "batch"; }
+
+NormKind norm_kind(const std::string& name) {
+  if (name == "batch") return NormKind::Batch;
+  if (name == "group") return NormKind::Group;
+  throw InputError("'" + name + "' is not a normalisation (batch or group)");
+}
+
 using vk::ceil_div;
 
 namespace {

@@ -44,6 +44,10 @@ void conv_backward_weight(vk::Recorder& rec, const ConvShape& s, const Tensor& d
 // Batch norm (statistics over N, H, W per channel) or group norm (over C/G channels and H, W
 // per image and group); per-channel affine gamma, beta; optional relu after it.
 enum class NormKind { Batch, Group };
+// "batch" / "group", as configs, checkpoints and --norm spell them; norm_kind throws
+// InputError for any other name.
+const char* norm_name(NormKind k);
+NormKind norm_kind(const std::string& name);
 struct NormShape {
   int64_t N = 1, C = 1, H = 1, W = 1;
   NormKind kind = NormKind::Batch;

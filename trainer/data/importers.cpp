@@ -200,6 +200,48 @@ std::vector<Sample> import_bp4d(const std::string& root_arg, const Bp4dOptions& 
   return rows;
 }
 
+namespace {
+
+// CelebA's landmark list: line 1 the count, line 2 the 10 column names, then "name x y x y ...";
+// its pixel coordinates are integers at pixel centres: +0.5 to auface's convention.
+std::map<std::string, std::vector<float>> read_celeba_landmarks(const fs::path& landmarks) {
+  std::map<std::string, std::vector<float>> five;
+  const auto lines = words_per_line(landmarks, "CelebA landmark list");
+  for (size_t i = 2; i < lines.size(); ++i) {
+    if (lines[i].empty()) continue;
+    if (lines[i].size() != 11)
+      throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) +
+                       ": expected a name and 10 numbers");
+    std::vector<float> p;
+    for (size_t k = 1; k < 11; ++k) {
+      try {
+        p.push_back(std::stof(lines[i][k]) + 0.5f);
+      } catch (const std::exception&) {
+        throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) + ": '" + lines[i][k] +
+                         "' is not a number");
+      }
+    }
+    five[lines[i][0]] = p;
+  }
+  return five;
+}
+
+// CelebA's partition list: "name 0|1|2" for train, val and test.
+std::map<std::string, std::string> read_celeba_partition(const fs::path& partition) {
+  std::map<std::string, std::string> split_of;
+  const auto lines = words_per_line(partition, "CelebA partition list");
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (lines[i].empty()) continue;
+    if (lines[i].size() != 2 || (lines[i][1] != "0" && lines[i][1] != "1" && lines[i][1] != "2"))
+      throw InputError("'" + partition.string() + "' line " + std::to_string(i + 1) +
+                       ": expected a name and 0, 1 or 2");
+    split_of[lines[i][0]] = lines[i][1] == "0" ? "train" : lines[i][1] == "1" ? "val" : "test";
+  }
+  return split_of;
+}
+
+}  // namespace
+
 std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptions& o, ImportReport& report) {
   report.dataset = "CelebA";
   const fs::path root(root_arg);
@@ -237,25 +279,7 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
   const fs::path partition = find_file("list_eval_partition.txt");
   std::map<std::string, std::vector<float>> five;
   if (!landmarks.empty()) {
-    const auto lines = words_per_line(landmarks, "CelebA landmark list");
-    // Line 1: the count; line 2: the 10 column names; then "name x y x y ...". CelebA's pixel
-    // coordinates are integers at pixel centres: +0.5 to auface's convention.
-    for (size_t i = 2; i < lines.size(); ++i) {
-      if (lines[i].empty()) continue;
-      if (lines[i].size() != 11)
-        throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) +
-                         ": expected a name and 10 numbers");
-      std::vector<float> p;
-      for (size_t k = 1; k < 11; ++k) {
-        try {
-          p.push_back(std::stof(lines[i][k]) + 0.5f);
-        } catch (const std::exception&) {
-          throw InputError("'" + landmarks.string() + "' line " + std::to_string(i + 1) + ": '" + lines[i][k] +
-                           "' is not a number");
-        }
-      }
-      five[lines[i][0]] = p;
-    }
+    five = read_celeba_landmarks(landmarks);
   } else {
     report.notes.push_back(std::string("no ") +
                            (aligned ? "list_landmarks_align_celeba.txt" : "list_landmarks_celeba.txt") +
@@ -263,14 +287,7 @@ std::vector<Sample> import_celeba(const std::string& root_arg, const CelebaOptio
   }
   std::map<std::string, std::string> split_of;
   if (!partition.empty()) {
-    const auto lines = words_per_line(partition, "CelebA partition list");
-    for (size_t i = 0; i < lines.size(); ++i) {
-      if (lines[i].empty()) continue;
-      if (lines[i].size() != 2 || (lines[i][1] != "0" && lines[i][1] != "1" && lines[i][1] != "2"))
-        throw InputError("'" + partition.string() + "' line " + std::to_string(i + 1) +
-                         ": expected a name and 0, 1 or 2");
-      split_of[lines[i][0]] = lines[i][1] == "0" ? "train" : lines[i][1] == "1" ? "val" : "test";
-    }
+    split_of = read_celeba_partition(partition);
   } else {
     report.notes.push_back("no list_eval_partition.txt: every row is split 'train'");
   }

@@ -43,6 +43,41 @@ std::vector<float> background(int64_t size, std::mt19937& g) {
   return px;
 }
 
+// One frame of a subject: a FACS prototype (and now and then one more AU) at random
+// intensities, a random pose and light; the AUs it shows are appended to `active`.
+render::FaceParams draw_frame(const render::FaceParams& base, const std::vector<float>& beta,
+                              const std::vector<float>& delta, const model::FaceModel& m, const SynthOptions& o,
+                              std::mt19937& g, std::uniform_real_distribution<float>& u,
+                              std::vector<std::vector<int>>& active) {
+  render::FaceParams p = base;
+  p.beta = beta;
+  p.delta = delta;
+  std::vector<int> on = prototypes()[size_t(g() % prototypes().size())];
+  if (u(g) < 0.3f) on.push_back(m.au_ids[size_t(g() % m.au_ids.size())]);
+  std::vector<int> kept;
+  for (int id : on) {
+    const int k = m.au_index(id);
+    if (k < 0 || p.alpha[size_t(k)] > 0) continue;
+    p.alpha[size_t(k)] = 0.35f + 0.65f * u(g);
+    kept.push_back(id);
+  }
+  active.push_back(kept);
+  p.pose[0] = float((30 * u(g) - 15) * kDeg);
+  p.pose[1] = float((2 * u(g) - 1) * o.max_yaw_deg * kDeg);
+  p.pose[2] = float((20 * u(g) - 10) * kDeg);
+  p.pose[3] *= 0.85f + 0.25f * u(g);
+  p.pose[4] += 0.1f * float(o.size) * (u(g) - 0.5f);
+  p.pose[5] += 0.1f * float(o.size) * (u(g) - 0.5f);
+  const float ambient = 0.6f + 0.5f * u(g);
+  const float dir3[3] = {0.5f * (u(g) - 0.5f), 0.5f * (u(g) - 0.5f), 0.3f * u(g)};
+  for (int c = 0; c < 3; ++c) {
+    const float tint = 0.9f + 0.2f * u(g);
+    p.gamma[size_t(c * 9)] *= ambient * tint;
+    for (int k = 1; k <= 3; ++k) p.gamma[size_t(c * 9 + k)] += dir3[k - 1] * p.gamma[size_t(c * 9)];
+  }
+  return p;
+}
+
 }  // namespace
 
 SynthReport synthesize(vk::Context& ctx, const model::FaceModel& m, const std::string& dir, const SynthOptions& o) {
@@ -79,35 +114,7 @@ SynthReport synthesize(vk::Context& ctx, const model::FaceModel& m, const std::s
     for (auto& x : delta) x = std::clamp(0.35f * n(g), -1.0f, 1.0f);
     std::vector<render::FaceParams> frames;
     std::vector<std::vector<int>> active;
-    for (int64_t f = 0; f < o.frames; ++f) {
-      render::FaceParams p = base;
-      p.beta = beta;
-      p.delta = delta;
-      std::vector<int> on = prototypes()[size_t(g() % prototypes().size())];
-      if (u(g) < 0.3f) on.push_back(m.au_ids[size_t(g() % m.au_ids.size())]);
-      std::vector<int> kept;
-      for (int id : on) {
-        const int k = m.au_index(id);
-        if (k < 0 || p.alpha[size_t(k)] > 0) continue;
-        p.alpha[size_t(k)] = 0.35f + 0.65f * u(g);
-        kept.push_back(id);
-      }
-      active.push_back(kept);
-      p.pose[0] = float((30 * u(g) - 15) * kDeg);
-      p.pose[1] = float((2 * u(g) - 1) * o.max_yaw_deg * kDeg);
-      p.pose[2] = float((20 * u(g) - 10) * kDeg);
-      p.pose[3] *= 0.85f + 0.25f * u(g);
-      p.pose[4] += 0.1f * float(o.size) * (u(g) - 0.5f);
-      p.pose[5] += 0.1f * float(o.size) * (u(g) - 0.5f);
-      const float ambient = 0.6f + 0.5f * u(g);
-      const float dir3[3] = {0.5f * (u(g) - 0.5f), 0.5f * (u(g) - 0.5f), 0.3f * u(g)};
-      for (int c = 0; c < 3; ++c) {
-        const float tint = 0.9f + 0.2f * u(g);
-        p.gamma[size_t(c * 9)] *= ambient * tint;
-        for (int k = 1; k <= 3; ++k) p.gamma[size_t(c * 9 + k)] += dir3[k - 1] * p.gamma[size_t(c * 9)];
-      }
-      frames.push_back(p);
-    }
+    for (int64_t f = 0; f < o.frames; ++f) { frames.push_back(draw_frame(base, beta, delta, m, o, g, u, active)); }
     r.render(frames);
     for (int64_t f = 0; f < o.frames; ++f) {
       char stem[64];

@@ -118,11 +118,120 @@ class Solver {
     return rep;
   }
 
+  // The normal equations of one group: each photo's pose / alpha block (Hpp, gp) and its
+  // coupling to the shared block (Hpb), and the shared block (Hbb, gb: beta, then the focal
+  // factor).
+  struct NormalEquations {
+    std::vector<MatrixXd> Hpp, Hpb;
+    std::vector<VectorXd> gp;
+    MatrixXd Hbb;
+    VectorXd gb;
+  };
+
+  // Normal equations of the linearised problem: H = J^T J, g = J^T r (half the gradient), the
+  // L_sp terms included. Frozen unknowns (groups the stage does not train; alpha or beta held at
+  // a bound by a gradient pointing outside: the active set) get a unit row and a zero step.
+  void linearise_group(const std::vector<render::FaceParams>& cur, const std::vector<int64_t>& group,
+                       const std::vector<std::vector<MatrixXd>>& dS, double u, double wb, double wa,
+                       NormalEquations& ne) const {
+    const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), Z = lay_.Z(), G = int64_t(group.size());
+    const VectorXd beta = Eigen::Map<const Eigen::VectorXf>(cur[0].beta.data(), N).cast<double>();
+    VectorXd z(Z);  // the shared block's values, and its prior weights
+    z << beta, VectorXd::Constant(lay_.F, u);
+    VectorXd wz(Z);
+    wz << VectorXd::Constant(N, wb), VectorXd::Constant(lay_.F, p_.w_focal);
+    std::vector<MatrixXd> Js(static_cast<size_t>(G));
+    std::vector<VectorXd> rs(static_cast<size_t>(G));
+    VectorXd gb_full = wb * beta;
+    for (int64_t j = 0; j < G; ++j) {
+      rs[size_t(j)] = residuals(group[size_t(j)], cur[size_t(j)], &dS[size_t(j)], &Js[size_t(j)]);
+      gb_full += Js[size_t(j)].middleCols(P, N).transpose() * rs[size_t(j)];
+    }
+    const auto held = [](double x, double g, double lo, double hi) { return (x <= lo && g > 0) || (x >= hi && g < 0); };
+    std::vector<bool> beta_free(static_cast<size_t>(Z), true);  // the focal factor is always free
+    for (int64_t n = 0; n < N; ++n)
+      beta_free[size_t(n)] = p_.train_beta && !held(beta(n), gb_full(n), p_.beta_lower, p_.beta_upper);
+    ne.Hbb = wz.asDiagonal();
+    ne.gb = wz.cwiseProduct(z);
+    for (int64_t j = 0; j < G; ++j) {
+      const render::FaceParams& q = cur[size_t(j)];
+      MatrixXd& J = Js[size_t(j)];
+      const VectorXd& r = rs[size_t(j)];
+      std::vector<bool> free(size_t(P), p_.train_pose);
+      const VectorXd gq = J.leftCols(P).transpose() * r;
+      for (int64_t k = 0; k < K; ++k) {
+        const double a = q.alpha[size_t(k)];
+        free[size_t(ops::kPoseParams + k)] =
+            p_.train_alpha && !held(a, gq(ops::kPoseParams + k) + wa * a, p_.alpha_lower, p_.alpha_upper);
+      }
+      for (int64_t i = 0; i < P; ++i)
+        if (!free[size_t(i)]) J.col(i).setZero();
+      for (int64_t n = 0; n < Z; ++n)
+        if (!beta_free[size_t(n)]) J.col(P + n).setZero();
+      const auto Jp = J.leftCols(P), Jb = J.rightCols(Z);
+      MatrixXd& H = ne.Hpp[size_t(j)];
+      VectorXd& g = ne.gp[size_t(j)];
+      H = Jp.transpose() * Jp;
+      g = Jp.transpose() * r;
+      ne.Hpb[size_t(j)] = Jp.transpose() * Jb;
+      for (int64_t i = 0; i < P; ++i) {
+        if (!free[size_t(i)]) {
+          H(i, i) = 1, g(i) = 0;
+        } else if (i >= ops::kPoseParams) {
+          H(i, i) += wa;
+          g(i) += wa * q.alpha[size_t(i - ops::kPoseParams)];
+        }
+      }
+      ne.Hbb += Jb.transpose() * Jb;
+      ne.gb += Jb.transpose() * r;
+    }
+    for (int64_t n = 0; n < Z; ++n)
+      if (!beta_free[size_t(n)]) {
+        ne.Hbb.row(n).setZero(), ne.Hbb.col(n).setZero();
+        ne.Hbb(n, n) = 1, ne.gb(n) = 0;
+      }
+  }
+
+  // The damped step with damping mu, each photo's pose / alpha block eliminated first (the
+  // Schur complement onto beta): the group's trial parameters (focal factor not applied) and
+  // the shared block's step db.
+  std::vector<render::FaceParams> damped_step(const std::vector<render::FaceParams>& cur, const NormalEquations& ne,
+                                              double mu, VectorXd& db) const {
+    const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), Z = lay_.Z(), G = int64_t(cur.size());
+    MatrixXd S = ne.Hbb;
+    S.diagonal() = S.diagonal() * (1 + mu) + VectorXd::Constant(Z, 1e-12);
+    VectorXd s = ne.gb;
+    std::vector<MatrixXd> A(static_cast<size_t>(G));
+    std::vector<VectorXd> a(static_cast<size_t>(G));
+    for (int64_t j = 0; j < G; ++j) {
+      MatrixXd H = ne.Hpp[size_t(j)];
+      H.diagonal() = H.diagonal() * (1 + mu) + VectorXd::Constant(P, 1e-12);
+      const Eigen::LDLT<MatrixXd> F(H);
+      A[size_t(j)] = F.solve(ne.Hpb[size_t(j)]);
+      a[size_t(j)] = F.solve(ne.gp[size_t(j)]);
+      S -= ne.Hpb[size_t(j)].transpose() * A[size_t(j)];
+      s -= ne.Hpb[size_t(j)].transpose() * a[size_t(j)];
+    }
+    db = -S.ldlt().solve(s);
+    std::vector<render::FaceParams> trial = cur;
+    for (int64_t j = 0; j < G; ++j) {
+      const VectorXd dp = -a[size_t(j)] - A[size_t(j)] * db;
+      render::FaceParams& q = trial[size_t(j)];
+      for (int i = 0; i < ops::kPoseParams; ++i) q.pose[size_t(i)] += float(dp(i));
+      for (int64_t k = 0; k < K; ++k)
+        q.alpha[size_t(k)] =
+            float(std::clamp(double(q.alpha[size_t(k)]) + dp(ops::kPoseParams + k), p_.alpha_lower, p_.alpha_upper));
+      for (int64_t n = 0; n < N; ++n)
+        q.beta[size_t(n)] = float(std::clamp(double(q.beta[size_t(n)]) + db(n), p_.beta_lower, p_.beta_upper));
+    }
+    return trial;
+  }
+
   // Levenberg-Marquardt on the photos of one group (one shared beta, or one photo); returns
   // the decrease of the objective after each accepted step.
   std::vector<double> solve_group(std::vector<render::FaceParams>& params, const std::vector<int64_t>& group,
                                   const LandmarkSolveOptions& o, int& iterations) const {
-    const int64_t N = lay_.N, K = lay_.K, P = lay_.P(), Z = lay_.Z(), G = int64_t(group.size());
+    const int64_t N = lay_.N, G = int64_t(group.size());
     // The group's photos, cur[j] = params[group[j]], written back at the end. A start outside
     // the bounds (a network's prediction, say) is projected onto them first: the steps are
     // clamped, so from outside no step could be compared with the start.
@@ -159,105 +268,17 @@ class Solver {
     };
     std::vector<double> decrease;
     double E = group_energy(cur, u), mu = 1e-4;
-    std::vector<MatrixXd> Hpp(static_cast<size_t>(G)), Hpb(static_cast<size_t>(G));
-    std::vector<VectorXd> gp(static_cast<size_t>(G));
-    MatrixXd Hbb;
-    VectorXd gb;
+    NormalEquations ne{std::vector<MatrixXd>(static_cast<size_t>(G)), std::vector<MatrixXd>(static_cast<size_t>(G)),
+                       std::vector<VectorXd>(static_cast<size_t>(G)), MatrixXd(), VectorXd()};
     bool linearise = true;
     for (int it = 0; it < o.max_iterations; ++it) {
       ++iterations;
       if (linearise) {
-        // Normal equations of the linearised problem: H = J^T J, g = J^T r (half the gradient),
-        // the L_sp terms included. Frozen unknowns (groups the stage does not train; alpha or
-        // beta held at a bound by a gradient pointing outside: the active set) get a unit row
-        // and a zero step.
-        const VectorXd beta = Eigen::Map<const Eigen::VectorXf>(cur[0].beta.data(), N).cast<double>();
-        VectorXd z(Z);  // the shared block's values, and its prior weights
-        z << beta, VectorXd::Constant(lay_.F, u);
-        VectorXd wz(Z);
-        wz << VectorXd::Constant(N, wb), VectorXd::Constant(lay_.F, p_.w_focal);
-        std::vector<MatrixXd> Js(static_cast<size_t>(G));
-        std::vector<VectorXd> rs(static_cast<size_t>(G));
-        VectorXd gb_full = wb * beta;
-        for (int64_t j = 0; j < G; ++j) {
-          rs[size_t(j)] = residuals(group[size_t(j)], cur[size_t(j)], &dS[size_t(j)], &Js[size_t(j)]);
-          gb_full += Js[size_t(j)].middleCols(P, N).transpose() * rs[size_t(j)];
-        }
-        const auto held = [](double x, double g, double lo, double hi) {
-          return (x <= lo && g > 0) || (x >= hi && g < 0);
-        };
-        std::vector<bool> beta_free(static_cast<size_t>(Z), true);  // the focal factor is always free
-        for (int64_t n = 0; n < N; ++n)
-          beta_free[size_t(n)] = p_.train_beta && !held(beta(n), gb_full(n), p_.beta_lower, p_.beta_upper);
-        Hbb = wz.asDiagonal();
-        gb = wz.cwiseProduct(z);
-        for (int64_t j = 0; j < G; ++j) {
-          const render::FaceParams& q = cur[size_t(j)];
-          MatrixXd& J = Js[size_t(j)];
-          const VectorXd& r = rs[size_t(j)];
-          std::vector<bool> free(size_t(P), p_.train_pose);
-          const VectorXd gq = J.leftCols(P).transpose() * r;
-          for (int64_t k = 0; k < K; ++k) {
-            const double a = q.alpha[size_t(k)];
-            free[size_t(ops::kPoseParams + k)] =
-                p_.train_alpha && !held(a, gq(ops::kPoseParams + k) + wa * a, p_.alpha_lower, p_.alpha_upper);
-          }
-          for (int64_t i = 0; i < P; ++i)
-            if (!free[size_t(i)]) J.col(i).setZero();
-          for (int64_t n = 0; n < Z; ++n)
-            if (!beta_free[size_t(n)]) J.col(P + n).setZero();
-          const auto Jp = J.leftCols(P), Jb = J.rightCols(Z);
-          MatrixXd& H = Hpp[size_t(j)];
-          VectorXd& g = gp[size_t(j)];
-          H = Jp.transpose() * Jp;
-          g = Jp.transpose() * r;
-          Hpb[size_t(j)] = Jp.transpose() * Jb;
-          for (int64_t i = 0; i < P; ++i) {
-            if (!free[size_t(i)]) {
-              H(i, i) = 1, g(i) = 0;
-            } else if (i >= ops::kPoseParams) {
-              H(i, i) += wa;
-              g(i) += wa * q.alpha[size_t(i - ops::kPoseParams)];
-            }
-          }
-          Hbb += Jb.transpose() * Jb;
-          gb += Jb.transpose() * r;
-        }
-        for (int64_t n = 0; n < Z; ++n)
-          if (!beta_free[size_t(n)]) {
-            Hbb.row(n).setZero(), Hbb.col(n).setZero();
-            Hbb(n, n) = 1, gb(n) = 0;
-          }
+        linearise_group(cur, group, dS, u, wb, wa, ne);
         linearise = false;
       }
-      // The damped step, with each photo's pose / alpha block eliminated first (the Schur
-      // complement onto beta).
-      MatrixXd S = Hbb;
-      S.diagonal() = S.diagonal() * (1 + mu) + VectorXd::Constant(Z, 1e-12);
-      VectorXd s = gb;
-      std::vector<MatrixXd> A(static_cast<size_t>(G));
-      std::vector<VectorXd> a(static_cast<size_t>(G));
-      for (int64_t j = 0; j < G; ++j) {
-        MatrixXd H = Hpp[size_t(j)];
-        H.diagonal() = H.diagonal() * (1 + mu) + VectorXd::Constant(P, 1e-12);
-        const Eigen::LDLT<MatrixXd> F(H);
-        A[size_t(j)] = F.solve(Hpb[size_t(j)]);
-        a[size_t(j)] = F.solve(gp[size_t(j)]);
-        S -= Hpb[size_t(j)].transpose() * A[size_t(j)];
-        s -= Hpb[size_t(j)].transpose() * a[size_t(j)];
-      }
-      const VectorXd db = -S.ldlt().solve(s);
-      std::vector<render::FaceParams> trial = cur;
-      for (int64_t j = 0; j < G; ++j) {
-        const VectorXd dp = -a[size_t(j)] - A[size_t(j)] * db;
-        render::FaceParams& q = trial[size_t(j)];
-        for (int i = 0; i < ops::kPoseParams; ++i) q.pose[size_t(i)] += float(dp(i));
-        for (int64_t k = 0; k < K; ++k)
-          q.alpha[size_t(k)] =
-              float(std::clamp(double(q.alpha[size_t(k)]) + dp(ops::kPoseParams + k), p_.alpha_lower, p_.alpha_upper));
-        for (int64_t n = 0; n < N; ++n)
-          q.beta[size_t(n)] = float(std::clamp(double(q.beta[size_t(n)]) + db(n), p_.beta_lower, p_.beta_upper));
-      }
+      VectorXd db;
+      std::vector<render::FaceParams> trial = damped_step(cur, ne, mu, db);
       const double u_new = lay_.F ? u + db(N) : 0.0;
       set_focal(trial, u_new);
       const double E_new = group_energy(trial, u_new);

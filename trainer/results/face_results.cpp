@@ -111,6 +111,40 @@ std::vector<float> times(const std::vector<float>& a, const std::vector<float>& 
   return r;
 }
 
+// The overlay (the fitted face over the photo), the shape picture (the grey mesh over the dimmed
+// photo) and the mask the photometric loss used, each warped back into the photo's frame.
+void write_pictures(const fs::path& dir, const std::string& n, const io::Image& photo,
+                    const frontend::PreparedFace& face, const std::vector<float>& cov, const io::Image& picture_rgb,
+                    const std::vector<float>& picture_cov, const io::Image& shape_rgb,
+                    const std::vector<float>& shape_cov, double zoom) {
+  auto shape_done = std::async(std::launch::async, [&] {
+    io::Image shape = photo;
+    frontend::dim(shape, 0.35f);
+    blend_back(shape, to_photo(shape_rgb, shape_cov, face, photo, zoom), 1.0f);
+    io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
+  });
+  auto mask_done = std::async(std::launch::async, [&] {
+    // The mask the photometric loss used: skin mask times the render's coverage.
+    const io::Image mask_crop{face.crop.width, face.crop.height, 1, times(face.mask, cov)};
+    io::Image mask{photo.width, photo.height, 1, std::vector<float>(size_t(photo.width * photo.height), 0.0f)};
+    const auto box = reach(face.to_photo, mask_crop.width, mask_crop.height, photo);
+    if (box[2] > 0 && box[3] > 0) {
+      const io::Image part = warp_into(mask_crop, face.to_photo, box, "triangle");
+      for (int64_t y = 0; y < box[3]; ++y)
+        std::copy_n(part.pixels.begin() + y * box[2], box[2],
+                    mask.pixels.begin() + (box[1] + y) * photo.width + box[0]);
+    }
+    io::write_image((dir / ("mask_" + n + ".png")).string(), mask);
+  });
+  {
+    io::Image overlay = photo;
+    blend_back(overlay, to_photo(picture_rgb, picture_cov, face, photo, zoom), 0.5f);
+    io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
+  }
+  shape_done.get();
+  mask_done.get();
+}
+
 }  // namespace
 
 PreparedInputs scan_inputs(const std::vector<std::string>& inputs, const InputReading& reading, FaceFinder& finder,
@@ -250,7 +284,6 @@ ResultsWriter::ResultsWriter(vk::Context& ctx, const model::FaceModel& m, fs::pa
 void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& which,
                         const std::vector<render::FaceParams>& estimates, render::FaceRenderer& rr) {
   const model::FaceModel& m = m_;
-  const auto& photos = in.photos;
   std::vector<const Job*> jobs;
   for (size_t j : which) jobs.push_back(&in.jobs[j]);
   if (jobs.empty()) return;
@@ -286,99 +319,78 @@ void ResultsWriter::add(const PreparedInputs& in, const std::vector<size_t>& whi
   picture.render(picture_params);
 
   // 4. Everything is computed; now the outputs, each written whole.
+  for (size_t b = 0; b < jobs.size(); ++b) write_face(in, *jobs[b], b, estimates[b], rr, picture, shaper, zoom);
+}
+
+// One face's files and its entries in aus.csv, params.json and report.json's faces.
+void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b, const render::FaceParams& estimate,
+                               render::FaceRenderer& rr, render::FaceRenderer& picture, render::FaceRenderer& shaper,
+                               double zoom) {
+  const model::FaceModel& m = m_;
+  const auto& photos = in.photos;
   const fs::path& dir = dir_;
-  for (size_t b = 0; b < jobs.size(); ++b) {
-    const Job& j = *jobs[b];
-    const size_t index = faces_.size();
-    const io::Image& photo = photos[j.image].photo;
-    const std::string n = std::to_string(index);
-    render::FaceParams p = estimates[b];
-    p.pose = frontend::pose_to_photo(p.pose, j.face.to_photo);
-    p.camera = frontend::camera_through(p.camera, j.face.to_photo);
-    params_.push_back(render::params_to_json(p, m).dump());
-    model::write_obj((dir / ("mesh_" + n + ".obj")).string(), rr.shape(int64_t(b)), m.triangles);
-    // The identity alone (alpha = 0): what NoW scores (`auface eval geometry --neutral`).
-    const auto& e = estimates[b];
-    const std::vector<double> neutral = ops::ref::assemble_forward(
-        m, 1, std::vector<double>(e.beta.begin(), e.beta.end()), std::vector<double>(e.eta.begin(), e.eta.end()),
-        std::vector<double>(e.alpha.size(), 0.0));
-    model::write_obj((dir / ("neutral_" + n + ".obj")).string(), std::vector<float>(neutral.begin(), neutral.end()),
-                     m.triangles);
+  const size_t index = faces_.size();
+  const io::Image& photo = photos[j.image].photo;
+  const std::string n = std::to_string(index);
+  render::FaceParams p = estimate;
+  p.pose = frontend::pose_to_photo(p.pose, j.face.to_photo);
+  p.camera = frontend::camera_through(p.camera, j.face.to_photo);
+  params_.push_back(render::params_to_json(p, m).dump());
+  model::write_obj((dir / ("mesh_" + n + ".obj")).string(), rr.shape(int64_t(b)), m.triangles);
+  // The identity alone (alpha = 0): what NoW scores (`auface eval geometry --neutral`).
+  const auto& e = estimate;
+  const std::vector<double> neutral = ops::ref::assemble_forward(
+      m, 1, std::vector<double>(e.beta.begin(), e.beta.end()), std::vector<double>(e.eta.begin(), e.eta.end()),
+      std::vector<double>(e.alpha.size(), 0.0));
+  model::write_obj((dir / ("neutral_" + n + ".obj")).string(), std::vector<float>(neutral.begin(), neutral.end()),
+                   m.triangles);
 
-    // The three pictures (each a warp to the photo's frame and a PNG: about 0.1 s for a 512 px
-    // photo) are made side by side from what the device gave back.
-    const auto cov = rr.coverage(int64_t(b));
-    const io::Image picture_rgb = picture.image(int64_t(b)), shape_rgb = shaper.image(int64_t(b));
-    const std::vector<float> picture_cov = picture.coverage(int64_t(b)), shape_cov = shaper.coverage(int64_t(b));
-    auto shape_done = std::async(std::launch::async, [&] {
-      io::Image shape = photo;
-      frontend::dim(shape, 0.35f);
-      blend_back(shape, to_photo(shape_rgb, shape_cov, j.face, photo, zoom), 1.0f);
-      io::write_image((dir / ("shape_" + n + ".png")).string(), shape);
-    });
-    auto mask_done = std::async(std::launch::async, [&] {
-      // The mask the photometric loss used: skin mask times the render's coverage.
-      const io::Image mask_crop{j.face.crop.width, j.face.crop.height, 1, times(j.face.mask, cov)};
-      io::Image mask{photo.width, photo.height, 1, std::vector<float>(size_t(photo.width * photo.height), 0.0f)};
-      const auto box = reach(j.face.to_photo, mask_crop.width, mask_crop.height, photo);
-      if (box[2] > 0 && box[3] > 0) {
-        const io::Image part = warp_into(mask_crop, j.face.to_photo, box, "triangle");
-        for (int64_t y = 0; y < box[3]; ++y)
-          std::copy_n(part.pixels.begin() + y * box[2], box[2],
-                      mask.pixels.begin() + (box[1] + y) * photo.width + box[0]);
-      }
-      io::write_image((dir / ("mask_" + n + ".png")).string(), mask);
-    });
-    {
-      io::Image overlay = photo;
-      blend_back(overlay, to_photo(picture_rgb, picture_cov, j.face, photo, zoom), 0.5f);
-      io::write_image((dir / ("overlay_" + n + ".png")).string(), overlay);
-    }
-    shape_done.get();
-    mask_done.get();
+  // The three pictures (each a warp to the photo's frame and a PNG: about 0.1 s for a 512 px
+  // photo) are made side by side from what the device gave back.
+  write_pictures(dir, n, photo, j.face, rr.coverage(int64_t(b)), picture.image(int64_t(b)),
+                 picture.coverage(int64_t(b)), shaper.image(int64_t(b)), shaper.coverage(int64_t(b)), zoom);
 
-    const auto fitted = j.face.to_photo.map(rr.landmarks_2d(int64_t(b)));
-    io::write_pts((dir / ("landmarks_" + n + ".pts")).string(), fitted);
-    const auto& target = photos[j.image].faces[size_t(j.face_id)].landmarks;
-    double se = 0;
-    for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
-    se_photo_ += se;
+  const auto fitted = j.face.to_photo.map(rr.landmarks_2d(int64_t(b)));
+  io::write_pts((dir / ("landmarks_" + n + ".pts")).string(), fitted);
+  const auto& target = photos[j.image].faces[size_t(j.face_id)].landmarks;
+  double se = 0;
+  for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
+  se_photo_ += se;
 
-    const au::Detection d = au::detect(estimates[b].alpha, f_);
-    csv_ += au::csv_row(photos[j.image].path, j.face_id, &d, m.au_ids.size());
-    nlohmann::json aus = nlohmann::json::object();
-    for (size_t k = 0; k < m.au_ids.size(); ++k)
-      aus["AU" + std::to_string(m.au_ids[k])] = {
-          {"intensity", d.intensity[k]}, {"occurrence", d.occurrence[k]}, {"probability", d.probability[k]}};
-    nlohmann::json face = {
-        {"index", index},
-        {"image", photos[j.image].path},
-        {"face_id", j.face_id},
-        {"landmarks", j.detection ? "detected" : "file"},
-        {"eye_distance_px", j.face.eye_distance_px},
-        {"landmark_rmse_px", std::sqrt(se / double(model::kLandmarks))},
-        {"crop",
-         {{"size", j.face.crop.width},
-          {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx, j.face.to_crop.ty}}}},
-        {"warnings", j.face.warnings},
-        {"aus", aus}};
-    if (!render::is_weak_perspective(p)) {  // the photo's camera, as params.json has it, and in 35 mm terms
-      const double focal = 1.0 / double(p.camera[0]);
-      face["camera"] = {
-          {"model", "pinhole"},
-          {"focal_px", focal},
-          {"focal_35mm", ops::focal_35mm_from_px(focal, std::hypot(double(photo.width), double(photo.height)))},
-          {"principal_point", {p.camera[1], p.camera[2]}}};
-    } else {
-      face["camera"] = {{"model", "weak-perspective"}};
-    }
-    if (j.detection)
-      face["detection"] = {{"box", {j.detection->x0, j.detection->y0, j.detection->x1, j.detection->y1}},
-                           {"score", j.detection->score}};
-    faces_.push_back(face);
-    for (const auto& w : j.face.warnings)
-      std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
+  const au::Detection d = au::detect(estimate.alpha, f_);
+  csv_ += au::csv_row(photos[j.image].path, j.face_id, &d, m.au_ids.size());
+  nlohmann::json aus = nlohmann::json::object();
+  for (size_t k = 0; k < m.au_ids.size(); ++k)
+    aus["AU" + std::to_string(m.au_ids[k])] = {
+        {"intensity", d.intensity[k]}, {"occurrence", d.occurrence[k]}, {"probability", d.probability[k]}};
+  nlohmann::json face = {
+      {"index", index},
+      {"image", photos[j.image].path},
+      {"face_id", j.face_id},
+      {"landmarks", j.detection ? "detected" : "file"},
+      {"eye_distance_px", j.face.eye_distance_px},
+      {"landmark_rmse_px", std::sqrt(se / double(model::kLandmarks))},
+      {"crop",
+       {{"size", j.face.crop.width},
+        {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx, j.face.to_crop.ty}}}},
+      {"warnings", j.face.warnings},
+      {"aus", aus}};
+  if (!render::is_weak_perspective(p)) {  // the photo's camera, as params.json has it, and in 35 mm terms
+    const double focal = 1.0 / double(p.camera[0]);
+    face["camera"] = {
+        {"model", "pinhole"},
+        {"focal_px", focal},
+        {"focal_35mm", ops::focal_35mm_from_px(focal, std::hypot(double(photo.width), double(photo.height)))},
+        {"principal_point", {p.camera[1], p.camera[2]}}};
+  } else {
+    face["camera"] = {{"model", "weak-perspective"}};
   }
+  if (j.detection)
+    face["detection"] = {{"box", {j.detection->x0, j.detection->y0, j.detection->x1, j.detection->y1}},
+                         {"score", j.detection->score}};
+  faces_.push_back(face);
+  for (const auto& w : j.face.warnings)
+    std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
 }
 
 WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted) {

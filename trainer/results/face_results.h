@@ -97,6 +97,8 @@ class ResultsWriter {
   size_t faces() const { return faces_.size(); }
 
  private:
+  void write_face(const PreparedInputs& in, const Job& j, size_t b, const render::FaceParams& estimate,
+                  render::FaceRenderer& rr, render::FaceRenderer& picture, render::FaceRenderer& shaper, double zoom);
   vk::Context& ctx_;
   const model::FaceModel& m_;
   std::filesystem::path dir_;

@@ -7,17 +7,19 @@
 #include <string>
 #include <vector>
 
+#include "nn/layers.h"
 #include "objective/objective.h"
 #include "objective/stage.h"
 
 namespace auface::train {
 
 struct TrainConfig {
-  std::string path;   // the config file
-  std::string model;  // face model (.h5); relative paths: against the config's folder
-  std::string arch = "resnet50", norm = "batch", pretrained;  // pretrained: torchvision safetensors
-  int64_t size = 224;                                         // network input (aligned crops of size x size)
-  bool landmark_input = false;  // network.landmarks: the crop's 68 landmarks also feed the last layer
+  std::string path;                           // the config file
+  std::string model;                          // face model (.h5); relative paths: against the config's folder
+  std::string arch = "resnet50", pretrained;  // pretrained: torchvision safetensors
+  int64_t size = 224;                         // network input (aligned crops of size x size)
+  nn::NormKind norm = nn::NormKind::Batch;    // network.norm: batch | group
+  bool landmark_input = false;                // network.landmarks: the crop's 68 landmarks also feed the last layer
   float landmark_noise_px = 0;  // network.landmark_noise: Gaussian noise (pixels) on that input in training
   std::string train_manifest, val_manifest, train_split = "train", val_split = "val";
   bool align = true, skin_mask = true;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -20,6 +21,7 @@
 #include "model/face_model.h"
 #include "nn/checkpoint.h"
 #include "render/face_renderer.h"
+#include "train/checkpoint_info.h"
 #include "train/train_step.h"
 
 namespace fs = std::filesystem;
@@ -63,21 +65,6 @@ void trim_metrics(const fs::path& file, int64_t step) {
   in.close();
   io::write_atomically(file.string(), [&](std::ostream& o) { o << kept; });
 }
-
-std::string eta_text(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  char b[32];
-  std::snprintf(b, sizeof b, "%d:%02d:%02d", int(s / 3600), int(std::fmod(s, 3600) / 60), int(std::fmod(s, 60)));
-  return b;
-}
-
-struct Validation {
-  double landmark_rmse_px = 0, photometric = 0, vertex_error_mm = -1, mean_face_error_mm = -1, au_f1 = -1;
-  // The same after a similarity (Umeyama: scale, rotation, translation) of each shape onto the
-  // ground truth: one photo does not tell a face's size from its distance, and NoW aligns too.
-  double aligned_error_mm = -1, mean_face_aligned_error_mm = -1;
-  int64_t images = 0;
-};
 
 // Ground-truth shapes of the validation rows that have parameters (empty otherwise), rendered
 // once per run.
@@ -178,166 +165,54 @@ Validation validate(FaceTrainStep& step, const data::Manifest& val, const std::v
   return v;
 }
 
-}  // namespace
-
-RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions& o) {
-  if (c.model.empty()) throw InputError("train: no face model ('model' in the config, or --model)");
-  const model::FaceModel m = model::load_model(c.model);
-  const data::Manifest train_all = data::read_manifest(c.train_manifest);
-  const data::Manifest val =
-      (c.val_manifest.empty() ? train_all : data::read_manifest(c.val_manifest)).select(c.val_split);
-  // Each stage's training rows (its own manifest or the config's) and sampler, made up front:
-  // a stage that cannot draw its batches fails now.
-  std::vector<data::Manifest> trains;
-  std::vector<data::Sampler> samplers;
-  for (size_t i = 0; i < c.stages.size(); ++i) {
-    const objective::Stage& s = c.stages[i];
-    const std::string& file = s.manifest.empty() ? c.train_manifest : s.manifest;
-    trains.push_back((s.manifest.empty() ? train_all : data::read_manifest(file)).select(c.train_split));
-    if (trains.back().rows.empty())
-      throw InputError("train: manifest '" + file + "' has no rows of split '" + c.train_split + "'");
-    if (s.weights[objective::Term::Params] > 0)
-      for (size_t r = 0; r < trains.back().rows.size(); ++r)
-        if (trains.back().rows[r].params.empty())
-          throw InputError("train: stage '" + s.name + "' has the params term, but the row of '" +
-                           trains.back().rows[r].image + "' in '" + file +
-                           "' has no \"params\" (ground truth): drop the term or use a synthetic manifest");
-    try {
-      samplers.emplace_back(trains.back(), data::sampling_from_name(s.sampling), c.batch, s.group,
-                            c.seed + 1000003ull * i, s.mix);
-    } catch (const InputError& e) { throw InputError("train: stage '" + s.name + "': " + e.what()); }
+// Global step g (1-based) -> its stage and the 0-based step within it.
+struct Position {
+  int stage = 0;
+  int64_t step = 0;
+};
+Position locate(const TrainConfig& c, int64_t g) {
+  Position p;
+  int64_t before = 0;
+  for (p.stage = 0; p.stage < int(c.stages.size()); ++p.stage) {
+    if (g <= before + c.stages[size_t(p.stage)].steps) break;
+    before += c.stages[size_t(p.stage)].steps;
   }
-  const fs::path run(o.out), ckdir = run / "checkpoints", metrics = run / "metrics.jsonl";
-  if (!o.resume && !checkpoints(ckdir).empty())
-    throw InputError("train: '" + o.out +
-                     "' already holds checkpoints: pass --resume to continue, or choose another folder");
+  p.step = g - 1 - before;
+  return p;
+}
 
-  const objective::FaceHead probe(ctx, m, c.size, 1);
-  const nn::ResNetConfig rc = face_network_config(c.arch, probe.outputs(), c.norm, c.landmark_input);
-  FaceTrainStep step(ctx, m, rc, c.batch, c.size,
-                     nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm},
-                     c.objective);
-  step.net().init(c.seed);
-  if (!c.pretrained.empty())
-    step.net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias", "fc_extra.weight"});
-
-  RunSummary sum;
-  for (const auto& s : c.stages) sum.total_steps += s.steps;
-  int64_t done = 0;
-  if (o.resume) {
-    for (const fs::path& p : checkpoints(ckdir)) {
+// Each stage's training rows (its own manifest or the config's) and sampler, made up front so
+// that a stage that cannot draw its batches fails before the first step; the batch of a global
+// step is a pure function of it, so prefetching changes timing only.
+class BatchSource {
+ public:
+  BatchSource(const TrainConfig& c, const data::Manifest& train_all, const model::FaceModel& m)
+      : c_(c), m_(m), lo_{c.size, c.align, c.skin_mask} {
+    for (size_t i = 0; i < c.stages.size(); ++i) {
+      const objective::Stage& s = c.stages[i];
+      const std::string& file = s.manifest.empty() ? c.train_manifest : s.manifest;
+      trains_.push_back((s.manifest.empty() ? train_all : data::read_manifest(file)).select(c.train_split));
+      check_rows(s, trains_.back(), file, c.train_split);
       try {
-        const auto meta = nn::load_checkpoint(p.string(), step.net(), &step.optimizer());
-        if (meta.count("run.config_hash") && meta.at("run.config_hash") != c.hash)
-          throw InputError("it was written with another config (hash " + meta.at("run.config_hash") + ", this one " +
-                           c.hash + "); resume with the config it started with");
-        done = std::stoll(meta.at("run.step"));
-        sum.resumed_from = p.string();
-        break;
-      } catch (const InputError& e) {
-        if (std::string(e.what()).find("another config") != std::string::npos)
-          throw InputError("train: " + p.string() + ": " + e.what());
-        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n",
-                     p.string().c_str(), e.what());
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "auface: warning: checkpoint %s is not usable (%s); trying the previous one\n",
-                     p.string().c_str(), e.what());
-      }
-    }
-    if (sum.resumed_from.empty()) {
-      if (!checkpoints(ckdir).empty())
-        throw InputError("train: no checkpoint in '" + ckdir.string() + "' could be read");
-      std::fprintf(stderr, "auface: no checkpoint in %s: starting from the beginning\n", ckdir.string().c_str());
-      step.net().init(c.seed);
-    } else {
-      trim_metrics(metrics, done);
+        samplers_.emplace_back(trains_.back(), data::sampling_from_name(s.sampling), c.batch, s.group,
+                               c.seed + 1000003ull * i, s.mix);
+      } catch (const InputError& e) { throw InputError("train: stage '" + s.name + "': " + e.what()); }
     }
   }
-  fs::create_directories(ckdir);
-  {  // the config the run uses, beside its results
-    std::ifstream in(c.path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    io::write_atomically((run / "config.yaml").string(), [&](std::ostream& out) { out << ss.str(); });
-  }
-  std::ofstream log(metrics, std::ios::app);
-  const data::LoadOptions lo{c.size, c.align, c.skin_mask};
-  const auto t0 = Clock::now();
-  auto window = t0;
-  int64_t window_images = 0, steps_run = 0, rows_loaded = 0;
-  std::string last_unreadable;
-  int current = -1;
-  // Global step g (1-based) -> stage and step within it.
-  auto locate = [&](int64_t g, int& si, int64_t& t) {
-    int64_t before = 0;
-    for (si = 0; si < int(c.stages.size()); ++si) {
-      if (g <= before + c.stages[size_t(si)].steps) break;
-      before += c.stages[size_t(si)].steps;
-    }
-    t = g - 1 - before;
-  };
-  auto save = [&](int64_t g, int si) {
-    const fs::path p = ckdir / checkpoint_name(g);
-    nn::save_checkpoint(p.string(), step.net(), &step.optimizer(),
-                        {{"run.step", std::to_string(g)},
-                         {"run.stage", c.stages[size_t(si)].name},
-                         {"run.config_hash", c.hash},
-                         {"run.seed", std::to_string(c.seed)},
-                         {"arch", c.arch},
-                         {"run.size", std::to_string(c.size)},
-                         {"run.norm", c.norm},
-                         {"run.landmarks", c.landmark_input ? "true" : "false"},
-                         {"run.model", c.model}});
-    sum.last_checkpoint = p.string();
-    const auto all = checkpoints(ckdir);
-    for (size_t i = size_t(c.keep); i < all.size(); ++i) fs::remove(all[i]);
-  };
-  std::vector<std::vector<float>> gt_shapes;
-  auto run_validation = [&](int64_t g) {
-    if (val.rows.empty()) return;
-    if (gt_shapes.empty()) gt_shapes = ground_truth_shapes(ctx, val, m, c);
-    const Validation v = validate(step, val, gt_shapes, m, c, lo);
-    nlohmann::json j = {{"step", g},
-                        {"validation", true},
-                        {"images", v.images},
-                        {"landmark_rmse_px", v.landmark_rmse_px},
-                        {"photometric", v.photometric}};
-    if (v.vertex_error_mm >= 0) {
-      j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
-      j["aligned_vertex_error_mm"] = v.aligned_error_mm;
-      j["mean_face_aligned_vertex_error_mm"] = v.mean_face_aligned_error_mm;
-    }
-    if (v.au_f1 >= 0) j["au_f1"] = v.au_f1;
-    log << j.dump() << "\n";
-    log.flush();
-    sum.val_landmark_rmse_px = v.landmark_rmse_px;
-    sum.val_vertex_error_mm = v.vertex_error_mm;
-    sum.mean_face_vertex_error_mm = v.mean_face_error_mm;
-    sum.val_aligned_error_mm = v.aligned_error_mm;
-    sum.mean_face_aligned_error_mm = v.mean_face_aligned_error_mm;
-    sum.val_au_f1 = v.au_f1;
-    if (!o.quiet)
-      std::fprintf(stderr,
-                   "\nvalidation at step %lld: landmark RMSE %.2f px, vertex error %.3f mm (mean face %.3f), aligned "
-                   "%.3f mm (mean face %.3f), AU F1 %.3f\n",
-                   (long long)g, v.landmark_rmse_px, v.vertex_error_mm, v.mean_face_error_mm, v.aligned_error_mm,
-                   v.mean_face_aligned_error_mm, v.au_f1);
-  };
-  // The batch of global step g; with prefetch, the next one loads on a worker thread while
-  // this step runs (one batch ahead: memory stays bounded; batches are pure functions of
-  // their rows, so results do not change, only timing).
-  auto batch_of = [&](int64_t g) {
-    int si = 0;
-    int64_t t = 0;
-    locate(g, si, t);
-    data::LoadOptions lg = lo;
-    lg.group = samplers[size_t(si)].group();
+  const data::LoadOptions& load_options() const { return lo_; }
+
+  // The batch of global step g: the stage's sampler, the loader, and the landmark input's noise.
+  data::Batch load(int64_t g) const {
+    const Position p = locate(c_, g);
+    data::LoadOptions lg = lo_;
+    lg.group = samplers_[size_t(p.stage)].group();
     std::vector<std::string> skipped;
-    data::Batch b = data::load_batch(trains[size_t(si)], samplers[size_t(si)].batch(t), m, lg, &skipped);
+    data::Batch b =
+        data::load_batch(trains_[size_t(p.stage)], samplers_[size_t(p.stage)].batch(p.step), m_, lg, &skipped);
     b.skipped = std::move(skipped);
-    if (c.landmark_noise_px > 0) {  // the network's landmark input only; a function of (seed, g)
-      std::mt19937_64 r(c.seed * 0x9E3779B97F4A7C15ull + uint64_t(g));
-      std::normal_distribution<float> n(0.0f, c.landmark_noise_px);
+    if (c_.landmark_noise_px > 0) {  // the network's landmark input only; a function of (seed, g)
+      std::mt19937_64 r(c_.seed * 0x9E3779B97F4A7C15ull + uint64_t(g));
+      std::normal_distribution<float> n(0.0f, c_.landmark_noise_px);
       for (const auto& l : b.landmarks) {
         std::vector<float> x = l;
         for (float& v : x) v += n(r);
@@ -345,78 +220,294 @@ RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions
       }
     }
     return b;
-  };
-  std::future<data::Batch> next;
-  if (o.prefetch && done + 1 <= sum.total_steps) next = std::async(std::launch::async, batch_of, done + 1);
-  for (int64_t g = done + 1; g <= sum.total_steps; ++g) {
-    int si = 0;
-    int64_t t = 0;
-    locate(g, si, t);
-    const objective::Stage& s = c.stages[size_t(si)];
-    data::Batch batch = o.prefetch ? next.get() : batch_of(g);
-    if (o.prefetch && g + 1 <= sum.total_steps && (o.stop_after < 0 || g < o.stop_after))
-      next = std::async(std::launch::async, batch_of, g + 1);
-    if (si != current) {
-      objective::ObjectiveOptions oo = c.objective;
-      oo.identity_group = s.group;
-      step.objective().set_options(oo);
-      step.record(s.weights);
-      current = si;
-    }
-    // Unreadable rows were replaced within their group (load_batch); each is reported once
-    // per occurrence, and a dataset that is mostly unreadable stops the run.
-    rows_loaded += c.batch;
-    for (const std::string& why : batch.skipped) {
-      ++sum.skipped_rows;
-      last_unreadable = why;
-      if (!o.quiet) std::fprintf(stderr, "\ntrain: warning: skipped an unreadable image: %s\n", why.c_str());
-    }
-    if (sum.skipped_rows * 2 > rows_loaded && rows_loaded >= 4 * c.batch)
-      throw InputError("train: " + std::to_string(sum.skipped_rows) + " of the " + std::to_string(rows_loaded) +
-                       " images loaded so far could not be read (last: " + last_unreadable +
-                       "): the dataset is mostly unreadable; `auface data info MANIFEST` lists missing files");
-    step.set_batch(batch);
-    step.optimizer().set_lr(s.lr_at(int(t)));
-    const StepResult r = step.run();
-    ++steps_run;
-    window_images += c.batch;
-    if (g % c.log_every == 0 || g == sum.total_steps) {
-      const auto now = Clock::now();
-      const double ips = double(window_images) / std::max(1e-9, std::chrono::duration<double>(now - window).count());
-      window = now;
-      window_images = 0;
-      nlohmann::json j = {{"step", g},
-                          {"stage", s.name},
-                          {"stage_step", t + 1},
-                          {"loss", r.loss},
-                          {"lr", r.optim.lr},
-                          {"grad_norm", r.optim.grad_norm},
-                          {"skipped", r.optim.skipped},
-                          {"unreadable_images", sum.skipped_rows},
-                          {"clipped", r.optim.clipped},
-                          {"images_per_s", ips}};
-      for (int k = 0; k < objective::kTerms; ++k)
-        if (s.weights[objective::Term(k)] > 0) j[objective::term_name(objective::Term(k))] = r.terms[size_t(k)];
-      log << j.dump() << "\n";
-      log.flush();
-      if (!o.quiet)
-        std::fprintf(stderr, "\rtrain: stage %d/%zu (%s) step %lld/%d  %.1f img/s  ETA %s  loss %.5f  skipped %u   ",
-                     si + 1, c.stages.size(), s.name.c_str(), (long long)(t + 1), s.steps, ips,
-                     eta_text(double(sum.total_steps - g) * c.batch / std::max(ips, 1e-9)).c_str(), r.loss,
-                     r.optim.skipped);
-    }
-    sum.skipped = r.optim.skipped;
-    const bool stage_end = t + 1 == s.steps;
-    if (g % c.checkpoint_every == 0 || stage_end) save(g, si);
-    if (g % c.validate_every == 0 || g == sum.total_steps) run_validation(g);
-    sum.steps = g;
-    if (o.stop_after > 0 && g >= o.stop_after) break;
   }
-  if (!o.quiet) std::fprintf(stderr, "\n");
-  sum.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  sum.images_per_s = double(steps_run * c.batch) / std::max(1e-9, sum.seconds);
-  if (sum.steps == 0) sum.steps = done;
-  return sum;
+
+  // Prefetch: batch g starts loading on a worker thread (one batch ahead: memory stays
+  // bounded), and take(g) returns it.
+  void start(int64_t g) {
+    next_ = std::async(std::launch::async, [this, g] { return load(g); });
+  }
+  data::Batch take(int64_t g) { return next_.valid() ? next_.get() : load(g); }
+
+ private:
+  static void check_rows(const objective::Stage& s, const data::Manifest& rows, const std::string& file,
+                         const std::string& split) {
+    if (rows.rows.empty()) throw InputError("train: manifest '" + file + "' has no rows of split '" + split + "'");
+    if (s.weights[objective::Term::Params] > 0)
+      for (const data::Sample& r : rows.rows)
+        if (r.params.empty())
+          throw InputError("train: stage '" + s.name + "' has the params term, but the row of '" + r.image + "' in '" +
+                           file + "' has no \"params\" (ground truth): drop the term or use a synthetic manifest");
+  }
+  const TrainConfig& c_;
+  const model::FaceModel& m_;
+  data::LoadOptions lo_;
+  std::vector<data::Manifest> trains_;
+  std::vector<data::Sampler> samplers_;
+  std::future<data::Batch> next_;
+};
+
+// The run folder's checkpoints: written with the run's CheckpointInfo, the newest `keep` kept,
+// and the newest usable one loaded on resume.
+class CheckpointStore {
+ public:
+  CheckpointStore(const fs::path& dir, const TrainConfig& c) : dir_(dir), c_(c) {}
+  bool empty() const { return checkpoints(dir_).empty(); }
+
+  std::string save(int64_t g, int stage, FaceTrainStep& step) const {
+    CheckpointInfo info;
+    info.arch = c_.arch, info.size = c_.size, info.norm = c_.norm, info.landmarks = c_.landmark_input;
+    info.model = c_.model, info.step = g, info.stage = c_.stages[size_t(stage)].name;
+    info.config_hash = c_.hash, info.seed = c_.seed;
+    const fs::path p = dir_ / checkpoint_name(g);
+    nn::save_checkpoint(p.string(), step.net(), &step.optimizer(), to_metadata(info));
+    const auto all = checkpoints(dir_);
+    for (size_t i = size_t(c_.keep); i < all.size(); ++i) fs::remove(all[i]);
+    return p.string();
+  }
+
+  // Loads the newest checkpoint that reads, into the step's network and optimiser; returns its
+  // path and step ({"", 0} when the folder has none). A checkpoint that does not read is
+  // reported and the previous one tried; one of another config ends the run (ConfigMismatch).
+  std::pair<std::string, int64_t> resume(FaceTrainStep& step, RunEvents* events) const {
+    for (const fs::path& p : checkpoints(dir_)) {
+      try {
+        const CheckpointInfo info =
+            read_checkpoint_info(nn::load_checkpoint(p.string(), step.net(), &step.optimizer()), p.string());
+        if (!info.config_hash.empty() && info.config_hash != c_.hash)
+          throw ConfigMismatch("train: " + p.string() + ": it was written with another config (hash " +
+                               info.config_hash + ", this one " + c_.hash +
+                               "); resume with the config it started with");
+        return {p.string(), info.step};
+      } catch (const ConfigMismatch&) { throw; } catch (const std::exception& e) {
+        if (events)
+          events->warning("checkpoint " + p.string() + " is not usable (" + e.what() + "); trying the previous one");
+      }
+    }
+    if (!empty()) throw InputError("train: no checkpoint in '" + dir_.string() + "' could be read");
+    return {"", 0};
+  }
+
+ private:
+  fs::path dir_;
+  const TrainConfig& c_;
+};
+
+// metrics.jsonl: one JSON line per logged step and per validation, flushed as written.
+class MetricsLog {
+ public:
+  explicit MetricsLog(const fs::path& file) : out_(file, std::ios::app) {}
+  void write(const nlohmann::json& j) {
+    out_ << j.dump() << "\n";
+    out_.flush();
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+nlohmann::json validation_line(int64_t g, const Validation& v) {
+  nlohmann::json j = {{"step", g},
+                      {"validation", true},
+                      {"images", v.images},
+                      {"landmark_rmse_px", v.landmark_rmse_px},
+                      {"photometric", v.photometric}};
+  if (v.vertex_error_mm >= 0) {
+    j["vertex_error_mm"] = v.vertex_error_mm, j["mean_face_vertex_error_mm"] = v.mean_face_error_mm;
+    j["aligned_vertex_error_mm"] = v.aligned_error_mm;
+    j["mean_face_aligned_vertex_error_mm"] = v.mean_face_aligned_error_mm;
+  }
+  if (v.au_f1 >= 0) j["au_f1"] = v.au_f1;
+  return j;
+}
+
+nlohmann::json step_line(int64_t g, const objective::Stage& s, int64_t t, const StepResult& r, int64_t unreadable,
+                         double ips) {
+  nlohmann::json j = {{"step", g},
+                      {"stage", s.name},
+                      {"stage_step", t + 1},
+                      {"loss", r.loss},
+                      {"lr", r.optim.lr},
+                      {"grad_norm", r.optim.grad_norm},
+                      {"skipped", r.optim.skipped},
+                      {"unreadable_images", unreadable},
+                      {"clipped", r.optim.clipped},
+                      {"images_per_s", ips}};
+  for (int k = 0; k < objective::kTerms; ++k)
+    if (s.weights[objective::Term(k)] > 0) j[objective::term_name(objective::Term(k))] = r.terms[size_t(k)];
+  return j;
+}
+
+// One training run: its inputs checked and its network made on construction, then execute().
+class Run {
+ public:
+  Run(vk::Context& ctx, const TrainConfig& c, const RunOptions& o)
+      : ctx_(ctx),
+        c_(c),
+        o_(o),
+        m_(load_face_model(c)),
+        train_all_(data::read_manifest(c.train_manifest)),
+        val_((c.val_manifest.empty() ? train_all_ : data::read_manifest(c.val_manifest)).select(c.val_split)),
+        batches_(c, train_all_, m_),
+        run_(o.out),
+        store_(run_ / "checkpoints", c) {
+    if (!o.resume && !store_.empty())
+      throw InputError("train: '" + o.out +
+                       "' already holds checkpoints: pass --resume to continue, or choose another folder");
+    const objective::FaceHead probe(ctx, m_, c.size, 1);
+    step_ = std::make_unique<FaceTrainStep>(
+        ctx, m_, face_network_config(c.arch, probe.outputs(), c.norm, c.landmark_input), c.batch, c.size,
+        nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm}, c.objective);
+    step_->net().init(c.seed);
+    if (!c.pretrained.empty())
+      step_->net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias", "fc_extra.weight"});
+    for (const auto& s : c.stages) sum_.total_steps += s.steps;
+  }
+
+  RunSummary execute() {
+    const int64_t done = o_.resume ? resume() : 0;
+    fs::create_directories(run_ / "checkpoints");
+    copy_config();
+    MetricsLog log(run_ / "metrics.jsonl");
+    const auto t0 = Clock::now();
+    window_ = t0;
+    int64_t steps_run = 0;
+    if (o_.prefetch && done + 1 <= sum_.total_steps) batches_.start(done + 1);
+    for (int64_t g = done + 1; g <= sum_.total_steps; ++g) {
+      run_step(g, log);
+      ++steps_run;
+      sum_.steps = g;
+      if (o_.stop_after > 0 && g >= o_.stop_after) break;
+    }
+    if (o_.events) o_.events->finished();
+    sum_.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    sum_.images_per_s = double(steps_run * c_.batch) / std::max(1e-9, sum_.seconds);
+    if (sum_.steps == 0) sum_.steps = done;
+    return sum_;
+  }
+
+ private:
+  static model::FaceModel load_face_model(const TrainConfig& c) {
+    if (c.model.empty()) throw InputError("train: no face model ('model' in the config, or --model)");
+    return model::load_model(c.model);
+  }
+
+  int64_t resume() {
+    const auto [path, step] = store_.resume(*step_, o_.events);
+    if (path.empty()) {
+      if (o_.events)
+        o_.events->notice("no checkpoint in " + (run_ / "checkpoints").string() + ": starting from the beginning");
+      step_->net().init(c_.seed);
+      return 0;
+    }
+    sum_.resumed_from = path;
+    trim_metrics(run_ / "metrics.jsonl", step);
+    return step;
+  }
+
+  void copy_config() const {  // the config the run uses, beside its results
+    std::ifstream in(c_.path, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    io::write_atomically((run_ / "config.yaml").string(), [&](std::ostream& out) { out << ss.str(); });
+  }
+
+  void run_step(int64_t g, MetricsLog& log);
+  void account_unreadable(const data::Batch& batch);
+  void log_step(int64_t g, const Position& p, const StepResult& r, MetricsLog& log);
+  void run_validation(int64_t g, MetricsLog& log);
+
+  vk::Context& ctx_;
+  const TrainConfig& c_;
+  const RunOptions& o_;
+  const model::FaceModel m_;
+  const data::Manifest train_all_, val_;
+  BatchSource batches_;
+  const fs::path run_;
+  CheckpointStore store_;
+  std::unique_ptr<FaceTrainStep> step_;
+  RunSummary sum_;
+  int current_stage_ = -1;
+  Clock::time_point window_;
+  int64_t window_images_ = 0, rows_loaded_ = 0;
+  std::string last_unreadable_;
+  std::vector<std::vector<float>> gt_shapes_;
+};
+
+void Run::run_step(int64_t g, MetricsLog& log) {
+  const Position p = locate(c_, g);
+  const objective::Stage& s = c_.stages[size_t(p.stage)];
+  const data::Batch batch = batches_.take(g);
+  if (o_.prefetch && g + 1 <= sum_.total_steps && (o_.stop_after < 0 || g < o_.stop_after)) batches_.start(g + 1);
+  if (p.stage != current_stage_) {
+    objective::ObjectiveOptions oo = c_.objective;
+    oo.identity_group = s.group;
+    step_->objective().set_options(oo);
+    step_->record(s.weights);
+    current_stage_ = p.stage;
+  }
+  account_unreadable(batch);
+  step_->set_batch(batch);
+  step_->optimizer().set_lr(s.lr_at(int(p.step)));
+  const StepResult r = step_->run();
+  window_images_ += c_.batch;
+  if (g % c_.log_every == 0 || g == sum_.total_steps) log_step(g, p, r, log);
+  sum_.skipped = r.optim.skipped;
+  const bool stage_end = p.step + 1 == s.steps;
+  if (g % c_.checkpoint_every == 0 || stage_end) sum_.last_checkpoint = store_.save(g, p.stage, *step_);
+  if (g % c_.validate_every == 0 || g == sum_.total_steps) run_validation(g, log);
+}
+
+// Unreadable rows were replaced within their group (load_batch); each is reported once per
+// occurrence, and a dataset that is mostly unreadable stops the run.
+void Run::account_unreadable(const data::Batch& batch) {
+  rows_loaded_ += c_.batch;
+  for (const std::string& why : batch.skipped) {
+    ++sum_.skipped_rows;
+    last_unreadable_ = why;
+    if (o_.events) o_.events->unreadable(why);
+  }
+  if (sum_.skipped_rows * 2 > rows_loaded_ && rows_loaded_ >= 4 * c_.batch)
+    throw InputError("train: " + std::to_string(sum_.skipped_rows) + " of the " + std::to_string(rows_loaded_) +
+                     " images loaded so far could not be read (last: " + last_unreadable_ +
+                     "): the dataset is mostly unreadable; `auface data info MANIFEST` lists missing files");
+}
+
+void Run::log_step(int64_t g, const Position& p, const StepResult& r, MetricsLog& log) {
+  const objective::Stage& s = c_.stages[size_t(p.stage)];
+  const auto now = Clock::now();
+  const double ips = double(window_images_) / std::max(1e-9, std::chrono::duration<double>(now - window_).count());
+  window_ = now;
+  window_images_ = 0;
+  log.write(step_line(g, s, p.step, r, sum_.skipped_rows, ips));
+  if (o_.events) {
+    StepProgress sp;
+    sp.stage = p.stage, sp.stages = int(c_.stages.size()), sp.stage_name = s.name;
+    sp.stage_step = p.step + 1, sp.stage_steps = s.steps, sp.images_per_s = ips;
+    sp.eta_seconds = double(sum_.total_steps - g) * c_.batch / std::max(ips, 1e-9);
+    sp.loss = r.loss, sp.skipped = r.optim.skipped;
+    o_.events->progress(sp);
+  }
+}
+
+void Run::run_validation(int64_t g, MetricsLog& log) {
+  if (val_.rows.empty()) return;
+  if (gt_shapes_.empty()) gt_shapes_ = ground_truth_shapes(ctx_, val_, m_, c_);
+  const Validation v = validate(*step_, val_, gt_shapes_, m_, c_, batches_.load_options());
+  log.write(validation_line(g, v));
+  sum_.val_landmark_rmse_px = v.landmark_rmse_px;
+  sum_.val_vertex_error_mm = v.vertex_error_mm;
+  sum_.mean_face_vertex_error_mm = v.mean_face_error_mm;
+  sum_.val_aligned_error_mm = v.aligned_error_mm;
+  sum_.mean_face_aligned_error_mm = v.mean_face_aligned_error_mm;
+  sum_.val_au_f1 = v.au_f1;
+  if (o_.events) o_.events->validated(g, v);
+}
+
+}  // namespace
+
+RunSummary run_training(vk::Context& ctx, const TrainConfig& c, const RunOptions& o) {
+  return Run(ctx, c, o).execute();
 }
 
 }  // namespace auface::train

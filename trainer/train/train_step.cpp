@@ -57,16 +57,10 @@ void landmark_input_into(const std::vector<float>& landmarks, const std::vector<
   for (size_t i = 0; i < landmarks.size(); ++i) out[i] = 30.0f * (landmarks[i] - reference[i]) / float(size);
 }
 
-nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, const std::string& norm,
-                                     bool landmark_input) {
-  nn::ResNetConfig c = nn::resnet_config(arch, outputs, norm == "group" ? nn::NormKind::Group : nn::NormKind::Batch);
+nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, nn::NormKind norm, bool landmark_input) {
+  nn::ResNetConfig c = nn::resnet_config(arch, outputs, norm);
   c.extra_inputs = landmark_input ? kLandmarkInputs : 0;
   return c;
-}
-
-bool has_landmark_input(const io::SafeTensors& checkpoint) {
-  const auto it = checkpoint.metadata.find("run.landmarks");
-  return it != checkpoint.metadata.end() && it->second == "true";
 }
 
 void FaceTrainStep::set_batch(const data::Batch& b) {

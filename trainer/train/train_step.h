@@ -41,11 +41,7 @@ void landmark_input_into(const std::vector<float>& landmarks, const std::vector<
 
 // The regressor's network: arch and norm by name ("batch" / "group"), the face head's outputs,
 // and the landmark input or not (as the config and a checkpoint's metadata give them).
-nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, const std::string& norm,
-                                     bool landmark_input);
-// Whether a checkpoint's network has the landmark input (its metadata "run.landmarks"; absent
-// in checkpoints from before the option: no).
-bool has_landmark_input(const io::SafeTensors& checkpoint);
+nn::ResNetConfig face_network_config(const std::string& arch, int64_t outputs, nn::NormKind norm, bool landmark_input);
 
 struct StepResult {
   std::array<double, objective::kTerms> terms{};
