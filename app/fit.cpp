@@ -193,7 +193,7 @@ int run_fit(FitCommand& o) {
   // 2. The fit, a window at a time (trainer/fit/sequence.h). Faces of one photo are different people.
   o.fit.share_identity = !in.several_in_one;
   const std::vector<std::vector<size_t>> windows = results::photo_windows(in, o.seq.window);
-  results::ResultsWriter writer(ctx, m, out.path(), o.fit.au_probability);
+  results::ResultsWriter writer(ctx, m, out.path(), o.fit.objective.au_probability);
   std::vector<size_t> loaded;  // the jobs prepared last (their crops and pixels)
   double write_seconds = 0;    // the outputs: pictures, meshes, tables
   std::vector<std::string> camera_source(in.jobs.size()), focal_source;  // per job; per face written
@@ -237,7 +237,8 @@ int run_fit(FitCommand& o) {
       {"landmark_steps", o.fit.landmark_steps},
       {"photo_steps", o.fit.photo_steps},
       {"window", o.seq.window},
-      {"au_probability", {{"tau", o.fit.au_probability.tau}, {"epsilon", o.fit.au_probability.eps}}},
+      {"au_probability",
+       {{"tau", o.fit.objective.au_probability.tau}, {"epsilon", o.fit.objective.au_probability.eps}}},
       {"camera", {{"model", o.camera.resolved()}, {"focal_log_sigma", o.fit.focal_log_sigma}, {"focal", focal_source}}},
       {"prepare_seconds", in.seconds},
       {"seconds", seq.seconds},
@@ -309,8 +310,8 @@ void register_fit(CLI::App& app, Action& action) {
                   "(standard deviation of log f; default 0: fixed; 1 lets the distance range over a factor e)")
       ->check(non_negative());
   add_fit_stage_options(*sub, o->fit);
-  sub->add_option("--tau", o->fit.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
-  sub->add_option("--epsilon", o->fit.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
+  sub->add_option("--tau", o->fit.objective.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
+  sub->add_option("--epsilon", o->fit.objective.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
@@ -326,7 +327,7 @@ void add_fit_stage_options(CLI::App& app, fit::FitOptions& f) {
   sub->add_option("--landmark-solver", o->landmark_solver,
                   "Landmark stage: gauss-newton (CPU, a few iterations), adam (GPU steps), or auto (gauss-newton "
                   "unless --fit-eta or an AU term asks for adam)")
-      ->check(CLI::IsMember({"auto", "gauss-newton", "adam"}));
+      ->transform(CLI::CheckedTransformer(fit::landmark_solver_names()));
   sub->add_option("--photo-steps", o->photo_steps, "Steps of the photometric stage")->check(CLI::Range(0, 100000));
   sub->add_option("--lr", o->lr, "Adam learning rate")->check(positive());
   sub->add_option("--w-landmark", o->w_landmark, "Landmark loss weight (pixels^2)")->check(non_negative());
@@ -349,21 +350,22 @@ void add_fit_stage_options(CLI::App& app, fit::FitOptions& f) {
   sub->add_option("--beta-bound", o->beta_bound,
                   "Bound on every identity coefficient, in standard deviations (default 3)")
       ->check(positive());
-  sub->add_option("--landmark-weights", o->landmark_weights,
+  sub->add_option("--landmark-weights", o->objective.landmark_weights,
                   "uniform, deep3d (default) or deep3d-inner (deep3d without the jaw contour)")
       ->check(CLI::IsMember({"uniform", "deep3d", "deep3d-inner"}));
-  o->landmark_embedding = "detector";  // photos' landmarks come from 2D detectors
+  o->landmark_embedding = fit::LandmarkEmbedding::Detector;  // photos' landmarks come from 2D detectors
   sub->add_option("--landmark-embedding", o->landmark_embedding,
                   "Which model vertices the landmarks are: detector (default: where 2D detectors such as dlib put "
                   "them; the jaw contour on the face's outline for each pose) or model (the model's own landmark "
                   "vertices: for landmarks projected from the model, e.g. its renders)")
-      ->check(CLI::IsMember({"detector", "model"}));
+      ->transform(CLI::CheckedTransformer(fit::landmark_embedding_names()));
   sub->add_flag("--fit-eta", o->fit_eta, "Also fit the AU-blendshape coefficients eta");
   sub->add_option("--w-au-corr", o->w_au_corr, "Weight of the AU-relationship prior term (Eq. 10)")
       ->check(non_negative());
   sub->add_option("--w-deformation", o->w_deformation, "Weight of the deformation-gradient term (Eq. 15)")
       ->check(non_negative());
-  sub->add_option("--prior", o->prior_file, "AU prior file (default: the data-free prior)")->check(CLI::ExistingFile);
+  sub->add_option("--prior", o->objective.prior_file, "AU prior file (default: the data-free prior)")
+      ->check(CLI::ExistingFile);
 }
 
 }  // namespace auface::app

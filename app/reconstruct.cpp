@@ -63,7 +63,7 @@ void reconstruct_window(vk::Context& ctx, const model::FaceModel& m, const Recon
   fo.landmark_steps = 0;
   fo.photo_steps = o.refine;
   fo.share_identity = false;
-  fo.landmark_embedding = "detector";  // detected landmarks
+  fo.landmark_embedding = fit::LandmarkEmbedding::Detector;  // detected landmarks
   params = fitter.fit(fo).params;
   writer.add(in, ready, params, fitter.renderer());
 }

@@ -97,7 +97,8 @@ void register_train(CLI::App& app, Action& action) {
   c->add_option("-o,--output", o->out, "Run folder: checkpoints/, metrics.jsonl, config.yaml")->required();
   c->add_flag("--resume", o->resume, "Continue from the newest valid checkpoint in the run folder");
   c->add_option("--model", o->model, "Face model, overriding the config's 'model' (default: $AUFACE_MODEL)");
-  c->add_option("--stop-after", o->stop_after, "Stop after this global step (checkpoints as configured)");
+  c->add_option("--stop-after", o->stop_after, "Stop after this global step (checkpoints as configured)")
+      ->check(positive());
   c->add_flag("--quiet", o->quiet, "No progress output");
   c->add_flag("--no-prefetch", o->no_prefetch,
               "Load each batch when its step starts (default: the next one loads during the step)");

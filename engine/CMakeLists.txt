@@ -52,7 +52,11 @@ add_library(auface_engine STATIC
   frontend/prepare.cpp
   ops/au_losses.cpp
   ops/deformation.cpp
-  nn/layers.cpp
+  nn/conv.cpp
+  nn/norm.cpp
+  nn/elementwise.cpp
+  nn/pool.cpp
+  nn/linear.cpp
   nn/optim.cpp
   nn/resnet.cpp
   nn/checkpoint.cpp

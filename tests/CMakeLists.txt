@@ -16,6 +16,8 @@ add_executable(auface_tests
   test_project.cpp
   test_losses.cpp
   test_objective.cpp
+  test_optim.cpp
+  test_landmark_solver.cpp
   test_train.cpp
   test_data.cpp
   test_normals.cpp

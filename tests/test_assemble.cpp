@@ -11,6 +11,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=AssembleTest.*): VkTest fails any validation message.
+class AssembleTest : public VkTest {};
+
 struct Inputs {
   int64_t B;
   std::vector<double> beta, eta, alpha;
@@ -120,18 +123,18 @@ void gpu_matches_reference(vk::Context& ctx, const model::FaceModel& fm, int64_t
   expect_same_bits("S", r.S, r2.S);
 }
 
-TEST_F(VkTest, AssembleMatchesReferenceOnTestModel) {
+TEST_F(AssembleTest, AssembleMatchesReferenceOnTestModel) {
   gpu_matches_reference(ctx(), test_model(), 3, 11);  // one image per invocation
   gpu_matches_reference(ctx(), test_model(), 5, 12);  // 4 images per invocation, and a group of 1
 }
 
-TEST_F(VkTest, AssembleMatchesReferenceOnIct) {
+TEST_F(AssembleTest, AssembleMatchesReferenceOnIct) {
   AUFACE_REQUIRE_ICT();
   model::FaceModel m = ict_model();
   gpu_matches_reference(ctx(), m, 2, 21);
 }
 
-TEST_F(VkTest, AssembleRejectsMismatchedShapes) {
+TEST_F(AssembleTest, AssembleRejectsMismatchedShapes) {
   const auto dm = model::upload_model(ctx(), test_model());
   Tensor beta = Tensor::empty(ctx(), {2, dm.N}, DType::f32, "beta");
   Tensor eta = Tensor::empty(ctx(), {2, dm.K, dm.M + 1}, DType::f32, "eta");

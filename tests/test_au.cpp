@@ -12,6 +12,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=AuTest.*): VkTest fails any validation message.
+class AuTest : public VkTest {};
+
 std::vector<float> f32(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
 std::string tmp(const std::string& n) { return ::testing::TempDir() + "au_" + n; }
 
@@ -100,7 +103,7 @@ TEST(AuLossesRef, GradientsMatchCentralDifferences) {
                   {1e-6, 1e-5, 1, size_t(2 * N)});
 }
 
-TEST_F(VkTest, AuLossesMatchReferenceOnTheGpu) {
+TEST_F(AuTest, AuLossesMatchReferenceOnTheGpu) {
   const ops::AuProbability f;
   const int64_t B = 4, K = 12, N = 7, F = 2;
   std::mt19937 rng(2);
@@ -252,7 +255,7 @@ TEST(DeformationRef, ZeroForTheTemplatesAndInvariantToRigidMotion) {
   }
 }
 
-TEST_F(VkTest, DeformationLossMatchesReferenceAndIsDeterministic) {
+TEST_F(AuTest, DeformationLossMatchesReferenceAndIsDeterministic) {
   const auto& m = test_model();
   const auto dm = model::upload_model(ctx(), m);
   const int64_t B = 2, N = dm.N, K = dm.K, M = dm.M;

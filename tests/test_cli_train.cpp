@@ -224,6 +224,14 @@ TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
       "model: test.h5\ndata: {train: synth/no_params.jsonl}\nnetwork: {arch: tiny, size: 32}\nbatch: 3\n"
       "stages:\n  - {name: sup, steps: 2, terms: {lmk: 1, params: 1}}\n",
       "stage 'sup' has the params term");
+  for (const char* stop : {"0", "-1"}) {  // a step count: refused before anything is written
+    const fs::path out = work() / "bad_run";
+    fs::remove_all(out);
+    const Proc p = run(train_cmd(out, std::string("--stop-after ") + stop));
+    EXPECT_EQ(p.status, 2) << p.out;
+    EXPECT_NE(p.out.find("--stop-after"), std::string::npos) << p.out;
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 // A trained checkpoint on new images (the held-out subjects' frames, with their landmark

@@ -8,7 +8,10 @@
 namespace auface::test {
 namespace {
 
-TEST_F(VkTest, CapabilityTableIsFilled) {
+// The module's tests (--gtest_filter=ContextTest.*): VkTest fails any validation message.
+class ContextTest : public VkTest {};
+
+TEST_F(ContextTest, CapabilityTableIsFilled) {
   const vk::Capabilities& c = ctx().caps();
   EXPECT_FALSE(c.name.empty());
   EXPECT_GE(c.api_version, VK_API_VERSION_1_2);
@@ -28,7 +31,7 @@ TEST_F(VkTest, CapabilityTableIsFilled) {
   EXPECT_TRUE(c.subgroup_basic);
 }
 
-TEST_F(VkTest, LavapipeFactsFromLavapipeMd) {
+TEST_F(ContextTest, LavapipeFactsFromLavapipeMd) {
   const vk::Capabilities& c = ctx().caps();
   if (c.driver_name != "llvmpipe") GTEST_SKIP() << "not lavapipe: " << c.name;
   EXPECT_EQ(c.type, "cpu");
@@ -42,7 +45,7 @@ TEST_F(VkTest, LavapipeFactsFromLavapipeMd) {
   EXPECT_FALSE(c.subgroup_clustered);
 }
 
-TEST_F(VkTest, KernelVariantFollowsTheDeviceClass) {
+TEST_F(ContextTest, KernelVariantFollowsTheDeviceClass) {
   // auto: the cpu build on a CPU device with 8-wide subgroups (lavapipe on AVX2), else gpu.
   const auto& caps = ctx().caps();
   const bool cpu = caps.type == "cpu" && caps.subgroup_size == 8 && caps.subgroup_ballot;
@@ -65,7 +68,7 @@ TEST_F(VkTest, KernelVariantFollowsTheDeviceClass) {
   }
 }
 
-TEST_F(VkTest, UnknownDeviceNameListsTheDevices) {
+TEST_F(ContextTest, UnknownDeviceNameListsTheDevices) {
   vk::ContextOptions o;
   o.validation = true;
   o.device = "no-such-gpu-9000";
@@ -80,14 +83,14 @@ TEST_F(VkTest, UnknownDeviceNameListsTheDevices) {
   }
 }
 
-TEST_F(VkTest, DeviceIndexOutOfRangeIsRejected) {
+TEST_F(ContextTest, DeviceIndexOutOfRangeIsRejected) {
   vk::Instance inst(false);
   EXPECT_THROW(inst.choose("99"), vk::NoVulkan);
   EXPECT_EQ(inst.choose("0"), 0u);
   EXPECT_EQ(inst.choose(""), inst.choose(std::to_string(inst.choose(""))));
 }
 
-TEST_F(VkTest, DeviceChosenByPartOfNameCaseInsensitive) {
+TEST_F(ContextTest, DeviceChosenByPartOfNameCaseInsensitive) {
   vk::Instance inst(false);
   const std::string name = inst.devices().at(0).name;
   std::string part = name.substr(0, std::min<size_t>(4, name.size()));
@@ -97,7 +100,7 @@ TEST_F(VkTest, DeviceChosenByPartOfNameCaseInsensitive) {
 
 // The check that every other test's "no validation message" assertion can fail: a call that
 // breaks a valid-usage rule must produce a message.
-TEST_F(VkTest, ValidationLayerCatchesAnInvalidCall) {
+TEST_F(ContextTest, ValidationLayerCatchesAnInvalidCall) {
   ASSERT_TRUE(ctx().validation());
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bi.size = 64;
@@ -115,7 +118,7 @@ TEST_F(VkTest, ValidationLayerCatchesAnInvalidCall) {
 
 // And the same for synchronization: without the recorder's barrier, a read-after-write
 // hazard between two dispatches is reported (so the barrier tests above mean something).
-TEST_F(VkTest, SynchronizationValidationCatchesAMissingBarrier) {
+TEST_F(ContextTest, SynchronizationValidationCatchesAMissingBarrier) {
   Tensor x = Tensor::empty(ctx(), {256}, DType::f32, "x");
   Tensor y = Tensor::empty(ctx(), {256}, DType::f32, "y");
   Tensor z = Tensor::empty(ctx(), {256}, DType::f32, "z");
@@ -133,7 +136,7 @@ TEST_F(VkTest, SynchronizationValidationCatchesAMissingBarrier) {
   EXPECT_TRUE(hazard) << "synchronization validation is not active (" << msgs.size() << " messages)";
 }
 
-TEST_F(VkTest, ResultErrorsNameTheOperation) {
+TEST_F(ContextTest, ResultErrorsNameTheOperation) {
   try {
     vk::check(VK_ERROR_DEVICE_LOST, "vkQueueSubmit (step)");
     FAIL();
@@ -151,7 +154,7 @@ TEST_F(VkTest, ResultErrorsNameTheOperation) {
   }
 }
 
-TEST_F(VkTest, HugeAllocationGivesOutOfMemoryNotACrash) {
+TEST_F(ContextTest, HugeAllocationGivesOutOfMemoryNotACrash) {
   const uint64_t too_big = ctx().caps().max_memory_allocation + (1ull << 20);
   EXPECT_THROW(vk::Buffer(ctx(), too_big, vk::MemoryKind::Device, "too-big"), vk::OutOfMemory);
 }

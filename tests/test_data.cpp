@@ -20,6 +20,9 @@ namespace fs = std::filesystem;
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=DataTest.*): VkTest fails any validation message.
+class DataTest : public VkTest {};
+
 fs::path fresh_dir(const std::string& name) {
   const fs::path d = fs::path(::testing::TempDir()) / ("data_" + name);
   fs::remove_all(d);
@@ -44,7 +47,7 @@ const fs::path& synth_set() {
   return dir;
 }
 
-TEST_F(VkTest, SynthRowsAgreeWithTheirGroundTruth) {
+TEST_F(DataTest, SynthRowsAgreeWithTheirGroundTruth) {
   const data::Manifest m = data::read_manifest((synth_set() / "manifest.jsonl").string());
   ASSERT_EQ(m.rows.size(), 24u);
   EXPECT_EQ(m.select("val").rows.size(), 8u);  // floor(0.34 x 6) = 2 subjects

@@ -10,6 +10,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=DenseTest.*): VkTest fails any validation message.
+class DenseTest : public VkTest {};
+
 float run_sum(vk::Context& c, const Tensor& x) {
   Tensor out = Tensor::empty(c, {1}, DType::f32, "sum");
   Tensor scratch = ops::make_sum_scratch(c, x.numel());
@@ -67,7 +70,7 @@ float replay_sum(const std::vector<float>& x) {
   return plan.groups == 1 ? partial[0] : replay_group(partial.data(), plan.groups);
 }
 
-TEST_F(VkTest, AxpyMatchesCpuOnBothPaths) {
+TEST_F(DenseTest, AxpyMatchesCpuOnBothPaths) {
   for (int64_t n : {1, 3, 4, 1023, 1024, 4097, 1 << 18}) {
     auto xv = random_floats(n, 10 + uint32_t(n)), yv = random_floats(n, 20 + uint32_t(n));
     Tensor x = Tensor::from<float>(ctx(), xv, {n}, "x");
@@ -85,7 +88,7 @@ TEST_F(VkTest, AxpyMatchesCpuOnBothPaths) {
   }
 }
 
-TEST_F(VkTest, SumIsBitExactReplayOfItsDocumentedOrder) {
+TEST_F(DenseTest, SumIsBitExactReplayOfItsDocumentedOrder) {
   for (int64_t n : {1, 4, 7, 256, 1025, 16384, 16385, 16388, 100000, (1 << 20) + 3, 5000000}) {
     auto v = random_floats(n, 100 + uint32_t(n), 0.0f, 1.0f);
     Tensor x = Tensor::from<float>(ctx(), v, {n}, "x");
@@ -98,7 +101,7 @@ TEST_F(VkTest, SumIsBitExactReplayOfItsDocumentedOrder) {
   }
 }
 
-TEST_F(VkTest, SumIsDeterministicAcrossRuns) {
+TEST_F(DenseTest, SumIsDeterministicAcrossRuns) {
   const int64_t n = 3000001;
   Tensor x = Tensor::from<float>(ctx(), random_floats(n, 5, -1e3f, 1e3f), {n}, "x");
   const float a = run_sum(ctx(), x), b = run_sum(ctx(), x);
@@ -140,14 +143,14 @@ void check_gemm(vk::Context& ctx) {
   }
 }
 
-TEST_F(VkTest, GemmMatchesCpu) { check_gemm(ctx()); }
+TEST_F(DenseTest, GemmMatchesCpu) { check_gemm(ctx()); }
 
-TEST_F(VkTest, GemmGpuBuildMatchesCpu) {
+TEST_F(DenseTest, GemmGpuBuildMatchesCpu) {
   check_gemm(gpu_variant_context());
   expect_no_validation_messages(gpu_variant_context());
 }
 
-TEST_F(VkTest, GemmRejectsShapesThatDoNotChain) {
+TEST_F(DenseTest, GemmRejectsShapesThatDoNotChain) {
   Tensor A = Tensor::empty(ctx(), {4, 5}, DType::f32, "A");
   Tensor B = Tensor::empty(ctx(), {6, 3}, DType::f32, "B");
   Tensor C = Tensor::empty(ctx(), {4, 3}, DType::f32, "C");

@@ -12,6 +12,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=FitTest.*): VkTest fails any validation message.
+class FitTest : public VkTest {};
+
 struct Target {
   render::FaceParams gt;
   io::Image image;
@@ -75,7 +78,7 @@ double aligned_error(const std::vector<float>& a, const std::vector<float>& b) {
 
 // A renderer on another renderer's device model (no second upload) draws the same pixels, and
 // a device model of another model is refused.
-TEST_F(VkTest, RendererOnASharedDeviceModelDrawsTheSame) {
+TEST_F(FitTest, RendererOnASharedDeviceModelDrawsTheSame) {
   const auto& m = test_model();
   const Target t = make_target(ctx(), m, 48, 3);
   ops::RasterOptions o;
@@ -91,7 +94,7 @@ TEST_F(VkTest, RendererOnASharedDeviceModelDrawsTheSame) {
   EXPECT_THROW(render::FaceRenderer(ctx(), other, model::share_device_model(own.device_model()), 1, o), InputError);
 }
 
-TEST_F(VkTest, FitRecoversARenderedFace) {
+TEST_F(FitTest, FitRecoversARenderedFace) {
   const auto& m = test_model();
   const int64_t size = 96;
   const Target t = make_target(ctx(), m, size, 5);
@@ -121,7 +124,7 @@ TEST_F(VkTest, FitRecoversARenderedFace) {
 
 // Two photos of one person (same identity, other pose, expression and albedo): one beta is
 // fitted for both (the default), so the rows stay identical and both shapes are recovered.
-TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
+TEST_F(FitTest, FitOfTwoPhotosSharesTheIdentity) {
   const auto& m = test_model();
   const Target a = make_target(ctx(), m, 64, 21);
   const Target b = make_target(ctx(), m, 64, 22, &a.gt.beta, -0.3f);
@@ -145,7 +148,7 @@ TEST_F(VkTest, FitOfTwoPhotosSharesTheIdentity) {
 
 // Any subset of the AU-aware terms joins the recorded step by its weight; here L_G keeps the
 // fitted AU blendshapes near the templates while eta is free, and L_au-corr joins in.
-TEST_F(VkTest, FitStepCanIncludeTheAuTerms) {
+TEST_F(FitTest, FitStepCanIncludeTheAuTerms) {
   const auto& m = test_model();
   const Target t = make_target(ctx(), m, 64, 8);
   fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
@@ -192,7 +195,7 @@ Target ict_target(vk::Context& ctx, const model::FaceModel& m, std::vector<float
   return t;
 }
 
-TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
+TEST_F(FitTest, FitMeetsTheQualityBarsOnIct) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   const Target t = ict_target(ctx(), m);
@@ -217,7 +220,7 @@ TEST_F(VkTest, FitMeetsTheQualityBarsOnIct) {
 // The same face with the landmarks a detector gives (Gaussian noise, 1.5 px per coordinate) and
 // the defaults as they are: the landmark stage's identity prior keeps the shape as good as the
 // slow first-order schedule kept it (1.28 mm both, measured), where a weak prior doubles it.
-TEST_F(VkTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
+TEST_F(FitTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   const Target t = ict_target(ctx(), m);
@@ -237,7 +240,7 @@ TEST_F(VkTest, FitOfNoisyLandmarksKeepsAPlausibleIdentity) {
 // A face seen from selfie distance (a pinhole of focal 450 px on the 224 crop: about 40 cm
 // away, 28 deg across): fitted with the weak perspective of Eq. 11, the fit must bend the
 // shape to explain the perspective; with the camera given, it need not.
-TEST_F(VkTest, FitWithThePinholeCameraRecoversAPerspectiveFace) {
+TEST_F(FitTest, FitWithThePinholeCameraRecoversAPerspectiveFace) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   const std::vector<float> cam = render::pinhole(450.0, 112.0, 112.0);
@@ -326,14 +329,14 @@ TEST(Contour, SilhouetteLandmarksSlideOnTheFarSideOfATurnedFace) {
   }
 }
 
-TEST_F(VkTest, FitWithSilhouetteContoursMatchesADetectorsOutline) {
+TEST_F(FitTest, FitWithSilhouetteContoursMatchesADetectorsOutline) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   // The target's contour landmarks lie on the outline of its turned face (25 deg yaw), as a
   // detector marks them; fixed contour vertices then pull the jaw onto the outline.
   const Target t = ict_target(ctx(), m, {}, "silhouette");
   double err_mm[2] = {0, 0}, rmse[2] = {0, 0};
-  const char* embedding[2] = {"model", "detector"};
+  const fit::LandmarkEmbedding embedding[2] = {fit::LandmarkEmbedding::Model, fit::LandmarkEmbedding::Detector};
   for (int run = 0; run < 2; ++run) {
     fit::FaceFitter fitter(ctx(), m, {t.image}, {t.landmarks}, t.coverage);
     fit::FitOptions o;

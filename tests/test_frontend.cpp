@@ -27,6 +27,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=FrontendTest.*): VkTest fails any validation message.
+class FrontendTest : public VkTest {};
+
 namespace fs = std::filesystem;
 using frontend::Similarity;
 
@@ -421,7 +424,7 @@ double aligned_error_mm(const std::vector<float>& a, const std::vector<float>& b
   return 10.0 * e / double(n);  // ICT units are cm
 }
 
-TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
+TEST_F(FrontendTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   const Pasted p = pasted_render(ctx(), m, 21);
@@ -457,7 +460,7 @@ TEST_F(VkTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
 
 // An occluding patch over the face: with the skin mask the fit ignores it and the geometry
 // error is smaller than without.
-TEST_F(VkTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
+TEST_F(FrontendTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   Pasted p = pasted_render(ctx(), m, 33);
@@ -492,7 +495,7 @@ namespace {
 
 // Four frames of one subject (one identity; different AUs, poses and light): fitted as a
 // sequence with one shared beta, the meshes are closer to the truth than fitted one by one.
-TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
+TEST_F(FrontendTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   std::mt19937 rng(8);
@@ -539,7 +542,7 @@ TEST_F(VkTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
 // comes back once, in order; no window holds more than 3; every frame has the one identity;
 // and the meshes, from warm-started windows with a third of the photometric steps, are about
 // as close to the truth as one joint fit of all 12 frames, and closer than fits frame by frame.
-TEST_F(VkTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
+TEST_F(FrontendTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
   std::mt19937 rng(21);

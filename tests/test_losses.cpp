@@ -16,6 +16,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=LossesTest.*): VkTest fails any validation message.
+class LossesTest : public VkTest {};
+
 std::vector<double> randn(size_t n, uint32_t seed, double scale) { return randn_f32(n, seed, scale); }
 std::vector<float> f32(const std::vector<double>& v) { return to_f32(v); }
 
@@ -55,7 +58,7 @@ TEST(LandmarkWeights, PresetsAreWhatTheirNamesSay) {
   } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("deep3d-inner"), std::string::npos); }
 }
 
-TEST_F(VkTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
+TEST_F(LossesTest, LandmarkLossMatchesReferenceAccumulatesAndIsDeterministic) {
   const int64_t B = 5, V = 200;
   for (const bool per_image : {false, true}) {
     SCOPED_TRACE(per_image ? "a vertex list per image" : "one vertex list");
@@ -145,11 +148,33 @@ void expect_photometric_loss_matches_reference(vk::Context& ctx, int64_t B, int6
 
 // One workgroup (2 x 9 x 11 pixels, with the central differences) and several (2 x 37 x 41:
 // 3 groups of 1024 pixels, the last one partial), each run twice for bit-identical results.
-TEST_F(VkTest, PhotometricLossMatchesReferenceAndItsDerivative) {
+TEST_F(LossesTest, PhotometricLossMatchesReferenceAndItsDerivative) {
   for (const auto [B, H, W] : {std::array<int64_t, 3>{2, 9, 11}, std::array<int64_t, 3>{2, 37, 41}}) {
     SCOPED_TRACE(std::to_string(B) + "x" + std::to_string(H) + "x" + std::to_string(W));
     expect_photometric_loss_matches_reference(ctx(), B, H, W, H * W < 256);
   }
+}
+
+TEST_F(LossesTest, L2RegularizerMatchesItsFormula) {
+  const int64_t B = 3, n = 50;
+  const auto x = randn_f32(B * n, 6, 1.0), g0 = randn_f32(B * n, 7, 0.1);
+  Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {B, n}, "beta");
+  Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {B, n}, "gbeta");
+  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
+  Tensor scratch = ops::make_l2_reg_scratch(ctx(), B * n);
+  vk::Recorder rec(ctx());
+  rec.begin();
+  ops::l2_reg(rec, tx, 0.5f, tg, loss, scratch);
+  rec.end();
+  rec.run();
+  double want_loss = 0;
+  std::vector<double> want_g(x.size());
+  for (size_t i = 0; i < x.size(); ++i) {
+    want_loss += 0.5 / B * x[i] * x[i];
+    want_g[i] = g0[i] + 2 * 0.5 / B * x[i];
+  }
+  EXPECT_NEAR(loss.download<float>()[0], want_loss, 1e-5 * want_loss);
+  expect_close(tg.download<float>(), want_g, 1e-6, "gbeta");
 }
 
 }  // namespace

@@ -8,6 +8,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=MemoryTest.*): VkTest fails any validation message.
+class MemoryTest : public VkTest {};
+
 void round_trip(vk::Context& c) {
   auto buf = vk::Buffer::create(c, 1 << 20, vk::MemoryKind::Device, "round-trip");
   std::vector<uint8_t> data(1 << 20);
@@ -27,13 +30,13 @@ void round_trip(vk::Context& c) {
   EXPECT_TRUE(std::all_of(got.begin() + 1, got.end() - 1, [](uint8_t v) { return v == 0xab; }));
 }
 
-TEST_F(VkTest, UploadDownloadRoundTrip) {
+TEST_F(MemoryTest, UploadDownloadRoundTrip) {
   auto buf = vk::Buffer::create(ctx(), 64, vk::MemoryKind::Device, "probe");
   EXPECT_EQ(buf->mapped() != nullptr, ctx().caps().unified_memory) << "unified devices map device buffers";
   round_trip(ctx());
 }
 
-TEST_F(VkTest, UploadDownloadThroughStagingAsOnDiscreteGpus) {
+TEST_F(MemoryTest, UploadDownloadThroughStagingAsOnDiscreteGpus) {
   vk::ContextOptions o;
   o.validation = true;
   o.print_validation = false;
@@ -55,7 +58,7 @@ TEST_F(VkTest, UploadDownloadThroughStagingAsOnDiscreteGpus) {
   expect_no_validation_messages(c);
 }
 
-TEST_F(VkTest, OutOfRangeCopyIsAnErrorNotACrash) {
+TEST_F(MemoryTest, OutOfRangeCopyIsAnErrorNotACrash) {
   auto buf = vk::Buffer::create(ctx(), 256, vk::MemoryKind::Device, "small");
   std::vector<uint8_t> data(300);
   try {
@@ -65,7 +68,7 @@ TEST_F(VkTest, OutOfRangeCopyIsAnErrorNotACrash) {
   EXPECT_THROW(buf->download(data.data(), 10, 250), Error);
 }
 
-TEST_F(VkTest, ArenaAlignsDoesNotOverlapAndReleasesToMark) {
+TEST_F(MemoryTest, ArenaAlignsDoesNotOverlapAndReleasesToMark) {
   vk::Arena arena(ctx(), 1 << 16, "arena");
   const uint64_t align = std::max<uint64_t>(16, ctx().caps().min_storage_buffer_offset_alignment);
   auto a = arena.allocate(10, "a");
@@ -82,7 +85,7 @@ TEST_F(VkTest, ArenaAlignsDoesNotOverlapAndReleasesToMark) {
   EXPECT_GE(arena.peak(), d.offset + d.size);
 }
 
-TEST_F(VkTest, ArenaFullErrorSaysHowMuchIsNeeded) {
+TEST_F(MemoryTest, ArenaFullErrorSaysHowMuchIsNeeded) {
   vk::Arena arena(ctx(), 4096, "tiny-arena");
   arena.allocate(4000, "first");
   try {
@@ -96,7 +99,7 @@ TEST_F(VkTest, ArenaFullErrorSaysHowMuchIsNeeded) {
   }
 }
 
-TEST_F(VkTest, RepeatedStepsAllocateNoDeviceMemory) {
+TEST_F(MemoryTest, RepeatedStepsAllocateNoDeviceMemory) {
   vk::Arena arena(ctx(), 1 << 20, "step-arena");
   Tensor x = Tensor::empty(arena, {4096}, DType::f32, "x");
   Tensor y = Tensor::empty(arena, {4096}, DType::f32, "y");
@@ -119,7 +122,7 @@ TEST_F(VkTest, RepeatedStepsAllocateNoDeviceMemory) {
   EXPECT_EQ(out.download<float>()[0], 4096.0f);
 }
 
-TEST_F(VkTest, TensorViewsShareStorage) {
+TEST_F(MemoryTest, TensorViewsShareStorage) {
   std::vector<float> v(24);
   std::iota(v.begin(), v.end(), 0.0f);
   Tensor t = Tensor::from<float>(ctx(), v, {4, 6}, "t");
@@ -141,7 +144,7 @@ TEST_F(VkTest, TensorViewsShareStorage) {
   EXPECT_EQ(mid.download<float>(), (std::vector<float>{20, 21, 22, 23}));
 }
 
-TEST_F(VkTest, TensorChecksHaveClearMessages) {
+TEST_F(MemoryTest, TensorChecksHaveClearMessages) {
   Tensor t = Tensor::empty(ctx(), {8, 3}, DType::f32, "beta");
   try {
     t.expect({8, 4}, DType::f32);

@@ -17,6 +17,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=ModelTest.*): VkTest fails any validation message.
+class ModelTest : public VkTest {};
+
 namespace fs = std::filesystem;
 
 std::string temp_path(const std::string& name) { return ::testing::TempDir() + "auface_" + name; }
@@ -410,7 +413,7 @@ TEST(Bfm, BadLandmarkFileAndBadLayoutAreClearErrors) {
 
 // ---- upload ----
 
-TEST_F(VkTest, ModelUploadsInOneAllocationWithItsLayout) {
+TEST_F(ModelTest, ModelUploadsInOneAllocationWithItsLayout) {
   const auto before = ctx().allocation_stats().allocations;
   const auto d = model::upload_model(ctx(), test_model());
   EXPECT_EQ(ctx().allocation_stats().allocations, before + 1);

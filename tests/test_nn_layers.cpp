@@ -11,6 +11,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=NnLayersTest.*): VkTest fails any validation message.
+class NnLayersTest : public VkTest {};
+
 using nn::ref::Vec;
 
 Tensor up(vk::Context& c, const Vec& v, Shape s, const char* name) {
@@ -83,14 +86,14 @@ void check_conv(vk::Context& c) {
   }
 }
 
-TEST_F(VkTest, ConvMatchesReferenceAndRepeatsBitExactly) { check_conv(ctx()); }
+TEST_F(NnLayersTest, ConvMatchesReferenceAndRepeatsBitExactly) { check_conv(ctx()); }
 
-TEST_F(VkTest, ConvGpuBuildMatchesReferenceAndRepeatsBitExactly) {
+TEST_F(NnLayersTest, ConvGpuBuildMatchesReferenceAndRepeatsBitExactly) {
   check_conv(gpu_variant_context());
   expect_no_validation_messages(gpu_variant_context());
 }
 
-TEST_F(VkTest, ConvRejectsWrongShapes) {
+TEST_F(NnLayersTest, ConvRejectsWrongShapes) {
   const nn::ConvShape s{2, 3, 8, 8, 4, 3, 3, 1, 1};
   Tensor x = zeros(ctx(), {2, 3, 8, 8}, "x"), w = zeros(ctx(), {4, 3, 3, 3}, "w"),
          bad = zeros(ctx(), {2, 4, 7, 8}, "y");
@@ -135,7 +138,7 @@ TEST(NormRef, BackwardMatchesCentralDifferences) {
   }
 }
 
-TEST_F(VkTest, NormMatchesReferenceAndRepeatsBitExactly) {
+TEST_F(NnLayersTest, NormMatchesReferenceAndRepeatsBitExactly) {
   std::vector<NormCase> cases(std::begin(kNormCases), std::end(kNormCases));
   cases.push_back({{2, 3, 23, 31, nn::NormKind::Batch}, true, true});  // planes beyond one workgroup's 1024
   uint32_t seed = 40;
@@ -192,7 +195,7 @@ TEST(PoolRef, BackwardMatchesCentralDifferences) {
                   {1e-6, 1e-6, 0});
 }
 
-TEST_F(VkTest, PoolingMatchesReferenceAndRepeatsBitExactly) {
+TEST_F(NnLayersTest, PoolingMatchesReferenceAndRepeatsBitExactly) {
   for (const nn::PoolShape s :
        {nn::PoolShape{2, 3, 7, 8, 3, 2, 1}, nn::PoolShape{1, 4, 16, 16, 3, 2, 1}, nn::PoolShape{2, 2, 5, 5, 2, 2, 0}}) {
     const int64_t nx = s.N * s.C * s.H * s.W;
@@ -242,7 +245,7 @@ TEST(LinearRef, BackwardMatchesCentralDifferences) {
                   [&](const Vec& v) { return dot(r, nn::ref::linear_forward(B, in, out, x, w, v)); }, {1e-6, 1e-6, 0});
 }
 
-TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {
+TEST_F(NnLayersTest, LinearMatchesReferenceAndRepeatsBitExactly) {
   for (const auto& shape : {std::tuple<int64_t, int64_t, int64_t>{3, 5, 4}, {8, 130, 70}, {30, 512, 257}}) {
     // Plain variables, not a structured binding: clang 14's lambdas cannot capture those.
     const int64_t B = std::get<0>(shape), in = std::get<1>(shape), out = std::get<2>(shape);
@@ -272,7 +275,7 @@ TEST_F(VkTest, LinearMatchesReferenceAndRepeatsBitExactly) {
   }
 }
 
-TEST_F(VkTest, ElementwiseOpsAndMseLoss) {
+TEST_F(NnLayersTest, ElementwiseOpsAndMseLoss) {
   const int64_t n = 5000;
   const Vec a = randn_f32(n, 23, 1.0), b = randn_f32(n, 24, 1.0);
   Tensor ta = up(ctx(), a, {n}, "a"), tb = up(ctx(), b, {n}, "b");

@@ -20,6 +20,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=NnNetTest.*): VkTest fails any validation message.
+class NnNetTest : public VkTest {};
+
 namespace fs = std::filesystem;
 
 int64_t numel_sum(const nn::ResNet& net) {
@@ -40,7 +43,7 @@ fs::path temp_dir(const char* name) {
   return d;
 }
 
-TEST_F(VkTest, ResNetLayoutMatchesTorchvision) {
+TEST_F(NnNetTest, ResNetLayoutMatchesTorchvision) {
   nn::ResNet r18(ctx(), nn::resnet_config("resnet18", 1000), 1, 224, 224, true);
   EXPECT_EQ(numel_sum(r18), 11689512);  // torchvision.models.resnet18().parameters()
   nn::ResNet r50(ctx(), nn::resnet_config("resnet50", 1000), 1, 224, 224, true);
@@ -67,7 +70,7 @@ TEST_F(VkTest, ResNetLayoutMatchesTorchvision) {
   for (const auto& q : r18.params()) EXPECT_EQ(q.decay, q.offset < r18.decay_end()) << q.name;
 }
 
-TEST_F(VkTest, MemoryPlanSharesTheArenaAndIsKnownBeforeRunning) {
+TEST_F(NnNetTest, MemoryPlanSharesTheArenaAndIsKnownBeforeRunning) {
   nn::ResNet r50(ctx(), nn::resnet_config("resnet50", 257), 30, 224, 224, true);
   const auto& p = r50.plan();
   std::printf("ResNet-50 training step, batch 30, 224x224: %s\n", p.describe().c_str());
@@ -150,13 +153,13 @@ void check_network_gradient(vk::Context& c, nn::NormKind norm, int64_t extra = 0
   }
 }
 
-TEST_F(VkTest, ResNetGradientMatchesDoubleReference) { check_network_gradient(ctx(), nn::NormKind::Batch); }
-TEST_F(VkTest, ResNetGradientMatchesDoubleReferenceGroupNorm) { check_network_gradient(ctx(), nn::NormKind::Group); }
-TEST_F(VkTest, ResNetWithExtraInputsGradientMatchesDoubleReference) {
+TEST_F(NnNetTest, ResNetGradientMatchesDoubleReference) { check_network_gradient(ctx(), nn::NormKind::Batch); }
+TEST_F(NnNetTest, ResNetGradientMatchesDoubleReferenceGroupNorm) { check_network_gradient(ctx(), nn::NormKind::Group); }
+TEST_F(NnNetTest, ResNetWithExtraInputsGradientMatchesDoubleReference) {
   check_network_gradient(ctx(), nn::NormKind::Group, 6);
 }
 
-TEST_F(VkTest, TinyResNetOverfitsFourImages) {
+TEST_F(NnNetTest, TinyResNetOverfitsFourImages) {
   nn::ResNet net(ctx(), nn::resnet_config("tiny", 8), 4, 32, 32);
   net.init(1);
   nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), nn::AdamWOptions{3e-3f, 0.9f, 0.999f, 1e-8f, 1e-4f, 10.0f});
@@ -175,7 +178,7 @@ TEST_F(VkTest, TinyResNetOverfitsFourImages) {
   EXPECT_EQ(net.batches_tracked, steps);
 }
 
-TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
+TEST_F(NnNetTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
   const fs::path dir = temp_dir("ckpt");
   const std::string ck = (dir / "step5.safetensors").string();
   const nn::AdamWOptions o{1e-3f, 0.9f, 0.999f, 1e-8f, 1e-2f, 1.0f};
@@ -224,7 +227,7 @@ TEST_F(VkTest, TrainingIsDeterministicAndCheckpointsResumeBitExactly) {
   fs::remove_all(dir);
 }
 
-TEST_F(VkTest, NonFiniteGradientSkipsTheStepAndTouchesNothing) {
+TEST_F(NnNetTest, NonFiniteGradientSkipsTheStepAndTouchesNothing) {
   nn::ResNet net(ctx(), nn::resnet_config("tiny", 4), 2, 32, 32);
   net.init(5);
   nn::AdamW opt(ctx(), net.param_count(), net.decay_end(), nn::AdamWOptions{});
@@ -256,7 +259,7 @@ TEST_F(VkTest, NonFiniteGradientSkipsTheStepAndTouchesNothing) {
 }
 
 // AdamW with clipping against a double reference on random data.
-TEST_F(VkTest, AdamWMatchesReferenceWithClippingAndDecayRange) {
+TEST_F(NnNetTest, AdamWMatchesReferenceWithClippingAndDecayRange) {
   const int64_t n = 10000, decay_end = 6000;
   const auto p0 = randn_f32(n, 30, 1.0), g0 = randn_f32(n, 31, 1.0);
   const nn::AdamWOptions o{1e-2f, 0.9f, 0.99f, 1e-8f, 0.1f, 5.0f};
@@ -288,7 +291,7 @@ TEST_F(VkTest, AdamWMatchesReferenceWithClippingAndDecayRange) {
   EXPECT_NEAR(s.grad_norm, norm, 1e-4 * norm);
 }
 
-TEST_F(VkTest, SafetensorsFormatAndCheckpointErrors) {
+TEST_F(NnNetTest, SafetensorsFormatAndCheckpointErrors) {
   const fs::path dir = temp_dir("st");
   io::SafeTensors st;
   st.tensors["b"] = io::st_f32({1, 2, 3, 4, 5, 6}, {2, 3});
@@ -356,7 +359,7 @@ TEST_F(VkTest, SafetensorsFormatAndCheckpointErrors) {
   fs::remove_all(dir);
 }
 
-TEST_F(VkTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
+TEST_F(NnNetTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
   const auto& m = test_model();
   const int64_t B = 2;
   objective::FaceHead head(ctx(), m, 224, B);

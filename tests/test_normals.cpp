@@ -10,6 +10,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=NormalsTest.*): VkTest fails any validation message.
+class NormalsTest : public VkTest {};
+
 std::vector<double> jittered_positions(const model::FaceModel& m, int64_t B, uint32_t seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, 0.1);
@@ -47,7 +50,7 @@ TEST(NormalsRef, BackwardMatchesCentralDifferences) {
   EXPECT_GT(expect_gradient("P", P, gP, loss, {1e-6, 1e-5, 37}), 10u);
 }
 
-TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
+TEST_F(NormalsTest, NormalsMatchReferenceAndAreDeterministic) {
   const auto& m = test_model();
   const int64_t B = 3, V = m.vertices;
   const auto P = jittered_positions(m, B, 4);
@@ -92,7 +95,7 @@ TEST_F(VkTest, NormalsMatchReferenceAndAreDeterministic) {
 
 // Normals computed from image-space positions (y mirrored) come back in the camera frame:
 // the same as the normals of the camera-frame positions. Front faces point at the camera.
-TEST_F(VkTest, NormalsFromImageSpaceAreCameraFrameNormals) {
+TEST_F(NormalsTest, NormalsFromImageSpaceAreCameraFrameNormals) {
   const auto& m = test_model();
   const int64_t V = m.vertices;
   std::vector<float> cam(m.mean.begin(), m.mean.end()), img(cam.size());

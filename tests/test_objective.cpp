@@ -1,8 +1,7 @@
-// The shared objective (trainer/objective/objective.h) and the optimiser the fit uses with it
-// (nn::AdamW with per-element rules): terms add up, the landmark chain matches the double
-// reference, repeated recordings are bit-identical, a landmark fit recorded once and
-// resubmitted recovers a face, and AdamW's rules (learning-rate scale, freeze, bounds) follow
-// their formulas.
+// The shared objective (trainer/objective/objective.h): terms add up, the landmark chain matches
+// the double reference, repeated recordings are bit-identical, a landmark fit recorded once and
+// resubmitted recovers a face. AdamW's rules: test_optim.cpp; the landmark solver:
+// test_landmark_solver.cpp.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -15,6 +14,7 @@
 #include "model_fixtures.h"
 #include "nn/optim.h"
 #include "objective/objective.h"
+#include "objective_rig.h"
 #include "ops/assemble.h"
 #include "ops/losses.h"
 #include "ops/project.h"
@@ -23,99 +23,11 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=ObjectiveTest.*): VkTest fails any validation message.
+class ObjectiveTest : public VkTest {};
+
 using objective::Term;
 using render::Group;
-
-// Coefficients of B faces of the test model near the default: random identity, AUs, pose.
-std::vector<render::FaceParams> random_faces(const model::FaceModel& m, int64_t B, int64_t size, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1, 1);
-  std::vector<render::FaceParams> out;
-  for (int64_t b = 0; b < B; ++b) {
-    render::FaceParams p = render::default_params(m, size);
-    for (auto& x : p.beta) x = 1.2f * u(rng);
-    for (auto& x : p.alpha) x = 0.4f + 0.3f * u(rng);
-    for (auto& x : p.eta) x += 0.05f * u(rng);
-    for (auto& x : p.delta) x = 0.4f * u(rng);
-    p.pose[0] = 0.1f * u(rng), p.pose[1] = 0.3f * u(rng), p.pose[2] = 0.1f * u(rng);
-    p.pose[4] += 2 * u(rng), p.pose[5] += 2 * u(rng);
-    out.push_back(p);
-  }
-  return out;
-}
-
-// An objective over B = 2 faces at 40 x 40 whose targets (image, landmarks) are renders of
-// other faces, with AU labels for L_au-label.
-struct Rig {
-  objective::Objective obj;
-  Tensor grad;
-  render::Coefficients g;
-  // pinhole: both faces seen through pinholes of focal 60 and 90 px (strong perspective on 40 px).
-  Rig(vk::Context& ctx, const model::FaceModel& m, bool pinhole = false) : obj(ctx, m, 2, raster()) {
-    render::FaceRenderer target(ctx, m, 2, raster());
-    auto faces_with_cameras = [&](uint32_t seed) {
-      auto f = random_faces(m, 2, 40, seed);
-      for (int64_t b = 0; b < 2 && pinhole; ++b) f[size_t(b)].camera = render::pinhole(60.0 + 30.0 * b, 19.0, 22.0);
-      return f;
-    };
-    target.render(faces_with_cameras(5));
-    std::vector<float> rgb, lm;
-    for (int64_t b = 0; b < 2; ++b) {
-      const auto img = target.image(b, {0.3f, 0.3f, 0.3f});
-      rgb.insert(rgb.end(), img.pixels.begin(), img.pixels.end());
-      const auto l = target.landmarks_2d(b);
-      lm.insert(lm.end(), l.begin(), l.end());
-    }
-    obj.images().upload(rgb);
-    obj.landmarks().upload(lm);
-    std::vector<float> labels(size_t(2 * m.au_count()), 9.0f);
-    labels[0] = 1, labels[1] = 0, labels[size_t(m.au_count()) + 2] = 1;
-    obj.au_labels().upload(labels);
-    // The params term's targets: the target renders' shape coefficients.
-    const auto truth = faces_with_cameras(5);
-    std::vector<float> tb, ta;
-    for (const auto& f : truth) {
-      tb.insert(tb.end(), f.beta.begin(), f.beta.end());
-      ta.insert(ta.end(), f.alpha.begin(), f.alpha.end());
-    }
-    obj.target_beta().upload(tb);
-    obj.target_alpha().upload(ta);
-    const auto faces = faces_with_cameras(9);
-    for (int64_t b = 0; b < 2; ++b) obj.renderer().set_params(b, faces[size_t(b)]);
-    grad = Tensor::empty(ctx, {obj.layout().size}, DType::f32, "grad");
-    grad.fill(0.0f);
-    g = render::Coefficients::views(grad, obj.layout(), "d ");
-  }
-  static ops::RasterOptions raster() {
-    ops::RasterOptions o;
-    o.width = o.height = 40;
-    return o;
-  }
-  std::vector<float> run(vk::Context& ctx, const objective::LossWeights& w) {
-    vk::Recorder rec(ctx);
-    rec.begin();
-    obj.record(rec, obj.renderer().coefficients(), g, w);
-    rec.end();
-    rec.run();
-    return grad.download<float>();
-  }
-};
-
-objective::LossWeights all_terms() {
-  objective::LossWeights w;
-  w[Term::Image] = 1.0f;
-  w[Term::Landmark] = 3e-2f;
-  w[Term::Deformation] = 1e-2f;
-  w[Term::Identity] = 0.1f;
-  w[Term::SparseBeta] = 1e-3f;
-  w[Term::SparseAlpha] = 1e-3f;
-  w[Term::SparseDelta] = 1e-3f;
-  w[Term::AuLabel] = 0.1f;
-  w[Term::AuCorr] = 0.1f;
-  w[Term::Temporal] = 0.1f;
-  w[Term::Params] = 0.1f;
-  return w;
-}
 
 // Each term recorded alone gives the value it has in the full objective, and the full
 // objective's gradient is the sum of the terms' gradients. The image term brings the landmark
@@ -150,9 +62,9 @@ void check_terms_add_up(vk::Context& ctx, bool pinhole) {
   EXPECT_NEAR(objective::Objective::total(v_all), std::accumulate(v_all.begin(), v_all.end(), 0.0), 1e-12);
 }
 
-TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTerms) { check_terms_add_up(ctx(), false); }
+TEST_F(ObjectiveTest, ObjectiveGradientIsTheSumOfItsTerms) { check_terms_add_up(ctx(), false); }
 // With pinhole cameras: the 68-row chain and the full chain (normals in the weak frame) agree.
-TEST_F(VkTest, ObjectiveGradientIsTheSumOfItsTermsWithPinholeCameras) { check_terms_add_up(ctx(), true); }
+TEST_F(ObjectiveTest, ObjectiveGradientIsTheSumOfItsTermsWithPinholeCameras) { check_terms_add_up(ctx(), true); }
 
 // The landmark term alone (68-row chain) against the double reference of the whole chain:
 // assemble, project, the weighted landmark loss and both backward passes.
@@ -195,10 +107,12 @@ void check_landmark_chain(vk::Context& ctx, bool pinhole) {
     for (float x : part(gr)) ASSERT_EQ(x, 0.0f) << "no landmark gradient reaches " << render::group_name(gr);
 }
 
-TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReference) { check_landmark_chain(ctx(), false); }
-TEST_F(VkTest, ObjectiveLandmarkChainMatchesTheReferenceWithPinholeCameras) { check_landmark_chain(ctx(), true); }
+TEST_F(ObjectiveTest, ObjectiveLandmarkChainMatchesTheReference) { check_landmark_chain(ctx(), false); }
+TEST_F(ObjectiveTest, ObjectiveLandmarkChainMatchesTheReferenceWithPinholeCameras) {
+  check_landmark_chain(ctx(), true);
+}
 
-TEST_F(VkTest, ObjectiveRejectsBadWeightsAndGroups) {
+TEST_F(ObjectiveTest, ObjectiveRejectsBadWeightsAndGroups) {
   Rig s(ctx(), test_model());
   vk::Recorder rec(ctx());
   rec.begin();
@@ -221,7 +135,7 @@ TEST_F(VkTest, ObjectiveRejectsBadWeightsAndGroups) {
 // Landmarks of faces with known identity, AUs and pose; pose, beta and alpha fitted from the
 // mean face: the objective's landmark chain and AdamW over the coefficient buffer, recorded
 // once and resubmitted every step (the learning rate is the only thing the host changes).
-TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
+TEST_F(ObjectiveTest, LandmarkFitRecoversTheProjectedLandmarks) {
   const auto& fm = test_model();
   const int64_t B = 2, V = fm.vertices;
   std::mt19937 rng(42);
@@ -295,54 +209,7 @@ TEST_F(VkTest, LandmarkFitRecoversTheProjectedLandmarks) {
 
 // AdamW with rules: element i steps with lr * scale_i (0: neither it nor its moments change)
 // and is clamped to [lower_i, upper_i]; decoupled weight decay on [0, decay_end).
-TEST_F(VkTest, AdamWRulesScaleFreezeAndBoundTheStep) {
-  const int64_t n = 96;
-  const auto x = randn_f32(n, 11, 0.5), g0 = randn_f32(n, 12, 1.0);
-  Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {n}, "x");
-  Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {n}, "g");
-  nn::AdamW opt(ctx(), n, n / 2, nn::AdamWOptions{0.1f, 0.9f, 0.999f, 1e-8f, 0.1f, 0.0f});
-  std::vector<nn::ElementRule> rules(static_cast<size_t>(n));
-  for (int64_t i = 0; i < n; ++i) {
-    if (i % 3 == 1) rules[size_t(i)].lr_scale = 2.0f;
-    if (i % 3 == 2) rules[size_t(i)] = nn::ElementRule{1.0f, 0.0f, 0.3f};
-    if (i % 8 == 7) rules[size_t(i)].lr_scale = 0.0f;
-  }
-  opt.set_rules(rules);
-  vk::Recorder rec(ctx());
-  rec.begin();
-  opt.record(rec, tx, tg);
-  rec.end();
-  rec.run();
-  const auto got = tx.download<float>(), m = opt.m().download<float>();
-  int low = 0, high = 0;
-  for (int64_t i = 0; i < n; ++i) {
-    const auto& r = rules[size_t(i)];
-    const double g = g0[i], adam = (0.1 * g / 0.1) / (std::sqrt(0.001 * g * g / 0.001) + 1e-8);
-    const double wd = i < n / 2 ? 0.1 : 0.0;
-    double want = x[i] - 0.1 * r.lr_scale * (adam + wd * x[i]);
-    if (r.lr_scale == 0) {
-      ASSERT_EQ(got[i], float(x[i])) << i;
-      ASSERT_EQ(m[i], 0.0f) << "frozen moments " << i;
-      continue;
-    }
-    want = std::clamp(want, double(r.lower), double(r.upper));
-    low += want == 0.0;
-    high += want == double(r.upper);
-    ASSERT_NEAR(got[i], want, 1e-5) << i;
-  }
-  EXPECT_GT(low, 3);  // the random start reaches both bounds
-  EXPECT_GT(high, 1);
-  EXPECT_THROW(opt.set_rules(std::vector<nn::ElementRule>(size_t(n), nn::ElementRule{1.0f, 1.0f, 0.0f})), InputError);
-  EXPECT_THROW(opt.set_rules(std::vector<nn::ElementRule>(3)), InputError);
-  opt.reset();
-  EXPECT_EQ(opt.status().step, 0u);
-  for (float v : opt.v().download<float>()) ASSERT_EQ(v, 0.0f);
-}
-
-// The temporal term over the two faces as consecutive frames: w / B sum_b |alpha_b -
-// alpha_{b-1}|^2 from b = 1, or from b = 0 against an anchor; its value and gradient against
-// the formula in double, central differences of the GPU value, and bit-identical reruns.
-TEST_F(VkTest, ObjectiveTemporalTermMatchesItsFormula) {
+TEST_F(ObjectiveTest, ObjectiveTemporalTermMatchesItsFormula) {
   const auto& m = test_model();
   Rig s(ctx(), m);
   const int64_t K = m.au_count(), B = 2;
@@ -403,7 +270,7 @@ TEST_F(VkTest, ObjectiveTemporalTermMatchesItsFormula) {
 // The params term: w / B sum_b |beta_b - beta*_b|^2 + |alpha_b - alpha*_b|^2 against the
 // uploaded targets; value and gradient against the formula in double, central differences of
 // the GPU value, no gradient outside beta and alpha, bit-identical reruns.
-TEST_F(VkTest, ObjectiveParamsTermMatchesItsFormula) {
+TEST_F(ObjectiveTest, ObjectiveParamsTermMatchesItsFormula) {
   const auto& m = test_model();
   Rig s(ctx(), m);
   const int64_t K = m.au_count(), N = s.obj.target_beta().dim(1), B = 2;
@@ -458,7 +325,7 @@ TEST_F(VkTest, ObjectiveParamsTermMatchesItsFormula) {
 // freeze_eta: with the AU blendshapes of a fixed eta materialised, every term's value and the
 // gradient of every group but eta (then zero) are those of the general chain; images with
 // different eta are refused (the general chain stays).
-TEST_F(VkTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
+TEST_F(ObjectiveTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
   const auto& m = test_model();
   Rig s(ctx(), m);
   EXPECT_FALSE(s.obj.freeze_eta(s.obj.renderer().coefficients())) << "the rig's images have different eta";
@@ -497,207 +364,5 @@ TEST_F(VkTest, ObjectiveWithFrozenEtaMatchesTheGeneralChain) {
 }
 
 // l2_reg: lambda / B |x|^2 with its gradient added.
-TEST_F(VkTest, L2RegularizerMatchesItsFormula) {
-  const int64_t B = 3, n = 50;
-  const auto x = randn_f32(B * n, 6, 1.0), g0 = randn_f32(B * n, 7, 0.1);
-  Tensor tx = Tensor::from<float>(ctx(), to_f32(x), {B, n}, "beta");
-  Tensor tg = Tensor::from<float>(ctx(), to_f32(g0), {B, n}, "gbeta");
-  Tensor loss = Tensor::empty(ctx(), {1}, DType::f32, "loss");
-  Tensor scratch = ops::make_l2_reg_scratch(ctx(), B * n);
-  vk::Recorder rec(ctx());
-  rec.begin();
-  ops::l2_reg(rec, tx, 0.5f, tg, loss, scratch);
-  rec.end();
-  rec.run();
-  double want_loss = 0;
-  std::vector<double> want_g(x.size());
-  for (size_t i = 0; i < x.size(); ++i) {
-    want_loss += 0.5 / B * x[i] * x[i];
-    want_g[i] = g0[i] + 2 * 0.5 / B * x[i];
-  }
-  EXPECT_NEAR(loss.download<float>()[0], want_loss, 1e-5 * want_loss);
-  expect_close(tg.download<float>(), want_g, 1e-6, "gbeta");
-}
-
-// The landmark stage's CPU solver (trainer/fit/landmark_solver.h) minimises the objective's own
-// terms: its energy equals what the GPU objective reports for the same coefficients.
-fit::LandmarkProblem landmark_problem(Rig& s, float w_lmk) {
-  fit::LandmarkProblem p;
-  p.targets = s.obj.landmarks().download<float>();
-  p.landmark_weights = ops::landmark_weights("deep3d");
-  p.center = s.obj.renderer().center();
-  p.w_landmark = w_lmk, p.w_beta = 1e-3, p.w_alpha = 1e-3;
-  p.alpha_lower = 0, p.alpha_upper = 1e30;
-  return p;
-}
-
-TEST_F(VkTest, LandmarkSolverEnergyIsTheObjectives) {
-  const auto& m = test_model();
-  Rig s(ctx(), m);
-  objective::LossWeights w;
-  w[Term::Landmark] = 3e-2f;
-  w[Term::SparseBeta] = w[Term::SparseAlpha] = 1e-3f;
-  s.obj.set_options({"deep3d"});
-  s.run(ctx(), w);
-  const auto v = s.obj.values();
-  const auto e = fit::landmark_energy(m, landmark_problem(s, 3e-2f), random_faces(m, 2, 40, 9));
-  EXPECT_NEAR(e.landmark, v[size_t(Term::Landmark)], 1e-5 * v[size_t(Term::Landmark)]);
-  EXPECT_NEAR(e.sp_beta, v[size_t(Term::SparseBeta)], 1e-5 * v[size_t(Term::SparseBeta)]);
-  EXPECT_NEAR(e.sp_alpha, v[size_t(Term::SparseAlpha)], 1e-5 * v[size_t(Term::SparseAlpha)]);
-  // Each image with its own landmark vertices (contour landmarks on the lines of
-  // model/contour.h): image 0 the innermost vertex of every line, image 1 the second.
-  const model::ContourLines c = model::contour_lines(m);
-  fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
-  int moved = 0;
-  for (int64_t b = 0; b < 2; ++b) {
-    std::vector<uint32_t> lv = m.landmarks;
-    for (int j = 0; j < model::kContourLandmarks; ++j) {
-      const auto& line = c.lines[size_t(j)];
-      lv[size_t(j)] = b == 0 ? line.back() : line[std::min<size_t>(1, line.size() - 1)];
-      moved += lv[size_t(j)] != m.landmarks[size_t(j)];
-    }
-    s.obj.set_landmark_vertices(b, lv);
-    EXPECT_EQ(s.obj.renderer().landmark_vertices(b), lv);
-    p.vertices.insert(p.vertices.end(), lv.begin(), lv.end());
-  }
-  EXPECT_GT(moved, 8);  // the test model's lines are not empty
-  s.run(ctx(), w);
-  const auto v2 = s.obj.values();
-  const auto e2 = fit::landmark_energy(m, p, random_faces(m, 2, 40, 9));
-  EXPECT_NE(v2[size_t(Term::Landmark)], v[size_t(Term::Landmark)]);
-  EXPECT_NEAR(e2.landmark, v2[size_t(Term::Landmark)], 1e-5 * v2[size_t(Term::Landmark)]);
-  // The full render chain (with the image term) reads the same vertices.
-  w[Term::Image] = 1.0f;
-  s.run(ctx(), w);
-  EXPECT_NEAR(s.obj.values()[size_t(Term::Landmark)], v2[size_t(Term::Landmark)], 1e-5 * v2[size_t(Term::Landmark)]);
-  // A vertex that is no landmark candidate is refused, naming it.
-  const auto candidates = c.vertices();
-  uint32_t stray = 0;
-  while (std::binary_search(candidates.begin(), candidates.end(), stray) ||
-         std::find(m.landmarks.begin(), m.landmarks.end(), stray) != m.landmarks.end())
-    ++stray;
-  std::vector<uint32_t> bad = m.landmarks;
-  bad[3] = stray;
-  EXPECT_THROW(s.obj.set_landmark_vertices(0, bad), InputError);
-}
-
-// From the mean face, Levenberg-Marquardt reaches a stationary point of the landmark stage:
-// every free unknown's derivative (central differences of the energy) is near zero, the
-// energy falls at every accepted step, alpha stays in its bounds and the shared beta is one.
-TEST_F(VkTest, LandmarkSolverReachesAStationaryPoint) {
-  const auto& m = test_model();
-  Rig s(ctx(), m);
-  const fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
-  std::vector<render::FaceParams> x;
-  for (int b = 0; b < 2; ++b) x.push_back(random_faces(m, 1, 40, 30)[0]);
-  for (auto& q : x) std::fill(q.beta.begin(), q.beta.end(), 0.0f), std::fill(q.alpha.begin(), q.alpha.end(), 0.0f);
-  const auto total = [&](const std::vector<render::FaceParams>& y) {
-    const auto e = fit::landmark_energy(m, p, y);
-    return e.landmark + e.sp_beta + e.sp_alpha;
-  };
-  // Numeric derivatives along each unknown (a shared beta moves in both photos at once).
-  const auto gradient = [&](const std::vector<render::FaceParams>& y, bool skip_bound) {
-    std::vector<double> g;
-    const auto d = [&](auto&& set) {
-      auto a = y, b = y;
-      set(a, 1e-3f), set(b, -1e-3f);
-      g.push_back((total(a) - total(b)) / 2e-3);
-    };
-    for (size_t i = 0; i < 6; ++i)
-      for (size_t k = 0; k < 2; ++k) d([&](auto& z, float h) { z[k].pose[i] += h; });
-    for (size_t n = 0; n < y[0].beta.size(); ++n) d([&](auto& z, float h) { z[0].beta[n] += h, z[1].beta[n] += h; });
-    for (size_t k = 0; k < 2; ++k)
-      for (size_t j = 0; j < y[k].alpha.size(); ++j)
-        if (!skip_bound || y[k].alpha[j] > 0) d([&](auto& z, float h) { z[k].alpha[j] += h; });
-    return g;
-  };
-  const auto norm = [](const std::vector<double>& g) {
-    double s2 = 0;
-    for (double v : g) s2 += v * v;
-    return std::sqrt(s2);
-  };
-  const double g0 = norm(gradient(x, false)), e0 = total(x);
-  const auto rep = fit::solve_landmarks(m, p, x);
-  ASSERT_GE(rep.energy.size(), 3u);
-  EXPECT_DOUBLE_EQ(rep.energy.front(), e0);
-  for (size_t i = 1; i < rep.energy.size(); ++i) EXPECT_LT(rep.energy[i], rep.energy[i - 1]) << "step " << i;
-  EXPECT_NEAR(rep.energy.back(), total(x), 1e-9 * e0);
-  EXPECT_LT(rep.energy.back(), 0.05 * e0);
-  EXPECT_LE(rep.iterations, 30);
-  EXPECT_EQ(x[0].beta, x[1].beta);
-  for (const auto& q : x)
-    for (float a : q.alpha) EXPECT_GE(a, 0.0f);
-  EXPECT_LT(norm(gradient(x, true)), 1e-3 * g0) << "not stationary (start |g| " << g0 << ")";
-  // An alpha held at its bound has a derivative pointing outside (>= 0), as the active set says.
-  for (size_t k = 0; k < 2; ++k)
-    for (size_t j = 0; j < x[k].alpha.size(); ++j)
-      if (x[k].alpha[j] == 0) {
-        auto up = x;
-        up[k].alpha[j] += 1e-3f;
-        EXPECT_GE(total(up) - total(x), -1e-9 * e0) << "alpha " << j << " of photo " << k;
-      }
-}
-
-// Frozen groups stay, separate identities are separate problems, and the fit refuses the
-// solver for terms it does not take (auto falls back to adam).
-TEST_F(VkTest, LandmarkSolverFreezesSeparatesAndRefuses) {
-  const auto& m = test_model();
-  Rig s(ctx(), m);
-  fit::LandmarkProblem p = landmark_problem(s, 3e-2f);
-  const auto start = random_faces(m, 2, 40, 31);
-  p.train_beta = false;
-  auto x = start;
-  fit::solve_landmarks(m, p, x);
-  EXPECT_EQ(x[0].beta, start[0].beta);
-  EXPECT_EQ(x[1].beta, start[1].beta);
-  EXPECT_NE(x[0].pose, start[0].pose);
-  p.train_beta = true;
-  p.share_identity = false;
-  x = start;
-  fit::solve_landmarks(m, p, x);
-  EXPECT_NE(x[0].beta, x[1].beta);
-  // Photo 1 solved alone (its own problem, the same weights) lands where it landed in the pair.
-  fit::LandmarkProblem p1 = p;
-  p1.targets.erase(p1.targets.begin(), p1.targets.begin() + 2 * model::kLandmarks);
-  p1.w_landmark = p.w_landmark / 2, p1.w_beta = p.w_beta / 2, p1.w_alpha = p.w_alpha / 2;  // the 1 / B of each term
-  std::vector<render::FaceParams> y = {start[1]};
-  fit::solve_landmarks(m, p1, y);
-  EXPECT_EQ(y[0].beta, x[1].beta);
-  EXPECT_EQ(y[0].pose, x[1].pose);
-
-  // A start outside the bounds is projected and solved from there.
-  p.share_identity = true, p.beta_lower = -1, p.beta_upper = 1;
-  x = start;
-  x[0].beta[0] = x[1].beta[0] = 5.0f;
-  x[0].alpha[0] = -2.0f;
-  const auto rep = fit::solve_landmarks(m, p, x);
-  EXPECT_GT(rep.energy.size(), 1u);
-  for (const auto& q : x) {
-    for (float b : q.beta) EXPECT_LE(std::abs(b), 1.0f);
-    for (float a : q.alpha) EXPECT_GE(a, 0.0f);
-  }
-
-  fit::FitOptions o;
-  EXPECT_EQ(fit::fit_stages(o)[0].solver, "gauss-newton");
-  // The landmark stage's identity prior is the MAP weight of its noise; the image stage keeps w_beta.
-  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseBeta], 1.5f * 1.5f * 3e-2f / 68);
-  EXPECT_FLOAT_EQ(fit::fit_stages(o)[1].weights[Term::SparseBeta], 1e-4f);
-  o.landmark_sigma_px = 0;
-  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseBeta], 1e-4f);
-  o.landmark_sigma_px = -1;
-  EXPECT_THROW(fit::fit_stages(o), InputError);
-  o.landmark_sigma_px = 1.5f;
-  o.w_au_corr = 1e-3f;
-  EXPECT_EQ(fit::fit_stages(o)[0].solver, "adam");
-  o.landmark_solver = "gauss-newton";
-  EXPECT_THROW(fit::fit_stages(o), InputError);
-  o.w_au_corr = 0, o.fit_eta = true;
-  EXPECT_THROW(fit::fit_stages(o), InputError);
-  o.fit_eta = false, o.landmark_solver = "newton";
-  EXPECT_THROW(fit::fit_stages(o), InputError);
-  o.landmark_solver = "adam";
-  EXPECT_EQ(fit::fit_stages(o)[0].solver, "adam");
-}
-
 }  // namespace
 }  // namespace auface::test

@@ -10,6 +10,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=ProjectTest.*): VkTest fails any validation message.
+class ProjectTest : public VkTest {};
+
 std::vector<double> random_vec(size_t n, uint32_t seed, double scale) { return randn_f32(n, seed, scale); }
 
 std::vector<double> random_pose(int64_t B, uint32_t seed) {
@@ -141,7 +144,7 @@ TEST(ProjectRef, WeakFrameInvertsThePerspectiveAndDifferentiates) {
                   {1e-6, 1e-6, 3});
 }
 
-TEST_F(VkTest, WeakFrameMatchesReferenceAndIsDeterministic) {
+TEST_F(ProjectTest, WeakFrameMatchesReferenceAndIsDeterministic) {
   const int64_t B = 3, V = 700;
   const auto cam = random_cameras(B, 41);
   const auto X = ops::ref::project_forward(B, V, random_pose(B, 42), random_vec(B * V * 3, 43, 5.0), {0, 0, 0}, cam);
@@ -204,11 +207,11 @@ void check_project_on_gpu(vk::Context& ctx, const std::vector<double>& cam, uint
   expect_rerun_identical(rec, {&tX, &tgS, &tgp});
 }
 
-TEST_F(VkTest, ProjectMatchesReferenceAndIsDeterministic) {
+TEST_F(ProjectTest, ProjectMatchesReferenceAndIsDeterministic) {
   for (int64_t V : {1000, 5000}) check_project_on_gpu(ctx(), std::vector<double>(3 * 3, 0.0), 7, V);
 }
 
-TEST_F(VkTest, PinholeProjectMatchesReferenceAndIsDeterministic) {
+TEST_F(ProjectTest, PinholeProjectMatchesReferenceAndIsDeterministic) {
   for (int64_t V : {1000, 5000}) check_project_on_gpu(ctx(), random_cameras(3, 21), 17, V);
 }
 

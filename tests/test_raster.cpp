@@ -11,6 +11,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=RasterTest.*): VkTest fails any validation message.
+class RasterTest : public VkTest {};
+
 std::vector<float> f32(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
 
 struct Rendered {
@@ -43,7 +46,7 @@ std::vector<double> project_test_face(const model::FaceModel& m, int64_t B, doub
   return ops::ref::project_forward(B, m.vertices, pose, S, ops::model_center(m.mean, m.landmarks));
 }
 
-TEST_F(VkTest, RasterizeAndInterpolateMatchReference) {
+TEST_F(RasterTest, RasterizeAndInterpolateMatchReference) {
   const auto& m = test_model();
   const int64_t B = 2, V = m.vertices, C = 3;
   ops::RasterOptions o;
@@ -82,7 +85,7 @@ TEST_F(VkTest, RasterizeAndInterpolateMatchReference) {
   expect_same_bits("rast", got.rast, again.rast);
 }
 
-TEST_F(VkTest, BackFacesAreCulledAndNearestSurfaceWins) {
+TEST_F(RasterTest, BackFacesAreCulledAndNearestSurfaceWins) {
   const auto& m = test_model();
   const int64_t V = m.vertices;
   ops::RasterOptions o;
@@ -107,7 +110,7 @@ TEST_F(VkTest, BackFacesAreCulledAndNearestSurfaceWins) {
   EXPECT_NEAR(r.rast[4 * (5 * 32 + 5) + 2], 5.0f, 1e-5);
 }
 
-TEST_F(VkTest, OffscreenAndDegenerateTrianglesAreHarmless) {
+TEST_F(RasterTest, OffscreenAndDegenerateTrianglesAreHarmless) {
   ops::RasterOptions o;
   o.width = o.height = 16;
   o.cull_back_faces = false;
@@ -163,7 +166,7 @@ TEST(InterpolateRef, BackwardMatchesCentralDifferences) {
   expect_gradient("attr", s.attr, ga, [&](const std::vector<double>& a) { return loss(a, s.X); }, {1e-5, 1e-6, 11});
 }
 
-TEST_F(VkTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
+TEST_F(RasterTest, InterpolateBackwardMatchesReferenceAndIsDeterministic) {
   const auto& m = test_model();
   Scene s = make_scene();
   auto f = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };

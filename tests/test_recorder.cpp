@@ -8,7 +8,10 @@
 namespace auface::test {
 namespace {
 
-TEST_F(VkTest, ThousandDependentDispatchesInOneSubmission) {
+// The module's tests (--gtest_filter=RecorderTest.*): VkTest fails any validation message.
+class RecorderTest : public VkTest {};
+
+TEST_F(RecorderTest, ThousandDependentDispatchesInOneSubmission) {
   const int64_t n = 4099;  // not a multiple of 4: the scalar kernel
   Tensor x = Tensor::empty(ctx(), {n}, DType::f32, "ones");
   Tensor y = Tensor::empty(ctx(), {n}, DType::f32, "acc");
@@ -29,7 +32,7 @@ TEST_F(VkTest, ThousandDependentDispatchesInOneSubmission) {
   EXPECT_EQ(got.back(), 2000.0f);
 }
 
-TEST_F(VkTest, IndependentDispatchesGetNoBarrier) {
+TEST_F(RecorderTest, IndependentDispatchesGetNoBarrier) {
   Tensor x = Tensor::from<float>(ctx(), random_floats(1024, 1), {1024}, "x");
   std::vector<Tensor> ys;
   for (int i = 0; i < 4; ++i) {
@@ -49,7 +52,7 @@ TEST_F(VkTest, IndependentDispatchesGetNoBarrier) {
   for (int i = 0; i < 1024; ++i) ASSERT_FLOAT_EQ(y1[i], 3.0f * xv[i]);
 }
 
-TEST_F(VkTest, WriteAfterReadInsertsBarrier) {
+TEST_F(RecorderTest, WriteAfterReadInsertsBarrier) {
   Tensor a = Tensor::from<float>(ctx(), std::vector<float>(64, 1.0f), {64}, "a");
   Tensor b = Tensor::from<float>(ctx(), std::vector<float>(64, 0.0f), {64}, "b");
   Tensor c = Tensor::from<float>(ctx(), std::vector<float>(64, 5.0f), {64}, "c");
@@ -64,7 +67,7 @@ TEST_F(VkTest, WriteAfterReadInsertsBarrier) {
   EXPECT_EQ(a.download<float>()[0], 6.0f);
 }
 
-TEST_F(VkTest, DisjointViewsOfOneBufferNeedNoBarrier) {
+TEST_F(RecorderTest, DisjointViewsOfOneBufferNeedNoBarrier) {
   Tensor big = Tensor::empty(ctx(), {2, 256}, DType::f32, "big");
   big.fill(0.0f);
   Tensor x = Tensor::from<float>(ctx(), std::vector<float>(256, 2.0f), {256}, "x");
@@ -80,7 +83,7 @@ TEST_F(VkTest, DisjointViewsOfOneBufferNeedNoBarrier) {
   EXPECT_EQ(v[511], 2.0f);
 }
 
-TEST_F(VkTest, FillCopyAndKernelsOrderCorrectly) {
+TEST_F(RecorderTest, FillCopyAndKernelsOrderCorrectly) {
   Tensor a = Tensor::empty(ctx(), {1000}, DType::f32, "a");
   Tensor b = Tensor::empty(ctx(), {1000}, DType::f32, "b");
   float three = 3.0f;
@@ -102,7 +105,7 @@ TEST_F(VkTest, FillCopyAndKernelsOrderCorrectly) {
   rec.end();
 }
 
-TEST_F(VkTest, RecorderMisuseIsAnError) {
+TEST_F(RecorderTest, RecorderMisuseIsAnError) {
   vk::Recorder rec(ctx());
   EXPECT_THROW(rec.submit(), Error);
   Tensor x = Tensor::empty(ctx(), {4}, DType::f32, "x");
@@ -113,7 +116,7 @@ TEST_F(VkTest, RecorderMisuseIsAnError) {
   rec.end();
 }
 
-TEST_F(VkTest, TimestampsAreSane) {
+TEST_F(RecorderTest, TimestampsAreSane) {
   const int64_t n = 1 << 20;
   Tensor x = Tensor::from<float>(ctx(), random_floats(n, 3), {n}, "x");
   Tensor y = Tensor::from<float>(ctx(), random_floats(n, 4), {n}, "y");
@@ -143,7 +146,7 @@ TEST_F(VkTest, TimestampsAreSane) {
   EXPECT_EQ(rec.timing_overflow(), 0u);
 }
 
-TEST_F(VkTest, TotalTimingBracketsTheSubmission) {
+TEST_F(RecorderTest, TotalTimingBracketsTheSubmission) {
   const int64_t n = 1 << 20;
   Tensor x = Tensor::from<float>(ctx(), random_floats(n, 3), {n}, "x");
   Tensor y = Tensor::from<float>(ctx(), random_floats(n, 4), {n}, "y");
@@ -162,7 +165,7 @@ TEST_F(VkTest, TotalTimingBracketsTheSubmission) {
   EXPECT_LE(rec.gpu_total_ns(), wall_ns * 1.05 + 1e5);
 }
 
-TEST_F(VkTest, TimingCapacityOverflowIsCounted) {
+TEST_F(RecorderTest, TimingCapacityOverflowIsCounted) {
   Tensor x = Tensor::empty(ctx(), {64}, DType::f32, "x");
   Tensor y = Tensor::empty(ctx(), {64}, DType::f32, "y");
   vk::RecorderOptions opt;
@@ -177,7 +180,7 @@ TEST_F(VkTest, TimingCapacityOverflowIsCounted) {
   EXPECT_EQ(rec.timing_overflow(), 2u);
 }
 
-TEST_F(VkTest, LongGridsFoldIntoTwoDimensions) {
+TEST_F(RecorderTest, LongGridsFoldIntoTwoDimensions) {
   const vk::Groups g = vk::groups_1d(ctx(), 70000);
   EXPECT_LE(g.x, ctx().caps().max_workgroup_count[0]);
   EXPECT_GE(g.total(), 70000u);

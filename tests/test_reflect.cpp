@@ -6,6 +6,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=ReflectTest.*): VkTest fails any validation message.
+class ReflectTest : public VkTest {};
+
 TEST(Reflect, AxpyBindingsAccessAndPushSize) {
   const auto L = vk::reflect_spirv(vk::find_spirv("axpy"), "axpy");
   ASSERT_EQ(L.bindings.size(), 2u);
@@ -52,14 +55,14 @@ TEST(Reflect, MalformedModulesAreRejectedWithTheKernelName) {
   EXPECT_THROW(vk::reflect_spirv(truncated, "truncated"), Error);
 }
 
-TEST_F(VkTest, UnknownKernelListsTheKnownOnes) {
+TEST_F(ReflectTest, UnknownKernelListsTheKnownOnes) {
   try {
     ctx().kernel("no_such_kernel");
     FAIL();
   } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("axpy"), std::string::npos) << e.what(); }
 }
 
-TEST_F(VkTest, PushConstantMirrorMismatchIsCaught) {
+TEST_F(ReflectTest, PushConstantMirrorMismatchIsCaught) {
   Tensor x = Tensor::empty(ctx(), {16}, DType::f32, "x");
   Tensor y = Tensor::empty(ctx(), {16}, DType::f32, "y");
   vk::Recorder rec(ctx());

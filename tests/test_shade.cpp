@@ -12,6 +12,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=ShadeTest.*): VkTest fails any validation message.
+class ShadeTest : public VkTest {};
+
 struct Case {
   int64_t B, V, A;
   std::vector<double> delta, gamma, N, gC;
@@ -127,12 +130,12 @@ std::vector<float> per_channel_basis(int64_t fields, int64_t V, uint32_t seed) {
   return basis;
 }
 
-TEST_F(VkTest, ShadeMatchesReferenceAndIsDeterministic) {
+TEST_F(ShadeTest, ShadeMatchesReferenceAndIsDeterministic) {
   const auto& m = test_model();
   expect_shade_matches_reference(ctx(), m.albedo_mean, m.albedo_basis, make_case(m, 3, 2), false);
 }
 
-TEST_F(VkTest, ShadeWithAPerChannelBasisMatchesReferenceInBothLayouts) {
+TEST_F(ShadeTest, ShadeWithAPerChannelBasisMatchesReferenceInBothLayouts) {
   // 4 fields (12 modes): the backward's second invocation owns one field and two clamped rows.
   model::FaceModel m = test_model();
   m.albedo_basis = per_channel_basis(4, m.vertices, 7);
@@ -168,7 +171,7 @@ TEST(DeviceModel, PerChannelAlbedoFieldsAreFoundExactlyOrNotAtAll) {
   EXPECT_EQ(model::channel_shared_fields(m.albedo_basis, m.albedo_modes(), m.vertices).size(), size_t(3 * m.vertices));
 }
 
-TEST_F(VkTest, AnEigenbasisAlbedoIsUploadedAsItsFields) {
+TEST_F(ShadeTest, AnEigenbasisAlbedoIsUploadedAsItsFields) {
   model::FaceModel m = test_model();
   model::AlbedoOptions o;
   o.eigenvectors = 3;

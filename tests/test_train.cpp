@@ -13,6 +13,9 @@
 namespace auface::test {
 namespace {
 
+// The module's tests (--gtest_filter=TrainStepTest.*): VkTest fails any validation message.
+class TrainStepTest : public VkTest {};
+
 using objective::Term;
 
 // B renders of random faces of the test model at size x size, with their landmarks.
@@ -55,7 +58,7 @@ objective::LossWeights smooth_terms() {  // the terms without the rasteriser's d
 // norm sees 2 values per channel (1 x 1 maps, B = 2), a function so curved that central
 // differences disagree with the exact derivative by 2x (the network's own double reference
 // agrees with the GPU there; measured while writing this test).
-TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
+TEST_F(TrainStepTest, TrainStepGradientMatchesCentralDifferences) {
   const auto& m = test_model();
   const int64_t B = 2, size = 64;
   const objective::FaceHead probe(ctx(), m, size, B);
@@ -103,7 +106,7 @@ TEST_F(VkTest, TrainStepGradientMatchesCentralDifferences) {
 
 // A few recorded-once steps on one batch lower the objective (image + landmark + L_sp), and
 // the step's terms are all reported.
-TEST_F(VkTest, TrainStepLowersTheObjective) {
+TEST_F(TrainStepTest, TrainStepLowersTheObjective) {
   const auto& m = test_model();
   const int64_t B = 2, size = 32;
   const objective::FaceHead probe(ctx(), m, size, B);

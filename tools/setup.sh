@@ -22,7 +22,7 @@ for arg in "$@"; do
   esac
 done
 
-# What each package is for: README.md, "Dependencies".
+# What each package is for: docs/README.md, "Dependencies".
 packages=(
   cmake ninja-build g++ git
   libvulkan-dev glslang-tools libglm-dev

@@ -15,7 +15,7 @@ using ref::dmat3;
 using ref::dvec3;
 using ref::load3;
 
-struct DgPush {  // shaders/dg.glsl
+struct DgPush {  // shaders/deformation.glsl
   uint32_t B, V, T, K, M, N;
   float lambda;
 };
@@ -89,14 +89,16 @@ void deformation_loss(vk::Recorder& rec, const DgModel& model, const Tensor& bet
   if (s.gBau.numel() != B * dm.K * dm.Vp * 3)
     throw InputError("deformation_loss: the scratch was made for another batch");
   const uint32_t vg = uint32_t(vk::ceil_div(dm.V, 256));
-  rec.dispatch(ctx.kernel("dg_bau"), {dm.mean, dm.id_basis, dm.exp_basis, dm.au_masks, beta, s.Sneu, s.Bau, eta}, p,
+  rec.dispatch(ctx.kernel("deformation_bau"),
+               {dm.mean, dm.id_basis, dm.exp_basis, dm.au_masks, beta, s.Sneu, s.Bau, eta}, p,
                vk::Groups{vg, uint32_t(B), 1}, "dg/blendshapes");
-  rec.dispatch(ctx.kernel("dg_loss"), {s.Sneu, s.Bau, dm.triangles, tmpl.G0, s.terms, s.grad}, p,
+  rec.dispatch(ctx.kernel("deformation_loss"), {s.Sneu, s.Bau, dm.triangles, tmpl.G0, s.terms, s.grad}, p,
                vk::Groups{uint32_t(vk::ceil_div(dm.T, 64)), uint32_t(dm.K), uint32_t(B)}, "dg/triangles");
-  rec.dispatch(ctx.kernel("dg_gather"), {topo.offsets, topo.entries, s.grad, s.gBau, s.gSneu, dm.au_masks}, p,
+  rec.dispatch(ctx.kernel("deformation_gather"), {topo.offsets, topo.entries, s.grad, s.gBau, s.gSneu, dm.au_masks}, p,
                vk::Groups{vg, uint32_t(B), 1}, "dg/gather");
-  rec.dispatch(ctx.kernel("dg_reduce"), {dm.id_basis, s.gSneu, gbeta}, p, vk::groups_1d(ctx, B * dm.N), "dg/beta");
-  rec.dispatch(ctx.kernel("dg_eta"), {dm.exp_basis, s.gBau, geta}, p, vk::groups_1d(ctx, B * dm.M), "dg/eta");
+  rec.dispatch(ctx.kernel("deformation_reduce"), {dm.id_basis, s.gSneu, gbeta}, p, vk::groups_1d(ctx, B * dm.N),
+               "dg/beta");
+  rec.dispatch(ctx.kernel("deformation_eta"), {dm.exp_basis, s.gBau, geta}, p, vk::groups_1d(ctx, B * dm.M), "dg/eta");
   sum(rec, s.terms, loss, s.sum);
 }
 

@@ -86,13 +86,13 @@ WeakFramePush check_weak_frame(const Tensor& camera, const Tensor& X, const Tens
 
 void weak_frame_forward(vk::Recorder& rec, const Tensor& camera, const Tensor& X, const Tensor& Xw) {
   const WeakFramePush p = check_weak_frame(camera, X, Xw, "weak_frame");
-  rec.dispatch(rec.context().kernel("weak_frame"), {camera, X, Xw}, p,
+  rec.dispatch(rec.context().kernel("project_weak_frame"), {camera, X, Xw}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "weak_frame");
 }
 
 void weak_frame_backward(vk::Recorder& rec, const Tensor& camera, const Tensor& X, const Tensor& g) {
   const WeakFramePush p = check_weak_frame(camera, X, g, "weak_frame_backward");
-  rec.dispatch(rec.context().kernel("weak_frame_bwd"), {camera, X, g}, p,
+  rec.dispatch(rec.context().kernel("project_weak_frame_bwd"), {camera, X, g}, p,
                vk::Groups{uint32_t(vk::ceil_div(p.V, 256)), p.B, 1}, "weak_frame_bwd");
 }
 

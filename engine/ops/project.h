@@ -45,7 +45,7 @@ void project_backward(vk::Recorder& rec, const Tensor& pose, const Tensor& camer
 
 // The weak-perspective frame of projected points: Xw = s D R (S - c) + t, what project gives
 // with the camera's kappa set to 0, recovered from X and the camera alone (closed form,
-// shaders/weak_frame.comp). The renderer computes normals there: in X a pinhole's division
+// shaders/project_weak_frame.comp). The renderer computes normals there: in X a pinhole's division
 // shears them (measured on the ICT mean face at f = 450 px: median 1.9 deg, 95th percentile
 // 6.9 deg). camera f32[B,3], X f32[B,V,3] -> Xw f32[B,V,3].
 void weak_frame_forward(vk::Recorder& rec, const Tensor& camera, const Tensor& X, const Tensor& Xw);

@@ -56,7 +56,7 @@ void interpolate(vk::Recorder& rec, const Tensor& attr, const Tensor& rast, cons
   triangles.expect({T, 3}, DType::u32);
   out.expect({B, H, W, C}, DType::f32);
   const RasterPush p{uint32_t(B), uint32_t(V), uint32_t(T), uint32_t(W), uint32_t(H), 0, uint32_t(C)};
-  rec.dispatch(rec.context().kernel("interpolate"), {attr, triangles, rast, out}, p,
+  rec.dispatch(rec.context().kernel("raster_interpolate"), {attr, triangles, rast, out}, p,
                vk::Groups{uint32_t(vk::ceil_div(W * H, 256)), uint32_t(B), 1}, "interpolate");
 }
 
@@ -84,9 +84,9 @@ void interpolate_backward(vk::Recorder& rec, const InterpolateInputs& in, const 
   vk::Context& ctx = rec.context();
   rec.fill(s.attr_fx, 0, "interpolate_bwd/clear");
   rec.fill(s.x_fx, 0, "interpolate_bwd/clear");
-  rec.dispatch(ctx.kernel("interpolate_bwd"), {attr, X, triangles, rast, g_out, s.attr_fx, s.x_fx}, p,
+  rec.dispatch(ctx.kernel("raster_interpolate_bwd"), {attr, X, triangles, rast, g_out, s.attr_fx, s.x_fx}, p,
                vk::Groups{uint32_t(vk::ceil_div(W * H, 256)), uint32_t(B), 1}, "interpolate_bwd/scatter");
-  rec.dispatch(ctx.kernel("interpolate_bwd_resolve"), {s.attr_fx, s.x_fx, g_attr, gX}, p,
+  rec.dispatch(ctx.kernel("raster_interpolate_bwd_resolve"), {s.attr_fx, s.x_fx, g_attr, gX}, p,
                vk::groups_1d(ctx, vk::ceil_div(B * V, 256)), "interpolate_bwd/resolve");
 }
 

@@ -22,7 +22,7 @@ void rasterize(vk::Recorder& rec, const Tensor& X, const Tensor& triangles, cons
                const Tensor& rast);
 void interpolate(vk::Recorder& rec, const Tensor& attr, const Tensor& rast, const Tensor& triangles, const Tensor& out);
 
-// Backward of interpolate (shaders/interpolate_bwd.comp): g_out f32[B,H,W,C] ->
+// Backward of interpolate (shaders/raster_interpolate_bwd.comp): g_out f32[B,H,W,C] ->
 // g_attr f32[B,V,C] (overwritten) and, through the barycentrics, gX f32[B,V,3] (u, v ADDED;
 // depth untouched). Interior gradients only (no silhouette term). Deterministic: fixed-point
 // 64-bit integer sums (scale 2^32) in the scratch tensors i64[B,V,C] and i64[B,V,2].

@@ -88,11 +88,9 @@ std::vector<objective::Stage> fit_stages(const FitOptions& o) {
   const double sigma2 = double(o.landmark_sigma_px) * o.landmark_sigma_px;
   lm.weights[objective::Term::SparseBeta] =
       std::max(o.w_beta, float(sigma2 * o.w_landmark / double(model::kLandmarks)));
-  if (o.landmark_solver != "auto" && o.landmark_solver != "adam" && o.landmark_solver != "gauss-newton")
-    throw InputError("fit: landmark solver '" + o.landmark_solver + "' is unknown (auto, adam, gauss-newton)");
   const std::string unfit = gauss_newton_refusal(lm);
-  if (o.landmark_solver == "gauss-newton" && !unfit.empty()) throw InputError("fit: " + unfit);
-  lm.solver = o.landmark_solver == "adam" || !unfit.empty() ? "adam" : "gauss-newton";
+  if (o.landmark_solver == LandmarkSolver::GaussNewton && !unfit.empty()) throw InputError("fit: " + unfit);
+  lm.solver = o.landmark_solver == LandmarkSolver::Adam || !unfit.empty() ? "adam" : "gauss-newton";
   if (o.focal_log_sigma > 0 && lm.solver != "gauss-newton")
     throw InputError("fit: refining the focal length needs the gauss-newton landmark stage (" +
                      (unfit.empty() ? std::string("drop --landmark-solver adam") : unfit) + ")");
@@ -105,9 +103,19 @@ std::vector<objective::Stage> fit_stages(const FitOptions& o) {
   return {lm, photo};
 }
 
-objective::ObjectiveOptions objective_options(const FitOptions& o) {
-  return objective::ObjectiveOptions{o.landmark_weights, o.au_probability, o.prior_file, o.identity_group};
+const std::map<std::string, LandmarkSolver>& landmark_solver_names() {
+  static const std::map<std::string, LandmarkSolver> names{
+      {"auto", LandmarkSolver::Auto}, {"gauss-newton", LandmarkSolver::GaussNewton}, {"adam", LandmarkSolver::Adam}};
+  return names;
 }
+
+const std::map<std::string, LandmarkEmbedding>& landmark_embedding_names() {
+  static const std::map<std::string, LandmarkEmbedding> names{{"model", LandmarkEmbedding::Model},
+                                                              {"detector", LandmarkEmbedding::Detector}};
+  return names;
+}
+
+objective::ObjectiveOptions objective_options(const FitOptions& o) { return o.objective; }
 
 FaceFitter::FaceFitter(vk::Context& ctx, const model::FaceModel& m, const std::vector<io::Image>& photos,
                        const std::vector<std::vector<float>>& landmarks, std::vector<float> skin_mask)
@@ -239,7 +247,7 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const objective::Stage& s,
   check_bounds(o);
   LandmarkProblem p;
   p.targets = objective_.landmarks().download<float>();
-  p.landmark_weights = ops::landmark_weights(o.landmark_weights);
+  p.landmark_weights = ops::landmark_weights(o.objective.landmark_weights);
   p.center = objective_.renderer().center();
   p.w_landmark = s.weights[objective::Term::Landmark];
   p.w_beta = s.weights[objective::Term::SparseBeta];
@@ -264,7 +272,7 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const objective::Stage& s,
   // again until the choice holds. Each round's history continues the previous one.
   std::vector<double> energy;
   LandmarkSolveReport lr;
-  for (int round = 0; round < (o.landmark_embedding == "detector" ? kContourRounds : 1); ++round) {
+  for (int round = 0; round < (o.landmark_embedding == LandmarkEmbedding::Detector ? kContourRounds : 1); ++round) {
     std::vector<uint32_t> v = landmark_vertices_for(o, params);
     if (round > 0 && v == p.vertices) break;
     p.vertices = std::move(v);
@@ -290,9 +298,7 @@ int FaceFitter::run_gauss_newton(const FitOptions& o, const objective::Stage& s,
 
 std::vector<uint32_t> FaceFitter::landmark_vertices_for(const FitOptions& o,
                                                         const std::vector<render::FaceParams>& params) const {
-  if (o.landmark_embedding == "model") return {};
-  if (o.landmark_embedding != "detector")
-    throw InputError("fit: landmark embedding '" + o.landmark_embedding + "' is unknown (model, detector)");
+  if (o.landmark_embedding == LandmarkEmbedding::Model) return {};
   return detector_landmark_vertices(objective_.model(), contour_, params, objective_.renderer().center());
 }
 
@@ -332,7 +338,8 @@ FitReport FaceFitter::fit(const FitOptions& o) {
     if (s.solver != "adam")
       throw InputError("stage '" + s.name + "': solver '" + s.solver + "' is unknown (adam, gauss-newton)");
     prepare(o, s);
-    if (o.landmark_embedding != "model") set_landmark_vertices(landmark_vertices_for(o, current_params()));
+    if (o.landmark_embedding != LandmarkEmbedding::Model)
+      set_landmark_vertices(landmark_vertices_for(o, current_params()));
     rec.begin();
     record_step(rec, s, o);
     rec.end();

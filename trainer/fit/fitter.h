@@ -8,6 +8,7 @@
 // the host reads back only the loss terms.
 #include <functional>
 #include <limits>
+#include <map>
 #include <memory>
 #include <string>
 #include <utility>
@@ -21,6 +22,13 @@
 
 namespace auface::fit {
 
+// The landmark stage's solver (FitOptions::landmark_solver) and the model vertex of each
+// landmark (FitOptions::landmark_embedding); the names are the CLI's and the reports'.
+enum class LandmarkSolver { Auto, GaussNewton, Adam };
+enum class LandmarkEmbedding { Model, Detector };
+const std::map<std::string, LandmarkSolver>& landmark_solver_names();        // auto, gauss-newton, adam
+const std::map<std::string, LandmarkEmbedding>& landmark_embedding_names();  // model, detector
+
 struct FitOptions {
   int landmark_steps = 200, photo_steps = 120;
   // Loss weights. The landmark term is the weighted mean squared error in pixels^2 (about
@@ -32,22 +40,21 @@ struct FitOptions {
   // sets the identity prior of the landmark stage (fit_stages). 1.5 px suits a detector such as
   // dlib's on a 224 crop; exact landmarks (renders) are better served by 0.5 or less.
   float landmark_sigma_px = 1.5f;
-  std::string landmark_weights = "deep3d";
-  // The model vertex of each landmark (the landmark embedding): "model" (the model's own
+  // The model vertex of each landmark (the landmark embedding): Model (the model's own
   // landmark vertices: right for landmarks projected from the model, as in its renders) or
-  // "detector" (where a 2D detector such as dlib puts them: the jaw contour, iBUG 0-16, on the
+  // Detector (where a 2D detector such as dlib puts them: the jaw contour, iBUG 0-16, on the
   // outline of the cheek and jaw, re-chosen for each face's pose on the lines of
-  // model/contour.h; the inner points are the model's). With "detector" the gauss-newton landmark stage alternates
+  // model/contour.h; the inner points are the model's). With Detector the gauss-newton landmark stage alternates
   // choosing and solving until the choice holds (at most kContourRounds solves), and every
   // other stage starts from the choice for its start.
-  std::string landmark_embedding = "model";
+  LandmarkEmbedding landmark_embedding = LandmarkEmbedding::Model;
   bool fit_eta = false;
   bool share_identity = true;  // one beta (and eta, with fit_eta) for all photos (of one person)
   float lr = 0.01f;
-  // The landmark stage's solver: "gauss-newton" (trainer/fit/landmark_solver.h; a handful of CPU
-  // iterations), "adam" (GPU steps at lr), or "auto": gauss-newton unless the stage has terms
+  // The landmark stage's solver: GaussNewton (trainer/fit/landmark_solver.h; a handful of CPU
+  // iterations), Adam (GPU steps at lr), or Auto: gauss-newton unless the stage has terms
   // or groups it does not take (the AU terms, fit_eta), then adam.
-  std::string landmark_solver = "auto";
+  LandmarkSolver landmark_solver = LandmarkSolver::Auto;
   // Bounds on the AU coefficients alpha (projected Adam). alpha_k is the intensity of AU k in
   // units of its template motion, so it is kept non-negative: a negative value would be the
   // opposite motion, which no AU describes (docs/au.md has the measurements).
@@ -65,10 +72,11 @@ struct FitOptions {
   float w_temporal = 0;
   // The AU-aware terms (paper Eq. 4, 8, 10, 15), each on when its weight is positive.
   float w_au_label = 0, w_au_corr = 0, w_deformation = 0, w_identity = 0;
-  ops::AuProbability au_probability;
-  std::string prior_file;        // AU prior for w_au_corr (default: assets' data-free prior)
   std::vector<float> au_labels;  // [images, K] for w_au_label: 0, 1, or 9 = not coded
-  int64_t identity_group = 0;    // w_identity: images per subject (F); 0 = all photos
+  // The objective's own options, as TrainConfig holds them: the landmark weights' preset, Eq. 7's
+  // tau and epsilon (the AU terms and aus.csv), the AU prior of w_au_corr (default: the assets'
+  // data-free prior), and w_identity's images per subject (F; 0 = all photos).
+  objective::ObjectiveOptions objective;
   // The schedule; empty = fit_stages(*this), the two stages the fields above describe.
   std::vector<objective::Stage> stages;
   std::function<void(int step, int total, double loss)> progress;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include "au/prior.h"
 #include "model/contour.h"
@@ -14,8 +15,9 @@ namespace auface::objective {
 
 namespace {
 
-constexpr const char* kTermNames[kTerms] = {"img",      "lmk",      "G",       "id",       "sp_beta", "sp_alpha",
-                                            "sp_delta", "au_label", "au_corr", "temporal", "params"};
+constexpr const char* kTermNames[] = {"img",      "lmk",      "G",       "id",       "sp_beta", "sp_alpha",
+                                      "sp_delta", "au_label", "au_corr", "temporal", "params"};
+static_assert(std::size(kTermNames) == size_t(kTerms), "one name per Term");
 
 // The params term's buffers: beta's B x N rows, then alpha's B x K at a bindable offset.
 int64_t params_alpha_offset(int64_t B, int64_t N, int64_t align) { return (B * N + align - 1) / align * align; }

@@ -41,6 +41,7 @@ enum class Term : int {
   Params
 };
 inline constexpr int kTerms = 11;
+static_assert(kTerms == int(Term::Params) + 1, "kTerms counts the Terms: Params is the last");
 // Names as configs and logs spell them: img, lmk, G, id, sp_beta, sp_alpha, sp_delta, au_label, au_corr,
 // temporal, params.
 const char* term_name(Term t);

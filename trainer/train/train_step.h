@@ -29,9 +29,7 @@ void normalise_into(const io::Image& img, float* nchw);
 // The front end finds these landmarks for every photo anyway (its alignment needs them). In
 // these units a pose moves an input by up to about 1 and an identity mode by about 0.1-0.3, so
 // the last layer's zero-initialised weights reach the needed size in a few hundred AdamW steps.
-// Measured on configs/synth-small.yaml's stage 1 (300 steps): the coordinates as 2 p / size - 1
-// learnt nothing of the identity; 100 * offset / size was unstable for the first hundred steps;
-// 10 and 30 gave 2.74 and 2.64 mm aligned vertex error (mean face 3.31; docs/training.md).
+// How the scale 30 was chosen: docs/training.md, "The landmark input".
 constexpr int64_t kLandmarkInputs = 2 * model::kLandmarks;
 // The mean face's landmarks at the face head's base pose (render::default_params) in a
 // size x size crop: [68, 2] pixels.

@@ -5,7 +5,7 @@
 // with gBau already weighted by the mask W_k (step 3), since B_au[k] = W_k sum_m eta[k,m] B_exp[m].
 // Eight AUs at a time share each load of B_exp[m](v). Fixed-order strided sums and a
 // shared-memory tree: deterministic. Gradients ADDED.
-#include "dg.glsl"
+#include "deformation.glsl"
 #include "common.glsl"
 layout(local_size_x = 128) in;
 layout(std430, binding = 0) readonly buffer Bexp { float bexp[]; };   // [M,Vp,3]

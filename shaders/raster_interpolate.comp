@@ -3,7 +3,7 @@
 // Barycentric interpolation of per-vertex attributes: out[b,y,x,c] = sum_i b_i attr[b, v_i, c]
 // over the pixel's triangle (rast from raster_resolve.comp); 0 on the background.
 // One invocation per (pixel, image). The backward (to attributes and to screen positions
-// through the barycentrics' derivatives) is interpolate_bwd.comp.
+// through the barycentrics' derivatives) is raster_interpolate_bwd.comp.
 #include "raster.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer At { float attr[]; };   // [B,V,C]

@@ -5,10 +5,10 @@
 //   term = lambda / (B T) sqrt(|D|_F^2 + 1e-12)   (summed over triangles and AUs: the loss)
 // Backward: Gh = dL/dG = lambda / (B T) D / |D|, and since dG = dF_def F_src^-1 - G dF_src F_src^-1,
 //   dL/dF_def = Gh F_src^-T,  dL/dF_src = -G^T Gh F_src^-T,
-// then through the frames to the 3 vertices (dg.glsl). The 6 vertex gradients (deformed a, b, c;
+// then through the frames to the 3 vertices (deformation.glsl). The 6 vertex gradients (deformed a, b, c;
 // source a, b, c) go to grad[((b K + k) T + t) * 6 + i]; step 3 gathers them per vertex.
 // Degenerate source triangles (|det F_src| < 1e-12) contribute nothing.
-#include "dg.glsl"
+#include "deformation.glsl"
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Sn { float Sneu[]; };     // [B,V,3]
 layout(std430, binding = 1) readonly buffer Ba { float Bau[]; };      // [B,K,V,3]

@@ -4,7 +4,7 @@
 //   gbeta[b,n] += sum_i B_id[n,i] gSneu[b,i]   (i over 3V; S_neu = mean + B_id beta)
 // Fixed-order strided sums and a shared-memory tree: deterministic. Gradients ADDED. (The eta
 // gradient, sum_v W_k(v) B_exp[m](v) . gBau[b,k](v), is a split-K GEMM on the host side.)
-#include "dg.glsl"
+#include "deformation.glsl"
 #include "common.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Bid { float bid[]; };     // [N,Vp,3]

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of weak_frame.comp, in place: g holds dL/dXw and becomes dL/dX. With q = 1 / rho,
+// Backward of project_weak_frame.comp, in place: g holds dL/dXw and becomes dL/dX. With q = 1 / rho,
 //   dL/du = q gx,  dL/dv = q gy,  dL/dz = q^2 (gz - kappa ((u - px) gx + (v - py) gy))
 // (d(z q)/dz = q - kappa z q^2 = q^2). Identity for kappa = 0.
 layout(local_size_x = 256) in;

@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_shader_atomic_int64 : require
-// Backward of interpolate.comp, pass 1 of 2: per pixel, scatter
+// Backward of raster_interpolate.comp, pass 1 of 2: per pixel, scatter
 //   g_attr[b, v_i, c] += b_i g[c]                                  (i = 0, 1, 2)
 //   g_p_k = (sum_i gb_i dE_i/dp_k - (sum_i gb_i b_i) dD/dp_k) / D,  gb_i = sum_c g[c] attr[v_i, c]
 // with the barycentrics of raster.glsl: b_i = E_i / D, E_i = cross(p_{i+1} - q, p_{i+2} - q),
@@ -10,7 +10,7 @@
 // These are the interior gradients (nvdiffrast's interpolate); silhouette gradients would come
 // from a separate antialiasing op. Sums over pixels use 64-bit integer atomics on values in
 // fixed point (scale 2^32, round to nearest): integer addition is associative, so the result is
-// bit-identical whatever the order. Pass 2 (interpolate_bwd_resolve.comp) converts.
+// bit-identical whatever the order. Pass 2 (raster_interpolate_bwd_resolve.comp) converts.
 #include "raster.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer At { float attr[]; };   // [B,V,C]

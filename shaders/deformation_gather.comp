@@ -6,7 +6,7 @@
 //                 (W_k dL/dB_au[k](v): what the eta gradient's GEMM reads; padded vertex stride)
 //   gSneu[b,v]  = sum_k (deformed + source gradients)                  (S_neu is in both)
 // Deterministic, no atomics.
-#include "dg.glsl"
+#include "deformation.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Off { uint off[]; };      // [V+1]
 layout(std430, binding = 1) readonly buffer VT { uint vtx_tri[]; };   // [3T] = 3 t + corner

@@ -4,7 +4,7 @@
 // B_au[b,k,v] = W_k(v) sum_m eta[b,k,m] B_exp[m](v) (Eq. 3, 5) per vertex. The m loop is
 // outside the k loop (8 AUs at a time), so each expression shape is read once per 8 AUs.
 // One invocation per (vertex, image). Outputs S_neu [B,V,3], B_au [B,K,V,3].
-#include "dg.glsl"
+#include "deformation.glsl"
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Mean { float mean_[]; };  // [V,3]
 layout(std430, binding = 1) readonly buffer Bid { float bid[]; };     // [N,Vp,3]

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Backward of interpolate.comp, pass 2 of 2: fixed point (scale 2^32) to float.
+// Backward of raster_interpolate.comp, pass 2 of 2: fixed point (scale 2^32) to float.
 //   g_attr[b,v,c] = gattr_fx / 2^32            (overwritten)
 //   gX[b,v,0:2]  += gx_fx / 2^32               (accumulated: other losses add there too)
 #include "raster.glsl"
