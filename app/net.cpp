@@ -146,7 +146,13 @@ int run_net_forward(const NetForwardCommand& o) {
       throw InputError(o.checkpoint + ": metadata '" + k + "' is missing (not an auface checkpoint)");
     return it->second;
   };
-  if (st.metadata.count("run.step") && train::read_checkpoint_info(st.metadata, o.checkpoint).landmarks)
+  // A checkpoint of `auface train` says its head's range of AU intensities (older ones: [0, inf)).
+  objective::AlphaBounds alpha;
+  const bool trained = st.metadata.count("run.step") > 0;
+  const train::CheckpointInfo info =
+      trained ? train::read_checkpoint_info(st.metadata, o.checkpoint) : train::CheckpointInfo{};
+  if (trained) alpha = info.alpha;
+  if (trained && info.landmarks)
     throw InputError(o.checkpoint +
                      ": this network also reads the face's 68 landmarks (network.landmarks); run it with "
                      "`auface reconstruct`, which finds them");
@@ -170,7 +176,7 @@ int run_net_forward(const NetForwardCommand& o) {
   nlohmann::json j;
   if (!o.model.empty()) {
     const auto m = model::load_model(o.model);
-    const objective::FaceHead head(ctx, m, img.width, 1);
+    const objective::FaceHead head(ctx, m, img.width, 1, alpha);
     if (head.outputs() != outputs)
       throw InputError(o.checkpoint + ": " + std::to_string(outputs) + " outputs, the face head of " + o.model +
                        " needs " + std::to_string(head.outputs()));

@@ -3,6 +3,7 @@
 // batch of faces gives the coefficients; --refine K runs K photometric fitting steps from the
 // prediction. A batch at a time from crops to outputs, so a long video is never held whole. Outputs as `auface fit` writes them (docs/frontend.md), plus the network's speed.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <future>
@@ -64,6 +65,8 @@ void reconstruct_window(vk::Context& ctx, const model::FaceModel& m, const Recon
   fo.photo_steps = o.refine;
   fo.share_identity = false;
   fo.landmark_embedding = fit::LandmarkEmbedding::Detector;  // detected landmarks
+  fo.alpha_lower = net.alpha_bounds().lower;                 // the refinement keeps the network's range
+  if (std::isfinite(net.alpha_bounds().upper)) fo.alpha_upper = net.alpha_bounds().upper;
   params = fitter.fit(fo).params;
   writer.add(in, ready, params, fitter.renderer());
 }
@@ -73,6 +76,11 @@ int run_reconstruct(const ReconstructCommand& cmd) {
   ReconstructCommand o = cmd;
   const io::SafeTensors st = io::read_safetensors(o.checkpoint);
   const train::CheckpointInfo info = train::read_checkpoint_info(st.metadata, o.checkpoint);
+  if (!info.alpha_recorded)
+    std::fprintf(stderr,
+                 "auface: warning: %s was written before the network's AU intensities were bounded: they are clamped "
+                 "at 0 (train again to learn within the bound)\n",
+                 o.checkpoint.c_str());
   if (o.model.empty() && !info.model.empty() && io::path_exists(info.model)) o.model = info.model;
   if (o.model.empty())
     if (const char* e = std::getenv("AUFACE_MODEL")) o.model = e;

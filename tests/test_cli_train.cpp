@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "cli_util.h"
+#include "io/safetensors.h"
 #include "model_fixtures.h"
 
 namespace fs = std::filesystem;
@@ -234,8 +235,29 @@ TEST(CliTrain, BadConfigsFailWithTheKeyAndWriteNothing) {
   }
 }
 
+// The smallest AU intensity (an AUxx_r column) in an aus.csv, and how many values there are.
+std::pair<double, int> smallest_intensity(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<bool> intensity;
+  for (std::stringstream h(line); std::getline(h, line, ',');)
+    intensity.push_back(line.rfind("AU", 0) == 0 && line.size() > 2 && line.substr(line.size() - 2) == "_r");
+  double lowest = 1e30;
+  int n = 0;
+  while (std::getline(in, line)) {
+    std::stringstream r(line);
+    std::string cell;
+    for (size_t c = 0; std::getline(r, cell, ','); ++c)
+      if (c < intensity.size() && intensity[c]) lowest = std::min(lowest, std::stod(cell)), ++n;
+  }
+  return {lowest, n};
+}
+
 // A trained checkpoint on new images (the held-out subjects' frames, with their landmark
-// files): every output of `auface fit`, the network's speed, and --refine from its prediction.
+// files): every output of `auface fit`, the network's speed, and --refine from its prediction;
+// no AU intensity below the head's bound (0), also from a checkpoint written before the bound
+// (read with the bound and a warning).
 TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
   const fs::path out = work() / "run";
   ASSERT_EQ(run(train_cmd(out)).status, 0);
@@ -263,6 +285,23 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
     EXPECT_EQ(j["faces"].size(), 2u);
     EXPECT_EQ(j["refine_steps"].get<int>(), std::stoi(refine));
     EXPECT_LT(j["landmark_rmse_px"].get<double>(), 10.0);
+    const auto [lowest, values] = smallest_intensity(res / "aus.csv");
+    EXPECT_EQ(values, 2 * 7);  // two faces, the test model's AUs
+    EXPECT_GE(lowest, 0.0) << "refine " << refine;
+  }
+  {  // a checkpoint from before the bound: no run.alpha_* metadata
+    io::SafeTensors st = io::read_safetensors(ck);
+    ASSERT_EQ(st.metadata.at("run.alpha_min"), "0");
+    ASSERT_EQ(st.metadata.at("run.alpha_max"), "inf");
+    st.metadata.erase("run.alpha_min");
+    st.metadata.erase("run.alpha_max");
+    const fs::path old = work() / "old.safetensors", res = work() / "reconstruct_old";
+    io::write_safetensors(old.string(), st);
+    const Proc p = run(kAuface + " reconstruct --checkpoint " + old.string() + " " + imgs + " --landmarks " + lms +
+                       " -o " + res.string());
+    ASSERT_EQ(p.status, 0) << p.out;
+    EXPECT_NE(p.out.find("before the network's AU intensities were bounded"), std::string::npos) << p.out;
+    EXPECT_GE(smallest_intensity(res / "aus.csv").first, 0.0);
   }
   const Proc bad = run(kAuface + " reconstruct --checkpoint " + (work() / "small.yaml").string() + " " + imgs + " -o " +
                        (work() / "bad").string());

@@ -393,6 +393,7 @@ TEST_F(NnNetTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
   rec.run();
   const auto got = head.params().download<float>(), g = graw.download<float>();
   const int64_t R = head.outputs();
+  int64_t held_low = 0, pushed_in = 0;
   for (int64_t b = 0; b < B; ++b) {
     std::vector<float> row(raw0.begin() + b * R, raw0.begin() + (b + 1) * R);
     const auto want = head.decode_row(row);
@@ -400,15 +401,41 @@ TEST_F(NnNetTest, FaceHeadStartsAtTheMeanFaceAndBackpropagates) {
       for (int64_t j = 0; j < gr.width; ++j) {
         const size_t o = size_t(gr.offset + b * gr.width + j), c = size_t(gr.first + j);
         ASSERT_NEAR(got[o], want[c], 1e-5 * (1 + std::abs(want[c]))) << gr.name;
+        if (gr.name == "alpha") {
+          // The AU intensities are clamped at 0 (AlphaBounds' default): below it the gradient
+          // passes only when a descent step moves the intensity back up (the projected gradient).
+          ASSERT_GE(got[o], 0.0f);
+          const float lin = float(base.alpha[size_t(j)]) + row[c];
+          if (lin < 0) {
+            ++held_low;
+            pushed_in += w[o] < 0;
+            ASSERT_EQ(g[size_t(b * R) + c], w[o] > 0 ? 0.0f : float(w[o])) << "alpha column " << j;
+            continue;
+          }
+        }
         auto f = [&](float v) {
           auto r2 = row;
           r2[c] = v;
           return double(head.decode_row(r2)[c]);
         };
         const double h = 1e-2, fd = (f(row[c] + float(h)) - f(row[c] - float(h))) / (2 * h) * w[o];
+        if (gr.name == "alpha" && float(base.alpha[size_t(j)]) + row[c] < 2 * h) continue;  // FD across the kink
         ASSERT_NEAR(g[size_t(b * R) + c], fd, 1e-3 * (1 + std::abs(fd))) << gr.name << " column " << j;
       }
   }
+  EXPECT_GT(held_low, 0);  // the random rows reach both sides of the bound
+  EXPECT_GT(pushed_in, 0);
+  // An upper bound too: every decoded intensity in [0.1, 0.3], on the device and on the host.
+  objective::FaceHead bounded(ctx(), m, 224, B, {0.1f, 0.3f});
+  rec.begin();
+  bounded.record_decode(rec, raw);
+  rec.end();
+  rec.run();
+  for (float a : bounded.group("alpha").download<float>()) {
+    EXPECT_GE(a, 0.1f);
+    EXPECT_LE(a, 0.3f);
+  }
+  EXPECT_THROW(objective::FaceHead(ctx(), m, 224, B, {1.0f, 0.5f}), InputError);
 }
 
 }  // namespace

@@ -57,12 +57,14 @@ objective::LossWeights smooth_terms() {  // the terms without the rasteriser's d
 // convolution, a norm, and the final layer. At 64 x 64 (not 32): at 32 the last stage's batch
 // norm sees 2 values per channel (1 x 1 maps, B = 2), a function so curved that central
 // differences disagree with the exact derivative by 2x (the network's own double reference
-// agrees with the GPU there; measured while writing this test).
+// agrees with the GPU there; measured while writing this test). The AU intensities unbounded
+// here: the clamp's projected gradient is by design not its derivative (FaceHeadStartsAtThe...).
 TEST_F(TrainStepTest, TrainStepGradientMatchesCentralDifferences) {
   const auto& m = test_model();
   const int64_t B = 2, size = 64;
   const objective::FaceHead probe(ctx(), m, size, B);
-  train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size, nn::AdamWOptions{});
+  train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size, nn::AdamWOptions{}, {},
+                            vk::Timing::None, objective::AlphaBounds{-1e30f});
   nn::ResNet& net = step.net();
   net.init(7);
   Tensor fc = net.param("fc.weight");  // the zero final layer would stop every gradient
@@ -132,6 +134,50 @@ TEST_F(TrainStepTest, TrainStepLowersTheObjective) {
   std::printf("train step: loss %.4f -> %.4f in 41 steps (landmark %.4f -> %.4f)\n", first.loss, last.loss,
               first.terms[size_t(Term::Landmark)], last.terms[size_t(Term::Landmark)]);
   EXPECT_LT(last.loss, 0.7 * first.loss);
+}
+
+// The head's AU intensities stay in the configured range by construction: a tiny network trained
+// a few steps (the AU label term pulling some intensities up, L_sp pulling all down), then run
+// on images of random pixels, decodes every intensity inside [0.05, 0.6].
+TEST_F(TrainStepTest, TrainedHeadKeepsTheAuIntensitiesInTheirRange) {
+  const auto& m = test_model();
+  const int64_t B = 2, size = 32;
+  const objective::AlphaBounds range{0.05f, 0.6f};
+  const objective::FaceHead probe(ctx(), m, size, B);
+  train::FaceTrainStep step(ctx(), m, nn::resnet_config("tiny", probe.outputs()), B, size,
+                            nn::AdamWOptions{1e-3f, 0.9f, 0.999f, 1e-8f, 1e-4f, 10.0f}, {}, vk::Timing::None, range);
+  step.net().init(5);
+  Tensor fc = step.net().param("fc.weight");  // a non-zero last layer: intensities on both sides of the range
+  fc.upload(to_f32(randn_f32(size_t(fc.numel()), 6, 0.01)));
+  data::Batch batch = rendered_batch(ctx(), m, B, size, 7);
+  batch.au_labels.assign(size_t(B), std::vector<float>(size_t(m.au_count()), 0.0f));
+  batch.au_labels[0][0] = batch.au_labels[1][1] = 1.0f;
+  step.set_batch(batch);
+  objective::LossWeights w;
+  w[Term::Image] = 1.0f;
+  w[Term::AuLabel] = 1.0f;
+  w[Term::SparseAlpha] = 1e-2f;
+  step.record(w);
+  for (int i = 0; i < 5; ++i) step.run();
+  int64_t at_lower = 0, at_upper = 0, inside = 0;
+  for (uint32_t seed = 0; seed < 4; ++seed) {
+    data::Batch noise = batch;
+    for (size_t b = 0; b < noise.images.size(); ++b) {
+      const auto px = randn_f32(noise.images[b].pixels.size(), 100 + seed * 10 + uint32_t(b), 1.0);
+      for (size_t i = 0; i < px.size(); ++i) noise.images[b].pixels[i] = float(std::clamp(0.5 + 0.5 * px[i], 0.0, 1.0));
+    }
+    step.set_batch(noise);
+    step.predict(w);
+    for (float a : step.head().group("alpha").download<float>()) {
+      ASSERT_GE(a, range.lower);
+      ASSERT_LE(a, range.upper);
+      at_lower += a == range.lower, at_upper += a == range.upper, inside += a > range.lower && a < range.upper;
+    }
+  }
+  std::printf("AU intensities over 4 random batches: %lld at 0.05, %lld at 0.6, %lld inside\n", (long long)at_lower,
+              (long long)at_upper, (long long)inside);
+  EXPECT_GT(at_lower + at_upper, 0) << "the random last layer reaches a bound";
+  EXPECT_GT(inside, 0) << "and decodes intensities between the bounds";
 }
 
 }  // namespace

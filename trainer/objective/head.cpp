@@ -1,5 +1,6 @@
 #include "objective/head.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -10,8 +11,12 @@
 
 namespace auface::objective {
 
-FaceHead::FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_size, int64_t batch) : B_(batch) {
+FaceHead::FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_size, int64_t batch, AlphaBounds alpha)
+    : B_(batch), alpha_(alpha) {
   if (batch < 1) throw InputError("face head: batch must be positive");
+  if (!std::isfinite(alpha.lower) || std::isnan(alpha.upper) || !(alpha.upper > alpha.lower))
+    throw InputError("face head: the AU intensities' bounds must be finite with lower < upper (got " +
+                     std::to_string(alpha.lower) + ", " + std::to_string(alpha.upper) + ")");
   const render::FaceParams base = render::default_params(m, image_size);
   struct Spec {
     const char* name;
@@ -23,7 +28,7 @@ FaceHead::FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_si
       {"pose", &base.pose, {1, 1, 1, 1, tscale, tscale}, {0, 0, 0, 1, 0, 0}},
       {"beta", &base.beta, std::vector<float>(base.beta.size(), 1.0f), {}},
       {"eta", &base.eta, std::vector<float>(base.eta.size(), 0.1f), {}},
-      {"alpha", &base.alpha, std::vector<float>(base.alpha.size(), 1.0f), {}},
+      {"alpha", &base.alpha, std::vector<float>(base.alpha.size(), 1.0f), std::vector<float>(base.alpha.size(), 2.0f)},
       {"delta", &base.delta, std::vector<float>(base.delta.size(), 1.0f), {}},
       {"gamma", &base.gamma, std::vector<float>(base.gamma.size(), 1.0f), {}},
   };
@@ -68,22 +73,23 @@ Tensor FaceHead::group_grad(const std::string& name) const {
 namespace {
 struct HeadPush {
   uint32_t B, R, mode;
+  float lo, hi;
 };
 }  // namespace
 
 void FaceHead::record_decode(vk::Recorder& rec, const Tensor& raw) const {
   raw.expect({B_, R_}, DType::f32);
   rec.dispatch(rec.context().kernel("head_decode"), {raw, params_, dparams_, col_, grp_},
-               HeadPush{uint32_t(B_), uint32_t(R_), 0}, vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)),
-               "head/decode");
+               HeadPush{uint32_t(B_), uint32_t(R_), 0, alpha_.lower, alpha_.upper},
+               vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)), "head/decode");
 }
 
 void FaceHead::record_backward(vk::Recorder& rec, const Tensor& raw, const Tensor& graw) const {
   raw.expect({B_, R_}, DType::f32);
   graw.expect({B_, R_}, DType::f32);
   rec.dispatch(rec.context().kernel("head_decode"), {raw, dparams_, graw, col_, grp_},
-               HeadPush{uint32_t(B_), uint32_t(R_), 1}, vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)),
-               "head/backward");
+               HeadPush{uint32_t(B_), uint32_t(R_), 1, alpha_.lower, alpha_.upper},
+               vk::groups_1d(rec.context(), vk::ceil_div(B_ * R_, 256)), "head/backward");
 }
 
 std::vector<float> FaceHead::decode_row(const std::vector<float>& raw) const {
@@ -91,9 +97,24 @@ std::vector<float> FaceHead::decode_row(const std::vector<float>& raw) const {
   std::vector<float> out(raw.size());
   for (int64_t j = 0; j < R_; ++j) {
     const float base = cols_[4 * j], scale = cols_[4 * j + 1], kind = cols_[4 * j + 2];
-    out[j] = kind == 0 ? base + scale * raw[j] : base * std::exp(scale * raw[j]);
+    const float lin = base + scale * raw[j];
+    out[j] = kind == 1   ? base * std::exp(scale * raw[j])
+             : kind == 2 ? std::clamp(lin, alpha_.lower, alpha_.upper)
+                         : lin;
   }
   return out;
+}
+
+std::vector<float> FaceHead::backward_row(const std::vector<float>& raw, const std::vector<float>& d) const {
+  if (int64_t(raw.size()) != R_ || int64_t(d.size()) != R_)
+    throw InputError("face head: a row has " + std::to_string(R_) + " values");
+  std::vector<float> g(raw.size());
+  for (int64_t j = 0; j < R_; ++j) {
+    const float base = cols_[4 * j], scale = cols_[4 * j + 1], kind = cols_[4 * j + 2], lin = base + scale * raw[j];
+    const bool held = kind == 2 && ((lin < alpha_.lower && d[j] > 0) || (lin > alpha_.upper && d[j] < 0));
+    g[j] = kind == 1 ? d[j] * scale * base * std::exp(scale * raw[j]) : held ? 0.0f : d[j] * scale;
+  }
+  return g;
 }
 
 }  // namespace auface::objective

@@ -5,7 +5,8 @@
 //   pose  6      pitch, yaw, roll: raw radians;  s = s0 exp(raw);  tx, ty = centre + (size/4) raw
 //   beta  N      identity coefficients (units of the model's sigma), scale 1
 //   eta   K x M  personalised AU blendshape weights: template eta + 0.1 raw
-//   alpha K      AU activations, scale 1
+//   alpha K      AU activations, scale 1, clamped to [AlphaBounds::lower, upper] (default
+//                [0, inf): a negative intensity has no meaning, and the fit bounds it the same)
 //   delta A      albedo coefficients, scale 1
 //   gamma 27     SH light: the default light + raw
 // base = render::default_params (mean face, frontal, template eta, default light), so a zero
@@ -13,6 +14,7 @@
 // each is one contiguous tensor [B, width] at the offsets of render::coefficient_layout, so
 // the objective reads them as it reads the fit's coefficients. Backward maps the groups'
 // gradients to raw.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -23,9 +25,17 @@
 
 namespace auface::objective {
 
+// The range of the decoded AU intensities (network.alpha_min / alpha_max of a training config;
+// the fit's --alpha-min / --alpha-max). The backward of the clamp is the projected gradient
+// (shaders/head_decode.comp).
+struct AlphaBounds {
+  float lower = 0.0f, upper = std::numeric_limits<float>::infinity();
+};
+
 class FaceHead {
  public:
-  FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_size, int64_t batch);
+  FaceHead(vk::Context& ctx, const model::FaceModel& m, int64_t image_size, int64_t batch, AlphaBounds alpha = {});
+  const AlphaBounds& alpha_bounds() const { return alpha_; }
 
   int64_t outputs() const { return R_; }
   int64_t batch() const { return B_; }
@@ -47,11 +57,14 @@ class FaceHead {
   Tensor group(const std::string& name) const;        // view [B, width] of params()
   Tensor group_grad(const std::string& name) const;   // view of dparams()
 
-  // Host-side decode of one row of raw (for tests and tools).
+  // Host-side decode of one row of raw (for tests and tools), and the gradient of one decoded
+  // row with respect to raw, as record_backward computes it.
   std::vector<float> decode_row(const std::vector<float>& raw_row) const;
+  std::vector<float> backward_row(const std::vector<float>& raw_row, const std::vector<float>& dparams_row) const;
 
  private:
   int64_t B_, R_ = 0;
+  AlphaBounds alpha_;
   render::CoefficientLayout layout_;
   std::vector<Group> groups_;
   std::vector<float> cols_;  // per column: base, scale, kind, group

@@ -1,10 +1,24 @@
 #include "train/checkpoint_info.h"
 
+#include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "error.h"
 
 namespace auface::train {
+
+namespace {
+
+// A float as text that reads back to the same float ("inf" for no bound).
+std::string number_text(float v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", double(v));
+  return b;
+}
+
+}  // namespace
 
 std::map<std::string, std::string> to_metadata(const CheckpointInfo& info) {
   return {{"run.step", std::to_string(info.step)},
@@ -15,7 +29,9 @@ std::map<std::string, std::string> to_metadata(const CheckpointInfo& info) {
           {"run.size", std::to_string(info.size)},
           {"run.norm", nn::norm_name(info.norm)},
           {"run.landmarks", info.landmarks ? "true" : "false"},
-          {"run.model", info.model}};
+          {"run.model", info.model},
+          {"run.alpha_min", number_text(info.alpha.lower)},
+          {"run.alpha_max", number_text(info.alpha.upper)}};
 }
 
 CheckpointInfo read_checkpoint_info(const std::map<std::string, std::string>& metadata, const std::string& path) {
@@ -58,6 +74,24 @@ CheckpointInfo read_checkpoint_info(const std::map<std::string, std::string>& me
     } catch (const std::logic_error&) { used = 0; }
     if (used == 0 || used != s.size() || s[0] == '-')
       throw InputError(path + ": metadata 'run.seed' is '" + s + "', not a seed (a corrupt checkpoint?)");
+  }
+  const std::string lo = optional("run.alpha_min"), hi = optional("run.alpha_max");
+  c.alpha_recorded = !lo.empty() && !hi.empty();
+  if (c.alpha_recorded) {
+    auto number = [&](const std::string& key, const std::string& text) {
+      size_t used = 0;
+      float v = 0;
+      try {
+        v = std::stof(text, &used);
+      } catch (const std::logic_error&) { used = 0; }
+      if (used == 0 || used != text.size() || std::isnan(v))
+        throw InputError(path + ": metadata '" + key + "' is '" + text + "', not a number (a corrupt checkpoint?)");
+      return v;
+    };
+    c.alpha.lower = number("run.alpha_min", lo);
+    c.alpha.upper = number("run.alpha_max", hi);
+    if (!std::isfinite(c.alpha.lower) || !(c.alpha.upper > c.alpha.lower))
+      throw InputError(path + ": metadata 'run.alpha_min' / 'run.alpha_max' are not a range (a corrupt checkpoint?)");
   }
   return c;
 }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "nn/layers.h"
+#include "objective/head.h"
 
 namespace auface::train {
 
@@ -20,6 +21,10 @@ struct CheckpointInfo {
   std::string stage;                        // "run.stage": that step's stage
   std::string config_hash;                  // "run.config_hash": the config's FNV-1a hash ("" = not recorded)
   uint64_t seed = 0;                        // "run.seed"
+  // "run.alpha_min" / "run.alpha_max" ("inf": none): the head's range of AU intensities. Absent in
+  // checkpoints from before the head was bounded: read as [0, inf), with alpha_recorded false.
+  objective::AlphaBounds alpha;
+  bool alpha_recorded = true;
 };
 
 // The metadata entries of `info`, as the run writes them beside nn::save_checkpoint's own.

@@ -91,7 +91,11 @@ void read_network(const Node& top, const fs::path& dir, TrainConfig& c) {
   c.pretrained = resolve(dir, n.get<std::string>("pretrained", ""));
   c.landmark_input = n.get<bool>("landmarks", c.landmark_input);
   c.landmark_noise_px = n.get<float>("landmark_noise", c.landmark_noise_px);
+  c.alpha.lower = n.get<float>("alpha_min", c.alpha.lower);
+  c.alpha.upper = n.get<float>("alpha_max", c.alpha.upper);
   n.check_all_known();
+  if (!std::isfinite(c.alpha.lower) || std::isnan(c.alpha.upper) || !(c.alpha.upper > c.alpha.lower))
+    throw InputError("config: 'network.alpha_min' must be a finite number below 'network.alpha_max'");
   if (!(c.landmark_noise_px >= 0) || !std::isfinite(c.landmark_noise_px))
     throw InputError("config: 'network.landmark_noise' must be a number of pixels >= 0");
   if (c.landmark_noise_px > 0 && !c.landmark_input)

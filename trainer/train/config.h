@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "nn/layers.h"
+#include "objective/head.h"
 #include "objective/objective.h"
 #include "objective/stage.h"
 
@@ -20,7 +21,8 @@ struct TrainConfig {
   int64_t size = 224;                         // network input (aligned crops of size x size)
   nn::NormKind norm = nn::NormKind::Batch;    // network.norm: batch | group
   bool landmark_input = false;                // network.landmarks: the crop's 68 landmarks also feed the last layer
-  float landmark_noise_px = 0;  // network.landmark_noise: Gaussian noise (pixels) on that input in training
+  float landmark_noise_px = 0;   // network.landmark_noise: Gaussian noise (pixels) on that input in training
+  objective::AlphaBounds alpha;  // network.alpha_min / alpha_max: the head's range of AU intensities ([0, inf))
   std::string train_manifest, val_manifest, train_split = "train", val_split = "val";
   bool align = true, skin_mask = true;
   int64_t batch = 30;

@@ -13,7 +13,7 @@ Predictor::Predictor(vk::Context& ctx, const model::FaceModel& m, const std::str
                      const CheckpointInfo& info, int64_t batch)
     : size_(info.size),
       B_(batch),
-      head_(ctx, m, size_, batch),
+      head_(ctx, m, size_, batch, info.alpha),
       net_(ctx, face_network_config(info.arch, head_.outputs(), info.norm, info.landmarks), batch, size_, size_),
       rec_(ctx) {
   nn::load_checkpoint(checkpoint, net_, nullptr);

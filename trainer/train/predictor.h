@@ -27,6 +27,7 @@ class Predictor {
   std::vector<render::FaceParams> predict(const std::vector<const frontend::PreparedFace*>& faces);
   int64_t size() const { return size_; }
   int64_t batch() const { return B_; }
+  const objective::AlphaBounds& alpha_bounds() const { return head_.alpha_bounds(); }  // of the AU intensities
   // Faces per second of predict() so far (uploads, the network and the decode).
   double images_per_s() const;
 

@@ -258,7 +258,7 @@ class CheckpointStore {
     CheckpointInfo info;
     info.arch = c_.arch, info.size = c_.size, info.norm = c_.norm, info.landmarks = c_.landmark_input;
     info.model = c_.model, info.step = g, info.stage = c_.stages[size_t(stage)].name;
-    info.config_hash = c_.hash, info.seed = c_.seed;
+    info.config_hash = c_.hash, info.seed = c_.seed, info.alpha = c_.alpha;
     const fs::path p = dir_ / checkpoint_name(g);
     nn::save_checkpoint(p.string(), step.net(), &step.optimizer(), to_metadata(info));
     const auto all = checkpoints(dir_);
@@ -357,7 +357,8 @@ class Run {
     const objective::FaceHead probe(ctx, m_, c.size, 1);
     step_ = std::make_unique<FaceTrainStep>(
         ctx, m_, face_network_config(c.arch, probe.outputs(), c.norm, c.landmark_input), c.batch, c.size,
-        nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm}, c.objective);
+        nn::AdamWOptions{c.stages[0].lr, 0.9f, 0.999f, 1e-8f, c.weight_decay, c.max_grad_norm}, c.objective,
+        vk::Timing::None, c.alpha);
     step_->net().init(c.seed);
     if (!c.pretrained.empty())
       step_->net().load_state_dict(io::read_safetensors(c.pretrained), {"fc.weight", "fc.bias", "fc_extra.weight"});

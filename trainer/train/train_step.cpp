@@ -24,12 +24,12 @@ void normalise_into(const io::Image& img, float* nchw) {
 
 FaceTrainStep::FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch,
                              int64_t size, nn::AdamWOptions optim, objective::ObjectiveOptions objective,
-                             vk::Timing timing)
+                             vk::Timing timing, objective::AlphaBounds alpha)
     : ctx_(ctx),
       B_(batch),
       size_(size),
       net_(std::make_unique<nn::ResNet>(ctx, net, batch, size, size)),
-      head_(ctx, m, size, batch),
+      head_(ctx, m, size, batch, alpha),
       objective_(ctx, m, batch, square(size), std::move(objective)),
       opt_(ctx, net_->param_count(), net_->decay_end(), optim),
       rec_(ctx, vk::RecorderOptions{timing, 4096, "train step", true}) {

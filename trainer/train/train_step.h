@@ -51,7 +51,7 @@ class FaceTrainStep {
  public:
   FaceTrainStep(vk::Context& ctx, const model::FaceModel& m, const nn::ResNetConfig& net, int64_t batch, int64_t size,
                 nn::AdamWOptions optim, objective::ObjectiveOptions objective = {},
-                vk::Timing timing = vk::Timing::None);
+                vk::Timing timing = vk::Timing::None, objective::AlphaBounds alpha = {});
   // Uploads a batch (the network's input and the objective's targets). InputError on a wrong
   // count or size.
   void set_batch(const data::Batch& b);
