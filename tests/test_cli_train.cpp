@@ -4,6 +4,8 @@
 // and nothing written.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,6 +16,7 @@
 #include "cli_util.h"
 #include "io/safetensors.h"
 #include "model_fixtures.h"
+#include "ops/au_losses.h"
 
 namespace fs = std::filesystem;
 
@@ -184,7 +187,26 @@ TEST(CliTrain, ANetworkLearnsTheAusOfItsTrainingImages) {
       if (first_loss < 0) first_loss = last_loss;
     }
   }
-  EXPECT_LT(last_loss, 0.2 * first_loss) << "the label loss on six images falls";
+  // The head's AU intensities are bounded at 0 (docs/network.md, "Face head"), so an absent AU's
+  // label loss cannot fall below -log(1 - p(0)) = log(1 + exp(-tau / epsilon)): the loss falls
+  // to the six rows' floor (measured: 0.04155 at step 10, 0.036446 at step 100, floor 0.036441),
+  // not to 0 (unbounded, the absent AUs went negative: 0.0134 -> 8e-6).
+  const std::vector<int32_t>& ids = test_model().au_ids;
+  int coded = 0, absent = 0;
+  {
+    std::ifstream rows(work() / "synth" / "six.jsonl");
+    for (std::string row; std::getline(rows, row);) {
+      const nlohmann::json labels = nlohmann::json::parse(row)["au"];
+      for (const auto& [id, v] : labels.items())
+        if (std::find(ids.begin(), ids.end(), std::stoi(id)) != ids.end() && (v == 0 || v == 1))
+          ++coded, absent += v == 0;
+    }
+  }
+  ASSERT_GT(coded, absent);
+  const ops::AuProbability f;  // the config's tau and epsilon
+  const double floor = double(absent) / coded * std::log1p(std::exp(-double(f.tau) / f.eps));
+  EXPECT_GE(last_loss, floor * (1 - 1e-3)) << "nothing below the bound's floor";
+  EXPECT_LT(last_loss - floor, 0.2 * (first_loss - floor)) << "the label loss on six images falls to its floor";
   EXPECT_GT(f1, 0.8) << "validation on the training images finds their AUs";
 }
 
