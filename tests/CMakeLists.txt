@@ -25,6 +25,7 @@ add_executable(auface_tests
   test_raster.cpp
   test_io.cpp
   test_fit.cpp
+  test_sequence.cpp
   test_au.cpp
   test_frontend.cpp
   test_nn_layers.cpp

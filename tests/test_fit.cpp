@@ -7,6 +7,7 @@
 #include "fit/fitter.h"
 #include "fit/landmark_solver.h"
 #include "model_fixtures.h"
+#include "shape_metrics.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -61,21 +62,6 @@ double masked_psnr(const io::Image& a, const io::Image& b, const std::vector<flo
 }
 
 // Mean vertex distance after the best similarity alignment (Umeyama), in model units.
-double aligned_error(const std::vector<float>& a, const std::vector<float>& b) {
-  const int64_t n = static_cast<int64_t>(a.size() / 3);
-  Eigen::Matrix3Xd A(3, n), B(3, n);
-  for (int64_t i = 0; i < n; ++i)
-    for (int c = 0; c < 3; ++c) {
-      A(c, i) = a[3 * i + c];
-      B(c, i) = b[3 * i + c];
-    }
-  const Eigen::Matrix4d T = Eigen::umeyama(A, B, true);
-  double e = 0;
-  for (int64_t i = 0; i < n; ++i)
-    e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
-  return e / n;
-}
-
 // A renderer on another renderer's device model (no second upload) draws the same pixels, and
 // a device model of another model is refused.
 TEST_F(FitTest, RendererOnASharedDeviceModelDrawsTheSame) {

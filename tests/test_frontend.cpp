@@ -22,6 +22,7 @@
 #include "io/atomic_file.h"
 #include "model_fixtures.h"
 #include "ops/project.h"
+#include "shape_metrics.h"
 #include "vk_test.h"
 
 namespace auface::test {
@@ -412,18 +413,6 @@ double rms(const std::vector<float>& a, const std::vector<float>& b) {
   return std::sqrt(se / double(a.size() / 2));
 }
 
-double aligned_error_mm(const std::vector<float>& a, const std::vector<float>& b) {
-  const int64_t n = int64_t(a.size() / 3);
-  Eigen::Matrix3Xd A(3, n), B(3, n);
-  for (int64_t i = 0; i < n; ++i)
-    for (int c = 0; c < 3; ++c) A(c, i) = a[size_t(3 * i + c)], B(c, i) = b[size_t(3 * i + c)];
-  const Eigen::Matrix4d T = Eigen::umeyama(A, B, true);
-  double e = 0;
-  for (int64_t i = 0; i < n; ++i)
-    e += ((T.topLeftCorner<3, 3>() * A.col(i) + T.topRightCorner<3, 1>()) - B.col(i)).norm();
-  return 10.0 * e / double(n);  // ICT units are cm
-}
-
 TEST_F(FrontendTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   AUFACE_REQUIRE_ICT();
   const auto& m = ict_model();
@@ -434,7 +423,7 @@ TEST_F(FrontendTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   fit::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
   const auto rep = fitter.fit(fit::FitOptions{});
   const double err = rms(f.to_photo.map(fitter.renderer().landmarks_2d(0)), p.landmarks);
-  const double mm = aligned_error_mm(fitter.renderer().shape(0), p.shape);
+  const double mm = 10.0 * aligned_error(fitter.renderer().shape(0), p.shape);
   std::printf(
       "off-centre fit: landmark RMSE %.3f px in the 640x480 photo (%.3f px in the crop), vertex error %.3f mm\n", err,
       rep.landmark_rmse_px, mm);
@@ -479,141 +468,12 @@ TEST_F(FrontendTest, SkinMaskKeepsAnOccluderOutOfTheFit) {
     const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, po);
     fit::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
     const auto rep = fitter.fit(fit::FitOptions{});
-    mm[with_mask] = aligned_error_mm(fitter.renderer().shape(0), p.shape);
+    mm[with_mask] = 10.0 * aligned_error(fitter.renderer().shape(0), p.shape);
     photo[with_mask] = rep.photo_loss;
   }
   std::printf("occluder: vertex error %.3f mm without the skin mask, %.3f mm with it (photometric loss %.4f / %.4f)\n",
               mm[0], mm[1], photo[0], photo[1]);
   EXPECT_LT(mm[1], mm[0]);
-}
-
-}  // namespace
-}  // namespace auface::test
-
-namespace auface::test {
-namespace {
-
-// Four frames of one subject (one identity; different AUs, poses and light): fitted as a
-// sequence with one shared beta, the meshes are closer to the truth than fitted one by one.
-TEST_F(FrontendTest, SequenceFitWithSharedIdentityBeatsPerFrameFits) {
-  AUFACE_REQUIRE_ICT();
-  const auto& m = ict_model();
-  std::mt19937 rng(8);
-  std::uniform_real_distribution<float> u(-1, 1);
-  std::vector<float> beta(size_t(m.identity_modes()));
-  for (size_t i = 0; i < beta.size(); ++i) beta[i] = (i < 20 ? 1.5f : 0.4f) * u(rng);
-  std::vector<io::Image> frames;
-  std::vector<std::vector<float>> lms, shapes;
-  std::vector<float> masks;
-  ops::RasterOptions ro;
-  ro.width = ro.height = 224;
-  render::FaceRenderer r(ctx(), m, 1, ro);
-  const int aus[4][2] = {{12, 6}, {1, 2}, {4, 7}, {15, 17}};
-  for (int f = 0; f < 4; ++f) {
-    render::FaceParams p = render::default_params(m, 224);
-    p.beta = beta;
-    for (int k : aus[f]) p.alpha[size_t(m.au_index(k))] = 0.5f + 0.3f * u(rng);
-    p.pose[1] = 0.45f * u(rng);
-    p.pose[0] = 0.1f * u(rng);
-    r.render({p});
-    frames.push_back(r.image(0, {0.3f, 0.3f, 0.35f}));
-    lms.push_back(r.landmarks_2d(0));
-    shapes.push_back(r.shape(0));
-    const auto cov = r.coverage(0);
-    masks.insert(masks.end(), cov.begin(), cov.end());
-  }
-  double mm[2];
-  for (int shared = 0; shared < 2; ++shared) {
-    fit::FaceFitter fitter(ctx(), m, frames, lms, masks);
-    fit::FitOptions o;
-    o.share_identity = shared == 1;
-    fitter.fit(o);
-    double e = 0;
-    for (int f = 0; f < 4; ++f) e += aligned_error_mm(fitter.renderer().shape(f), shapes[size_t(f)]) / 4;
-    mm[shared] = e;
-  }
-  std::printf("4-frame sequence: mean vertex error %.3f mm per frame alone, %.3f mm with the shared identity\n", mm[0],
-              mm[1]);
-  EXPECT_LT(mm[1], mm[0]);
-}
-
-// A 12-frame clip of one subject (the head turning, a smile coming and going) fitted through
-// train::fit_sequence in windows of 3 frames with the identity from 4 keyframes: every frame
-// comes back once, in order; no window holds more than 3; every frame has the one identity;
-// and the meshes, from warm-started windows with a third of the photometric steps, are about
-// as close to the truth as one joint fit of all 12 frames, and closer than fits frame by frame.
-TEST_F(FrontendTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
-  AUFACE_REQUIRE_ICT();
-  const auto& m = ict_model();
-  std::mt19937 rng(21);
-  std::uniform_real_distribution<float> u(-1, 1);
-  std::vector<float> beta(size_t(m.identity_modes()));
-  for (size_t i = 0; i < beta.size(); ++i) beta[i] = (i < 20 ? 1.5f : 0.4f) * u(rng);
-  const int64_t S = 128, n = 12;
-  ops::RasterOptions ro;
-  ro.width = ro.height = S;
-  render::FaceRenderer r(ctx(), m, 1, ro);
-  fit::WindowInputs clip;
-  std::vector<std::vector<float>> shapes;
-  for (int64_t f = 0; f < n; ++f) {
-    const double t = 2 * 3.14159265358979 * double(f) / double(n);
-    render::FaceParams p = render::default_params(m, S);
-    p.beta = beta;
-    p.alpha[size_t(m.au_index(12))] = float(0.8 * std::max(0.0, std::sin(t)));
-    p.alpha[size_t(m.au_index(6))] = float(0.5 * std::max(0.0, std::sin(t)));
-    p.alpha[size_t(m.au_index(1))] = float(0.6 * std::max(0.0, -std::sin(t)));
-    p.pose[1] = float(0.4 * std::sin(t + 1));
-    p.pose[0] = float(0.08 * std::cos(t));
-    r.render({p});
-    clip.frames.push_back(size_t(f));
-    clip.crops.push_back(r.image(0, {0.3f, 0.3f, 0.35f}));
-    clip.landmarks.push_back(r.landmarks_2d(0));
-    shapes.push_back(r.shape(0));
-    const auto cov = r.coverage(0);
-    clip.masks.insert(clip.masks.end(), cov.begin(), cov.end());
-  }
-  struct Run {
-    double mm = 0, seconds = 0;
-  };
-  const auto run = [&](int64_t window, bool shared, int warm_steps) {
-    fit::FitOptions o;
-    o.share_identity = shared;
-    o.landmark_sigma_px = 0.5f;  // exact landmarks
-    fit::SequenceOptions so;
-    so.window = window;
-    so.identity_frames = 4;
-    so.window_photo_steps = warm_steps;
-    std::vector<size_t> seen;
-    std::vector<std::vector<float>> betas;
-    Run out;
-    const auto load = [&](const std::vector<size_t>& frames) { return fit::select_frames(clip, frames); };
-    const auto done = [&](const fit::WindowInputs& w, const fit::FitReport& rep, fit::FaceFitter& fitter) {
-      EXPECT_LE(int64_t(w.frames.size()), window);
-      for (size_t k = 0; k < w.frames.size(); ++k) {
-        seen.push_back(w.frames[k]);
-        betas.push_back(rep.params[k].beta);
-        out.mm += aligned_error_mm(fitter.renderer().shape(int64_t(k)), shapes[w.frames[k]]) / double(n);
-      }
-    };
-    const fit::SequenceReport rep =
-        fit::fit_sequence(ctx(), m, fit::consecutive_windows(size_t(n), window), o, so, load, done);
-    out.seconds = rep.seconds;
-    std::vector<size_t> order;
-    for (size_t f = 0; f < size_t(n); ++f) order.push_back(f);
-    EXPECT_EQ(seen, order);
-    if (shared) {
-      for (const auto& b : betas) EXPECT_EQ(b, betas[0]);
-    }
-    EXPECT_EQ(rep.identity_frames.size(), window < n && shared ? 4u : 0u);
-    return out;
-  };
-  const Run alone = run(n, false, -1), joint = run(n, true, -1), windowed = run(3, true, -1);
-  std::printf(
-      "12-frame clip: vertex error %.3f mm frame by frame (%.1f s), %.3f joint (%.1f s), %.3f in windows of 3 with a "
-      "third of the photometric steps (%.1f s)\n",
-      alone.mm, alone.seconds, joint.mm, joint.seconds, windowed.mm, windowed.seconds);
-  EXPECT_LT(windowed.mm, alone.mm);
-  EXPECT_LT(windowed.mm, 1.15 * joint.mm);
 }
 
 }  // namespace
