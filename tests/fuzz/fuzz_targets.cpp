@@ -16,6 +16,7 @@
 #include "model/face_model.h"
 #include "model/import.h"
 #include "render/face_renderer.h"
+#include "train/checkpoint_info.h"
 #include "train/config.h"
 
 using namespace auface;
@@ -44,8 +45,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       render::params_from_json(j, m, 224);
     });
   if (t == "prior") return fuzz::run(data, size, ".json", [](const std::string& p) { au::load_prior(p); });
-  if (t == "safetensors")
-    return fuzz::run(data, size, ".safetensors", [](const std::string& p) { io::read_safetensors(p); });
+  if (t == "safetensors")  // the file, then a training checkpoint's run metadata (train::CheckpointInfo)
+    return fuzz::run(data, size, ".safetensors", [](const std::string& p) {
+      const io::SafeTensors st = io::read_safetensors(p);
+      if (st.metadata.count("run.step")) train::read_checkpoint_info(st.metadata, p);
+    });
   if (t == "model") return fuzz::run(data, size, ".h5", [](const std::string& p) { model::load_model(p); });
   if (t == "config") return fuzz::run(data, size, ".yaml", [](const std::string& p) { train::read_config(p); });
   if (t == "predictor") {  // dlib's shape predictor format, auface's reader (it refuses, never throws)
