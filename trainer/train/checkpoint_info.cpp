@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <stdexcept>
 
 #include "error.h"
@@ -9,6 +10,18 @@
 namespace auface::train {
 
 namespace {
+
+// text read whole by parse (a std::sto* call), or nothing when it is not one number.
+template <class T, class Parse>
+std::optional<T> whole(const std::string& text, Parse parse) {
+  size_t used = 0;
+  T v{};
+  try {
+    v = parse(text, &used);
+  } catch (const std::logic_error&) { return std::nullopt; }
+  if (used == 0 || used != text.size()) return std::nullopt;
+  return v;
+}
 
 // A float as text that reads back to the same float ("inf" for no bound).
 std::string number_text(float v) {
@@ -45,15 +58,13 @@ CheckpointInfo read_checkpoint_info(const std::map<std::string, std::string>& me
     const auto it = metadata.find(key);
     return it == metadata.end() ? std::string() : it->second;
   };
-  auto integer = [&](const std::string& key, const std::string& text) -> int64_t {
-    size_t used = 0;
-    int64_t v = 0;
-    try {
-      v = std::stoll(text, &used);
-    } catch (const std::logic_error&) { used = 0; }
-    if (used == 0 || used != text.size() || v < 0)
-      throw InputError(path + ": metadata '" + key + "' is '" + text + "', not a count (a corrupt checkpoint?)");
-    return v;
+  auto malformed = [&](const std::string& key, const std::string& text, const char* what) {
+    return InputError(path + ": metadata '" + key + "' is '" + text + "', not " + what + " (a corrupt checkpoint?)");
+  };
+  auto integer = [&](const std::string& key, const std::string& text) {
+    const auto v = whole<int64_t>(text, [](const std::string& t, size_t* u) { return std::stoll(t, u); });
+    if (!v || *v < 0) throw malformed(key, text, "a count");
+    return *v;
   };
   CheckpointInfo c;
   c.arch = required("arch");
@@ -68,25 +79,17 @@ CheckpointInfo read_checkpoint_info(const std::map<std::string, std::string>& me
   c.stage = optional("run.stage");
   c.config_hash = optional("run.config_hash");
   if (const std::string s = optional("run.seed"); !s.empty()) {
-    size_t used = 0;
-    try {
-      c.seed = std::stoull(s, &used);
-    } catch (const std::logic_error&) { used = 0; }
-    if (used == 0 || used != s.size() || s[0] == '-')
-      throw InputError(path + ": metadata 'run.seed' is '" + s + "', not a seed (a corrupt checkpoint?)");
+    const auto v = whole<uint64_t>(s, [](const std::string& t, size_t* u) { return std::stoull(t, u); });
+    if (!v || s[0] == '-') throw malformed("run.seed", s, "a seed");
+    c.seed = *v;
   }
   const std::string lo = optional("run.alpha_min"), hi = optional("run.alpha_max");
   c.alpha_recorded = !lo.empty() && !hi.empty();
   if (c.alpha_recorded) {
     auto number = [&](const std::string& key, const std::string& text) {
-      size_t used = 0;
-      float v = 0;
-      try {
-        v = std::stof(text, &used);
-      } catch (const std::logic_error&) { used = 0; }
-      if (used == 0 || used != text.size() || std::isnan(v))
-        throw InputError(path + ": metadata '" + key + "' is '" + text + "', not a number (a corrupt checkpoint?)");
-      return v;
+      const auto v = whole<float>(text, [](const std::string& t, size_t* u) { return std::stof(t, u); });
+      if (!v || std::isnan(*v)) throw malformed(key, text, "a number");
+      return *v;
     };
     c.alpha.lower = number("run.alpha_min", lo);
     c.alpha.upper = number("run.alpha_max", hi);

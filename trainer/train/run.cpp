@@ -270,7 +270,8 @@ class CheckpointStore {
   // path and step ({"", 0} when the folder has none). A checkpoint that does not read is
   // reported and the previous one tried; one of another config ends the run (ConfigMismatch).
   std::pair<std::string, int64_t> resume(FaceTrainStep& step, RunEvents* events) const {
-    for (const fs::path& p : checkpoints(dir_)) {
+    const std::vector<fs::path> all = checkpoints(dir_);
+    for (const fs::path& p : all) {
       try {
         const CheckpointInfo info =
             read_checkpoint_info(nn::load_checkpoint(p.string(), step.net(), &step.optimizer()), p.string());
@@ -284,7 +285,7 @@ class CheckpointStore {
           events->warning("checkpoint " + p.string() + " is not usable (" + e.what() + "); trying the previous one");
       }
     }
-    if (!empty()) throw InputError("train: no checkpoint in '" + dir_.string() + "' could be read");
+    if (!all.empty()) throw InputError("train: no checkpoint in '" + dir_.string() + "' could be read");
     return {"", 0};
   }
 
