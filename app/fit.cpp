@@ -47,6 +47,7 @@ struct FitCommand {
   fit::FitOptions fit;
   fit::SequenceOptions seq;
   results::CameraChoice camera;
+  results::NeutralOptions neutral;
   bool quiet = false, overwrite = false;
 };
 
@@ -225,7 +226,7 @@ int run_fit(FitCommand& o) {
   // 3. The run's files.
   const bool shared = o.fit.share_identity && writer.faces() > 1;
   const auto t_finish = std::chrono::steady_clock::now();
-  const results::WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta);
+  const results::WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta, o.neutral);
   write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_finish).count();
   const double rmse = w.landmark_rmse_px;
   nlohmann::json report = {
@@ -233,6 +234,7 @@ int run_fit(FitCommand& o) {
       {"faces", w.faces},
       {"failures", w.failures},
       {"shared_identity", shared},
+      {"neutral", w.neutral},
       {"landmark_rmse_px", rmse},
       {"landmark_steps", o.fit.landmark_steps},
       {"photo_steps", o.fit.photo_steps},
@@ -313,6 +315,17 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--tau", o->fit.objective.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
   sub->add_option("--epsilon", o->fit.objective.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
+  sub->add_option("--neutral-quantile", o->neutral.quantile,
+                  "The person's neutral, from many faces of one person (a video, a folder, photos fitted together): "
+                  "per AU this quantile of the fitted intensities; aus.csv's _r, _c and _p columns are the motion "
+                  "from it, _raw the fitted alpha (default 0.1)")
+      ->check(CLI::Range(0.0, 0.99));
+  sub->add_option("--neutral-min-faces", o->neutral.min_faces,
+                  "Faces of one person needed for the person's neutral (default 10; fewer: the fitted alpha as it is)")
+      ->check(CLI::Range(size_t(2), size_t(1) << 30));
+  sub->add_flag(
+      "--no-neutral", [o](int64_t) { o->neutral.enabled = false; },
+      "Report the fitted AU intensities as they are, also for many faces of one person");
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
 }

@@ -190,6 +190,37 @@ TEST(AuDetect, F1OnHandMadeTables) {
   EXPECT_NEAR(d.probability[0], 0.5, 1e-12);
 }
 
+// The person's neutral: per AU a quantile of the faces' alphas (linear between order
+// statistics); detection relative to it clamps at 0 and keeps the fitted alpha as raw.
+TEST(AuDetect, PersonNeutralIsAQuantileAndDetectionIsRelativeToIt) {
+  // Five faces, two AUs: AU a rests at 0.2 (and smiles to 0.9), AU b sorted 0, 0.1, 0.3, 0.4, 1.
+  const std::vector<std::vector<float>> alphas = {
+      {0.2f, 0.4f}, {0.9f, 0.0f}, {0.2f, 1.0f}, {0.25f, 0.1f}, {0.2f, 0.3f}};
+  const auto q0 = au::person_neutral(alphas, 0.0);
+  EXPECT_NEAR(q0[0], 0.2, 1e-6);
+  EXPECT_NEAR(q0[1], 0.0, 1e-6);
+  // quantile 0.1 of 5 values: position 0.4 between the first two order statistics.
+  const auto q = au::person_neutral(alphas, 0.1);
+  EXPECT_NEAR(q[0], 0.2, 1e-6);
+  EXPECT_NEAR(q[1], 0.04, 1e-6);
+  EXPECT_NEAR(au::person_neutral(alphas, 0.5)[1], 0.3, 1e-6);  // the median
+  const auto d = au::detect({0.9f, 0.02f}, ops::AuProbability{}, q);
+  EXPECT_NEAR(d.intensity[0], 0.7, 1e-6);
+  EXPECT_EQ(d.intensity[1], 0.0);  // below the neutral: no motion, not a negative one
+  EXPECT_NEAR(d.raw[0], 0.9, 1e-6);
+  EXPECT_NEAR(d.raw[1], 0.02, 1e-6);
+  EXPECT_EQ(d.occurrence, (std::vector<int>{1, 0}));
+  // Without a neutral, intensity and raw are alpha.
+  const auto plain = au::detect({0.9f, 0.02f}, ops::AuProbability{});
+  EXPECT_NEAR(plain.intensity[1], 0.02, 1e-6);
+  EXPECT_EQ(plain.intensity, plain.raw);
+  // Bad input is refused with a message, not a crash.
+  EXPECT_THROW(au::person_neutral({}, 0.1), InputError);
+  EXPECT_THROW(au::person_neutral(alphas, 1.0), InputError);
+  EXPECT_THROW(au::person_neutral({{0.1f, 0.2f}, {0.1f}}, 0.1), InputError);
+  EXPECT_THROW(au::detect({0.1f}, ops::AuProbability{}, q), InputError);
+}
+
 }  // namespace
 }  // namespace auface::test
 

@@ -380,6 +380,30 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
   const auto params = nlohmann::json::parse(std::ifstream(out + "/params.json"));
   ASSERT_EQ(params.size(), 3u);
   EXPECT_EQ(params[0]["beta"], params[2]["beta"]);  // one identity
+  // Three faces are too few for the person's neutral (default 10): _r is the fitted alpha.
+  const auto rep0 = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  EXPECT_FALSE(rep0["neutral"]["applied"].get<bool>());
+  const auto f2 = csv_row(out + "/aus.csv", frames + "/f2.png");
+  ASSERT_FALSE(f2.empty());
+  EXPECT_EQ(f2.at("AU12_r"), f2.at("AU12_raw"));
+  // With the neutral from two faces and quantile 0 (each AU's least alpha over the frames),
+  // _r is the motion from it: max(0, raw - neutral), the neutral in report.json.
+  r = run(kAuface + " fit --model " + test_model_file() + " " + frames + lm + " -o " + out + "_neutral" +
+          " --landmark-steps 40 --photo-steps 20 --size 96 --quiet --neutral-min-faces 2 --neutral-quantile 0");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto nrep = nlohmann::json::parse(std::ifstream(out + "_neutral/report.json"));
+  ASSERT_TRUE(nrep["neutral"]["applied"].get<bool>()) << nrep["neutral"];
+  double least = 1e9;
+  std::vector<std::map<std::string, std::string>> nrows;
+  for (int f = 0; f < 3; ++f) {
+    nrows.push_back(csv_row(out + "_neutral/aus.csv", frames + "/f" + std::to_string(f) + ".png"));
+    ASSERT_FALSE(nrows.back().empty());
+    least = std::min(least, std::stod(nrows.back().at("AU12_raw")));
+  }
+  EXPECT_NEAR(nrep["neutral"]["alpha"]["AU12"].get<double>(), least, 1e-4);
+  for (const auto& row : nrows)
+    EXPECT_NEAR(std::stod(row.at("AU12_r")), std::max(0.0, std::stod(row.at("AU12_raw")) - least), 2e-4);
+  EXPECT_GT(std::stod(nrows[2].at("AU12_raw")), least + 0.2);  // the rendered 0.6 still shows from the 0
   if (run("command -v ffmpeg").status == 0) {
     ASSERT_EQ(run("ffmpeg -y -loglevel error -framerate 5 -i " + frames +
                   "/f%d.png -c:v libx264 -pix_fmt yuv444p -crf 0 " + video)

@@ -201,6 +201,15 @@ TEST(Model, UnknownAuAndMissingShapeAreClearErrors) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("cheekSquint_L"), std::string::npos) << e.what();
   }
+  // AU26 (jaw drop) and AU27 (mouth stretch) are both ICT's jawOpen: one list cannot hold both.
+  try {
+    model::build_au_model(m, {26, 27}, model::MaskOptions{});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("AU26 and AU27"), std::string::npos) << e.what();
+  }
+  model::build_au_model(m, {12, 26}, model::MaskOptions{});
+  EXPECT_EQ(m.au_ids, (std::vector<int32_t>{12, 26}));
 }
 
 TEST(Model, LaplacianEigenbasisIsOrthonormalAndSmooth) {

@@ -1,5 +1,7 @@
 #include "au/detect.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "error.h"
@@ -7,20 +9,43 @@
 
 namespace auface::au {
 
-Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f) {
+Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f, const std::vector<double>& neutral) {
+  if (!neutral.empty() && neutral.size() != alpha.size())
+    throw InputError("AU detection: the neutral has " + std::to_string(neutral.size()) + " AUs, the face " +
+                     std::to_string(alpha.size()));
   Detection d;
-  for (float a : alpha) {
-    const double p = f(a);
+  for (size_t k = 0; k < alpha.size(); ++k) {
+    const double a = neutral.empty() ? double(alpha[k]) : std::max(0.0, double(alpha[k]) - neutral[k]);
+    const double p = f(float(a));
     d.probability.push_back(p);
     d.occurrence.push_back(p > 0.5 ? 1 : 0);
     d.intensity.push_back(a);
+    d.raw.push_back(alpha[k]);
   }
   return d;
 }
 
+std::vector<double> person_neutral(const std::vector<std::vector<float>>& alphas, double quantile) {
+  if (alphas.empty()) throw InputError("person neutral: no faces");
+  if (!(quantile >= 0 && quantile < 1)) throw InputError("person neutral: the quantile must be in [0, 1)");
+  const size_t K = alphas[0].size(), n = alphas.size();
+  std::vector<double> neutral(K), column(n);
+  for (size_t k = 0; k < K; ++k) {
+    for (size_t i = 0; i < n; ++i) {
+      if (alphas[i].size() != K) throw InputError("person neutral: faces with different numbers of AUs");
+      column[i] = alphas[i][k];
+    }
+    std::sort(column.begin(), column.end());
+    const double at = quantile * double(n - 1);
+    const size_t lo = size_t(std::floor(at)), hi = std::min(n - 1, lo + 1);
+    neutral[k] = column[lo] + (at - double(lo)) * (column[hi] - column[lo]);
+  }
+  return neutral;
+}
+
 std::string csv_header(const std::vector<int32_t>& au_ids) {
   std::string h = "name,face_id,success";
-  for (const char* kind : {"_r", "_c", "_p"})
+  for (const char* kind : {"_r", "_c", "_p", "_raw"})
     for (int32_t id : au_ids) {
       char buf[16];
       std::snprintf(buf, sizeof buf, ",AU%02d%s", int(id), kind);
@@ -32,7 +57,7 @@ std::string csv_header(const std::vector<int32_t>& au_ids) {
 std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus) {
   std::string row = io::csv_cell(name) + "," + std::to_string(face_id) + "," + (d ? "1" : "0");
   char buf[32];
-  for (int kind = 0; kind < 3; ++kind)
+  for (int kind = 0; kind < 4; ++kind)
     for (size_t k = 0; k < aus; ++k) {
       if (!d) {
         row += ",";
@@ -41,6 +66,7 @@ std::string csv_row(const std::string& name, int face_id, const Detection* d, si
       if (kind == 0) std::snprintf(buf, sizeof buf, ",%.4f", d->intensity.at(k));
       if (kind == 1) std::snprintf(buf, sizeof buf, ",%d", d->occurrence.at(k));
       if (kind == 2) std::snprintf(buf, sizeof buf, ",%.4f", d->probability.at(k));
+      if (kind == 3) std::snprintf(buf, sizeof buf, ",%.4f", d->raw.at(k));
       row += buf;
     }
   return row + "\n";

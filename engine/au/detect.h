@@ -12,13 +12,24 @@ namespace auface::au {
 struct Detection {
   std::vector<double> probability, intensity;
   std::vector<int> occurrence;
+  std::vector<double> raw;  // alpha as fitted (= intensity without a neutral)
 };
-Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f);
+// Intensity alpha, or with a person's neutral (one value per AU; empty: none) the motion from
+// it, max(0, alpha - neutral); probability (Eq. 7) and occurrence from that intensity.
+Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f, const std::vector<double>& neutral = {});
+
+// A person's neutral expression from many faces of that person (OpenFace's person-specific
+// normalisation, on the AU intensities): per AU the `quantile` of alpha over the faces (linear
+// between order statistics), so that the AUs the face shows at rest -- and what the fit puts
+// into them for the person's own features -- read 0. alphas: one vector per face, all of one
+// length. InputError for no faces, unequal lengths or a quantile outside [0, 1).
+std::vector<double> person_neutral(const std::vector<std::vector<float>>& alphas, double quantile);
 
 // aus.csv, in OpenFace's column style: one row per image or frame,
-//   name,face_id,success,AU01_r,...,AU01_c,...,AU01_p,...
-// (_r intensity = alpha, _c occurrence = p > 0.5, _p probability from Eq. 7). A row with
-// success 0 (no face) leaves the AU columns empty. Names with a comma or quote are quoted.
+//   name,face_id,success,AU01_r,...,AU01_c,...,AU01_p,...,AU01_raw,...
+// (_r intensity, relative to the person's neutral when there is one; _c occurrence = p > 0.5;
+// _p probability from Eq. 7; _raw alpha as fitted). A row with success 0 (no face) leaves the
+// AU columns empty. Names with a comma or quote are quoted.
 std::string csv_header(const std::vector<int32_t>& au_ids);
 std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus);
 

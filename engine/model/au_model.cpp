@@ -34,6 +34,12 @@ const std::vector<AuSpec>& ict_au_table() {
        "part; half of the lip press (tension, shared with AU24) plus half of the roll-in of both lips "
        "(the thinning), without AU24's full pressing together or AU28's full suck"},
       {24, "Lip pressor", {{"mouthPress_L", 1}, {"mouthPress_R", 1}}, ""},
+      {25,
+       "Lips part",
+       {{"mouthUpperUp_L", 0.5f}, {"mouthUpperUp_R", 0.5f}, {"mouthLowerDown_L", 0.5f}, {"mouthLowerDown_R", 0.5f}},
+       "auface's choice (ICT's table has no AU25): the lips parted with the jaw at rest -- half of the "
+       "upper lip's raise and half of the lower lip's drop, without AU10's or AU16's full motion"},
+      {26, "Jaw drop", {{"jawOpen", 1}}, "auface's choice: ICT's jaw opening, which parts the lips as well"},
       {27, "Mouth stretch", {{"jawOpen", 1}}, ""},
       {28, "Lip suck", {{"mouthRollLower", 1}, {"mouthRollUpper", 1}}, ""},
       {29, "Jaw thrust", {{"jawForward", 1}}, ""},
@@ -103,6 +109,11 @@ void build_au_model(FaceModel& m, const std::vector<int>& aus, const MaskOptions
       weights[e] += wgt;
       for (size_t i = 0; i < V3; ++i) tmpl[i] += wgt * m.exp_basis[e * V3 + i];
     }
+    for (size_t k = 0; k < m.au_ids.size(); ++k)
+      if (std::equal(weights.begin(), weights.end(), m.au_template_weights.begin() + long(k * M)))
+        throw InputError("AU" + std::to_string(m.au_ids[k]) + " and AU" + std::to_string(facs) +
+                         " are the same combination of the model's expression shapes (their intensities could not "
+                         "be told apart): list one of them");
     const auto mask = make_mask(tmpl, m.triangles, m.mean, V, o);
     m.au_ids.push_back(facs);
     m.au_names.push_back(spec->name);

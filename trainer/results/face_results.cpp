@@ -276,8 +276,7 @@ ResultsWriter::ResultsWriter(vk::Context& ctx, const model::FaceModel& m, fs::pa
       dir_(std::move(dir)),
       f_(f),
       grey_(grey_model(m)),
-      grey_albedo_(Tensor::from<float>(ctx, grey_.albedo_mean, {grey_.vertices, 3}, "grey albedo")),
-      csv_(au::csv_header(m.au_ids)) {
+      grey_albedo_(Tensor::from<float>(ctx, grey_.albedo_mean, {grey_.vertices, 3}, "grey albedo")) {
   fs::create_directories(dir_);
 }
 
@@ -357,12 +356,7 @@ void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b,
   for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
   se_photo_ += se;
 
-  const au::Detection d = au::detect(estimate.alpha, f_);
-  csv_ += au::csv_row(photos[j.image].path, j.face_id, &d, m.au_ids.size());
-  nlohmann::json aus = nlohmann::json::object();
-  for (size_t k = 0; k < m.au_ids.size(); ++k)
-    aus["AU" + std::to_string(m.au_ids[k])] = {
-        {"intensity", d.intensity[k]}, {"occurrence", d.occurrence[k]}, {"probability", d.probability[k]}};
+  au_rows_.push_back({photos[j.image].path, j.face_id, estimate.alpha});
   nlohmann::json face = {
       {"index", index},
       {"image", photos[j.image].path},
@@ -373,8 +367,7 @@ void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b,
       {"crop",
        {{"size", j.face.crop.width},
         {"photo_to_crop", {j.face.to_crop.a, j.face.to_crop.b, j.face.to_crop.tx, j.face.to_crop.ty}}}},
-      {"warnings", j.face.warnings},
-      {"aus", aus}};
+      {"warnings", j.face.warnings}};     // "aus" comes in finish, with the neutral
   if (!render::is_weak_perspective(p)) {  // the photo's camera, as params.json has it, and in 35 mm terms
     const double focal = 1.0 / double(p.camera[0]);
     face["camera"] = {
@@ -393,11 +386,48 @@ void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b,
     std::fprintf(stderr, "auface: warning: %s: %s\n", photos[j.image].path.c_str(), w.c_str());
 }
 
-WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted) {
+// The person's neutral of NeutralOptions (empty when none applies) and report.json's account of it.
+static std::pair<std::vector<double>, nlohmann::json> choose_neutral(const std::vector<std::vector<float>>& alphas,
+                                                                     bool one_person, const NeutralOptions& o,
+                                                                     const std::vector<int32_t>& au_ids) {
+  nlohmann::json j = {{"quantile", o.quantile}, {"min_faces", o.min_faces}, {"faces", alphas.size()}};
+  const char* none = !o.enabled                    ? "off (--no-neutral)"
+                     : !one_person                 ? "the faces are not of one person"
+                     : alphas.size() < o.min_faces ? "too few faces of the person"
+                                                   : nullptr;
+  if (none) {
+    j["applied"] = false;
+    j["reason"] = none;
+    return {{}, j};
+  }
+  std::vector<double> neutral = au::person_neutral(alphas, o.quantile);
+  j["applied"] = true;
+  nlohmann::json values = nlohmann::json::object();
+  for (size_t k = 0; k < au_ids.size(); ++k) values["AU" + std::to_string(au_ids[k])] = neutral[k];
+  j["alpha"] = values;
+  return {std::move(neutral), j};
+}
+
+WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted,
+                                     const NeutralOptions& neutral_options) {
   const model::FaceModel& m = m_;
   const auto& photos = in.photos;
   nlohmann::json failures = nlohmann::json::array();
-  std::string csv = csv_;
+  std::vector<std::vector<float>> alphas;
+  for (const auto& r : au_rows_) alphas.push_back(r.alpha);
+  auto [neutral, neutral_json] = choose_neutral(alphas, subject != nullptr, neutral_options, m.au_ids);
+  std::string csv = au::csv_header(m.au_ids);
+  for (size_t i = 0; i < au_rows_.size(); ++i) {
+    const au::Detection d = au::detect(au_rows_[i].alpha, f_, neutral);
+    csv += au::csv_row(au_rows_[i].name, au_rows_[i].face_id, &d, m.au_ids.size());
+    nlohmann::json aus = nlohmann::json::object();
+    for (size_t k = 0; k < m.au_ids.size(); ++k)
+      aus["AU" + std::to_string(m.au_ids[k])] = {{"intensity", d.intensity[k]},
+                                                 {"occurrence", d.occurrence[k]},
+                                                 {"probability", d.probability[k]},
+                                                 {"raw", d.raw[k]}};
+    faces_[i]["aus"] = aus;
+  }
   std::vector<size_t> failed = in.failed;  // in photo order
   std::sort(failed.begin(), failed.end());
   for (size_t i : failed) {
@@ -424,11 +454,13 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
                                                        {"beta", subject->beta},
                                                        {"eta", eta},
                                                        {"eta_fitted", eta_fitted},
-                                                       {"au_ids", m.au_ids}});
+                                                       {"au_ids", m.au_ids},
+                                                       {"neutral", neutral_json}});
   }
   WrittenResults w;
   w.faces = faces_;
   w.failures = failures;
+  w.neutral = neutral_json;
   w.landmark_rmse_px = std::sqrt(se_photo_ / double(std::max<size_t>(1, faces_.size()) * model::kLandmarks));
   return w;
 }

@@ -79,7 +79,19 @@ JobCameras job_cameras(const PreparedInputs& in, const std::vector<size_t>& whic
 
 struct WrittenResults {
   nlohmann::json faces, failures;  // per face and per failed photo, for report.json
+  nlohmann::json neutral;          // the person's neutral used (au::person_neutral), or why none
   double landmark_rmse_px = 0;     // estimate against the input landmarks, in the photo's frame
+};
+
+// The AU intensities of many faces of one person are reported from that person's neutral
+// expression (au::person_neutral: a low quantile of each AU over the faces), so that what a
+// face shows at rest, and what the fit puts into the AUs for the person's own features, read 0;
+// the fitted alpha stays in aus.csv's _raw columns. It needs a shared identity (one person)
+// and at least min_faces faces (a quantile of a few faces is no estimate of a neutral).
+struct NeutralOptions {
+  bool enabled = true;
+  double quantile = 0.1;
+  size_t min_faces = 10;
 };
 
 // The outputs, written as the estimates come (a window of a sequence at a time): per face the
@@ -92,8 +104,9 @@ class ResultsWriter {
   void add(const PreparedInputs& in, const std::vector<size_t>& jobs, const std::vector<render::FaceParams>& estimates,
            render::FaceRenderer& rr);
   // aus.csv (faces, then failed photos), params.json, and with `subject` identity.json (its
-  // beta and eta: the shared identity of a sequence).
-  WrittenResults finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted);
+  // beta and eta: the shared identity of a sequence; and the person's neutral, NeutralOptions).
+  WrittenResults finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted,
+                        const NeutralOptions& neutral = {});
   size_t faces() const { return faces_.size(); }
 
  private:
@@ -105,7 +118,12 @@ class ResultsWriter {
   ops::AuProbability f_;
   model::FaceModel grey_;  // the model with a uniform grey albedo (the shape pictures)
   Tensor grey_albedo_;     // its mean albedo on the device
-  std::string csv_;
+  struct AuRow {
+    std::string name;
+    int face_id;
+    std::vector<float> alpha;
+  };
+  std::vector<AuRow> au_rows_;       // each face's aus.csv row, written once the neutral is known
   std::vector<std::string> params_;  // each face's params.json entry, serialised
   nlohmann::json faces_ = nlohmann::json::array();
   double se_photo_ = 0;
