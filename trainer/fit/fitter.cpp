@@ -78,16 +78,21 @@ std::vector<objective::Stage> fit_stages(const FitOptions& o) {
   w[objective::Term::Deformation] = o.w_deformation;
   w[objective::Term::Identity] =
       o.share_identity ? 0.0f : o.w_identity;  // one shared beta is consistent by construction
-  objective::Stage lm{"landmarks", w, {Group::Pose, Group::Beta, Group::Alpha}, o.landmark_steps, o.lr, 0.05f};
-  if (o.fit_eta) lm.train.push_back(Group::Eta);
-  objective::Stage photo = lm;
   // The landmark stage is a MAP estimate of the identity: with landmark noise sigma (pixels,
   // per coordinate) and the unit-variance prior on beta, the posterior's weight on |beta|^2 is
   // sigma^2 w_landmark / 68 in this objective's units (docs/fit.md). w_beta stays the floor.
+  // Alpha's prior (alpha_prior_sigma) is read the same way, in both stages.
   if (!(o.landmark_sigma_px >= 0)) throw InputError("fit: the landmark noise sigma must be >= 0 pixels");
+  if (!(o.alpha_prior_sigma >= 0)) throw InputError("fit: the AU prior's sigma must be >= 0");
   const double sigma2 = double(o.landmark_sigma_px) * o.landmark_sigma_px;
-  lm.weights[objective::Term::SparseBeta] =
-      std::max(o.w_beta, float(sigma2 * o.w_landmark / double(model::kLandmarks)));
+  const double noise_weight = sigma2 * o.w_landmark / double(model::kLandmarks);
+  if (o.alpha_prior_sigma > 0)
+    w[objective::Term::SparseAlpha] =
+        std::max(o.w_alpha, float(noise_weight / (double(o.alpha_prior_sigma) * o.alpha_prior_sigma)));
+  objective::Stage lm{"landmarks", w, {Group::Pose, Group::Beta, Group::Alpha}, o.landmark_steps, o.lr, 0.05f};
+  if (o.fit_eta) lm.train.push_back(Group::Eta);
+  objective::Stage photo = lm;
+  lm.weights[objective::Term::SparseBeta] = std::max(o.w_beta, float(noise_weight));
   const std::string unfit = gauss_newton_refusal(lm);
   if (o.landmark_solver == LandmarkSolver::GaussNewton && !unfit.empty()) throw InputError("fit: " + unfit);
   lm.solver = o.landmark_solver == LandmarkSolver::Adam || !unfit.empty() ? "adam" : "gauss-newton";
