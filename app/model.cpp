@@ -16,8 +16,13 @@ namespace {
 std::vector<int> parse_aus(const std::string& s) {
   if (s == "bp4d") return model::bp4d_aus();
   std::vector<int> out;
-  if (s == "all") {
-    for (auto& a : model::ict_au_table()) out.push_back(a.facs);
+  if (s == "all") {  // every AU of the table, one per combination of shapes (AU26, not also AU27: jawOpen)
+    const auto& table = model::ict_au_table();
+    for (size_t i = 0; i < table.size(); ++i) {
+      bool seen = false;
+      for (size_t j = 0; j < i; ++j) seen = seen || table[j].shapes == table[i].shapes;
+      if (!seen) out.push_back(table[i].facs);
+    }
     return out;
   }
   std::stringstream ss(s);
