@@ -360,11 +360,9 @@ void add_fit_stage_options(CLI::App& app, fit::FitOptions& f) {
                   "Noise of the landmarks, pixels of the fitted crop (sets the landmark stage's identity prior; "
                   "default 1.5 for a detector at --size 224, about 0.5 for exact landmarks)")
       ->check(non_negative());
-  sub->add_option(
-         "--alpha-sigma", o->alpha_prior_sigma,
-         "Prior width of the AU intensities (template motions): with --landmark-sigma it sets the weight "
-         "of |alpha|^2, so motions within the landmarks' noise stay 0 (default 0: --w-alpha alone; 0.25 is what "
-         "docs/fit.md measured on real faces)")
+  sub->add_option("--alpha-sigma", o->alpha_prior_sigma,
+                  "Prior width of the AU intensities (template motions): with --landmark-sigma it sets the weight "
+                  "of |alpha|^2, so motions within the landmarks' noise stay 0 (default 0.25; 0: --w-alpha alone)")
       ->check(non_negative());
   sub->add_option("--beta-bound", o->beta_bound,
                   "Bound on every identity coefficient, in standard deviations (default 3)")

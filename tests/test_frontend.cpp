@@ -421,13 +421,15 @@ TEST_F(FrontendTest, FitOfAnOffCentreFaceMapsBackToTheLargePhoto) {
   // fit stand between the result and the truth.
   const frontend::PreparedFace f = frontend::prepare_face(p.photo, p.landmarks, {});
   fit::FaceFitter fitter(ctx(), m, {f.crop}, {f.landmarks}, f.mask);
-  const auto rep = fitter.fit(fit::FitOptions{});
+  fit::FitOptions o;
+  o.landmark_sigma_px = 0.5f;  // exact landmarks (docs/fit.md): the identity and AU priors of their noise
+  const auto rep = fitter.fit(o);
   const double err = rms(f.to_photo.map(fitter.renderer().landmarks_2d(0)), p.landmarks);
   const double mm = 10.0 * aligned_error(fitter.renderer().shape(0), p.shape);
   std::printf(
       "off-centre fit: landmark RMSE %.3f px in the 640x480 photo (%.3f px in the crop), vertex error %.3f mm\n", err,
       rep.landmark_rmse_px, mm);
-  EXPECT_LT(err, 0.8);  // measured 0.59 px; the face is 1.6x the crop's scale (0.33 px in the crop)
+  EXPECT_LT(err, 0.8);  // measured 0.36 px (0.59 at sigma 1.5 before the AU prior); the face is 1.6x the crop's scale
   EXPECT_LT(mm, 1.0);
   // Through dlib's detector: it finds the rendered face where it was pasted.
   if (have_landmark_model()) {

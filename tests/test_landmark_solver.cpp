@@ -191,17 +191,17 @@ TEST_F(LandmarkSolverTest, LandmarkSolverFreezesSeparatesAndRefuses) {
   o.landmark_sigma_px = -1;
   EXPECT_THROW(fit::fit_stages(o), InputError);
   o.landmark_sigma_px = 1.5f;
-  // The AU prior (off by default: w_alpha in both stages); with a width s, the same MAP
-  // weight over s^2 in both stages, w_alpha the floor.
-  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseAlpha], 1e-4f);
-  o.alpha_prior_sigma = 0.25f;
+  // The AU prior: with its width s (default 0.25) the same MAP weight over s^2 in both stages,
+  // w_alpha the floor; s = 0: w_alpha alone.
   for (const auto& stage : fit::fit_stages(o))
     EXPECT_FLOAT_EQ(stage.weights[Term::SparseAlpha], 1.5f * 1.5f * 3e-2f / 68 / (0.25f * 0.25f));
   o.alpha_prior_sigma = 100;
   EXPECT_FLOAT_EQ(fit::fit_stages(o)[1].weights[Term::SparseAlpha], 1e-4f);
+  o.alpha_prior_sigma = 0;
+  EXPECT_FLOAT_EQ(fit::fit_stages(o)[0].weights[Term::SparseAlpha], 1e-4f);
   o.alpha_prior_sigma = -1;
   EXPECT_THROW(fit::fit_stages(o), InputError);
-  o.alpha_prior_sigma = 0;
+  o.alpha_prior_sigma = 0.25f;
   o.w_au_corr = 1e-3f;
   EXPECT_EQ(fit::fit_stages(o)[0].solver, "adam");
   o.landmark_solver = fit::LandmarkSolver::GaussNewton;

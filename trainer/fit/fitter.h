@@ -42,11 +42,10 @@ struct FitOptions {
   float landmark_sigma_px = 1.5f;
   // The AU intensities' prior, in the same MAP reading: alpha_k ~ N(0, alpha_prior_sigma^2)
   // (units of the template's full motion), so both stages weigh |alpha|^2 by
-  // sigma^2 w_landmark / (68 alpha_prior_sigma^2), w_alpha the floor; 0 (the default for now)
-  // = w_alpha alone. With dlib's noise (1.5 px) and 0.25 that is 1.6e-2: small per-frame
-  // motions the landmarks cannot tell from their noise stay 0 (docs/fit.md has what it did on
-  // real faces and renders; it is not the default until the whole suite has run with it).
-  float alpha_prior_sigma = 0;
+  // sigma^2 w_landmark / (68 alpha_prior_sigma^2), w_alpha the floor; 0 = w_alpha alone. With
+  // dlib's noise (1.5 px) and 0.25 that is 1.6e-2: small per-frame motions the landmarks cannot
+  // tell from their noise stay 0 (docs/fit.md has what it did on real faces and renders).
+  float alpha_prior_sigma = 0.25f;
   // The model vertex of each landmark (the landmark embedding): Model (the model's own
   // landmark vertices: right for landmarks projected from the model, as in its renders) or
   // Detector (where a 2D detector such as dlib puts them: the jaw contour, iBUG 0-16, on the
