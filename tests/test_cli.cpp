@@ -352,6 +352,30 @@ TEST(CliFit, FitsTheAstronautFromTheRawPhoto) {
   EXPECT_EQ(none.at("success"), "0");
 }
 
+// The real check set's committed faces (assets/realset: a posed neutral, a disgust grimace and
+// three neutral faces of a meeting, Pexels) through its scorer, tools/realset_score.py, with
+// auface fit's defaults: every face fitted, the present AUs the model has found (AU4 and AU10
+// of the grimace), no more than 15 % of the absent labels read active (measured 1 of 22: AU12
+// on the grimace; 0.35 of AU4's alone before the AU prior). The whole set: docs/evaluation.md.
+TEST(CliFit, TheRealSetsCommittedFacesScoreAboveTheirBar) {
+  if (ict_model_file().empty() || !std::filesystem::exists("/usr/share/dlib") || run("test -x /usr/bin/python3").status)
+    GTEST_SKIP() << "needs AUFACE_ICT_DIR, libdlib-data and python3";
+  const std::string out = tmp("realset"), json = tmp("realset.json");
+  std::filesystem::remove_all(out);
+  std::filesystem::remove(json);
+  const std::string root = std::string(AUFACE_ASSETS_DIR) + "/..";
+  const Proc r = run("/usr/bin/python3 " + root + "/tools/realset_score.py --model " + ict_model_file() + " --auface " +
+                     kAuface + " --set " + out + "/no-gathered-set --no-clips --quiet -o " + out + " --json " + json +
+                     " --faces px_neutral,px_disgust,px_meet_0,px_meet_1,px_meet_2");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto s = nlohmann::json::parse(std::ifstream(json))["summary"];
+  EXPECT_EQ(s["fitted"].get<int>(), 5) << s;
+  EXPECT_EQ(s["present"].get<int>(), 2) << s;  // AU4, AU10 (AU9 and AU25 are not in the 12-AU model)
+  EXPECT_GE(s["recall"].get<double>(), 0.99) << s;
+  EXPECT_EQ(s["absent"].get<int>(), 22) << s;
+  EXPECT_GE(s["specificity"].get<double>(), 0.85) << s;
+}
+
 // A short video (three renders of the test model, encoded by Debian's ffmpeg at test time)
 // and the same frames as a folder: one fit with a shared identity, a CSV row per frame,
 // identity.json; an unreadable video and a folder without images fail with exit 2.

@@ -58,12 +58,20 @@ def read_aus(out):
     return rows
 
 
+def face_image(face, setdir, labels):
+    """The gathered face (tools/realset.sh), or a committed photo used whole as it is."""
+    img = os.path.join(setdir, "faces", face["id"] + ".png")
+    if not os.path.exists(img) and face["source"].startswith("git:") and face["crop"] == "-":
+        return os.path.join(labels, "images", face["source"][4:])
+    return img
+
+
 def score_faces(args, faces, setdir, extra):
     per_au = {}  # facs -> [tp, present, tn, absent]
     missing = {}  # facs -> labels the model cannot score
     records = []
     for face in faces:
-        img = os.path.join(setdir, "faces", face["id"] + ".png")
+        img = face_image(face, setdir, args.labels)
         out = os.path.join(args.output, "faces", face["id"])
         rc, msg = run_fit(args.auface, args.model, [img], out, extra)
         rows = read_aus(out) if rc in (0, 2) else []
@@ -179,8 +187,6 @@ def main():
     p.add_argument("--json")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    if not os.path.isdir(os.path.join(args.set, "faces")):
-        sys.exit(f"realset_score: no set in {args.set} (run: bash tools/realset.sh)")
     faces = read_tsv(os.path.join(args.labels, "faces.tsv"))
     if args.faces:
         want = args.faces.split(",")
@@ -189,6 +195,10 @@ def main():
             sys.exit(f"realset_score: unknown face id(s) {', '.join(unknown)} (see assets/realset/faces.tsv)")
         faces = [f for f in faces if f["id"] in want]
     clips = [] if args.no_clips else read_tsv(os.path.join(args.labels, "clips.tsv"))
+    missing = [f["id"] for f in faces if not os.path.exists(face_image(f, args.set, args.labels))]
+    missing += [c["id"] for c in clips if not os.path.isdir(os.path.join(args.set, "clips", c["id"]))]
+    if missing:
+        sys.exit(f"realset_score: {', '.join(missing)} not in {args.set} (run: bash tools/realset.sh)")
     per_au, missing, records = score_faces(args, faces, args.set, extra)
     clip_results = score_clips(args, clips, args.set, extra)
     table, summary = report(per_au, missing, records, clip_results)

@@ -29,7 +29,7 @@ packages=(
   mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libhdf5-dev libeigen3-dev libopenimageio-dev xz-utils
-  libdlib-dev libdlib-data ffmpeg
+  libdlib-dev libdlib-data ffmpeg python3
   libyaml-cpp-dev
   libopen3d-dev libcoin-dev
   clang-format
