@@ -24,6 +24,7 @@
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "io/output_folder.h"
+#include "io/video.h"
 #include "model/face_model.h"
 #include "model/obj.h"
 #include "ops/shade.h"
@@ -48,8 +49,15 @@ struct FitCommand {
   fit::SequenceOptions seq;
   results::CameraChoice camera;
   results::NeutralOptions neutral;
+  bool temporal_given = false;  // --w-temporal on the command line (else kVideoTemporalWeight for a clip)
   bool quiet = false, overwrite = false;
 };
+
+// The temporal term's weight when the input is one video or frame folder and --w-temporal is
+// not given: the frames are consecutive, and their AUs should not jitter with the landmarks'
+// noise (docs/evaluation.md, "The real check set": a neutral stretch 1.7 -> 1.2 active AUs per
+// frame, a held smile's AU12 unchanged). Photos given one by one are not consecutive: 0.
+inline constexpr float kVideoTemporalWeight = 0.3f;
 
 std::string clock(double seconds) {
   const long s = std::lround(std::max(0.0, seconds));
@@ -140,6 +148,9 @@ void resolve_options(FitCommand& o) {
   }
   o.prep.align = !o.no_align;
   o.prep.skin_mask = !o.no_skin;
+  if (!o.temporal_given && o.images.size() == 1 &&
+      (std::filesystem::is_directory(o.images[0]) || io::is_video_file(o.images[0])))
+    o.fit.w_temporal = kVideoTemporalWeight;
   if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
     throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
   results::check_camera_choice(o.camera);
@@ -327,7 +338,10 @@ void register_fit(CLI::App& app, Action& action) {
       "--no-neutral", [o](int64_t) { o->neutral.enabled = false; },
       "Report the fitted AU intensities as they are, also for many faces of one person");
   sub->add_flag("--quiet", o->quiet, "No progress output");
-  sub->callback([o, &action] { action = [o] { return run_fit(*o); }; });
+  sub->callback([o, sub, &action] {
+    o->temporal_given = sub->get_option("--w-temporal")->count() > 0;
+    action = [o] { return run_fit(*o); };
+  });
 }
 
 // The fit's stages: steps, solver, loss weights, bounds and priors (fit::FitOptions).
@@ -350,7 +364,7 @@ void add_fit_stage_options(CLI::App& app, fit::FitOptions& f) {
   sub->add_option("--w-alpha", o->w_alpha, "Weight of the AU coefficients' L2 term (Eq. 16)")->check(non_negative());
   sub->add_option("--w-temporal", o->w_temporal,
                   "Weight of the temporal smoothness of the AU intensities over consecutive frames of a video or frame "
-                  "folder (photometric stage; default 0: off; docs/frontend.md)")
+                  "folder (photometric stage; default 0.3 for one video or frame folder, else 0; docs/frontend.md)")
       ->check(non_negative());
   sub->add_option("--alpha-min", o->alpha_lower,
                   "Lower bound of the AU intensities alpha (default 0: no AU moves backwards)");

@@ -409,13 +409,16 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
   // Three faces are too few for the person's neutral (default 10): _r is the fitted alpha.
   const auto rep0 = nlohmann::json::parse(std::ifstream(out + "/report.json"));
   EXPECT_FALSE(rep0["neutral"]["applied"].get<bool>());
+  // One frame folder: consecutive frames, so the temporal term is on by default.
+  EXPECT_GT(rep0["final_terms"]["temporal"].get<double>(), 0.0);
   const auto f2 = csv_row(out + "/aus.csv", frames + "/f2.png");
   ASSERT_FALSE(f2.empty());
   EXPECT_EQ(f2.at("AU12_r"), f2.at("AU12_raw"));
   // With the neutral from two faces and quantile 0 (each AU's least alpha over the frames),
   // _r is the motion from it: max(0, raw - neutral), the neutral in report.json.
   r = run(kAuface + " fit --model " + test_model_file() + " " + frames + lm + " -o " + out + "_neutral" +
-          " --landmark-steps 40 --photo-steps 20 --size 96 --quiet --neutral-min-faces 2 --neutral-quantile 0");
+          " --landmark-steps 40 --photo-steps 20 --size 96 --quiet --neutral-min-faces 2 --neutral-quantile 0" +
+          " --w-temporal 0");  // 0.3 per frame is a fast change: the temporal term would damp it
   ASSERT_EQ(r.status, 0) << r.out;
   const auto nrep = nlohmann::json::parse(std::ifstream(out + "_neutral/report.json"));
   ASSERT_TRUE(nrep["neutral"]["applied"].get<bool>()) << nrep["neutral"];
