@@ -3,8 +3,11 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 
+#include "io/video.h"
+#include "results/face_results.h"
 #include "results/photo_input.h"
 
 namespace auface::app {
@@ -39,6 +42,24 @@ std::string non_finite_option(const CLI::App& app) {
   for (const CLI::App* sub : app.get_subcommands())
     if (std::string e = non_finite_option(*sub); !e.empty()) return e;
   return "";
+}
+
+void add_neutral_options(CLI::App& app, results::NeutralOptions& n) {
+  app.add_option("--neutral-quantile", n.quantile,
+                 "The person's neutral, from many faces of one person (a video, a folder, photos fitted together): "
+                 "per AU this quantile of the fitted intensities; aus.csv's _r, _c and _p columns are the motion "
+                 "from it, _raw the fitted alpha (default 0.1)")
+      ->check(CLI::Range(0.0, 0.99));
+  app.add_option("--neutral-min-faces", n.min_faces,
+                 "Faces of one person needed for the person's neutral (default 10; fewer: the fitted alpha as it is)")
+      ->check(CLI::Range(size_t(2), size_t(1) << 30));
+  app.add_flag(
+      "--no-neutral", [&n](int64_t) { n.enabled = false; },
+      "Report the fitted AU intensities as they are, also for many faces of one person");
+}
+
+bool one_sequence(const std::vector<std::string>& inputs) {
+  return inputs.size() == 1 && (std::filesystem::is_directory(inputs[0]) || io::is_video_file(inputs[0]));
 }
 
 void add_input_options(CLI::App& app, results::InputReading& r, const std::string& max_frames_help) {

@@ -5,12 +5,14 @@
 #include <cstdlib>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "vk/context.h"
 
 namespace auface::results {
 struct InputReading;
-}
+struct NeutralOptions;
+}  // namespace auface::results
 
 namespace auface::app {
 
@@ -52,6 +54,11 @@ std::string non_finite_option(const CLI::App& app);
 // read photos, frame folders and videos (fit, landmarks, reconstruct).
 struct InputReading;
 void add_input_options(CLI::App& app, results::InputReading& r, const std::string& max_frames_help);
+// --neutral-quantile, --neutral-min-faces and --no-neutral (results::NeutralOptions), for the
+// commands that write aus.csv from many faces (fit, reconstruct).
+void add_neutral_options(CLI::App& app, results::NeutralOptions& n);
+// Whether the inputs are one frame folder or one video: consecutive frames of one person.
+bool one_sequence(const std::vector<std::string>& inputs);
 
 void register_devices(CLI::App& app, Action& action);
 CLI::App* register_model(CLI::App& app, Action& action);

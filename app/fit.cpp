@@ -148,9 +148,7 @@ void resolve_options(FitCommand& o) {
   }
   o.prep.align = !o.no_align;
   o.prep.skin_mask = !o.no_skin;
-  if (!o.temporal_given && o.images.size() == 1 &&
-      (std::filesystem::is_directory(o.images[0]) || io::is_video_file(o.images[0])))
-    o.fit.w_temporal = kVideoTemporalWeight;
+  if (!o.temporal_given && one_sequence(o.images)) o.fit.w_temporal = kVideoTemporalWeight;
   if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
     throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
   results::check_camera_choice(o.camera);
@@ -326,17 +324,7 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--tau", o->fit.objective.au_probability.tau, "AU threshold tau of Eq. 7 (aus.csv)");
   sub->add_option("--epsilon", o->fit.objective.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
-  sub->add_option("--neutral-quantile", o->neutral.quantile,
-                  "The person's neutral, from many faces of one person (a video, a folder, photos fitted together): "
-                  "per AU this quantile of the fitted intensities; aus.csv's _r, _c and _p columns are the motion "
-                  "from it, _raw the fitted alpha (default 0.1)")
-      ->check(CLI::Range(0.0, 0.99));
-  sub->add_option("--neutral-min-faces", o->neutral.min_faces,
-                  "Faces of one person needed for the person's neutral (default 10; fewer: the fitted alpha as it is)")
-      ->check(CLI::Range(size_t(2), size_t(1) << 30));
-  sub->add_flag(
-      "--no-neutral", [o](int64_t) { o->neutral.enabled = false; },
-      "Report the fitted AU intensities as they are, also for many faces of one person");
+  add_neutral_options(*sub, o->neutral);
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, sub, &action] {
     o->temporal_given = sub->get_option("--w-temporal")->count() > 0;

@@ -32,6 +32,7 @@ struct ReconstructCommand {
   int64_t batch = 8;
   int refine = 0;
   ops::AuProbability f;
+  results::NeutralOptions neutral;
   bool quiet = false, overwrite = false;
 };
 
@@ -108,10 +109,15 @@ int run_reconstruct(const ReconstructCommand& cmd) {
     if (!ready.empty()) reconstruct_window(ctx, m, o, net, in, ready, writer);
   }
   if (writer.faces() == 0) throw InputError("reconstruct: no image had a usable face");
-  const results::WrittenResults w = writer.finish(in, nullptr, false);
+  // One video or folder is one person's frames (as `auface fit` takes them), so its AUs are
+  // reported from that person's neutral; photos given one by one may be anyone's.
+  results::NeutralOptions neutral = o.neutral;
+  neutral.one_person = one_sequence(o.inputs) && !in.several_in_one;
+  const results::WrittenResults w = writer.finish(in, nullptr, false, neutral);
   const double ips = net.images_per_s();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   io::write_json((out.path() / "report.json").string(), {{"inputs", o.inputs},
+                                                         {"neutral", w.neutral},
                                                          {"checkpoint", o.checkpoint},
                                                          {"network", info.arch},
                                                          {"faces", w.faces},
@@ -152,6 +158,7 @@ void register_reconstruct(CLI::App& app, Action& action) {
   add_input_options(*c, o->reading, "Frames kept per folder or video (0: all)");
   c->add_option("--tau", o->f.tau, "AU threshold tau of Eq. 7");
   c->add_option("--epsilon", o->f.eps, "AU temperature epsilon of Eq. 7")->check(positive());
+  add_neutral_options(*c, o->neutral);
   c->add_flag("--quiet", o->quiet, "No progress output");
   c->add_flag("--overwrite", o->overwrite,
               "Replace an existing output folder that holds files auface did not write (auface's own are replaced "

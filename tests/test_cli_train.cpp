@@ -306,10 +306,29 @@ TEST(CliTrain, ReconstructRunsACheckpointOnImages) {
     EXPECT_GT(j["network_images_per_s"].get<double>(), 0.0);
     EXPECT_EQ(j["faces"].size(), 2u);
     EXPECT_EQ(j["refine_steps"].get<int>(), std::stoi(refine));
+    EXPECT_FALSE(j["neutral"]["applied"].get<bool>());  // two photos given one by one: maybe two people
     EXPECT_LT(j["landmark_rmse_px"].get<double>(), 10.0);
     const auto [lowest, values] = smallest_intensity(res / "aus.csv");
     EXPECT_EQ(values, 2 * 7);  // two faces, the test model's AUs
     EXPECT_GE(lowest, 0.0) << "refine " << refine;
+  }
+  {  // one frame folder is one person's frames: the AUs from the person's neutral (here: the least of two)
+    const fs::path frames = work() / "frames", res = work() / "reconstruct_folder";
+    fs::remove_all(frames);
+    fs::create_directories(frames);
+    fs::copy_file(image_of("s005_f00"), frames / ("a" + fs::path(image_of("s005_f00")).extension().string()));
+    fs::copy_file(image_of("s005_f01"), frames / ("b" + fs::path(image_of("s005_f01")).extension().string()));
+    const Proc p = run(kAuface + " reconstruct --checkpoint " + ck + " " + frames.string() + " --landmarks " + lms +
+                       " -o " + res.string() + " --neutral-min-faces 2 --neutral-quantile 0");
+    ASSERT_EQ(p.status, 0) << p.out;
+    const auto j = nlohmann::json::parse(std::ifstream(res / "report.json"));
+    ASSERT_TRUE(j["neutral"]["applied"].get<bool>()) << j["neutral"];
+    for (const auto& face : j["faces"])
+      for (const auto& [au, v] : face["aus"].items()) {
+        const double least = j["neutral"]["alpha"][au].get<double>();
+        EXPECT_NEAR(v["intensity"].get<double>(), std::max(0.0, v["raw"].get<double>() - least), 1e-6) << au;
+        EXPECT_GE(v["raw"].get<double>(), least - 1e-6) << au;
+      }
   }
   {  // a checkpoint from before the bound: no run.alpha_* metadata
     io::SafeTensors st = io::read_safetensors(ck);

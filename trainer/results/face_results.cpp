@@ -415,7 +415,8 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   nlohmann::json failures = nlohmann::json::array();
   std::vector<std::vector<float>> alphas;
   for (const auto& r : au_rows_) alphas.push_back(r.alpha);
-  auto [neutral, neutral_json] = choose_neutral(alphas, subject != nullptr, neutral_options, m.au_ids);
+  auto [neutral, neutral_json] =
+      choose_neutral(alphas, subject != nullptr || neutral_options.one_person, neutral_options, m.au_ids);
   std::string csv = au::csv_header(m.au_ids);
   for (size_t i = 0; i < au_rows_.size(); ++i) {
     const au::Detection d = au::detect(au_rows_[i].alpha, f_, neutral);

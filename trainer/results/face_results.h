@@ -92,6 +92,7 @@ struct NeutralOptions {
   bool enabled = true;
   double quantile = 0.1;
   size_t min_faces = 10;
+  bool one_person = false;  // the faces are one person's without a shared identity (reconstruct of a clip)
 };
 
 // The outputs, written as the estimates come (a window of a sequence at a time): per face the
@@ -104,7 +105,8 @@ class ResultsWriter {
   void add(const PreparedInputs& in, const std::vector<size_t>& jobs, const std::vector<render::FaceParams>& estimates,
            render::FaceRenderer& rr);
   // aus.csv (faces, then failed photos), params.json, and with `subject` identity.json (its
-  // beta and eta: the shared identity of a sequence; and the person's neutral, NeutralOptions).
+  // beta and eta: the shared identity of a sequence; and the person's neutral, NeutralOptions,
+  // for a subject's faces or, with neutral.one_person, for all the faces).
   WrittenResults finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted,
                         const NeutralOptions& neutral = {});
   size_t faces() const { return faces_.size(); }
