@@ -1,6 +1,7 @@
 // The option helpers every command shares (app/cli.h).
 #include "cli.h"
 
+#include <cfloat>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -37,6 +38,12 @@ std::string non_finite_option(const CLI::App& app) {
       const double x = std::strtod(v.c_str(), &end);
       if (end != v.c_str() && !std::isfinite(x))
         return "option " + o->get_name() + ": '" + v + "' is not a finite number";
+      // The engine computes in 32-bit floats: a finite double beyond their range would become
+      // inf or 0 (an epsilon of 1e-308 divides by zero).
+      const double a = std::fabs(x);
+      if (end != v.c_str() && (a > double(FLT_MAX) || (a > 0 && a < double(FLT_MIN))))
+        return "option " + o->get_name() + ": '" + v +
+               "' is outside the range of a 32-bit float (magnitudes 1.2e-38 to 3.4e38, or 0)";
     }
   }
   for (const CLI::App* sub : app.get_subcommands())

@@ -163,6 +163,10 @@ TEST(Reliability, NumbersAndKeysAreValidatedAtTheBoundary) {
   expect_input_error(run(fit + "--w-au-corr nan"), "--w-au-corr: 'nan' must be a number >= 0");
   expect_input_error(run(fit + "--lr nan"), "--lr: 'nan' must be a number > 0");
   expect_input_error(run(fit + "--tau inf"), "option --tau: 'inf' is not a finite number");
+  // Finite doubles that a float cannot hold (issue 38, item 14): refused, not used as inf or 0.
+  expect_input_error(run(fit + "--epsilon 1e308"), "option --epsilon: '1e308' is outside the range of a 32-bit float");
+  expect_input_error(run(fit + "--tau 1e308"), "option --tau: '1e308' is outside the range");
+  expect_input_error(run(fit + "--epsilon 1e-308"), "option --epsilon: '1e-308' is outside the range");
   expect_input_error(run(fit + "--w-deformation -1"), "must be a number >= 0");
   expect_input_error(run(fit + "--w-photo -1e6"), "must be a number >= 0");
   expect_input_error(run(kAuface + " prior from-labels x.csv --smoothing nan -o " + (d / "p.json").string()),
