@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -267,6 +268,30 @@ TEST(Reliability, OutputFoldersAreReplacedWholeOrRefused) {
   expect_input_error(run(faces().fit("a", d / "file" / "sub")), "cannot create");
   // No temporary folders are left behind by any of this.
   for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
+}
+
+// Landmarks that are not the photo's (scaled, shifted or negated off it) are bad input, named,
+// refused before any warp (issue 38, item 2: x1000 spun for minutes in the crop's warp).
+TEST(Reliability, LandmarksOffThePhotoAreRefused) {
+  const fs::path d = work("offphoto");
+  const std::vector<float> good = auface::io::read_landmarks((faces().dir / "a.pts").string());
+  const std::vector<std::pair<std::string, std::function<float(float, size_t)>>> bad = {
+      {"x1000", [](float v, size_t) { return v * 1000; }},
+      {"shifted", [](float v, size_t) { return v + 1e7f; }},
+      {"negated", [](float v, size_t) { return -v; }}};
+  for (const auto& [name, change] : bad) {
+    std::vector<float> lm = good;
+    for (size_t k = 0; k < lm.size(); ++k) lm[k] = change(lm[k], k);
+    const fs::path pts = d / (name + ".pts");
+    auface::io::write_pts(pts.string(), lm);
+    const Proc p = run(kAuface + " fit --model " + test_model() + " " + (faces().dir / "a.png").string() +
+                       " --landmarks " + pts.string() + " --size 64 --quiet -o " + (d / name).string());
+    EXPECT_EQ(p.status, 2) << name << ": " << p.out;
+    EXPECT_NE(p.out.find("lie outside"), std::string::npos) << name << ": " << p.out;
+    EXPECT_NE(p.out.find(pts.filename().string()), std::string::npos) << p.out;
+  }
+  // The photo's own landmarks still fit.
+  EXPECT_EQ(run(faces().fit("a", d / "good")).status, 0);
 }
 
 TEST(Reliability, TwoRunsIntoOneFolderDoNotMix) {

@@ -81,6 +81,22 @@ FaceFinder::FaceFinder(const FaceFinding& o) : o_(o) {
 
 FaceFinder::~FaceFinder() = default;
 
+// Landmarks given for a photo must be of it, in its pixels: at least half of them inside it
+// (a face may reach past the border). Points scaled, shifted or negated far off the photo
+// would otherwise make the crop warp a huge region or fit nothing (issue 38, item 2).
+static void check_landmarks_in_photo(const std::vector<float>& lm, const PhotoFaces& p, const std::string& file) {
+  const double w = double(p.photo.width), h = double(p.photo.height);
+  if (!(w > 0 && h > 0)) return;
+  size_t inside = 0;
+  for (size_t k = 0; k + 1 < lm.size(); k += 2)
+    inside += lm[k] >= -0.5 && lm[k] <= w - 0.5 && lm[k + 1] >= -0.5 && lm[k + 1] <= h - 0.5;
+  if (2 * inside < lm.size() / 2)
+    throw InputError("the landmarks in '" + file + "' lie outside '" + p.path + "' (" + std::to_string(p.photo.width) +
+                     " x " + std::to_string(p.photo.height) + " px): " + std::to_string(inside) + " of " +
+                     std::to_string(lm.size() / 2) +
+                     " points inside; give landmarks of this photo, in its pixels (x right, y down)");
+}
+
 void FaceFinder::find(PhotoFaces& p) {
   const size_t i = seen_++;
   if (!p.error.empty()) return;
@@ -89,6 +105,7 @@ void FaceFinder::find(PhotoFaces& p) {
       if (i >= o_.landmark_files.size()) return;  // check_count reports it
       frontend::DetectedFace f;
       f.landmarks = io::read_landmarks(o_.landmark_files[i], model::kLandmarks);
+      check_landmarks_in_photo(f.landmarks, p, o_.landmark_files[i]);
       p.faces.push_back(std::move(f));
       p.selected = {0};
       p.from_file = true;
