@@ -24,7 +24,6 @@
 #include "io/image.h"
 #include "io/landmarks.h"
 #include "io/output_folder.h"
-#include "io/video.h"
 #include "model/face_model.h"
 #include "model/obj.h"
 #include "ops/shade.h"

@@ -29,12 +29,11 @@ std::vector<double> person_neutral(const std::vector<std::vector<float>>& alphas
   if (alphas.empty()) throw InputError("person neutral: no faces");
   if (!(quantile >= 0 && quantile < 1)) throw InputError("person neutral: the quantile must be in [0, 1)");
   const size_t K = alphas[0].size(), n = alphas.size();
+  for (const auto& a : alphas)
+    if (a.size() != K) throw InputError("person neutral: faces with different numbers of AUs");
   std::vector<double> neutral(K), column(n);
   for (size_t k = 0; k < K; ++k) {
-    for (size_t i = 0; i < n; ++i) {
-      if (alphas[i].size() != K) throw InputError("person neutral: faces with different numbers of AUs");
-      column[i] = alphas[i][k];
-    }
+    for (size_t i = 0; i < n; ++i) column[i] = alphas[i][k];
     std::sort(column.begin(), column.end());
     const double at = quantile * double(n - 1);
     const size_t lo = size_t(std::floor(at)), hi = std::min(n - 1, lo + 1);

@@ -356,7 +356,8 @@ void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b,
   for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
   se_photo_ += se;
 
-  au_rows_.push_back({photos[j.image].path, j.face_id, estimate.alpha});
+  au_rows_.push_back({photos[j.image].path, j.face_id});
+  au_alpha_.push_back(estimate.alpha);
   nlohmann::json face = {
       {"index", index},
       {"image", photos[j.image].path},
@@ -413,13 +414,11 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   const model::FaceModel& m = m_;
   const auto& photos = in.photos;
   nlohmann::json failures = nlohmann::json::array();
-  std::vector<std::vector<float>> alphas;
-  for (const auto& r : au_rows_) alphas.push_back(r.alpha);
   auto [neutral, neutral_json] =
-      choose_neutral(alphas, subject != nullptr || neutral_options.one_person, neutral_options, m.au_ids);
+      choose_neutral(au_alpha_, subject != nullptr || neutral_options.one_person, neutral_options, m.au_ids);
   std::string csv = au::csv_header(m.au_ids);
   for (size_t i = 0; i < au_rows_.size(); ++i) {
-    const au::Detection d = au::detect(au_rows_[i].alpha, f_, neutral);
+    const au::Detection d = au::detect(au_alpha_[i], f_, neutral);
     csv += au::csv_row(au_rows_[i].name, au_rows_[i].face_id, &d, m.au_ids.size());
     nlohmann::json aus = nlohmann::json::object();
     for (size_t k = 0; k < m.au_ids.size(); ++k)

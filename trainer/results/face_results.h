@@ -86,8 +86,9 @@ struct WrittenResults {
 // The AU intensities of many faces of one person are reported from that person's neutral
 // expression (au::person_neutral: a low quantile of each AU over the faces), so that what a
 // face shows at rest, and what the fit puts into the AUs for the person's own features, read 0;
-// the fitted alpha stays in aus.csv's _raw columns. It needs a shared identity (one person)
-// and at least min_faces faces (a quantile of a few faces is no estimate of a neutral).
+// the fitted alpha stays in aus.csv's _raw columns. It needs one person's faces (a shared
+// identity, or one_person) and at least min_faces of them (a quantile of a few faces is no
+// estimate of a neutral).
 struct NeutralOptions {
   bool enabled = true;
   double quantile = 0.1;
@@ -123,10 +124,10 @@ class ResultsWriter {
   struct AuRow {
     std::string name;
     int face_id;
-    std::vector<float> alpha;
   };
-  std::vector<AuRow> au_rows_;       // each face's aus.csv row, written once the neutral is known
-  std::vector<std::string> params_;  // each face's params.json entry, serialised
+  std::vector<AuRow> au_rows_;                // each face's aus.csv row, written once the neutral is known
+  std::vector<std::vector<float>> au_alpha_;  // and its fitted alpha
+  std::vector<std::string> params_;           // each face's params.json entry, serialised
   nlohmann::json faces_ = nlohmann::json::array();
   double se_photo_ = 0;
 };

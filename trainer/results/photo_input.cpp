@@ -87,13 +87,14 @@ FaceFinder::~FaceFinder() = default;
 static void check_landmarks_in_photo(const std::vector<float>& lm, const PhotoFaces& p, const std::string& file) {
   const double w = double(p.photo.width), h = double(p.photo.height);
   if (!(w > 0 && h > 0)) return;
+  const size_t points = lm.size() / 2;
   size_t inside = 0;
-  for (size_t k = 0; k + 1 < lm.size(); k += 2)
-    inside += lm[k] >= -0.5 && lm[k] <= w - 0.5 && lm[k + 1] >= -0.5 && lm[k + 1] <= h - 0.5;
-  if (2 * inside < lm.size() / 2)
+  for (size_t k = 0; k < points; ++k)
+    inside += lm[2 * k] >= -0.5 && lm[2 * k] <= w - 0.5 && lm[2 * k + 1] >= -0.5 && lm[2 * k + 1] <= h - 0.5;
+  if (2 * inside < points)
     throw InputError("the landmarks in '" + file + "' lie outside '" + p.path + "' (" + std::to_string(p.photo.width) +
                      " x " + std::to_string(p.photo.height) + " px): " + std::to_string(inside) + " of " +
-                     std::to_string(lm.size() / 2) +
+                     std::to_string(points) +
                      " points inside; give landmarks of this photo, in its pixels (x right, y down)");
 }
 
