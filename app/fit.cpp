@@ -241,6 +241,7 @@ int run_fit(FitCommand& o) {
       {"images", o.images},
       {"faces", w.faces},
       {"failures", w.failures},
+      {"undecodable_frames", w.undecodable_frames},
       {"shared_identity", shared},
       {"neutral", w.neutral},
       {"landmark_rmse_px", rmse},
@@ -258,9 +259,9 @@ int run_fit(FitCommand& o) {
   io::write_json((out.path() / "report.json").string(), report);
   out.commit();
   std::printf(
-      "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px; results in %s\n",
+      "fit: %zu face(s), %d steps in %.1f s on %s (faces found in %.1f s); landmark RMSE %.2f px%s; results in %s\n",
       writer.faces(), report["steps"].get<int>(), seq.seconds, ctx.caps().name.c_str(), in.seconds, rmse,
-      o.out.c_str());
+      w.undecodable_note().c_str(), o.out.c_str());
   return in.failed.empty() ? 0 : 2;
 }
 

@@ -122,6 +122,7 @@ int run_reconstruct(const ReconstructCommand& cmd) {
                                                          {"network", info.arch},
                                                          {"faces", w.faces},
                                                          {"failures", w.failures},
+                                                         {"undecodable_frames", w.undecodable_frames},
                                                          {"landmark_rmse_px", w.landmark_rmse_px},
                                                          {"network_images_per_s", ips},
                                                          {"refine_steps", o.refine},
@@ -129,9 +130,9 @@ int run_reconstruct(const ReconstructCommand& cmd) {
                                                          {"seconds", secs},
                                                          {"device", ctx.caps().name},
                                                          {"au_probability", {{"tau", o.f.tau}, {"epsilon", o.f.eps}}}});
-  std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px; results in %s\n",
+  std::printf("reconstruct: %zu face(s), network %.1f images/s on %s%s; landmark RMSE %.2f px%s; results in %s\n",
               writer.faces(), ips, ctx.caps().name.c_str(), o.refine ? " + refinement" : "", w.landmark_rmse_px,
-              o.out.c_str());
+              w.undecodable_note().c_str(), o.out.c_str());
   out.commit();
   return in.failed.empty() ? 0 : 2;
 }

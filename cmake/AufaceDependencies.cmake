@@ -66,6 +66,16 @@ add_library(auface_oiio INTERFACE)
 target_include_directories(auface_oiio SYSTEM INTERFACE ${AUFACE_OIIO_INCLUDE})
 target_link_libraries(auface_oiio INTERFACE ${AUFACE_OIIO_LIB} ${AUFACE_OIIO_UTIL_LIB})
 
+# FFmpeg's libraries: videos, decoded in order by the codec module (io/codec_av.cpp).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(AUFACE_AV QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+endif()
+if(NOT AUFACE_AV_FOUND)
+  message(FATAL_ERROR "auface: FFmpeg's libraries not found: install the Debian packages 'pkg-config', "
+                      "'libavformat-dev', 'libavcodec-dev', 'libswscale-dev' and 'libavutil-dev'")
+endif()
+
 # dlib: face detection (HOG) and the 68-point shape predictor of the photo front end. The
 # predictor's trained model comes from libdlib-data at run time (frontend/detect.h).
 find_path(AUFACE_DLIB_INCLUDE dlib/image_processing/frontal_face_detector.h)

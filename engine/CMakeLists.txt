@@ -91,11 +91,11 @@ target_include_directories(auface_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CM
 target_link_libraries(auface_engine PUBLIC nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
                       PRIVATE auface_warnings auface_hdf5 Eigen3::Eigen auface_dlib)
 
-# OpenImageIO in its own module, loaded at run time (io/codec.h): its ~260 shared libraries
-# are not loaded before main() of every program.
-add_library(auface_codec MODULE io/codec_oiio.cpp)
+# OpenImageIO and FFmpeg in their own module, loaded at run time (io/codec.h): their ~260
+# shared libraries are not loaded before main() of every program.
+add_library(auface_codec MODULE io/codec_oiio.cpp io/codec_av.cpp)
 target_include_directories(auface_codec PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(auface_codec PRIVATE auface_warnings auface_oiio)
+target_link_libraries(auface_codec PRIVATE auface_warnings auface_oiio PkgConfig::AUFACE_AV)
 add_dependencies(auface_engine auface_codec)
 target_compile_definitions(auface_engine PRIVATE AUFACE_CODEC_MODULE_PATH="$<TARGET_FILE:auface_codec>")
 

@@ -24,6 +24,7 @@ add_executable(auface_tests
   test_shade.cpp
   test_raster.cpp
   test_io.cpp
+  test_video.cpp
   test_fit.cpp
   test_sequence.cpp
   test_au.cpp

@@ -444,6 +444,8 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
     const auto rep = nlohmann::json::parse(std::ifstream(out + "_video/report.json"));
     ASSERT_EQ(rep["faces"].size(), 3u);
     EXPECT_EQ(rep["faces"][2]["image"], video + "#2");
+    EXPECT_NEAR(rep["faces"][2]["timestamp"].get<double>(), 0.4, 1e-6);  // 5 frames/s
+    EXPECT_EQ(csv_row(out + "_video/aus.csv", video + "#2").at("timestamp"), "0.400");
     EXPECT_LT(rep["landmark_rmse_px"].get<double>(), 3.0);
     // In windows of one frame (each read again from the video in its turn), the identity from
     // two keyframes, the temporal term: the same outputs, one identity, a window per frame.
@@ -474,6 +476,72 @@ TEST(CliFit, FitsAVideoAndAFrameFolderAsOneSubject) {
   EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_NE(r.out.find("no image files"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(out + "_bad"));
+}
+
+// A video with a damaged packet in the middle (ffmpeg's own encoding of three renders played
+// three times, bytes flipped in one packet): every other frame is fitted, the damaged one is a
+// row with success 0 in its place, with its frame number and time, counted in report.json and
+// on the closing line; exit 2, as for a batch with a failed photo.
+TEST(CliFit, AVideoWithADamagedPacketIsFittedAroundIt) {
+  if (run("command -v ffmpeg && command -v ffprobe").status != 0) GTEST_SKIP() << "needs ffmpeg";
+  const std::string frames = tmp("damaged_frames"), out = tmp("fit_damaged"), clean = tmp("clean9.mp4"),
+                    bad = tmp("damaged9.mp4");
+  std::filesystem::remove_all(frames);
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(frames);
+  std::string lm = " --landmarks";
+  for (int f = 0; f < 3; ++f) {
+    std::ofstream(tmp("dseq.json")) << R"({"pose": {"yaw": )" << 8 * f - 8 << "}}";
+    ASSERT_EQ(
+        run(kAuface + " render --model " + test_model_file() + " --params " + tmp("dseq.json") + " --size 96 -o " +
+            frames + "/f" + std::to_string(f) + ".png --landmarks-out " + frames + "/f" + std::to_string(f) + ".pts")
+            .status,
+        0);
+  }
+  for (int k = 0; k < 9; ++k) lm += " " + frames + "/f" + std::to_string(k % 3) + ".pts";
+  ASSERT_EQ(run("ffmpeg -y -nostdin -loglevel error -stream_loop 2 -framerate 5 -i " + frames +
+                "/f%d.png -c:v libx264 -bf 2 -pix_fmt yuv420p " + clean)
+                .status,
+            0);
+  const Proc probe =
+      run("ffprobe -v error -select_streams v -show_entries packet=size,pos -of csv=p=0 " + clean + " | sed -n 5p");
+  const size_t comma = probe.out.find(',');
+  ASSERT_NE(comma, std::string::npos) << probe.out;
+  const long size = std::stol(probe.out.substr(0, comma)), pos = std::stol(probe.out.substr(comma + 1));
+  std::string bytes;
+  {
+    std::ifstream in(clean, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  for (long k = pos + 8; k < pos + size; ++k) bytes[size_t(k)] = char(bytes[size_t(k)] ^ 0x5a);
+  std::ofstream(bad, std::ios::binary) << bytes;
+  const Proc r = run(kAuface + " fit --model " + test_model_file() + " " + bad + lm + " -o " + out +
+                     " --landmark-steps 30 --photo-steps 10 --size 96 --quiet");
+  ASSERT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("did not decode"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("could not be decoded"), std::string::npos) << r.out;
+  const auto rep = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  const int undecodable = rep["undecodable_frames"].get<int>();
+  EXPECT_GE(undecodable, 1);
+  EXPECT_EQ(int(rep["faces"].size()) + undecodable, 9);
+  // aus.csv: nine rows in frame order, 0.2 s apart, the damaged ones with success 0.
+  std::ifstream csv(out + "/aus.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("name,face_id,frame,timestamp,success,", 0), 0u) << line;
+  int row = 0, failed = 0;
+  while (std::getline(csv, line)) {
+    const auto row_of = csv_row(out + "/aus.csv", bad + "#" + std::to_string(row));
+    ASSERT_FALSE(row_of.empty()) << row;
+    EXPECT_EQ(row_of.at("frame"), std::to_string(row));
+    EXPECT_NEAR(std::stod(row_of.at("timestamp")), 0.2 * row, 1e-3) << row;
+    const bool ok = row_of.at("success") == "1";
+    failed += !ok;
+    EXPECT_EQ(row_of.at("AU12_r").empty(), !ok) << row;
+    ++row;
+  }
+  EXPECT_EQ(row, 9);
+  EXPECT_EQ(failed, undecodable);
 }
 
 TEST(CliLandmarks, WritesPointsAndPicturesAndRefusesBadInput) {

@@ -30,6 +30,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libhdf5-dev libeigen3-dev libopenimageio-dev xz-utils
   libdlib-dev libdlib-data ffmpeg python3
+  pkg-config libavformat-dev libavcodec-dev libswscale-dev libavutil-dev
   libyaml-cpp-dev
   libopen3d-dev libcoin-dev
   clang-format

@@ -43,7 +43,7 @@ std::vector<double> person_neutral(const std::vector<std::vector<float>>& alphas
 }
 
 std::string csv_header(const std::vector<int32_t>& au_ids) {
-  std::string h = "name,face_id,success";
+  std::string h = "name,face_id,frame,timestamp,success";
   for (const char* kind : {"_r", "_c", "_p", "_raw"})
     for (int32_t id : au_ids) {
       char buf[16];
@@ -53,9 +53,16 @@ std::string csv_header(const std::vector<int32_t>& au_ids) {
   return h + "\n";
 }
 
-std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus) {
-  std::string row = io::csv_cell(name) + "," + std::to_string(face_id) + "," + (d ? "1" : "0");
+std::string csv_row(const CsvKey& key, const Detection* d, size_t aus) {
   char buf[32];
+  std::string row = io::csv_cell(key.name) + "," + std::to_string(key.face_id) + ",";
+  if (key.frame >= 0) row += std::to_string(key.frame);
+  row += ",";
+  if (key.timestamp >= 0) {
+    std::snprintf(buf, sizeof buf, "%.3f", key.timestamp);
+    row += buf;
+  }
+  row += d ? ",1" : ",0";
   for (int kind = 0; kind < 4; ++kind)
     for (size_t k = 0; k < aus; ++k) {
       if (!d) {

@@ -26,12 +26,19 @@ Detection detect(const std::vector<float>& alpha, const ops::AuProbability& f, c
 std::vector<double> person_neutral(const std::vector<std::vector<float>>& alphas, double quantile);
 
 // aus.csv, in OpenFace's column style: one row per image or frame,
-//   name,face_id,success,AU01_r,...,AU01_c,...,AU01_p,...,AU01_raw,...
-// (_r intensity, relative to the person's neutral when there is one; _c occurrence = p > 0.5;
-// _p probability from Eq. 7; _raw alpha as fitted). A row with success 0 (no face) leaves the
-// AU columns empty. Names with a comma or quote are quoted.
+//   name,face_id,frame,timestamp,success,AU01_r,...,AU01_c,...,AU01_p,...,AU01_raw,...
+// (frame and timestamp, in seconds, for a video's frames, else empty; _r intensity, relative
+// to the person's neutral when there is one; _c occurrence = p > 0.5; _p probability from
+// Eq. 7; _raw alpha as fitted). A row with success 0 (no face, or a frame that did not
+// decode) leaves the AU columns empty. Names with a comma or quote are quoted.
+struct CsvKey {
+  std::string name;
+  int face_id = 0;
+  int frame = -1;         // -1: not a video frame
+  double timestamp = -1;  // seconds; -1: none
+};
 std::string csv_header(const std::vector<int32_t>& au_ids);
-std::string csv_row(const std::string& name, int face_id, const Detection* d, size_t aus);
+std::string csv_row(const CsvKey& key, const Detection* d, size_t aus);
 
 struct AuScore {
   int tp = 0, fp = 0, fn = 0, tn = 0;

@@ -1,5 +1,5 @@
 #pragma once
-// The OpenImageIO side of auface's image and video I/O, built as its own shared module
+// The OpenImageIO and FFmpeg side of auface's image and video I/O, built as its own shared module
 // (libauface_codec.so) and loaded with dlopen at first use, or ahead of time on a background
 // thread (io::preload_codecs()). OpenImageIO brings about 260 shared libraries (FFmpeg,
 // OpenCV, GDAL, ...) whose loading and relocation take about 0.4 s: linked into the programs,
@@ -17,12 +17,28 @@
 
 namespace auface::io::codec {
 
-inline constexpr int kAbi = 1;  // raised whenever Api changes
+inline constexpr int kAbi = 2;  // raised whenever Api changes
 
 enum class Status { Ok, InputError, Error };
 struct Result {
   Status status = Status::Ok;
   std::string message;
+};
+
+// An open video as its header tells it.
+struct VideoInfo {
+  int64_t width = 0, height = 0;  // of its pictures as shown (after the rotation)
+  double fps = 0;                 // the average frame rate (0: not known)
+  int64_t frames = 0;             // the container's frame count (0: not given)
+  double duration = 0;            // seconds (0: not known)
+  int rotation = 0;               // degrees clockwise the pictures are turned to stand upright
+  std::string codec;
+};
+// One frame read: its time and whether it decoded.
+struct VideoFrame {
+  double timestamp = 0;  // seconds from the stream's start (its presentation time)
+  bool ok = true;        // false: it could not be decoded (problem says why; no pixels)
+  std::string problem;
 };
 
 struct Api {
@@ -35,9 +51,12 @@ struct Api {
   Result (*encode_image)(const Image& img, const std::string& format, std::vector<unsigned char>& out);
   // dst(p) = src(M^-1 p) for the row-vector 3x3 matrix M (OpenImageIO's convention), black outside.
   Result (*warp)(const Image& src, const float M[9], int64_t width, int64_t height, const char* filter, Image& out);
-  // An open video (an opaque handle), frame `index` of it (have = false past the end), closed.
-  Result (*video_open)(const std::string& path, void** handle);
-  Result (*video_read)(void* handle, int index, Image& out, bool& have);
+  // An open video (an opaque handle; FFmpeg's libraries), its frames one after the other in
+  // presentation order from the first (have = false past the last; with `pixels` false the
+  // picture is not converted), closed. A frame that fails to decode is one with ok false in
+  // its place, and reading goes on; so is the end of a file cut short.
+  Result (*video_open)(const std::string& path, void** handle, VideoInfo& info);
+  Result (*video_next)(void* handle, bool pixels, Image& out, VideoFrame& frame, bool& have);
   void (*video_close)(void* handle);
 };
 

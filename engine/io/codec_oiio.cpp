@@ -1,5 +1,5 @@
-// The codec module (io/codec.h): image and video files through OpenImageIO. Built as
-// libauface_codec.so; nothing else in auface includes OpenImageIO.
+// The codec module (io/codec.h): image files through OpenImageIO (videos: codec_av.cpp).
+// Built as libauface_codec.so; nothing else in auface includes OpenImageIO or FFmpeg.
 #include <OpenImageIO/Imath.h>
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
@@ -11,6 +11,7 @@
 #include <memory>
 
 #include "io/codec.h"
+#include "io/codec_video.h"
 
 namespace auface::io::codec {
 
@@ -139,35 +140,7 @@ Result warp(const Image& src, const float m[9], int64_t width, int64_t height, c
   return {};
 }
 
-Result video_open(const std::string& path, void** handle) {
-  std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
-  if (!in)
-    return input_error("cannot read video '" + path + "': " + OIIO::geterror() +
-                       " (not a video, corrupt, or a codec FFmpeg lacks; or extract frames into a folder)");
-  *handle = in.release();
-  return {};
-}
-
-Result video_read(void* handle, int index, Image& img, bool& have) {
-  OIIO::ImageInput& in = *static_cast<OIIO::ImageInput*>(handle);
-  have = false;
-  if (index < 0 || !in.seek_subimage(index, 0)) return {};
-  const OIIO::ImageSpec spec = in.spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) return {};
-  std::vector<float> raw(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-  if (!in.read_image(index, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, raw.data())) return input_error(in.geterror());
-  img = to_rgb(raw, spec.width, spec.height, spec.nchannels);
-  have = true;
-  return {};
-}
-
-void video_close(void* handle) {
-  auto* in = static_cast<OIIO::ImageInput*>(handle);
-  in->close();
-  delete in;
-}
-
-const Api kApi{kAbi, read_image_rgb, write_image, encode_image, warp, video_open, video_read, video_close};
+const Api kApi{kAbi, read_image_rgb, write_image, encode_image, warp, av::video_open, av::video_next, av::video_close};
 
 }  // namespace
 

@@ -7,7 +7,6 @@
 
 #include "error.h"
 #include "io/atomic_file.h"
-#include "io/codec.h"
 
 namespace auface::io {
 
@@ -59,25 +58,41 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
   return kept;
 }
 
-struct VideoReader::Open {
-  void* handle = nullptr;  // the codec module's reader
-};
-
-VideoReader::VideoReader(const std::string& path) : path_(path), in_(std::make_unique<Open>()) {
+VideoReader::VideoReader(const std::string& path) : path_(path) {
   if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
-  codec::check(codec::api().video_open(path, &in_->handle));
+  open();
 }
 
-VideoReader::~VideoReader() {
-  if (in_ && in_->handle) codec::api().video_close(in_->handle);
+VideoReader::~VideoReader() { close(); }
+
+void VideoReader::open() {
+  codec::check(codec::api().video_open(path_, &handle_, info_));
+  position_ = 0;
 }
 
-bool VideoReader::read(int index, Image& out) {
+void VideoReader::close() {
+  if (handle_) codec::api().video_close(handle_);
+  handle_ = nullptr;
+}
+
+bool VideoReader::next(Image& out, VideoFrame& frame, bool pixels) {
   bool have = false;
-  const codec::Result r = codec::api().video_read(in_->handle, index, out, have);
-  if (r.status != codec::Status::Ok)
-    throw InputError("decoding frame " + std::to_string(index) + " of video '" + path_ + "' failed: " + r.message);
+  codec::check(codec::api().video_next(handle_, pixels, out, frame, have));
+  if (have) ++position_;
   return have;
+}
+
+bool VideoReader::read(int index, Image& out, VideoFrame& frame) {
+  if (index < 0) return false;
+  if (index < position_) {
+    close();
+    open();
+  }
+  while (position_ < index) {
+    Image skipped;
+    if (!next(skipped, frame, false)) return false;
+  }
+  return next(out, frame, true);
 }
 
 }  // namespace auface::io

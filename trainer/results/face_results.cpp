@@ -183,7 +183,7 @@ std::vector<size_t> prepare_jobs(PreparedInputs& in, const std::vector<size_t>& 
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<size_t> images;
   for (size_t j : which) images.push_back(in.jobs[j].image);
-  reload_pixels(in.photos, images, reading);
+  reload_pixels(in.photos, images, reading, in.video);
   const io::Image& first = in.photos[in.jobs[0].image].photo;
   std::vector<size_t> ready;
   for (size_t j : which) {
@@ -356,12 +356,14 @@ void ResultsWriter::write_face(const PreparedInputs& in, const Job& j, size_t b,
   for (size_t k = 0; k < fitted.size(); ++k) se += double(fitted[k] - target[k]) * (fitted[k] - target[k]);
   se_photo_ += se;
 
-  au_rows_.push_back({photos[j.image].path, j.face_id});
+  const PhotoFaces& source = photos[j.image];
+  au_rows_.push_back({j.image, {source.path, j.face_id, source.frame, source.timestamp}});
   au_alpha_.push_back(estimate.alpha);
   nlohmann::json face = {
       {"index", index},
       {"image", photos[j.image].path},
       {"face_id", j.face_id},
+      {"timestamp", source.timestamp >= 0 ? nlohmann::json(source.timestamp) : nlohmann::json()},
       {"landmarks", j.detection ? "detected" : "file"},
       {"eye_distance_px", j.face.eye_distance_px},
       {"landmark_rmse_px", std::sqrt(se / double(model::kLandmarks))},
@@ -409,6 +411,11 @@ static std::pair<std::vector<double>, nlohmann::json> choose_neutral(const std::
   return {std::move(neutral), j};
 }
 
+std::string WrittenResults::undecodable_note() const {
+  if (undecodable_frames == 0) return "";
+  return "; " + std::to_string(undecodable_frames) + " video frame(s) did not decode (rows with success 0)";
+}
+
 WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted,
                                      const NeutralOptions& neutral_options) {
   const model::FaceModel& m = m_;
@@ -416,10 +423,11 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   nlohmann::json failures = nlohmann::json::array();
   auto [neutral, neutral_json] =
       choose_neutral(au_alpha_, subject != nullptr || neutral_options.one_person, neutral_options, m.au_ids);
-  std::string csv = au::csv_header(m.au_ids);
+  // aus.csv in photo order: a face's row, or a failed photo's (a video's rows in time).
+  std::vector<std::pair<size_t, std::string>> rows;
   for (size_t i = 0; i < au_rows_.size(); ++i) {
     const au::Detection d = au::detect(au_alpha_[i], f_, neutral);
-    csv += au::csv_row(au_rows_[i].name, au_rows_[i].face_id, &d, m.au_ids.size());
+    rows.emplace_back(au_rows_[i].image, au::csv_row(au_rows_[i].key, &d, m.au_ids.size()));
     nlohmann::json aus = nlohmann::json::object();
     for (size_t k = 0; k < m.au_ids.size(); ++k)
       aus["AU" + std::to_string(m.au_ids[k])] = {{"intensity", d.intensity[k]},
@@ -430,10 +438,18 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   }
   std::vector<size_t> failed = in.failed;  // in photo order
   std::sort(failed.begin(), failed.end());
+  size_t undecodable = 0;
   for (size_t i : failed) {
-    csv += au::csv_row(photos[i].path, 0, nullptr, m.au_ids.size());
-    failures.push_back({{"image", photos[i].path}, {"error", photos[i].error}});
+    const PhotoFaces& p = photos[i];
+    undecodable += p.undecodable;
+    rows.emplace_back(i, au::csv_row({p.path, 0, p.frame, p.timestamp}, nullptr, m.au_ids.size()));
+    nlohmann::json f = {{"image", p.path}, {"error", p.error}};
+    if (p.frame >= 0) f["undecodable"] = p.undecodable;
+    failures.push_back(std::move(f));
   }
+  std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::string csv = au::csv_header(m.au_ids);
+  for (const auto& r : rows) csv += r.second;
   io::write_atomically((dir_ / "aus.csv").string(), [&](std::ostream& s) { s << csv; });
   io::write_atomically((dir_ / "params.json").string(), [&](std::ostream& s) {
     if (params_.size() == 1) {
@@ -461,6 +477,7 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
   w.faces = faces_;
   w.failures = failures;
   w.neutral = neutral_json;
+  w.undecodable_frames = undecodable;
   w.landmark_rmse_px = std::sqrt(se_photo_ / double(std::max<size_t>(1, faces_.size()) * model::kLandmarks));
   return w;
 }

@@ -5,10 +5,12 @@
 // identity.json (shared identity), and per face mesh_N.obj, overlay_N.png, shape_N.png,
 // mask_N.png, landmarks_N.pts (docs/frontend.md lists them).
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "au/detect.h"
 #include "frontend/prepare.h"
 #include "model/face_model.h"
 #include "ops/au_losses.h"
@@ -28,11 +30,12 @@ struct Job {
 
 struct PreparedInputs {
   std::vector<PhotoFaces> photos;
-  std::vector<Job> jobs;        // every usable face, in photo order
-  std::vector<size_t> failed;   // photos with an error (printed)
-  bool several_in_one = false;  // some photo gave more than one face (different people)
-  bool streamed = false;        // the scan let the photos' pixels go (read again per window)
-  double seconds = 0;           // finding and preparing the faces
+  std::vector<Job> jobs;                   // every usable face, in photo order
+  std::vector<size_t> failed;              // photos with an error (printed)
+  bool several_in_one = false;             // some photo gave more than one face (different people)
+  bool streamed = false;                   // the scan let the photos' pixels go (read again per window)
+  std::unique_ptr<io::VideoReader> video;  // the video read again per window, kept open between windows
+  double seconds = 0;                      // finding and preparing the faces
 };
 
 // Faces and landmarks of the inputs (photo_input.h), read one photo at a time, and the jobs
@@ -81,6 +84,9 @@ struct WrittenResults {
   nlohmann::json faces, failures;  // per face and per failed photo, for report.json
   nlohmann::json neutral;          // the person's neutral used (au::person_neutral), or why none
   double landmark_rmse_px = 0;     // estimate against the input landmarks, in the photo's frame
+  size_t undecodable_frames = 0;   // video frames that did not decode (their rows have success 0)
+  // ", N video frame(s) did not decode" for the closing line, or nothing.
+  std::string undecodable_note() const;
 };
 
 // The AU intensities of many faces of one person are reported from that person's neutral
@@ -122,8 +128,8 @@ class ResultsWriter {
   model::FaceModel grey_;  // the model with a uniform grey albedo (the shape pictures)
   Tensor grey_albedo_;     // its mean albedo on the device
   struct AuRow {
-    std::string name;
-    int face_id;
+    size_t image;  // in the photos (rows are written in photo order)
+    au::CsvKey key;
   };
   std::vector<AuRow> au_rows_;                // each face's aus.csv row, written once the neutral is known
   std::vector<std::vector<float>> au_alpha_;  // and its fitted alpha

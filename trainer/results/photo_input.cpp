@@ -1,5 +1,6 @@
 #include "results/photo_input.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -13,6 +14,45 @@
 namespace auface::results {
 
 namespace fs = std::filesystem;
+
+namespace {
+std::string seconds_text(double t) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", t);
+  return buf;
+}
+
+// A video's kept frames, decoded in order; a frame that does not decode is handed over with
+// its error (its row says so) and the rest still come.
+void read_video(const std::string& f, const io::FrameSelection& frames,
+                const std::function<void(PhotoFaces&&)>& visit) {
+  io::check_frame_selection(frames);
+  io::VideoReader video(f);
+  int kept = 0;
+  io::Image picture;
+  io::VideoFrame vf;
+  for (int i = 0; frames.max_frames == 0 || kept < frames.max_frames; ++i) {
+    const bool wanted = i % frames.every == 0;
+    if (!video.next(picture, vf, wanted)) break;
+    if (!wanted) continue;
+    PhotoFaces p;
+    p.path = f + "#" + std::to_string(i);
+    p.file = p.input = f;
+    p.frame = i;
+    p.timestamp = vf.timestamp;
+    if (vf.ok) {
+      p.photo = std::move(picture);
+    } else {
+      p.undecodable = true;
+      p.error = "frame " + std::to_string(i) + " (at " + seconds_text(vf.timestamp) + " s) of video '" + f +
+                "' could not be decoded: " + vf.problem + "; skipped";
+    }
+    ++kept;
+    visit(std::move(p));
+  }
+  if (kept == 0) throw InputError("video '" + f + "' holds no frame");
+}
+}  // namespace
 
 void for_each_photo(const std::vector<std::string>& inputs, const InputReading& reading,
                     const std::function<void(PhotoFaces&&)>& visit) {
@@ -35,22 +75,9 @@ void for_each_photo(const std::vector<std::string>& inputs, const InputReading& 
     }
     for (const std::string& f : files) {
       if (!folder && io::is_video_file(f)) {
-        int kept = 0, i = 0;
         try {
-          io::check_frame_selection(frames);
-          io::VideoReader video(f);
-          for (;; i += frames.every) {
-            if (frames.max_frames > 0 && kept >= frames.max_frames) break;
-            PhotoFaces p;
-            if (!video.read(i, p.photo)) break;
-            p.path = f + "#" + std::to_string(i);
-            p.file = p.input = f;
-            p.frame = i;
-            ++kept;
-            visit(std::move(p));
-          }
-          if (kept == 0) throw InputError("video '" + f + "' holds no frame that could be decoded");
-        } catch (const InputError& e) { failed(kept ? f + "#" + std::to_string(i) : f, f, e); }
+          read_video(f, frames, visit);
+        } catch (const InputError& e) { failed(f, f, e); }
         continue;
       }
       try {
@@ -144,15 +171,16 @@ void find_faces(std::vector<PhotoFaces>& photos, const FaceFinding& o) {
 
 void release_pixels(PhotoFaces& p) { std::vector<float>().swap(p.photo.pixels); }
 
-void reload_pixels(std::vector<PhotoFaces>& photos, const std::vector<size_t>& which, const InputReading& reading) {
-  std::unique_ptr<io::VideoReader> video;  // kept open while consecutive frames come from one video
+void reload_pixels(std::vector<PhotoFaces>& photos, const std::vector<size_t>& which, const InputReading& reading,
+                   std::unique_ptr<io::VideoReader>& video) {
   for (size_t i : which) {
     PhotoFaces& p = photos[i];
     if (!p.photo.pixels.empty() || !p.error.empty()) continue;
     io::Image img;
     if (p.frame >= 0) {
       if (!video || video->path() != p.file) video = std::make_unique<io::VideoReader>(p.file);
-      if (!video->read(p.frame, img))
+      io::VideoFrame vf;
+      if (!video->read(p.frame, img, vf) || !vf.ok)
         throw InputError("frame " + std::to_string(p.frame) + " of video '" + p.file +
                          "' could not be read again (did the file change during the run?)");
     } else {

@@ -14,11 +14,13 @@
 namespace auface::results {
 
 struct PhotoFaces {
-  std::string path;   // its name: the file, or "<video>#<frame>"
-  std::string file;   // the file it is read from
-  std::string input;  // the input it came from (the photo, the folder of frames, the video)
-  int frame = -1;     // its frame in a video (-1: a still)
-  io::Image photo;    // pixels may be released after detection (size kept) and read again (reload_pixels)
+  std::string path;          // its name: the file, or "<video>#<frame>"
+  std::string file;          // the file it is read from
+  std::string input;         // the input it came from (the photo, the folder of frames, the video)
+  int frame = -1;            // its frame in a video (-1: a still)
+  double timestamp = -1;     // its time in the video, seconds (-1: a still)
+  bool undecodable = false;  // a video frame that could not be decoded (error says why)
+  io::Image photo;           // pixels may be released after detection (size kept) and read again (reload_pixels)
   std::vector<frontend::DetectedFace> faces;  // largest first; one without a box for a landmark file
   std::vector<size_t> selected;               // which of `faces` to use (--face)
   bool from_file = false;                     // landmarks from --landmarks, not detected
@@ -40,8 +42,9 @@ struct FaceFinding {
 };
 
 // The inputs as photos, in order: an image file is one photo, a folder of frames or a video
-// file (io/video.h) one photo per kept frame (named "<video>#<frame>" for videos). A photo
-// that cannot be read keeps its error; the others still run. for_each_photo hands them over
+// file (io/video.h) one photo per kept frame (named "<video>#<frame>" for videos, with its
+// time). A photo that cannot be read keeps its error, and so does a video frame that does not
+// decode (undecodable); the others still run. for_each_photo hands them over
 // one at a time as they are read (a video is never held whole); load_photos keeps them all.
 // A truncated image read under allow_truncated prints "auface: warning: ..." naming it.
 void for_each_photo(const std::vector<std::string>& inputs, const InputReading& reading,
@@ -75,9 +78,11 @@ void find_faces(std::vector<PhotoFaces>& photos, const FaceFinding& o);
 
 // Pixels: released to hold only a window of a long sequence, read again from the photo's
 // file or video when its window comes (InputError naming the file when it no longer reads,
-// or reads at another size).
+// or reads at another size). `video` is the video reader kept open from one call to the next
+// (the windows come in order, so a video is read on, not from its start, for each).
 void release_pixels(PhotoFaces& p);
-void reload_pixels(std::vector<PhotoFaces>& photos, const std::vector<size_t>& which, const InputReading& reading);
+void reload_pixels(std::vector<PhotoFaces>& photos, const std::vector<size_t>& which, const InputReading& reading,
+                   std::unique_ptr<io::VideoReader>& video);
 
 // "file name stem", made unique within a batch by appending "_<index>" where stems repeat.
 std::vector<std::string> unique_stems(const std::vector<std::string>& paths);
