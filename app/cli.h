@@ -64,6 +64,7 @@ void register_devices(CLI::App& app, Action& action);
 CLI::App* register_model(CLI::App& app, Action& action);
 void register_render(CLI::App& app, CLI::App& model_app, Action& action);
 void register_fit(CLI::App& app, Action& action);
+void register_summary(CLI::App& app, Action& action);
 void register_landmarks(CLI::App& app, Action& action);
 void register_prior(CLI::App& app, Action& action);
 void register_net(CLI::App& app, Action& action);

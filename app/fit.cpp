@@ -14,6 +14,7 @@
 
 #include "au/detect.h"
 #include "cli.h"
+#include "corpus.h"
 #include "error.h"
 #include "fit/fitter.h"
 #include "fit/sequence.h"
@@ -50,6 +51,8 @@ struct FitCommand {
   results::NeutralOptions neutral;
   bool temporal_given = false;  // --w-temporal on the command line (else kVideoTemporalWeight for a clip)
   bool quiet = false, overwrite = false;
+  bool corpus = false;        // each input a video, a folder of videos or a list of them (run_corpus)
+  std::string shard = "0/1";  // --shard K/N of a corpus
 };
 
 // The temporal term's weight when the input is one video or frame folder and --w-temporal is
@@ -176,15 +179,26 @@ std::function<void(const fit::SequenceProgress&)> progress_printer(size_t faces,
   };
 }
 
-// The whole command once its options are parsed: faces found, fitted window by window, every
-// output written.
-int run_fit(FitCommand& o) {
-  resolve_options(o);
-  // The destination is checked first and written as one transaction (io/output_folder.h).
+// The destination of one batch, checked first and written as one transaction
+// (io/output_folder.h).
+std::unique_ptr<io::OutputFolder> batch_output(const FitCommand& o) {
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.push_back(o.model);
-  io::OutputFolder out(o.out, o.overwrite, inputs, "fit");
+  return std::make_unique<io::OutputFolder>(o.out, o.overwrite, inputs, "fit");
+}
+
+// One batch (the inputs of o.images) fitted into `out`: faces found, fitted window by window,
+// every output written, the folder committed. 0, or 2 when some photo or frame failed.
+int fit_batch(const FitCommand& o, io::OutputFolder& out, results::FaceFinder& finder, const model::FaceModel& m,
+              vk::Context& ctx);
+int run_corpus(const FitCommand& o);
+
+// The whole command once its options are parsed.
+int run_fit(FitCommand& o) {
+  resolve_options(o);
+  if (o.corpus) return run_corpus(o);
+  const std::unique_ptr<io::OutputFolder> out = batch_output(o);
   // dlib's detector and 100 MB shape predictor load (about 0.2 s of a core) while the face model
   // is read and the device opened; then the image codecs load on the other core. Not at once:
   // the dynamic loader serialises OpenImageIO's 260 libraries and the Vulkan driver's, and the
@@ -194,13 +208,18 @@ int run_fit(FitCommand& o) {
   const model::FaceModel m = model::load_model(o.model);
   vk::Context ctx(context_options(o.dev));
   io::preload_codecs();
+  const std::unique_ptr<results::FaceFinder> finder = finding.get();
+  return fit_batch(o, *out, *finder, m, ctx);
+}
 
+int fit_batch(const FitCommand& o, io::OutputFolder& out, results::FaceFinder& finder, const model::FaceModel& m,
+              vk::Context& ctx) {
+  fit::FitOptions fit_options = o.fit;
   // 1. Faces and landmarks of every photo or frame; an image that fails is reported and
   // skipped. Past one window of photos, their pixels are let go and read again in their window.
-  const std::unique_ptr<results::FaceFinder> finder = finding.get();
-  results::PreparedInputs in = results::scan_inputs(o.images, o.reading, *finder, size_t(o.seq.window), "fit");
+  results::PreparedInputs in = results::scan_inputs(o.images, o.reading, finder, size_t(o.seq.window), "fit");
   // 2. The fit, a window at a time (trainer/fit/sequence.h). Faces of one photo are different people.
-  o.fit.share_identity = !in.several_in_one;
+  fit_options.share_identity = !in.several_in_one;
   const std::vector<std::vector<size_t>> windows = results::photo_windows(in, o.seq.window);
   results::ResultsWriter writer(ctx, m, out.path(), o.fit.objective.au_probability);
   std::vector<size_t> loaded;  // the jobs prepared last (their crops and pixels)
@@ -227,12 +246,13 @@ int run_fit(FitCommand& o) {
     write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (size_t j : w.frames) focal_source.push_back(camera_source[j]);
   };
-  if (!o.quiet) o.seq.progress = progress_printer(in.jobs.size(), windows.size() > 1, o.seq.identity_frames);
-  const fit::SequenceReport seq = fit::fit_sequence(ctx, m, windows, o.fit, o.seq, load, done);
+  fit::SequenceOptions seq_options = o.seq;
+  if (!o.quiet) seq_options.progress = progress_printer(in.jobs.size(), windows.size() > 1, o.seq.identity_frames);
+  const fit::SequenceReport seq = fit::fit_sequence(ctx, m, windows, fit_options, seq_options, load, done);
   if (!o.quiet) std::fprintf(stderr, "\n");
 
   // 3. The run's files.
-  const bool shared = o.fit.share_identity && writer.faces() > 1;
+  const bool shared = fit_options.share_identity && writer.faces() > 1;
   const auto t_finish = std::chrono::steady_clock::now();
   const results::WrittenResults w = writer.finish(in, shared ? &seq.subject : nullptr, o.fit.fit_eta, o.neutral);
   write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_finish).count();
@@ -263,6 +283,54 @@ int run_fit(FitCommand& o) {
       writer.faces(), report["steps"].get<int>(), seq.seconds, ctx.caps().name.c_str(), in.seconds, rmse,
       w.undecodable_note().c_str(), o.out.c_str());
   return in.failed.empty() ? 0 : 2;
+}
+
+// --corpus: every video of the corpus that is this machine's (--shard) fitted on its own into
+// <out>/<name>/, one after the other with one face model and device; a video whose folder is
+// already finished is skipped (so a rerun continues a corpus), one that fails is reported and
+// the others still run.
+int run_corpus(const FitCommand& o) {
+  if (!o.find.landmark_files.empty())
+    throw InputError("fit --corpus: --landmarks cannot be given for a corpus (each video's faces are detected)");
+  const std::vector<CorpusItem> items = corpus_items(o.images);
+  const Shard shard = parse_shard(o.shard);
+  std::error_code ec;
+  if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
+    throw InputError("fit --corpus: -o '" + o.out + "' is a file; give the folder for the corpus's result folders");
+  fs::create_directories(o.out, ec);
+  if (ec) throw InputError("fit --corpus: cannot create the folder '" + o.out + "': " + ec.message());
+  const model::FaceModel m = model::load_model(o.model);
+  vk::Context ctx(context_options(o.dev));
+  io::preload_codecs();
+  size_t mine = 0, fitted = 0, done = 0, failed = 0, partial = 0;
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (!shard.mine(i)) continue;
+    ++mine;
+    FitCommand one = o;
+    one.images = {items[i].input};
+    one.out = (fs::path(o.out) / items[i].name).string();
+    if (finished_result(one.out)) {
+      ++done;
+      std::printf("fit: %s: done already (%s), skipped\n", items[i].input.c_str(), one.out.c_str());
+      continue;
+    }
+    if (!o.temporal_given) one.fit.w_temporal = one_sequence(one.images) ? kVideoTemporalWeight : 0.0f;
+    try {
+      const std::unique_ptr<io::OutputFolder> out = batch_output(one);
+      results::FaceFinder finder(one.find);
+      const int rc = fit_batch(one, *out, finder, m, ctx);
+      ++fitted;
+      partial += rc != 0;
+    } catch (const InputError& e) {
+      ++failed;
+      std::fprintf(stderr, "auface: error: %s: %s\n", items[i].input.c_str(), e.what());
+    }
+  }
+  std::printf(
+      "fit: corpus shard %d/%d: %zu of %zu videos are this shard's: %zu fitted (%zu with failed frames), %zu "
+      "done already, %zu failed; results in %s\n",
+      shard.k, shard.n, mine, items.size(), fitted, partial, done, failed, o.out.c_str());
+  return failed || partial ? 2 : 0;
 }
 
 }  // namespace
@@ -325,6 +393,13 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--epsilon", o->fit.objective.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
   add_neutral_options(*sub, o->neutral);
+  sub->add_flag("--corpus", o->corpus,
+                "Each IMAGE is a video, a folder of videos or a list file (one video or frame folder per line): every "
+                "video fitted on its own into OUTPUT/<name>/; finished ones are skipped, so a rerun continues");
+  sub->add_option("--shard", o->shard,
+                  "With --corpus: this machine's share K/N (video i when i mod N = K, K from 0 to N-1), for a Slurm "
+                  "array or GNU parallel")
+      ->needs("--corpus");
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, sub, &action] {
     o->temporal_given = sub->get_option("--w-temporal")->count() > 0;

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   CLI::App* model_app = auface::app::register_model(app, action);
   auface::app::register_render(app, *model_app, action);
   auface::app::register_fit(app, action);
+  auface::app::register_summary(app, action);
   auface::app::register_landmarks(app, action);
   auface::app::register_prior(app, action);
   auface::app::register_net(app, action);

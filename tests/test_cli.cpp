@@ -17,7 +17,9 @@
 #include "io/landmarks.h"
 
 namespace {
+using auface::test::Browser;
 using auface::test::kAuface;
+using auface::test::open_in_chromium;
 using auface::test::Proc;
 using auface::test::run;
 }  // namespace
@@ -542,6 +544,89 @@ TEST(CliFit, AVideoWithADamagedPacketIsFittedAroundIt) {
   }
   EXPECT_EQ(row, 9);
   EXPECT_EQ(failed, undecodable);
+  // The timeline page: the AUs, head pose and detection over time, the failed frame marked.
+  const std::string html = tmp("damaged_timeline.html");
+  const Proc page = run(kAuface + " report " + out + " -o " + html);
+  ASSERT_EQ(page.status, 0) << page.out;
+  std::ifstream in(html);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(text.find("\"timeline\":{\"aus\""), std::string::npos);
+  EXPECT_NE(text.find("\"undecodable\":true"), std::string::npos);
+  const Browser b = open_in_chromium(html, tmp("damaged_timeline.png"));
+  if (!b.found) {
+    if (std::getenv("CI")) FAIL() << "CI must have Chromium (.ci/run installs it)";
+    GTEST_SKIP() << "Chromium not installed: the timeline page was written but not opened";
+  }
+  // The loss (one window), the AU bars of the faces, then the timeline's four: intensity,
+  // occurrence, pose, detection.
+  EXPECT_EQ(b.report_status(), "ok canvases=6") << b.dom.out.substr(0, 3000);
+}
+
+// A corpus of three short clips (the astronaut, two frames each; one clip listed from a list
+// file) over two shards: every clip fitted exactly once into its own folder, a rerun skips the
+// finished ones, `auface summary` gathers one row per clip; bad shards and lists are refused.
+TEST(CliFit, ACorpusIsShardedFittedOnceAndSummarised) {
+  if (portrait("astronaut.png").empty() || run("command -v ffmpeg").status != 0)
+    GTEST_SKIP() << "needs AUFACE_PORTRAITS_DIR and ffmpeg";
+  const std::string corpus = tmp("corpus"), out = tmp("corpus_out"), list = tmp("corpus_list.txt");
+  std::filesystem::remove_all(corpus);
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(corpus + "/more");
+  for (const char* name : {"a.mp4", "b.mp4", "more/c.mp4"})
+    ASSERT_EQ(
+        run("ffmpeg -y -nostdin -loglevel error -loop 1 -i " + portrait("astronaut.png") +
+            " -frames:v 2 -r 5 -vf scale=256:256,rotate=0.08*n -c:v libx264 -pix_fmt yuv420p " + corpus + "/" + name)
+            .status,
+        0);
+  std::ofstream(list) << "# the third clip\n" << corpus << "/more/c.mp4\n";
+  const std::string fit = kAuface + " fit --model " + test_model_file() + " --corpus " + corpus + " " + list + " -o " +
+                          out + " --size 64 --landmark-steps 5 --photo-steps 2 --quiet";
+  Proc r0 = run(fit + " --shard 0/2");
+  ASSERT_EQ(r0.status, 0) << r0.out;
+  EXPECT_NE(r0.out.find("2 of 3 videos are this shard's: 2 fitted"), std::string::npos) << r0.out;
+  Proc r1 = run(fit + " --shard 1/2");
+  ASSERT_EQ(r1.status, 0) << r1.out;
+  EXPECT_NE(r1.out.find("1 of 3 videos are this shard's: 1 fitted"), std::string::npos) << r1.out;
+  for (const char* name : {"a", "b", "c"}) {
+    const auto rep = nlohmann::json::parse(std::ifstream(out + "/" + name + "/report.json"));
+    EXPECT_EQ(rep["faces"].size(), 2u) << name;
+    EXPECT_GT(rep["final_terms"]["temporal"].get<double>(), 0.0) << name;  // each clip is one sequence
+  }
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(out + "/b/report.json"))["images"][0], corpus + "/b.mp4");
+  // Again: everything is done, nothing is fitted.
+  r0 = run(fit + " --shard 0/2");
+  ASSERT_EQ(r0.status, 0) << r0.out;
+  EXPECT_NE(r0.out.find("0 fitted (0 with failed frames), 2 done already"), std::string::npos) << r0.out;
+  // The summary: one row per clip, two frames each, the AU columns.
+  const std::string table = tmp("corpus_summary.csv");
+  r0 = run(kAuface + " summary " + out + " -o " + table);
+  ASSERT_EQ(r0.status, 0) << r0.out;
+  std::ifstream in(table);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("name,input,frames,fitted,failed,undecodable,duration_s,seconds,AU", 0), 0u) << header;
+  EXPECT_NE(header.find("_r_mean"), std::string::npos);
+  EXPECT_NE(header.find("_c_rate"), std::string::npos);
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].rfind("a," + corpus + "/a.mp4,2,2,0,0,0.200,", 0), 0u) << rows[0];
+  // Refused at the door: shards out of range or malformed, a list naming a missing video,
+  // --landmarks with a corpus, --shard without --corpus.
+  for (const std::string bad : {"2/2", "x", "1/0", "-1/2", "1/"}) {
+    const Proc b = run(fit + " --shard " + bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.out;
+    EXPECT_NE(b.out.find("--shard"), std::string::npos) << b.out;
+  }
+  std::ofstream(tmp("corpus_bad.txt")) << corpus << "/a.mp4\n" << corpus << "/missing.mp4\n";
+  Proc b = run(kAuface + " fit --model " + test_model_file() + " --corpus " + tmp("corpus_bad.txt") + " -o " + out);
+  EXPECT_EQ(b.status, 2) << b.out;
+  EXPECT_NE(b.out.find("line 2"), std::string::npos) << b.out;
+  b = run(kAuface + " fit --model " + test_model_file() + " " + corpus + "/a.mp4 -o " + out + "_x --shard 0/2");
+  EXPECT_EQ(b.status, 2) << b.out;
+  b = run(kAuface + " summary " + corpus + " -o " + table);
+  EXPECT_EQ(b.status, 2) << b.out;
+  EXPECT_NE(b.out.find("no finished fit result"), std::string::npos) << b.out;
 }
 
 TEST(CliLandmarks, WritesPointsAndPicturesAndRefusesBadInput) {

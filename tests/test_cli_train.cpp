@@ -441,33 +441,6 @@ TEST(CliTrain, SynthSmallConfigLearnsIdentityAndAus) {
 }  // namespace auface::test
 
 namespace auface::test {
-namespace {
-
-// Headless Chromium: the page's DOM after its scripts ran, and what the browser logged.
-struct Browser {
-  bool found = false;
-  Proc dom, log;
-};
-Browser open_in_chromium(const fs::path& html, const fs::path& screenshot) {
-  Browser b;
-  const char* candidates[] = {"chromium", "chromium-browser", "chromium-headless-shell"};
-  std::string exe;
-  for (const char* c : candidates)
-    if (run(std::string("command -v ") + c).status == 0) {
-      exe = c;
-      break;
-    }
-  if (exe.empty()) return b;
-  b.found = true;
-  const std::string common =
-      exe + " --headless=new --no-sandbox --disable-gpu --hide-scrollbars --virtual-time-budget=15000 ";
-  b.dom = run(common + "--enable-logging=stderr --v=0 --dump-dom file://" + fs::absolute(html).string());
-  b.log = run(common + "--window-size=1200,3000 --screenshot=" + screenshot.string() + " file://" +
-              fs::absolute(html).string());
-  return b;
-}
-
-}  // namespace
 
 // `auface report` over a fit (with its geometry and AU scores) and a training run, opened in
 // a real browser: every chart draws (no blank canvas), no script error, a screenshot saved.
@@ -511,11 +484,7 @@ TEST(CliReport, OpensInChromiumWithChartsAndNoScriptErrors) {
     if (std::getenv("CI")) FAIL() << "CI must have Chromium (.ci/run installs it)";
     GTEST_SKIP() << "Chromium not installed (apt-get install chromium): the report was written but not opened";
   }
-  const std::string status_key = "data-report-status=\"";
-  const size_t at = b.dom.out.find(status_key);
-  ASSERT_NE(at, std::string::npos) << b.dom.out.substr(0, 2000);
-  const std::string status =
-      b.dom.out.substr(at + status_key.size(), b.dom.out.find('"', at + status_key.size()) - at - status_key.size());
+  const std::string status = b.report_status();
   // 1 fit loss + 1 AU bars, 4 training charts, 1 cumulative curve + 1 heat map, 1 F1 bars.
   EXPECT_EQ(status, "ok canvases=9") << status;
   EXPECT_EQ(b.dom.out.find("Uncaught"), std::string::npos) << b.dom.out.substr(0, 4000);

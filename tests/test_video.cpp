@@ -43,9 +43,9 @@ class VideoTest : public ::testing::Test {
   // colour conversion with the reader's settings (full chroma interpolation).
   std::vector<std::vector<uint16_t>> reference(const std::string& video, int64_t w, int64_t h) const {
     const std::string raw = path("reference.rgb48");
-    const test::Proc r =
-        run("ffmpeg -y -nostdin -loglevel error -i " + video +
-            " -sws_flags bicubic+accurate_rnd+full_chroma_int -f rawvideo -pix_fmt rgb48le -fps_mode passthrough " + raw);
+    const test::Proc r = run(
+        "ffmpeg -y -nostdin -loglevel error -i " + video +
+        " -sws_flags bicubic+accurate_rnd+full_chroma_int -f rawvideo -pix_fmt rgb48le -fps_mode passthrough " + raw);
     EXPECT_EQ(r.status, 0) << r.out;
     std::ifstream f(raw, std::ios::binary);
     std::vector<std::vector<uint16_t>> frames;
@@ -55,8 +55,10 @@ class VideoTest : public ::testing::Test {
   }
   // ffprobe's presentation times of the video's frames, in seconds.
   std::vector<double> times(const std::string& video) const {
-    const test::Proc r = run("ffprobe -v error -select_streams v -show_entries frame=best_effort_timestamp_time "
-                             "-of csv=p=0 " + video);
+    const test::Proc r =
+        run("ffprobe -v error -select_streams v -show_entries frame=best_effort_timestamp_time "
+            "-of csv=p=0 " +
+            video);
     std::istringstream in(r.out);
     std::vector<double> t;
     for (std::string line; std::getline(in, line);)
@@ -91,17 +93,16 @@ class VideoTest : public ::testing::Test {
     for (size_t i = 0; i < ref.size(); ++i) {
       const double same = difference(got.pictures[i], ref[i]);
       EXPECT_LT(same, 1e-4) << "frame " << i;
-      if (i + 1 < ref.size()) {
-        EXPECT_LT(same, difference(got.pictures[i], ref[i + 1])) << "frame " << i;
-      }
+      if (i + 1 < ref.size()) { EXPECT_LT(same, difference(got.pictures[i], ref[i + 1])) << "frame " << i; }
     }
   }
   std::filesystem::path dir_;
 };
 
 TEST_F(VideoTest, ReadsEveryFrameOfA720pH264ClipWithBFramesInOrder) {
-  const std::string v = make("b.mp4", "-f lavfi -i testsrc2=s=1280x720:r=25 -frames:v 30 -c:v libx264 -bf 3 -g 12 "
-                                      "-pix_fmt yuv420p");
+  const std::string v = make("b.mp4",
+                             "-f lavfi -i testsrc2=s=1280x720:r=25 -frames:v 30 -c:v libx264 -bf 3 -g 12 "
+                             "-pix_fmt yuv420p");
   const Read got = read_all(v);
   ASSERT_EQ(got.frames.size(), 30u);
   for (size_t i = 0; i < got.frames.size(); ++i) {
@@ -127,7 +128,8 @@ TEST_F(VideoTest, ReadsEveryFrameOfA720pH264ClipWithBFramesInOrder) {
 
 TEST_F(VideoTest, ReadsOddSizesTenBitsAndARotatedPhoneClip) {
   // 10-bit yuv420p of an odd size (the chroma planes round up).
-  const std::string ten = make("ten.mkv", "-f lavfi -i testsrc=s=321x239:r=10 -frames:v 6 -c:v ffv1 -pix_fmt yuv420p10le");
+  const std::string ten =
+      make("ten.mkv", "-f lavfi -i testsrc=s=321x239:r=10 -frames:v 6 -c:v ffv1 -pix_fmt yuv420p10le");
   const Read t = read_all(ten);
   ASSERT_EQ(t.pictures.size(), 6u);
   EXPECT_EQ(t.pictures[0].width, 321);
@@ -138,7 +140,8 @@ TEST_F(VideoTest, ReadsOddSizesTenBitsAndARotatedPhoneClip) {
   for (float p : t.pictures[0].pixels) finer |= std::abs(p * 255.0f - std::round(p * 255.0f)) > 0.05f;
   EXPECT_TRUE(finer);
   // A phone's portrait clip: stored 320x180 with a display matrix turning it by 90 degrees.
-  const std::string flat = make("flat.mp4", "-f lavfi -i testsrc2=s=320x180:r=25 -frames:v 5 -c:v libx264 -pix_fmt yuv420p");
+  const std::string flat =
+      make("flat.mp4", "-f lavfi -i testsrc2=s=320x180:r=25 -frames:v 5 -c:v libx264 -pix_fmt yuv420p");
   expect_frames_of(read_all(flat), reference(flat, 320, 180));
   const std::string turned = make("turned.mp4", "-i " + flat + " -c copy -metadata:s:v:0 rotate=90");
   io::VideoReader r(turned);
@@ -154,9 +157,10 @@ TEST_F(VideoTest, ReadsOddSizesTenBitsAndARotatedPhoneClip) {
 
 TEST_F(VideoTest, GivesEachFrameOfAVariableRateClipItsOwnTime) {
   // 12 frames; from the 6th on the clock jumps half a second (a phone pausing its frame rate).
-  const std::string v = make("vfr.mp4", "-f lavfi -i testsrc2=s=160x120:r=25 -frames:v 12 "
-                                        "-vf setpts='N/25/TB+gte(N\\,6)*0.5/TB' -fps_mode vfr -c:v libx264 "
-                                        "-pix_fmt yuv420p");
+  const std::string v = make("vfr.mp4",
+                             "-f lavfi -i testsrc2=s=160x120:r=25 -frames:v 12 "
+                             "-vf setpts='N/25/TB+gte(N\\,6)*0.5/TB' -fps_mode vfr -c:v libx264 "
+                             "-pix_fmt yuv420p");
   const std::vector<double> expected = times(v);
   ASSERT_EQ(expected.size(), 12u);
   const Read got = read_all(v);
@@ -166,8 +170,9 @@ TEST_F(VideoTest, GivesEachFrameOfAVariableRateClipItsOwnTime) {
 }
 
 TEST_F(VideoTest, ADamagedPacketIsOneFailedFrameAndTheRestStillCome) {
-  const std::string v = make("clean.mp4", "-f lavfi -i testsrc2=s=320x240:r=25 -frames:v 20 -c:v libx264 -bf 2 -g 50 "
-                                          "-pix_fmt yuv420p");
+  const std::string v = make("clean.mp4",
+                             "-f lavfi -i testsrc2=s=320x240:r=25 -frames:v 20 -c:v libx264 -bf 2 -g 50 "
+                             "-pix_fmt yuv420p");
   // The 8th packet in file order (a P- or B-frame): its middle bytes flipped.
   const test::Proc probe =
       run("ffprobe -v error -select_streams v -show_entries packet=pos,size -of csv=p=0 " + v + " | sed -n 8p");
@@ -190,9 +195,7 @@ TEST_F(VideoTest, ADamagedPacketIsOneFailedFrameAndTheRestStillCome) {
   for (size_t i = 0; i < got.frames.size(); ++i) {
     failed += !got.frames[i].ok;
     EXPECT_EQ(got.frames[i].ok, got.frames[i].problem.empty()) << i;
-    if (i) {
-      EXPECT_GT(got.frames[i].timestamp, got.frames[i - 1].timestamp) << i;
-    }
+    if (i) { EXPECT_GT(got.frames[i].timestamp, got.frames[i - 1].timestamp) << i; }
   }
   EXPECT_GE(failed, 1);
   EXPECT_LE(failed, 3);
@@ -203,8 +206,9 @@ TEST_F(VideoTest, ADamagedPacketIsOneFailedFrameAndTheRestStillCome) {
 TEST_F(VideoTest, ACutFileGivesItsFramesThenOneFailureAndBadFilesAreRefused) {
   // moov first (faststart) and the data cut at half: the frames before the cut, then the one
   // whose packet the cut went through and one failure saying that the file ends.
-  const std::string v = make("whole.mp4", "-f lavfi -i testsrc2=s=320x240:r=25 -frames:v 20 -c:v libx264 "
-                                          "-pix_fmt yuv420p -movflags +faststart");
+  const std::string v = make("whole.mp4",
+                             "-f lavfi -i testsrc2=s=320x240:r=25 -frames:v 20 -c:v libx264 "
+                             "-pix_fmt yuv420p -movflags +faststart");
   const std::string cut = path("cut.mp4");
   std::filesystem::copy_file(v, cut);
   std::filesystem::resize_file(cut, std::filesystem::file_size(v) / 2);
@@ -219,9 +223,7 @@ TEST_F(VideoTest, ACutFileGivesItsFramesThenOneFailureAndBadFilesAreRefused) {
   int failed = 0;  // the cut packet, the end (B-frames that lost a reference are dropped, not failed)
   for (size_t i = 0; i < got.frames.size(); ++i) {
     failed += !got.frames[i].ok;
-    if (i) {
-      EXPECT_GT(got.frames[i].timestamp, got.frames[i - 1].timestamp) << i;
-    }
+    if (i) { EXPECT_GT(got.frames[i].timestamp, got.frames[i - 1].timestamp) << i; }
   }
   EXPECT_LE(failed, 2);
   // Not a video; frames larger than auface reads, refused before anything is decoded.
@@ -232,9 +234,7 @@ TEST_F(VideoTest, ACutFileGivesItsFramesThenOneFailureAndBadFilesAreRefused) {
   try {
     io::VideoReader r(huge);
     ADD_FAILURE() << "a 56-megapixel video was opened";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("8000x7000"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("8000x7000"), std::string::npos) << e.what(); }
 }
 
 }  // namespace

@@ -78,9 +78,9 @@ struct Reader {
   int64_t emitted = 0;     // events handed out
   double last_time = -1;   // of the last event
   bool draining = false, finished = false;
-  std::string read_problem;      // why the demuxer stopped early, if it did
-  std::deque<Event> failed;      // failures not handed out yet (a later picture may come first)
-  std::deque<Event> pictures;    // decoded, not handed out yet
+  std::string read_problem;    // why the demuxer stopped early, if it did
+  std::deque<Event> failed;    // failures not handed out yet (a later picture may come first)
+  std::deque<Event> pictures;  // decoded, not handed out yet
 
   ~Reader() {
     sws_freeContext(scaler);
@@ -132,10 +132,8 @@ bool full_range(const AVFrame* f) {
     case AV_PIX_FMT_YUVJ422P:
     case AV_PIX_FMT_YUVJ444P:
     case AV_PIX_FMT_YUVJ440P:
-    case AV_PIX_FMT_YUVJ411P:
-      return true;
-    default:
-      return false;
+    case AV_PIX_FMT_YUVJ411P: return true;
+    default: return false;
   }
 }
 
@@ -145,9 +143,9 @@ Result convert(Reader& r, const AVFrame* f, Image& out) {
                                   AV_PIX_FMT_RGB48LE, SWS_BICUBIC | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT, nullptr,
                                   nullptr, nullptr);
   if (!r.scaler)
-    return input_error(std::string("video '") + r.path + "': cannot convert its pixel format " +
-                       (av_get_pix_fmt_name(AVPixelFormat(f->format)) ? av_get_pix_fmt_name(AVPixelFormat(f->format))
-                                                                      : "unknown"));
+    return input_error(
+        std::string("video '") + r.path + "': cannot convert its pixel format " +
+        (av_get_pix_fmt_name(AVPixelFormat(f->format)) ? av_get_pix_fmt_name(AVPixelFormat(f->format)) : "unknown"));
   // The stream's colour matrix (BT.601 when it says none, as FFmpeg assumes) and range; the
   // call fails harmlessly for RGB sources, which have neither.
   sws_setColorspaceDetails(r.scaler, sws_getCoefficients(int(f->colorspace)), full_range(f) ? 1 : 0,
@@ -168,8 +166,8 @@ Result convert(Reader& r, const AVFrame* f, Image& out) {
 // A decoded frame into the queue.
 void receive(Reader& r) {
   Event e;
-  e.timestamp = r.seconds(r.frame->best_effort_timestamp != AV_NOPTS_VALUE ? r.frame->best_effort_timestamp
-                                                                            : r.frame->pts);
+  e.timestamp =
+      r.seconds(r.frame->best_effort_timestamp != AV_NOPTS_VALUE ? r.frame->best_effort_timestamp : r.frame->pts);
   if (r.frame->decode_error_flags || (r.frame->flags & AV_FRAME_FLAG_CORRUPT)) {
     e.ok = false;
     e.problem = "the decoder could only conceal damaged data" + (last_log.empty() ? "" : " (" + last_log + ")");
@@ -238,7 +236,8 @@ void advance(Reader& r) {
       Event e;
       e.ok = false;
       e.timestamp = r.seconds(r.packet->pts != AV_NOPTS_VALUE ? r.packet->pts : r.packet->dts);
-      e.problem = "its packet could not be decoded: " + av_message(sent) + (last_log.empty() ? "" : " (" + last_log + ")");
+      e.problem =
+          "its packet could not be decoded: " + av_message(sent) + (last_log.empty() ? "" : " (" + last_log + ")");
       last_log.clear();
       r.failed.push_back(std::move(e));
     }
@@ -263,8 +262,10 @@ Result video_open(const std::string& path, void** handle, VideoInfo& info) {
   const AVCodec* codec = nullptr;
   r->stream = av_find_best_stream(r->format, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
   if (r->stream < 0 || !codec)
-    return input_error(what + (r->stream == AVERROR_DECODER_NOT_FOUND ? "FFmpeg has no decoder for its video"
-                                                                       : "it holds no video stream") + fix);
+    return input_error(
+        what +
+        (r->stream == AVERROR_DECODER_NOT_FOUND ? "FFmpeg has no decoder for its video" : "it holds no video stream") +
+        fix);
   const AVStream* st = r->format->streams[r->stream];
   const AVCodecParameters* par = st->codecpar;
   // Bounded before anything is decoded: a small file can declare huge frames.
@@ -311,7 +312,8 @@ Result video_next(void* handle, bool pixels, Image& out, VideoFrame& frame, bool
   advance(r);
   // A failure earlier than the next picture goes first (or any, once the pictures are done).
   Event e;
-  const bool failure_first = !r.failed.empty() && (r.pictures.empty() || r.failed.front().timestamp < r.pictures.front().timestamp);
+  const bool failure_first =
+      !r.failed.empty() && (r.pictures.empty() || r.failed.front().timestamp < r.pictures.front().timestamp);
   if (failure_first) {
     e = std::move(r.failed.front());
     r.failed.pop_front();

@@ -444,7 +444,11 @@ WrittenResults ResultsWriter::finish(const PreparedInputs& in, const render::Fac
     undecodable += p.undecodable;
     rows.emplace_back(i, au::csv_row({p.path, 0, p.frame, p.timestamp}, nullptr, m.au_ids.size()));
     nlohmann::json f = {{"image", p.path}, {"error", p.error}};
-    if (p.frame >= 0) f["undecodable"] = p.undecodable;
+    if (p.frame >= 0) {
+      f["frame"] = p.frame;
+      f["timestamp"] = p.timestamp;
+      f["undecodable"] = p.undecodable;
+    }
     failures.push_back(std::move(f));
   }
   std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });

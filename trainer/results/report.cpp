@@ -90,6 +90,56 @@ json field(const json& j, const char* key, const json& fallback) { return j.cont
 
 json read_json(const fs::path& p) { return io::read_json_file(p.string(), "report input"); }
 
+// A video's fit over time (its faces carry timestamps): per face its time, AU intensities and
+// occurrences, head pose (params.json) and detection score; the frames that failed, with their
+// times; and a strip of overlay thumbnails spread over the clip. Null for photos.
+json timeline(const fs::path& dir, const json& r) {
+  const json faces = field(r, "faces", json::array());
+  const bool timed = std::any_of(faces.begin(), faces.end(),
+                                 [](const json& f) { return f.contains("timestamp") && f["timestamp"].is_number(); });
+  if (!timed) return nullptr;
+  json params = io::is_file(dir / "params.json") ? read_json(dir / "params.json") : json::array();
+  if (!params.is_array()) params = json::array({params});
+  json ids = json::array(), rows = json::array();
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const json& f = faces[i];
+    if (!f.contains("timestamp") || !f["timestamp"].is_number()) continue;
+    std::vector<std::pair<int, json>> aus;
+    const json au_map = field(f, "aus", json::object());
+    for (const auto& [name, a] : au_map.items()) aus.emplace_back(std::stoi(name.substr(2)), a);
+    std::sort(aus.begin(), aus.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (ids.empty())
+      for (const auto& a : aus) ids.push_back(a.first);
+    json intensity = json::array(), occurrence = json::array();
+    for (const auto& a : aus) {
+      intensity.push_back(a.second.value("intensity", 0.0));
+      occurrence.push_back(a.second.value("occurrence", 0));
+    }
+    json row = {{"t", f["timestamp"]}, {"r", intensity}, {"c", occurrence}};
+    const json pose = i < params.size() ? field(params[i], "pose", json::object()) : json::object();
+    for (const char* k : {"yaw", "pitch", "roll"})
+      if (pose.contains(k) && pose[k].is_number()) row[k] = pose[k];
+    const json det = field(f, "detection", json::object());
+    if (det.contains("score") && det["score"].is_number()) row["score"] = det["score"];
+    rows.push_back(std::move(row));
+  }
+  json failed = json::array();
+  const json failures = field(r, "failures", json::array());
+  for (const auto& x : failures)
+    if (x.contains("timestamp") && x["timestamp"].is_number())
+      failed.push_back({{"t", x["timestamp"]}, {"undecodable", x.value("undecodable", false)}});
+  json strip = json::array();
+  const size_t shown = std::min<size_t>(16, faces.size());
+  for (size_t k = 0; k < shown; ++k) {
+    const size_t i = shown > 1 ? k * (faces.size() - 1) / (shown - 1) : 0;
+    const json& f = faces[i];
+    strip.push_back(
+        {{"t", f.value("timestamp", 0.0)},
+         {"overlay", thumbnail(dir / ("overlay_" + std::to_string(f.value("index", 0)) + ".png"), 120, face_box(f))}});
+  }
+  return {{"aus", ids}, {"rows", rows}, {"failed", failed}, {"strip", strip}};
+}
+
 json fit_section(const fs::path& dir) {
   const json r = read_json(dir / "report.json");
   json faces = json::array();
@@ -125,7 +175,8 @@ json fit_section(const fs::path& dir) {
           {"stages", field(r, "stages", json::array())},
           {"final_terms", field(r, "final_terms", json::object())},
           {"landmark_rmse_px", r.value("landmark_rmse_px", -1.0)},
-          {"seconds", r.value("seconds", 0.0)}};
+          {"seconds", r.value("seconds", 0.0)},
+          {"timeline", timeline(dir, r)}};
 }
 
 json train_section(const fs::path& file) {
