@@ -30,8 +30,7 @@ std::vector<std::string> videos_in(const std::string& folder) {
   }
   if (ec) throw InputError("--corpus: cannot list the folder '" + folder + "': " + ec.message());
   std::sort(v.begin(), v.end());
-  if (v.empty())
-    throw InputError("--corpus: the folder '" + folder + "' holds no video files (.mp4, .mov, .mkv, ...)");
+  if (v.empty()) throw InputError("--corpus: the folder '" + folder + "' holds no video files (.mp4, .mov, .mkv, ...)");
   return v;
 }
 

@@ -11,6 +11,7 @@
 #include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "au/detect.h"
 #include "cli.h"
@@ -51,6 +52,8 @@ struct FitCommand {
   results::NeutralOptions neutral;
   bool temporal_given = false;  // --w-temporal on the command line (else kVideoTemporalWeight for a clip)
   bool quiet = false, overwrite = false;
+  bool resume = false;        // go on from a sequence's partial results (io::Resumable)
+  std::string options;        // the options given, as text (the partial results' signature)
   bool corpus = false;        // each input a video, a folder of videos or a list of them (run_corpus)
   std::string shard = "0/1";  // --shard K/N of a corpus
 };
@@ -185,7 +188,37 @@ std::unique_ptr<io::OutputFolder> batch_output(const FitCommand& o) {
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.push_back(o.model);
-  return std::make_unique<io::OutputFolder>(o.out, o.overwrite, inputs, "fit");
+  // One video or frame folder can be long: its finished windows are kept beside the output
+  // (.<name>.partial) so that an interrupted run goes on from there (--resume).
+  return std::make_unique<io::OutputFolder>(o.out, o.overwrite, inputs, "fit",
+                                            io::Resumable{one_sequence(o.images), o.resume});
+}
+
+// What the partial results of a run are checked against before it goes on from them: the
+// options given and every input file's size and time (a frame folder's files each).
+std::string run_signature(const FitCommand& o) {
+  std::string sig = o.options;
+  const auto add_file = [&](const fs::path& p) {
+    std::error_code ec;
+    const auto size = fs::file_size(p, ec);
+    const auto when = fs::last_write_time(p, ec).time_since_epoch().count();
+    sig += "\n" + p.string() + " " + std::to_string(ec ? 0 : size) + " " + std::to_string(ec ? 0 : when);
+  };
+  std::vector<std::string> files = o.images;
+  files.insert(files.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
+  files.push_back(o.model);
+  for (const std::string& f : files) {
+    std::error_code ec;
+    if (!fs::is_directory(f, ec)) {
+      add_file(f);
+      continue;
+    }
+    std::vector<fs::path> inside;
+    for (const auto& e : fs::directory_iterator(f, ec)) inside.push_back(e.path());
+    std::sort(inside.begin(), inside.end());
+    for (const fs::path& p : inside) add_file(p);
+  }
+  return sig;
 }
 
 // One batch (the inputs of o.images) fitted into `out`: faces found, fitted window by window,
@@ -211,6 +244,114 @@ int run_fit(FitCommand& o) {
   const std::unique_ptr<results::FaceFinder> finder = finding.get();
   return fit_batch(o, *out, *finder, m, ctx);
 }
+
+// The record of finished window k in a sequence's partial results.
+fs::path window_record(const fs::path& dir, size_t k) {
+  char b[48];
+  std::snprintf(b, sizeof b, "window_%06zu.json", k);
+  return dir / io::kPartialRecords / b;
+}
+fs::path progress_record(const fs::path& dir) { return dir / io::kPartialRecords / "progress.json"; }
+
+// A sequence's partial results (io::Resumable, kept by fit_batch's checkpoint): its state,
+// and the finished windows' records appended to the writer and the focal sources.
+fit::SequenceState read_partial(const fs::path& dir, const std::string& signature, results::ResultsWriter& writer,
+                                std::vector<std::string>& focal_source, double& write_seconds) {
+  const nlohmann::json j = io::read_json_file(progress_record(dir).string(), "partial results");
+  if (!j.contains("signature") || j["signature"] != signature)
+    throw InputError("fit: the partial results in '" + dir.string() +
+                     "' come from another command (other inputs, files or options): rerun that command with "
+                     "--resume, or remove the folder to start over");
+  try {
+    fit::SequenceState s = fit::state_from_json(j.at("sequence"));
+    const size_t windows = j.at("windows").get<size_t>();
+    for (size_t k = 0; k < windows; ++k) {
+      const nlohmann::json w = io::read_json_file(window_record(dir, k).string(), "partial results");
+      s.report.windows.push_back(fit::window_from_json(w.at("window")));
+      writer.restore(w.at("writer"));
+      for (const auto& f : w.at("focal")) focal_source.push_back(f.get<std::string>());
+    }
+    writer.set_landmark_se(j.at("landmark_se").get<double>());
+    write_seconds = j.at("write_seconds").get<double>();
+    return s;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("fit: the partial results in '" + dir.string() + "' are damaged (" + e.what() +
+                     "): remove the folder to start over");
+  }
+}
+
+// run(), with a failure's message naming the partial results kept for --resume, if any.
+template <typename F>
+auto fit_kept(const io::OutputFolder& out, F run) {
+  const auto note = [&](const char* what) {
+    return std::string(what) + " (the frames finished so far are kept in '" + out.path().string() +
+           "': rerun the same command with --resume to go on from there)";
+  };
+  try {
+    return run();
+  } catch (const InputError& e) {
+    if (out.kept()) throw InputError(note(e.what()));
+    throw;
+  } catch (const Error& e) {
+    if (out.kept()) throw Error(note(e.what()));
+    throw;
+  }
+}
+
+// A sequence's partial results (io::Resumable): an earlier run's taken up (its state, and the
+// finished windows' records appended to the writer and focal sources), and after each window
+// of this run the new records and the state kept (each window's once).
+class PartialResults {
+ public:
+  PartialResults(const FitCommand& o, io::OutputFolder& out, results::ResultsWriter& writer,
+                 std::vector<std::string>& focal_source, double& write_seconds)
+      : out_(out),
+        writer_(writer),
+        focal_(focal_source),
+        write_seconds_(write_seconds),
+        signature_(out.resumable() ? run_signature(o) : "") {}
+
+  void attach(fit::SequenceOptions& so, size_t frames) {
+    if (out_.resumed()) {
+      resumed_ = read_partial(out_.path(), signature_, writer_, focal_, write_seconds_);
+      so.resume = &resumed_;
+      std::fprintf(stderr, "fit: resuming after %zu of %zu frames (the partial results in %s)\n",
+                   resumed_.frames_passed, frames, out_.path().c_str());
+    }
+    kept_windows_ = resumed_.report.windows.size();
+    kept_faces_ = writer_.faces();
+    if (out_.resumable()) so.checkpoint = [this](const fit::SequenceState& st) { keep(st); };
+  }
+
+ private:
+  // Each finished window's records once (its report, its outputs' entries), then the state.
+  void keep(const fit::SequenceState& st) {
+    fs::create_directories(out_.path() / io::kPartialRecords);
+    for (; kept_windows_ < st.report.windows.size(); ++kept_windows_) {
+      const size_t n = st.report.windows[kept_windows_].frames.size();
+      io::write_json(window_record(out_.path(), kept_windows_).string(),
+                     {{"window", fit::window_to_json(st.report.windows[kept_windows_])},
+                      {"writer", writer_.state(kept_faces_, n)},
+                      {"focal", std::vector<std::string>(focal_.begin() + long(kept_faces_),
+                                                         focal_.begin() + long(kept_faces_ + n))}});
+      kept_faces_ += n;
+    }
+    io::write_json(progress_record(out_.path()).string(), {{"signature", signature_},
+                                                           {"sequence", fit::state_to_json(st)},
+                                                           {"windows", kept_windows_},
+                                                           {"landmark_se", writer_.landmark_se()},
+                                                           {"write_seconds", write_seconds_}});
+    out_.keep();
+  }
+
+  io::OutputFolder& out_;
+  results::ResultsWriter& writer_;
+  std::vector<std::string>& focal_;
+  double& write_seconds_;
+  std::string signature_;
+  fit::SequenceState resumed_;
+  size_t kept_windows_ = 0, kept_faces_ = 0;
+};
 
 int fit_batch(const FitCommand& o, io::OutputFolder& out, results::FaceFinder& finder, const model::FaceModel& m,
               vk::Context& ctx) {
@@ -248,7 +389,12 @@ int fit_batch(const FitCommand& o, io::OutputFolder& out, results::FaceFinder& f
   };
   fit::SequenceOptions seq_options = o.seq;
   if (!o.quiet) seq_options.progress = progress_printer(in.jobs.size(), windows.size() > 1, o.seq.identity_frames);
-  const fit::SequenceReport seq = fit::fit_sequence(ctx, m, windows, fit_options, seq_options, load, done);
+  // A long sequence's state and outputs are kept after every window (io::Resumable), and an
+  // interrupted run's taken up again: the windows it finished are not fitted again.
+  PartialResults partial(o, out, writer, focal_source, write_seconds);
+  partial.attach(seq_options, in.jobs.size());
+  const fit::SequenceReport seq =
+      fit_kept(out, [&] { return fit::fit_sequence(ctx, m, windows, fit_options, seq_options, load, done); });
   if (!o.quiet) std::fprintf(stderr, "\n");
 
   // 3. The run's files.
@@ -307,6 +453,7 @@ int run_corpus(const FitCommand& o) {
     if (!shard.mine(i)) continue;
     ++mine;
     FitCommand one = o;
+    one.resume = true;  // a video a run before left unfinished goes on from where it stopped
     one.images = {items[i].input};
     one.out = (fs::path(o.out) / items[i].name).string();
     if (finished_result(one.out)) {
@@ -393,6 +540,9 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_option("--epsilon", o->fit.objective.au_probability.eps, "AU temperature epsilon of Eq. 7 (aus.csv)")
       ->check(positive());
   add_neutral_options(*sub, o->neutral);
+  sub->add_flag("--resume", o->resume,
+                "Go on from the partial results that an interrupted fit of a video or frame folder left beside "
+                "OUTPUT (.<name>.partial: its finished windows); the same command otherwise");
   sub->add_flag("--corpus", o->corpus,
                 "Each IMAGE is a video, a folder of videos or a list file (one video or frame folder per line): every "
                 "video fitted on its own into OUTPUT/<name>/; finished ones are skipped, so a rerun continues");
@@ -403,6 +553,11 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, sub, &action] {
     o->temporal_given = sub->get_option("--w-temporal")->count() > 0;
+    // The options as given, but for those that do not change the results.
+    std::istringstream given(sub->config_to_str(false, false));
+    o->options.clear();
+    for (std::string line; std::getline(given, line);)
+      if (line.rfind("resume", 0) != 0 && line.rfind("quiet", 0) != 0) o->options += line + "\n";
     action = [o] { return run_fit(*o); };
   });
 }

@@ -34,8 +34,7 @@ double number(const std::string& cell, const io::CsvTable& t, size_t row) {
     size_t used = 0;
     const double v = std::stod(cell, &used);
     if (used == cell.size()) return v;
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   throw InputError(t.where(row) + ": '" + cell + "' is not a number (is this auface's aus.csv?)");
 }
 

@@ -562,6 +562,80 @@ TEST(CliFit, AVideoWithADamagedPacketIsFittedAroundIt) {
   EXPECT_EQ(b.report_status(), "ok canvases=6") << b.dom.out.substr(0, 3000);
 }
 
+// A long video's fit killed (SIGKILL) after two of its six windows: its finished windows are
+// kept beside the output (.<name>.partial), a rerun without --resume is refused naming them,
+// and --resume finishes with every output byte for byte what an uninterrupted run writes
+// (report.json but for its times); the partial folder is gone then.
+TEST(CliFit, AKilledVideoFitResumesToTheSameResults) {
+  if (run("command -v ffmpeg").status != 0) GTEST_SKIP() << "needs ffmpeg";
+  const std::filesystem::path dir = tmp("resume");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::string lm = " --landmarks";
+  for (int f = 0; f < 6; ++f) {
+    const std::string n = (dir / ("f" + std::to_string(f))).string();
+    std::ofstream(dir / "p.json") << R"({"pose": {"yaw": )" << 4 * f - 10 << R"(}, "alpha": {"12": )" << 0.1 * f
+                                  << "}}";
+    ASSERT_EQ(run(kAuface + " render --model " + test_model_file() + " --params " + (dir / "p.json").string() +
+                  " --size 96 -o " + n + ".png --landmarks-out " + n + ".pts")
+                  .status,
+              0);
+    lm += " " + n + ".pts";
+  }
+  const std::string clip = (dir / "clip.mp4").string();
+  ASSERT_EQ(run("ffmpeg -y -nostdin -loglevel error -framerate 5 -i " + (dir / "f%d.png").string() +
+                " -c:v libx264 -pix_fmt yuv444p -crf 0 " + clip)
+                .status,
+            0);
+  const std::string fit = kAuface + " fit --model " + test_model_file() + " " + clip + lm +
+                          " --size 96 --landmark-steps 30 --photo-steps 200 --window 1 --identity-frames 2 --quiet -o ";
+  const std::string full = (dir / "full").string(), cut = (dir / "cut").string(),
+                    partial = (dir / ".cut.partial").string();
+  ASSERT_EQ(run(fit + full).status, 0);
+  // Killed as soon as its second window's record is written.
+  std::ofstream(dir / "kill.sh") << fit << cut << " & pid=$!\n"
+                                 << "while [ ! -e " << partial << "/.auface-partial/window_000001.json ]; do\n"
+                                 << "  kill -0 $pid 2>/dev/null || exit 3; sleep 0.01\ndone\nkill -9 $pid\n";
+  ASSERT_EQ(run("bash " + (dir / "kill.sh").string()).status, 0) << "the fit ended before it could be killed";
+  EXPECT_FALSE(std::filesystem::exists(cut));
+  EXPECT_TRUE(std::filesystem::exists(partial + "/mesh_1.obj"));
+  Proc r = run(fit + cut);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("--resume"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(partial), std::string::npos) << r.out;
+  if (run("command -v flock").status == 0) {  // a run holding the partial folder: a second one is refused
+    r = run("flock " + partial + "/.lock " + fit + cut + " --resume");
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_NE(r.out.find("another auface run is writing into"), std::string::npos) << r.out;
+  }
+  r = run(fit + cut + " --resume");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("resuming after 2 of 6 frames"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(partial));
+  EXPECT_FALSE(std::filesystem::exists(cut + "/.auface-partial"));
+  auto bytes = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  size_t compared = 0;
+  for (const auto& e : std::filesystem::directory_iterator(full)) {
+    const std::string name = e.path().filename().string();
+    if (name == "report.json") continue;
+    EXPECT_EQ(bytes(e.path()), bytes(cut + "/" + name)) << name;
+    ++compared;
+  }
+  EXPECT_GE(compared, 30u);  // aus.csv, params.json, identity.json and five files per frame
+  auto untimed = [&](const std::string& folder) {
+    nlohmann::json j = nlohmann::json::parse(bytes(folder + "/report.json"));
+    for (const char* k : {"seconds", "prepare_seconds", "write_seconds"}) j.erase(k);
+    for (auto& w : j["windows"]) w.erase("seconds");
+    for (auto& st : j["stages"]) st.erase("seconds");
+    j["identity_pass"].erase("seconds");
+    return j;
+  };
+  EXPECT_EQ(untimed(full), untimed(cut));
+}
+
 // A corpus of three short clips (the astronaut, two frames each; one clip listed from a list
 // file) over two shards: every clip fitted exactly once into its own folder, a rerun skips the
 // finished ones, `auface summary` gathers one row per clip; bad shards and lists are refused.

@@ -6,6 +6,7 @@
 #include <random>
 #include <vector>
 
+#include "error.h"
 #include "fit/fitter.h"
 #include "fit/sequence.h"
 #include "model_fixtures.h"
@@ -139,6 +140,70 @@ TEST_F(SequenceTest, WindowedSequenceFitKeepsTheJointFitsAccuracy) {
       alone.mm, alone.seconds, joint.mm, joint.seconds, windowed.mm, windowed.seconds);
   EXPECT_LT(windowed.mm, alone.mm);
   EXPECT_LT(windowed.mm, 1.15 * joint.mm);
+}
+
+// The state a resumed sequence fit goes on from survives its JSON form exactly (every float,
+// the windows' reports), and a malformed one is refused by name.
+TEST_F(SequenceTest, StateRoundTripsExactlyThroughJson) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1e3f, 1e3f);
+  const auto values = [&](size_t n) {
+    std::vector<float> v(n);
+    for (float& x : v) x = u(rng) * std::pow(10.0f, float(int(rng() % 9) - 4));
+    return v;
+  };
+  const auto params = [&] {
+    render::FaceParams p;
+    p.pose = values(6), p.beta = values(7), p.alpha = values(5), p.eta = values(10), p.delta = values(3);
+    p.gamma = values(27), p.camera = values(3);
+    return p;
+  };
+  fit::SequenceState s;
+  s.report.identity_frames = {1, 5, 9};
+  s.report.identity.params = {params(), params()};
+  s.report.identity.loss_history = {0.5, 0.25, 1.0 / 3.0};
+  s.report.identity.stages = {{"landmarks", "gauss-newton", 4, 0.125}};
+  s.report.identity.final_terms[2] = 1e-7;
+  s.report.subject = params();
+  s.previous = params();
+  s.have_previous = true;
+  s.windows_passed = 4;
+  s.frames_passed = 13;
+  fit::SequenceReport::Window w{{4, 5, 6}, {}};
+  w.fit.steps = 42;
+  w.fit.landmark_rmse_px = 0.1 + 1e-12;
+  const nlohmann::json text = nlohmann::json::parse(fit::state_to_json(s).dump());
+  const fit::SequenceState back = fit::state_from_json(text);
+  const auto same = [](const render::FaceParams& a, const render::FaceParams& b) {
+    return a.pose == b.pose && a.beta == b.beta && a.alpha == b.alpha && a.eta == b.eta && a.delta == b.delta &&
+           a.gamma == b.gamma && a.camera == b.camera;
+  };
+  EXPECT_TRUE(same(back.report.subject, s.report.subject));
+  EXPECT_TRUE(same(back.previous, s.previous));
+  ASSERT_EQ(back.report.identity.params.size(), 2u);
+  EXPECT_TRUE(same(back.report.identity.params[1], s.report.identity.params[1]));
+  EXPECT_EQ(back.report.identity.loss_history, s.report.identity.loss_history);
+  EXPECT_EQ(back.report.identity.final_terms, s.report.identity.final_terms);
+  EXPECT_EQ(back.report.identity.stages[0].solver, "gauss-newton");
+  EXPECT_EQ(back.report.identity_frames, s.report.identity_frames);
+  EXPECT_EQ(back.windows_passed, 4u);
+  EXPECT_EQ(back.frames_passed, 13u);
+  EXPECT_TRUE(back.have_previous);
+  const auto wb = fit::window_from_json(nlohmann::json::parse(fit::window_to_json(w).dump()));
+  EXPECT_EQ(wb.frames, w.frames);
+  EXPECT_EQ(wb.fit.steps, 42);
+  EXPECT_EQ(wb.fit.landmark_rmse_px, w.fit.landmark_rmse_px);
+  nlohmann::json broken = text;
+  broken.erase("previous");
+  try {
+    fit::state_from_json(broken);
+    ADD_FAILURE() << "a state without 'previous' was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("previous"), std::string::npos) << e.what();
+  }
+  broken = text;
+  broken["windows_passed"] = "four";
+  EXPECT_THROW(fit::state_from_json(broken), InputError);
 }
 
 }  // namespace

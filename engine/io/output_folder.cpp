@@ -1,5 +1,7 @@
 #include "io/output_folder.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -35,8 +37,8 @@ fs::path sibling(const fs::path& dest, const char* kind) {
 }  // namespace
 
 OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const std::vector<std::string>& inputs,
-                           const std::string& command)
-    : command_(command) {
+                           const std::string& command, Resumable resumable)
+    : command_(command), resumable_(resumable) {
   if (destination.empty()) throw InputError(command + ": no output folder (-o DIR)");
   dest_ = fs::absolute(fs::path(destination)).lexically_normal();
   if (dest_.filename().empty()) dest_ = dest_.parent_path();  // "out/" -> "out"
@@ -60,14 +62,52 @@ OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const
                        "', which is replaced whole: move it or give another -o");
   fs::create_directories(dest_.parent_path(), ec);
   if (ec) throw InputError(command + ": cannot create the folder of '" + destination + "': " + ec.message());
+  if (resumable_.enabled) {
+    open_partial();
+    return;
+  }
   tmp_ = sibling(dest_, "tmp");
   if (!fs::create_directory(tmp_, ec) || ec)
     throw InputError(command + ": cannot write beside '" + destination + "': " + (ec ? ec.message() : "exists") +
                      " (is the folder writable?)");
 }
 
+void OutputFolder::open_partial() {
+  tmp_ = dest_.parent_path() / ("." + dest_.filename().string() + ".partial");
+  std::error_code ec;
+  fs::create_directory(tmp_, ec);
+  if (ec || !fs::is_directory(tmp_, ec))
+    throw InputError(command_ + ": cannot write beside '" + dest_.string() + "': " +
+                     (ec ? ec.message() : "'" + tmp_.string() + "' is not a folder") + " (is the folder writable?)");
+  lock_fd_ = ::open((tmp_ / ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0 || ::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    if (lock_fd_ >= 0) ::close(lock_fd_);
+    lock_fd_ = -1;
+    const std::string where = tmp_.string();
+    tmp_.clear();  // not ours: the destructor leaves it alone
+    throw InputError(command_ + ": another auface run is writing into '" + where + "' (the partial results of '" +
+                     dest_.string() + "'); wait for it, or give another -o");
+  }
+  if (fs::is_directory(tmp_ / kPartialRecords, ec) && !fs::is_empty(tmp_ / kPartialRecords, ec)) {
+    if (!resumable_.resume) {
+      const std::string where = tmp_.string();
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      tmp_.clear();
+      throw InputError(command_ + ": '" + where + "' holds the partial results of an earlier run into '" +
+                       dest_.string() + "': add --resume to go on from there, or remove that folder to start over");
+    }
+    resumed_ = kept_ = true;
+    return;
+  }
+  // An earlier run stopped before it kept anything: start afresh in the same folder.
+  for (const auto& e : fs::directory_iterator(tmp_, ec))
+    if (e.path().filename() != ".lock") fs::remove_all(e.path(), ec);
+}
+
 OutputFolder::~OutputFolder() {
-  if (committed_) return;
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+  if (committed_ || tmp_.empty() || kept_) return;
   std::error_code ec;
   fs::remove_all(tmp_, ec);
 }
@@ -92,6 +132,10 @@ void OutputFolder::commit() {
     fs::rename(tmp_, dest_, ec);
     if (!ec) {
       committed_ = true;
+      if (resumable_.enabled) {  // the partial folder's own files go (the lock is held until the end)
+        fs::remove_all(dest_ / kPartialRecords, ec);
+        fs::remove(dest_ / ".lock", ec);
+      }
       if (!old.empty()) fs::remove_all(old, ec);
       return;
     }

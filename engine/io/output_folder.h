@@ -14,23 +14,47 @@
 
 namespace auface::io {
 
+//
+// Resumable (a long sequence's fit): the temporary folder has a fixed name,
+// `.<name>.partial` beside the destination, locked while a run writes into it (a second run
+// is refused), and kept when the run stops after keep() was called (it recorded work that a
+// later run may go on from). A later run finds it: with `resume` it takes it over (resumed()),
+// without it is refused, naming the folder and --resume; a partial folder with nothing kept
+// (the run stopped before its first keep()) is emptied and used afresh.
+struct Resumable {
+  bool enabled = false;
+  bool resume = false;
+};
+
 class OutputFolder {
  public:
   OutputFolder(const std::string& destination, bool overwrite, const std::vector<std::string>& inputs,
-               const std::string& command);
+               const std::string& command, Resumable resumable = {});
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;
 
   const std::filesystem::path& path() const { return tmp_; }  // write here
   const std::filesystem::path& destination() const { return dest_; }
+  bool resumable() const { return resumable_.enabled; }
+  bool resumed() const { return resumed_; }  // an earlier run's kept work is in path()
+  // Resumable: path() now holds work worth keeping if this run stops (kept(): since when).
+  void keep() { kept_ = resumable_.enabled; }
+  bool kept() const { return kept_; }
   void commit();
 
  private:
+  void open_partial();
   std::filesystem::path dest_, tmp_;
   std::string command_;
-  bool committed_ = false;
+  Resumable resumable_;
+  int lock_fd_ = -1;
+  bool committed_ = false, resumed_ = false, kept_ = false;
 };
+
+// The folder inside a resumable folder where the command keeps the record of its work (what a
+// later run goes on from); work was kept when it holds anything. Removed on commit.
+inline constexpr const char* kPartialRecords = ".auface-partial";
 
 inline constexpr const char* kOutputMarker = ".auface-output";
 

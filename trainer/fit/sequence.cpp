@@ -98,9 +98,15 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
   size_t total = 0;
   for (const auto& w : windows) total += w.size();
   if (total == 0) throw InputError("fit: the sequence holds no frame");
-  SequenceReport rep;
+  SequenceState st;
+  if (so.resume) st = *so.resume;
+  SequenceReport& rep = st.report;
+  const auto checkpoint = [&] {
+    if (so.checkpoint) so.checkpoint(st);
+  };
   SequenceProgress shown;
   shown.frames_total = total;
+  shown.frames_done = st.frames_passed;
   const auto with_progress = [&](FitOptions f) {
     if (so.progress)
       f.progress = [&](int step, int steps, double loss) {
@@ -113,7 +119,7 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
 
   // 1. One subject over several windows: the identity from keyframes spread over all of it.
   const bool identity_pass = o.share_identity && windows.size() > 1;
-  if (identity_pass) {
+  if (identity_pass && rep.identity_frames.empty()) {
     const WindowInputs in = load(spread_frames(total, so.identity_frames));
     if (in.frames.empty()) throw InputError("fit: none of the identity's keyframes could be prepared");
     FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
@@ -122,15 +128,17 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
     rep.identity = fitter.fit(without_temporal(with_progress(o)));  // the keyframes are not consecutive
     rep.identity_frames = in.frames;
     rep.subject = rep.identity.params[0];
+    checkpoint();
   }
 
   // 2. The windows, in order.
   shown.phase = "frames";
   const auto tf = std::chrono::steady_clock::now();
   const std::vector<objective::Stage> warm_stages = window_stages(o, so.window_photo_steps);
-  render::FaceParams previous;  // the last frame fitted (warm start of the next window)
-  bool have_previous = false;
-  for (const auto& frames : windows) {
+  render::FaceParams& previous = st.previous;  // the last frame fitted (warm start of the next window)
+  bool& have_previous = st.have_previous;
+  for (size_t wi = st.windows_passed; wi < windows.size(); ++wi) {
+    const std::vector<size_t>& frames = windows[wi];
     const WindowInputs in = load(frames);
     if (!in.frames.empty()) {
       FaceFitter fitter(ctx, m, in.crops, in.landmarks, in.masks);
@@ -162,6 +170,9 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
       w.fit.params.clear();
       rep.windows.push_back(std::move(w));
     }
+    st.windows_passed = wi + 1;
+    st.frames_passed += frames.size();
+    checkpoint();
     shown.frames_done += frames.size();
     shown.frame_seconds = since(tf);
     shown.step = shown.steps = 0;
@@ -170,6 +181,105 @@ SequenceReport fit_sequence(vk::Context& ctx, const model::FaceModel& m,
   if (rep.windows.empty()) throw InputError("fit: no frame of the sequence could be prepared");
   rep.seconds = since(t0);
   return rep;
+}
+
+namespace {
+
+using nlohmann::json;
+
+json params_json(const render::FaceParams& p) {
+  return {{"pose", p.pose},   {"beta", p.beta},   {"alpha", p.alpha},  {"eta", p.eta},
+          {"delta", p.delta}, {"gamma", p.gamma}, {"camera", p.camera}};
+}
+
+const json& member(const json& j, const char* key) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(std::string("sequence state: no '") + key + "'");
+  return j.at(key);
+}
+
+template <typename T>
+T get(const json& j, const char* key) {
+  try {
+    return member(j, key).get<T>();
+  } catch (const json::exception&) {
+    throw InputError(std::string("sequence state: '") + key + "' has the wrong type");
+  }
+}
+
+render::FaceParams params_from(const json& j) {
+  render::FaceParams p;
+  p.pose = get<std::vector<float>>(j, "pose");
+  p.beta = get<std::vector<float>>(j, "beta");
+  p.alpha = get<std::vector<float>>(j, "alpha");
+  p.eta = get<std::vector<float>>(j, "eta");
+  p.delta = get<std::vector<float>>(j, "delta");
+  p.gamma = get<std::vector<float>>(j, "gamma");
+  p.camera = get<std::vector<float>>(j, "camera");
+  return p;
+}
+
+json report_json(const FitReport& r) {
+  json params = json::array(), stages = json::array();
+  for (const auto& p : r.params) params.push_back(params_json(p));
+  for (const auto& st : r.stages)
+    stages.push_back({{"name", st.name}, {"solver", st.solver}, {"steps", st.steps}, {"seconds", st.seconds}});
+  return {{"params", params},
+          {"landmark_rmse_px", r.landmark_rmse_px},
+          {"photo_loss", r.photo_loss},
+          {"final_loss", r.final_loss},
+          {"seconds", r.seconds},
+          {"steps", r.steps},
+          {"loss_history", r.loss_history},
+          {"final_terms", r.final_terms},
+          {"stages", stages}};
+}
+
+FitReport report_from(const json& j) {
+  FitReport r;
+  for (const auto& p : member(j, "params")) r.params.push_back(params_from(p));
+  r.landmark_rmse_px = get<double>(j, "landmark_rmse_px");
+  r.photo_loss = get<double>(j, "photo_loss");
+  r.final_loss = get<double>(j, "final_loss");
+  r.seconds = get<double>(j, "seconds");
+  r.steps = get<int>(j, "steps");
+  r.loss_history = get<std::vector<double>>(j, "loss_history");
+  const auto terms = get<std::vector<double>>(j, "final_terms");
+  if (terms.size() != r.final_terms.size()) throw InputError("sequence state: 'final_terms' has the wrong length");
+  std::copy(terms.begin(), terms.end(), r.final_terms.begin());
+  for (const auto& st : member(j, "stages"))
+    r.stages.push_back({get<std::string>(st, "name"), get<std::string>(st, "solver"), get<int>(st, "steps"),
+                        get<double>(st, "seconds")});
+  return r;
+}
+
+}  // namespace
+
+json window_to_json(const SequenceReport::Window& w) { return {{"frames", w.frames}, {"fit", report_json(w.fit)}}; }
+
+SequenceReport::Window window_from_json(const json& j) {
+  return {get<std::vector<size_t>>(j, "frames"), report_from(member(j, "fit"))};
+}
+
+json state_to_json(const SequenceState& s) {
+  return {{"identity_frames", s.report.identity_frames},
+          {"identity", report_json(s.report.identity)},
+          {"subject", params_json(s.report.subject)},
+          {"windows_passed", s.windows_passed},
+          {"frames_passed", s.frames_passed},
+          {"previous", params_json(s.previous)},
+          {"have_previous", s.have_previous}};
+}
+
+SequenceState state_from_json(const json& j) {
+  SequenceState s;
+  s.report.identity_frames = get<std::vector<size_t>>(j, "identity_frames");
+  s.report.identity = report_from(member(j, "identity"));
+  s.report.subject = params_from(member(j, "subject"));
+  s.windows_passed = get<size_t>(j, "windows_passed");
+  s.frames_passed = get<size_t>(j, "frames_passed");
+  s.previous = params_from(member(j, "previous"));
+  s.have_previous = get<bool>(j, "have_previous");
+  return s;
 }
 
 }  // namespace auface::fit

@@ -12,6 +12,7 @@
 // fitted (done): the caller reads, crops and writes them, so no more than a window of pictures
 // is ever held.
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct SequenceProgress {
   double frame_seconds = 0;  // wall time of the "frames" phase so far
 };
 
+struct SequenceReport;
+struct SequenceState;
+
 struct SequenceOptions {
   int64_t window = 8;           // frames fitted together (device memory and time per window)
   int64_t identity_frames = 8;  // keyframes of the identity pass, spread evenly over the sequence
@@ -53,6 +57,11 @@ struct SequenceOptions {
   // of them, docs/frontend.md). A sequence in one window is a cold joint fit: FitOptions' steps.
   int window_photo_steps = -1;
   std::function<void(const SequenceProgress&)> progress;
+  // Going on from a run that stopped (its state: the identity and the windows it finished, which
+  // are not fitted again); and where the state is handed after the identity pass and after each
+  // window's `done` (the caller keeps it, e.g. on disk, to resume from).
+  const SequenceState* resume = nullptr;
+  std::function<void(const SequenceState&)> checkpoint;
 };
 
 struct SequenceReport {
@@ -66,6 +75,23 @@ struct SequenceReport {
   render::FaceParams subject;  // the shared identity (beta, eta) when one subject
   double seconds = 0;
 };
+
+// Where a sequence fit stands: enough to go on from there with the same frames, windows and
+// options and get what one uninterrupted run gives, bit for bit.
+struct SequenceState {
+  SequenceReport report;      // the identity pass (with its keyframes' params) and the windows done (no params)
+  size_t windows_passed = 0;  // of the windows given, in order (a window with no frame to fit counts too)
+  size_t frames_passed = 0;
+  render::FaceParams previous;  // the last frame fitted (the next window's warm start)
+  bool have_previous = false;
+};
+// Its JSON form (every float exact), and back: InputError naming the key when it is not one.
+// Without the windows' reports, which grow with the sequence: each window's has a form of its
+// own, so that a caller keeping them on disk writes each once (state_from_json gives none).
+nlohmann::json state_to_json(const SequenceState& s);
+SequenceState state_from_json(const nlohmann::json& j);
+nlohmann::json window_to_json(const SequenceReport::Window& w);
+SequenceReport::Window window_from_json(const nlohmann::json& j);
 
 // Consecutive windows of at most `window` frames over `frames` frames.
 std::vector<std::vector<size_t>> consecutive_windows(size_t frames, int64_t window);

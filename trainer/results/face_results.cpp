@@ -411,6 +411,39 @@ static std::pair<std::vector<double>, nlohmann::json> choose_neutral(const std::
   return {std::move(neutral), j};
 }
 
+nlohmann::json ResultsWriter::state(size_t first, size_t count) const {
+  nlohmann::json rows = nlohmann::json::array(), alpha = nlohmann::json::array(), params = nlohmann::json::array(),
+                 faces = nlohmann::json::array();
+  for (size_t i = first; i < std::min(first + count, au_rows_.size()); ++i) {
+    const AuRow& r = au_rows_[i];
+    rows.push_back({r.image, r.key.name, r.key.face_id, r.key.frame, r.key.timestamp});
+    alpha.push_back(au_alpha_[i]);
+    params.push_back(params_[i]);
+    faces.push_back(faces_[i]);
+  }
+  return {{"rows", rows}, {"alpha", alpha}, {"params", params}, {"faces", faces}};
+}
+
+void ResultsWriter::restore(const nlohmann::json& j) {
+  try {
+    std::vector<AuRow> rows;
+    for (const auto& r : j.at("rows"))
+      rows.push_back({r.at(0).get<size_t>(),
+                      {r.at(1).get<std::string>(), r.at(2).get<int>(), r.at(3).get<int>(), r.at(4).get<double>()}});
+    const auto alpha = j.at("alpha").get<std::vector<std::vector<float>>>();
+    const auto params = j.at("params").get<std::vector<std::string>>();
+    const nlohmann::json& faces = j.at("faces");
+    if (alpha.size() != rows.size() || params.size() != rows.size() || !faces.is_array() || faces.size() != rows.size())
+      throw InputError("the results' state has lists of different lengths");
+    au_rows_.insert(au_rows_.end(), rows.begin(), rows.end());
+    au_alpha_.insert(au_alpha_.end(), alpha.begin(), alpha.end());
+    params_.insert(params_.end(), params.begin(), params.end());
+    for (const auto& f : faces) faces_.push_back(f);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("the results' state is not readable: ") + e.what());
+  }
+}
+
 std::string WrittenResults::undecodable_note() const {
   if (undecodable_frames == 0) return "";
   return "; " + std::to_string(undecodable_frames) + " video frame(s) did not decode (rows with success 0)";

@@ -117,6 +117,13 @@ class ResultsWriter {
   WrittenResults finish(const PreparedInputs& in, const render::FaceParams* subject, bool eta_fitted,
                         const NeutralOptions& neutral = {});
   size_t faces() const { return faces_.size(); }
+  // What it holds of the faces [first, first + count) written so far (their rows, alpha,
+  // params.json and report entries), to be appended, in order, to a writer of the same folder
+  // when a run goes on from there (InputError when `state` is not one).
+  nlohmann::json state(size_t first, size_t count) const;
+  void restore(const nlohmann::json& state);
+  double landmark_se() const { return se_photo_; }  // the landmark errors' sum of squares so far
+  void set_landmark_se(double se) { se_photo_ = se; }
 
  private:
   void write_face(const PreparedInputs& in, const Job& j, size_t b, const render::FaceParams& estimate,
