@@ -32,6 +32,12 @@ int run_landmarks(const LandmarksCommand& o) {
   io::OutputFolder out(o.out, o.overwrite, o.images, "landmarks");
   std::vector<results::PhotoFaces> found = results::load_photos(o.images, o.reading);
   results::find_faces(found, o.find);
+  // Nothing usable (every photo failed): the output folder is left as it was, as fit leaves it.
+  if (std::all_of(found.begin(), found.end(), [](const results::PhotoFaces& p) { return !p.error.empty(); })) {
+    for (size_t i = 1; i < found.size(); ++i) std::fprintf(stderr, "auface: error: %s\n", found[i].error.c_str());
+    throw InputError(found.size() == 1 ? found[0].error
+                                       : found[0].error + " (and no other image had a face either; nothing written)");
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<std::string> names;
   for (const auto& p : found) names.push_back(p.path);

@@ -1,12 +1,34 @@
 // auface report INPUT... -o report.html: one self-contained HTML page for results, runs and
 // evaluations (trainer/results/report.h).
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 
 #include "cli.h"
+#include "error.h"
 #include "io/atomic_file.h"
 #include "results/report.h"
 
 namespace auface::app {
+
+namespace {
+// The page replaces -o: refused when that is an input, or an existing file that is not an
+// HTML page (`report fit/ -o fit/report.json` would have put HTML over the fit's report).
+void check_report_destination(const std::string& out, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const std::string& in : inputs)
+    if (fs::exists(in, ec) && fs::equivalent(in, out, ec))
+      throw InputError("report: -o '" + out + "' is one of the inputs; give a new file for the page");
+  if (!fs::is_regular_file(out, ec)) return;
+  std::ifstream f(out, std::ios::binary);
+  std::string head(15, '\0');
+  f.read(head.data(), std::streamsize(head.size()));
+  if (head.rfind("<!DOCTYPE html", 0) != 0 && head.rfind("<!doctype html", 0) != 0)
+    throw InputError("report: -o '" + out +
+                     "' exists and is not an HTML page; it would be replaced: give a new file (e.g. report.html)");
+}
+}  // namespace
 
 void register_report(CLI::App& app, Action& action) {
   struct Opt {
@@ -24,6 +46,7 @@ void register_report(CLI::App& app, Action& action) {
   sub->add_option("--title", o->title, "Page title");
   sub->callback([o, &action] {
     action = [o] {
+      check_report_destination(o->out, o->inputs);
       const std::string html = results::build_report(o->inputs, o->title);
       io::write_atomically(o->out, [&](std::ostream& s) { s << html; });
       std::printf("wrote %s (%.1f KB)\n", o->out.c_str(), double(html.size()) / 1024.0);

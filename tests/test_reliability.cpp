@@ -88,6 +88,25 @@ TEST(Reliability, DevicesAndPipesAreRefusedNotRead) {
                      "not a regular file");
   EXPECT_FALSE(fs::exists(d / "out"));
   EXPECT_FALSE(fs::exists(d / "x.png"));
+  // Where a photo, a video, a face model or a checkpoint is expected (issue 38, item 1): a
+  // device, a symbolic link to one, a pipe without a writer (each under a timeout, so that a
+  // regression fails instead of hanging the suite).
+  ASSERT_EQ(mkfifo((d / "photo.fifo").c_str(), 0600), 0);
+  ASSERT_EQ(mkfifo((d / "clip.mp4").c_str(), 0600), 0);
+  fs::create_symlink("/dev/zero", d / "zero.png");
+  const std::string t = "timeout 60 " + kAuface;
+  const std::string out = " -o " + (d / "out").string();
+  for (const std::string& photo :
+       {std::string("/dev/zero"), (d / "zero.png").string(), (d / "photo.fifo").string(), (d / "clip.mp4").string()}) {
+    expect_input_error(run(t + " fit --model " + test_model() + " " + photo + out), "not a regular file");
+    expect_input_error(run(t + " landmarks " + photo + out), "not a regular file");
+  }
+  expect_input_error(run(t + " fit --model /dev/zero " + (d / "face.png").string() + out), "not a regular file");
+  expect_input_error(run(t + " model info /dev/zero"), "not a regular file");
+  expect_input_error(run(t + " model info " + (d / "photo.fifo").string()), "not a regular file");
+  expect_input_error(run(t + " reconstruct --checkpoint /dev/zero " + (d / "face.png").string() + out),
+                     "not a regular file");
+  EXPECT_FALSE(fs::exists(d / "out"));
 }
 
 TEST(Reliability, HugeAndTruncatedImagesAreRefused) {
@@ -311,6 +330,58 @@ TEST(Reliability, TwoRunsIntoOneFolderDoNotMix) {
     EXPECT_EQ(listing(d / "out").count("mesh_0.obj"), 1u);
     for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
   }
+}
+
+// Writes that cannot succeed (issue 38, items 3-5 and 8): a pipe or device as the file to
+// write is refused before anything is written (as root a rename would have replaced
+// /dev/full); a PNG onto a full disk is an error that leaves nothing, not a truncated file
+// with success; a landmarks run where every photo fails leaves the older result as it was;
+// a report page never replaces a file it reads or one that is not a page.
+TEST(Reliability, WritesThatCannotSucceedFailAndLeaveTheOldFiles) {
+  const fs::path d = work("writes");
+  ASSERT_EQ(mkfifo((d / "out.fifo").c_str(), 0600), 0);
+  const std::string render = kAuface + " render --model " + test_model();
+  expect_input_error(run(render + " -o " + (d / "out.fifo").string()), "device or pipe");
+  expect_input_error(run(render + " -o " + (d / "f.png").string() + " --params-out " + (d / "out.fifo").string()),
+                     "device or pipe");
+  EXPECT_FALSE(fs::exists(d / "f.png"));
+  // A 16 KiB file system (where this machine lets a test mount one).
+  fs::create_directories(d / "small");
+  if (run("mount -t tmpfs -o size=16k tmpfs " + (d / "small").string()).status == 0) {
+    const Proc p = run(render + " --size 1024 -o " + (d / "small" / "big.png").string());
+    EXPECT_EQ(p.status, 1) << p.out;
+    EXPECT_NE(p.out.find("disk full"), std::string::npos) << p.out;
+    EXPECT_TRUE(listing(d / "small").empty()) << "nothing is left behind";
+    const Proc j = run(render + " --size 1024 -o " + (d / "small" / "big.jpg").string());
+    EXPECT_EQ(j.status, 1) << j.out;
+    EXPECT_TRUE(listing(d / "small").empty()) << "nothing is left behind";
+    run("umount " + (d / "small").string());
+  }
+  // landmarks: a good run, then one where every photo fails, into the same folder.
+  auface::io::write_image((d / "blank.png").string(),
+                          auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});
+  const fs::path lm = d / "lm";
+  fs::create_directories(lm);
+  std::ofstream(lm / "detections.json") << "{\"kept\": true}\n";  // an earlier result
+  expect_input_error(run(kAuface + " landmarks " + (d / "blank.png").string() + " " + (d / "missing.png").string() +
+                         " -o " + lm.string()),
+                     "no face found");
+  EXPECT_EQ(listing(lm), std::set<std::string>{"detections.json"});
+  // report: not over its own input, not over a file that is not a page.
+  const fs::path fit = d / "fit";
+  fs::create_directories(fit);
+  std::ofstream(fit / "report.json") << "{\"faces\": []}\n";
+  expect_input_error(run(kAuface + " report " + fit.string() + " -o " + (fit / "report.json").string()),
+                     "not an HTML page");
+  expect_input_error(
+      run(kAuface + " report " + (fit / "report.json").string() + " -o " + (fit / "report.json").string()),
+      "is one of the inputs");
+  std::ofstream(d / "notes.txt") << "mine\n";
+  expect_input_error(run(kAuface + " report " + fit.string() + " -o " + (d / "notes.txt").string()),
+                     "not an HTML page");
+  ASSERT_EQ(run(kAuface + " report " + fit.string() + " -o " + (d / "page.html").string()).status, 0);
+  EXPECT_EQ(run(kAuface + " report " + fit.string() + " -o " + (d / "page.html").string()).status, 0)
+      << "a page is replaced by a page";
 }
 
 TEST(Reliability, RenderWritesItsFilesAllOrNothing) {

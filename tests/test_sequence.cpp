@@ -198,9 +198,7 @@ TEST_F(SequenceTest, StateRoundTripsExactlyThroughJson) {
   try {
     fit::state_from_json(broken);
     ADD_FAILURE() << "a state without 'previous' was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("previous"), std::string::npos) << e.what();
-  }
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("previous"), std::string::npos) << e.what(); }
   broken = text;
   broken["windows_passed"] = "four";
   EXPECT_THROW(fit::state_from_json(broken), InputError);

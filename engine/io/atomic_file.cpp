@@ -15,6 +15,11 @@ namespace fs = std::filesystem;
 
 std::string temp_path_for(const std::string& path) {
   const fs::path target(path);
+  // A device or pipe is not replaced by a file (as root, /dev/full would become one).
+  std::error_code ec;
+  const fs::file_status st = fs::status(target, ec);
+  if (!ec && fs::exists(st) && !fs::is_regular_file(st) && !fs::is_directory(st))
+    throw InputError("cannot write '" + path + "': it is a device or pipe, not a file; give a file path");
   return (target.parent_path() / (".tmp." + std::to_string(::getpid()) + "." + target.filename().string())).string();
 }
 
@@ -37,14 +42,14 @@ void write_atomically(const std::string& path, const std::function<void(std::ost
     try {
       body(out);
       out.flush();
+      out.close();  // a full disk may only show when the last buffer goes
     } catch (...) {
       out.close();
       std::error_code ec;
       fs::remove(tmp, ec);
       throw;
     }
-    if (!out) {
-      out.close();
+    if (out.fail()) {
       std::error_code ec;
       fs::remove(tmp, ec);
       throw Error("writing '" + path + "' failed (disk full?)");
@@ -58,13 +63,19 @@ void write_json(const std::string& path, const nlohmann::json& j, AtomicWrite ho
       path, [&](std::ostream& s) { s << j.dump(2) << "\n"; }, how);
 }
 
-std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what) {
+void require_regular_file(const std::string& path, const std::string& what) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw InputError("cannot open " + what + " '" + path + "': no such file");
   if (!fs::is_regular_file(st))
     throw InputError(what + " '" + path + "' is not a regular file (a folder, device or pipe); give a file");
+}
+
+std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what) {
+  namespace fs = std::filesystem;
+  require_regular_file(path, what);
+  std::error_code ec;
   const auto size = fs::file_size(path, ec);
   if (ec) throw InputError("cannot read " + what + " '" + path + "': " + ec.message());
   if (int64_t(size) > max_bytes)

@@ -32,6 +32,11 @@ std::string read_text_file(const std::string& path, int64_t max_bytes, const std
 inline constexpr int64_t kMaxSmallText = int64_t(16) << 20;  // landmarks, params, priors, configs: 16 MiB
 inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;   // meshes, manifests, tables: 2 GiB
 
+// InputError unless `path` is a regular file (or a link to one): "cannot open <what> '<path>':
+// no such file", or that it is a folder, device or pipe. Every reader calls it first: a
+// device (/dev/zero) or a pipe would be read without end.
+void require_regular_file(const std::string& path, const std::string& what);
+
 // A JSON file through read_text_file (kMaxSmallText); InputError naming it when not valid JSON.
 nlohmann::json read_json_file(const std::string& path, const std::string& what);
 

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <memory>
 
 #include "io/codec.h"
@@ -100,11 +101,23 @@ Result write_image(const std::string& path, const std::string& tmp, const Image&
   // zlib level 3 instead of OpenImageIO's 6: a 512 px overlay 443 -> 453 kB, the three pictures
   // of a fit 0.35 -> 0.30 s.
   spec.attribute("png:compressionLevel", 3);
-  if (!out->open(tmp, spec))
+  // Encoded in memory where the format can, then written with every write checked: libpng
+  // does not report a full disk (a truncated PNG with success), libjpeg reports it in its own
+  // words and leaves the file.
+  OIIO::Filesystem::IOVecOutput vec;
+  const bool in_memory = out->supports("ioproxy") && out->set_ioproxy(&vec);
+  if (!out->open(in_memory ? path : tmp, spec))
     return input_error("cannot write '" + path + "': " + out->geterror() + " (does the folder exist, is it writable?)");
   bool ok = out->write_image(OIIO::TypeDesc::FLOAT, clamped(img).data());
   ok = out->close() && ok;  // close() flushes: a full disk shows here
   if (!ok) return error("writing '" + path + "' failed: " + out->geterror());
+  if (in_memory) {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) return input_error("cannot write '" + path + "': check that the folder exists and is writable");
+    f.write(reinterpret_cast<const char*>(vec.buffer().data()), std::streamsize(vec.buffer().size()));
+    f.close();
+    if (f.fail()) return error("writing '" + path + "' failed (disk full?)");
+  }
   return {};
 }
 

@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 
 Image read_image_rgb(const std::string& path, std::string* damage) {
   if (damage) damage->clear();
-  if (!io::path_exists(path)) throw InputError("cannot open image '" + path + "': no such file");
+  io::require_regular_file(path, "image");
   Image img;
   codec::check(codec::api().read_image_rgb(path, img, damage));
   return img;

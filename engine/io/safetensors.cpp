@@ -78,6 +78,7 @@ void write_safetensors(const std::string& path, const SafeTensors& st) {
 }
 
 SafeTensors read_safetensors(const std::string& path) {
+  require_regular_file(path, "safetensors file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("cannot open '" + path + "': no such file or not readable");
   f.seekg(0, std::ios::end);

@@ -59,7 +59,7 @@ std::vector<std::string> frame_files(const std::string& folder, const FrameSelec
 }
 
 VideoReader::VideoReader(const std::string& path) : path_(path) {
-  if (!io::is_file(path)) throw InputError("cannot open video '" + path + "': no such file");
+  io::require_regular_file(path, "video");
   open();
 }
 

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "error.h"
+#include "io/atomic_file.h"
 
 namespace auface::h5 {
 
@@ -43,6 +44,7 @@ File File::create(const std::string& path) {
 }
 
 File File::open(const std::string& path) {
+  io::require_regular_file(path, "HDF5 file");
   quiet();
   if (H5Fis_hdf5(path.c_str()) <= 0) {
     FILE* f = std::fopen(path.c_str(), "rb");
