@@ -187,7 +187,7 @@ std::function<void(const fit::SequenceProgress&)> progress_printer(size_t faces,
 std::unique_ptr<io::OutputFolder> batch_output(const FitCommand& o) {
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
-  inputs.push_back(o.model);
+  inputs.insert(inputs.end(), {o.model, o.find.landmark_model, o.fit.objective.prior_file});
   // One video or frame folder can be long: its finished windows are kept beside the output
   // (.<name>.partial) so that an interrupted run goes on from there (--resume).
   return std::make_unique<io::OutputFolder>(o.out, o.overwrite, inputs, "fit",
@@ -553,11 +553,16 @@ void register_fit(CLI::App& app, Action& action) {
   sub->add_flag("--quiet", o->quiet, "No progress output");
   sub->callback([o, sub, &action] {
     o->temporal_given = sub->get_option("--w-temporal")->count() > 0;
-    // The options as given, but for those that do not change the results.
+    // The options as given, but for those that do not change a video's results (the inputs
+    // are in the signature file by file; a corpus's own options differ from run to run).
     std::istringstream given(sub->config_to_str(false, false));
     o->options.clear();
-    for (std::string line; std::getline(given, line);)
-      if (line.rfind("resume", 0) != 0 && line.rfind("quiet", 0) != 0) o->options += line + "\n";
+    for (std::string line; std::getline(given, line);) {
+      bool kept = true;
+      for (const char* key : {"resume=", "quiet=", "IMAGE=", "output=", "corpus=", "shard="})
+        kept &= line.rfind(key, 0) != 0;
+      if (kept) o->options += line + "\n";
+    }
     action = [o] { return run_fit(*o); };
   });
 }

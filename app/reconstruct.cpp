@@ -88,7 +88,7 @@ int run_reconstruct(const ReconstructCommand& cmd) {
   if (o.model.empty()) throw InputError("reconstruct: no face model: give --model FILE or set AUFACE_MODEL");
   std::vector<std::string> inputs = o.inputs;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
-  inputs.insert(inputs.end(), {o.model, o.checkpoint});
+  inputs.insert(inputs.end(), {o.model, o.checkpoint, o.find.landmark_model});
   io::OutputFolder out(o.out, o.overwrite, inputs, "reconstruct");
   // dlib's models load while the face model is read and the device opened (as in `auface fit`).
   std::future<std::unique_ptr<results::FaceFinder>> finding =

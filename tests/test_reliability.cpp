@@ -281,10 +281,35 @@ TEST(Reliability, OutputFoldersAreReplacedWholeOrRefused) {
   expect_input_error(run(kAuface + " fit --model " + test_model() + " " + (d / "mine" / "a.png").string() +
                          " --landmarks " + (d / "mine" / "a.pts").string() + " -o " + (d / "mine").string()),
                      "inside the output folder");
+  // Every input counts, the prior and the landmark model too (issue 38, item 7).
+  std::ofstream(d / "mine" / "p.json") << "{}";
+  expect_input_error(run(faces().fit("a", d / "mine", "--prior " + (d / "mine" / "p.json").string() + " --overwrite")),
+                     "inside the output folder");
+  EXPECT_TRUE(fs::exists(d / "mine" / "p.json"));
+  // A folder of the user's with a report.json of its own is still the user's (only the marker
+  // says auface wrote it; issue 38, item 6).
+  fs::create_directories(d / "theirs");
+  std::ofstream(d / "theirs" / "notes.txt") << "keep me";
+  std::ofstream(d / "theirs" / "report.json") << "{}";
+  expect_input_error(run(faces().fit("a", d / "theirs")), "--overwrite");
+  EXPECT_TRUE(fs::exists(d / "theirs" / "notes.txt"));
   // -o naming a file, or a folder under a file: refused at once.
   std::ofstream(d / "file") << "x";
   expect_input_error(run(faces().fit("a", d / "file")), "not a folder");
   expect_input_error(run(faces().fit("a", d / "file" / "sub")), "cannot create");
+  // What a run killed by a signal left beside the folder (its process gone) is removed by the
+  // next run into it (issue 38, item 18); a live process's is not touched.
+  const Proc gone = run("sh -c 'echo $$'");
+  const std::string dead = gone.out.substr(0, gone.out.find('\n'));
+  fs::create_directories(d / (".mine.tmp." + dead + ".0"));
+  std::ofstream(d / (".mine.tmp." + dead + ".0") / "mesh_0.obj") << "partial";
+  fs::create_directories(d / (".mine.old." + dead + ".3"));
+  fs::create_directories(d / ".mine.tmp.1.0");  // pid 1 is alive
+  ASSERT_EQ(run(faces().fit("a", d / "mine", "--overwrite")).status, 0);
+  EXPECT_FALSE(fs::exists(d / (".mine.tmp." + dead + ".0")));
+  EXPECT_FALSE(fs::exists(d / (".mine.old." + dead + ".3")));
+  EXPECT_TRUE(fs::exists(d / ".mine.tmp.1.0"));
+  fs::remove_all(d / ".mine.tmp.1.0");
   // No temporary folders are left behind by any of this.
   for (const auto& name : listing(d)) EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
 }
@@ -363,10 +388,11 @@ TEST(Reliability, WritesThatCannotSucceedFailAndLeaveTheOldFiles) {
   const fs::path lm = d / "lm";
   fs::create_directories(lm);
   std::ofstream(lm / "detections.json") << "{\"kept\": true}\n";  // an earlier result
+  std::ofstream(lm / ".auface-output") << "written by auface landmarks\n";
   expect_input_error(run(kAuface + " landmarks " + (d / "blank.png").string() + " " + (d / "missing.png").string() +
                          " -o " + lm.string()),
                      "no face found");
-  EXPECT_EQ(listing(lm), std::set<std::string>{"detections.json"});
+  EXPECT_EQ(listing(lm), (std::set<std::string>{".auface-output", "detections.json"}));
   // report: not over its own input, not over a file that is not a page.
   const fs::path fit = d / "fit";
   fs::create_directories(fit);

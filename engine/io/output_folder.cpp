@@ -1,6 +1,7 @@
 #include "io/output_folder.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/file.h>
 #include <unistd.h>
 
@@ -34,6 +35,26 @@ fs::path sibling(const fs::path& dest, const char* kind) {
                                std::to_string(counter++));
 }
 
+// Temporary and old folders beside `dest` that runs killed by a signal left (".<name>.tmp.PID.N",
+// ".<name>.old.PID.N" of a process that no longer exists): removed (issue 38, item 18).
+void remove_stale_siblings(const fs::path& dest) {
+  std::error_code ec;
+  const std::string name = "." + dest.filename().string() + ".";
+  for (const auto& e : fs::directory_iterator(dest.parent_path(), ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind(name, 0) != 0) continue;
+    const std::string rest = f.substr(name.size());  // "tmp.PID.N" or "old.PID.N"
+    if (rest.rfind("tmp.", 0) != 0 && rest.rfind("old.", 0) != 0) continue;
+    const std::string pid_text = rest.substr(4, rest.find('.', 4) - 4);
+    if (pid_text.empty() || pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    const pid_t pid = pid_t(std::stol(pid_text));
+    if (pid <= 0 || pid == getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm;
+    fs::remove_all(e.path(), rm);
+  }
+}
+
 }  // namespace
 
 OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const std::vector<std::string>& inputs,
@@ -47,10 +68,8 @@ OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const
     if (!fs::is_directory(dest_, ec))
       throw InputError(command + ": output '" + destination + "' exists and is not a folder: give a folder for -o");
     const bool empty = fs::is_empty(dest_, ec);
-    // auface's: the marker, or (written before the marker existed) one of its reports.
-    bool ours = false;
-    for (const char* f : {kOutputMarker, "report.json", "geometry.json", "detections.json"})
-      ours |= fs::exists(dest_ / f, ec);
+    // auface's: the marker alone (a report.json of the user's says nothing; issue 38, item 6).
+    const bool ours = fs::exists(dest_ / kOutputMarker, ec);
     if (!empty && !ours && !overwrite)
       throw InputError(command + ": output folder '" + destination +
                        "' holds files auface did not write; it would be replaced whole: give a new or empty folder, "
@@ -62,6 +81,7 @@ OutputFolder::OutputFolder(const std::string& destination, bool overwrite, const
                        "', which is replaced whole: move it or give another -o");
   fs::create_directories(dest_.parent_path(), ec);
   if (ec) throw InputError(command + ": cannot create the folder of '" + destination + "': " + ec.message());
+  remove_stale_siblings(dest_);
   if (resumable_.enabled) {
     open_partial();
     return;
