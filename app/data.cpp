@@ -238,6 +238,7 @@ int run_data_landmarks(const DataLandmarksCommand& o) {
   data::Manifest m = data::read_manifest(o.manifest);
   const fs::path base = fs::absolute(fs::path(o.manifest)).parent_path();
   const fs::path cache = o.cache.empty() ? base / "landmarks68" : fs::absolute(fs::path(o.cache));
+  io::make_folder(cache, "the landmark cache (--cache)");
   frontend::FaceDetector detector(o.landmark_model.empty() ? frontend::default_landmark_model() : o.landmark_model);
   auto needs = [&](const data::Sample& r) { return o.redo || (r.landmarks.empty() && r.landmarks_file.empty()); };
   int64_t todo = 0, done = 0, kept = 0;
@@ -262,7 +263,7 @@ int run_data_landmarks(const DataLandmarksCommand& o) {
       std::string rel = fs::path(r.image).lexically_relative(base).replace_extension(".pts").string();
       for (size_t p; (p = rel.find("..")) != std::string::npos;) rel.replace(p, 2, "up");
       const fs::path pts = cache / rel;
-      fs::create_directories(pts.parent_path());
+      io::make_folder(pts.parent_path(), "the landmark cache (--cache)");
       io::write_pts(pts.string(), faces[best].landmarks);
       r.landmarks.clear();
       r.landmarks_file = pts.string();

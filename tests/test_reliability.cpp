@@ -382,6 +382,12 @@ TEST(Reliability, WritesThatCannotSucceedFailAndLeaveTheOldFiles) {
     EXPECT_TRUE(listing(d / "small").empty()) << "nothing is left behind";
     run("umount " + (d / "small").string());
   }
+  // A file where a folder is to be made: named, exit 2 (issue 38, item 17: it was exit 1 with
+  // the raw "filesystem error: cannot create directories").
+  std::ofstream(d / "a_file") << "x";
+  expect_input_error(
+      run(kAuface + " synth --model " + test_model() + " --subjects 1 --size 32 -o " + (d / "a_file").string()),
+      "cannot create the folder");
   // landmarks: a good run, then one where every photo fails, into the same folder.
   auface::io::write_image((d / "blank.png").string(),
                           auface::io::Image{64, 64, 3, std::vector<float>(64 * 64 * 3, 0.5f)});

@@ -72,6 +72,20 @@ void require_regular_file(const std::string& path, const std::string& what) {
     throw InputError(what + " '" + path + "' is not a regular file (a folder, device or pipe); give a file");
 }
 
+void make_folder(const std::filesystem::path& path, const std::string& what) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return;
+  if (fs::exists(path, ec))
+    throw InputError("cannot create the folder '" + path.string() + "' for " + what +
+                     ": a file of that name is in the way; give a folder");
+  fs::create_directories(path, ec);
+  if (ec || !fs::is_directory(path))
+    throw InputError("cannot create the folder '" + path.string() + "' for " + what + ": " +
+                     (ec ? ec.message() : "unknown error") +
+                     " (is the folder above it writable, is a file in the way?)");
+}
+
 std::string read_text_file(const std::string& path, int64_t max_bytes, const std::string& what) {
   namespace fs = std::filesystem;
   require_regular_file(path, what);

@@ -37,6 +37,10 @@ inline constexpr int64_t kMaxLargeText = int64_t(2) << 30;   // meshes, manifest
 // device (/dev/zero) or a pipe would be read without end.
 void require_regular_file(const std::string& path, const std::string& what);
 
+// Creates the folder `path` (and its parents) for `what` (e.g. "the run"); InputError naming
+// it and the reason (a file in the way, not writable) instead of a raw filesystem_error.
+void make_folder(const std::filesystem::path& path, const std::string& what);
+
 // A JSON file through read_text_file (kMaxSmallText); InputError naming it when not valid JSON.
 nlohmann::json read_json_file(const std::string& path, const std::string& what);
 

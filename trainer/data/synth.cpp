@@ -87,8 +87,8 @@ SynthReport synthesize(vk::Context& ctx, const model::FaceModel& m, const std::s
     throw InputError("synth: the unknown and validation shares must be in [0, 1)");
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path root(dir);
-  fs::create_directories(root / "images");
-  fs::create_directories(root / "params");
+  io::make_folder(root / "images", "the synthetic set");
+  io::make_folder(root / "params", "the synthetic set");
   std::mt19937 g(uint32_t(o.seed));
   std::uniform_real_distribution<float> u(0, 1);
   std::normal_distribution<float> n(0, 1);

@@ -368,7 +368,7 @@ class Run {
 
   RunSummary execute() {
     const int64_t done = o_.resume ? resume() : 0;
-    fs::create_directories(run_ / "checkpoints");
+    io::make_folder(run_ / "checkpoints", "the run's checkpoints");
     copy_config();
     MetricsLog log(run_ / "metrics.jsonl");
     const auto t0 = Clock::now();
