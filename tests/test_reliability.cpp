@@ -382,6 +382,30 @@ TEST(Reliability, WritesThatCannotSucceedFailAndLeaveTheOldFiles) {
     EXPECT_TRUE(listing(d / "small").empty()) << "nothing is left behind";
     run("umount " + (d / "small").string());
   }
+  // Labels that make a prior its own reader refuses, and an AU given twice (issue 38, item 16).
+  {
+    std::ofstream zero(d / "zero.csv"), twice(d / "twice.csv");
+    zero << "name";
+    twice << "name";
+    for (int au : {1, 2, 4, 6, 7, 10, 12, 14, 15, 17, 23, 24}) zero << ",AU" << au, twice << ",AU" << au;
+    zero << "\n";
+    twice << ",AU01\n";
+    for (int r = 0; r < 4; ++r) {
+      zero << "f" << r << ".png";
+      for (int k = 0; k < 12; ++k) zero << ",0";
+      zero << "\n";
+      twice << "f" << r << ".png";
+      for (int k = 0; k < 13; ++k) twice << "," << (r + k) % 2;
+      twice << "\n";
+    }
+  }
+  expect_input_error(
+      run(kAuface + " prior from-labels " + (d / "twice.csv").string() + " -o " + (d / "p.json").string()),
+      "two columns for AU1");
+  expect_input_error(
+      run(kAuface + " prior from-labels " + (d / "zero.csv").string() + " --smoothing 0 -o " + (d / "p.json").string()),
+      "--smoothing > 0");
+  EXPECT_FALSE(fs::exists(d / "p.json"));
   // A file where a folder is to be made: named, exit 2 (issue 38, item 17: it was exit 1 with
   // the raw "filesystem error: cannot create directories").
   std::ofstream(d / "a_file") << "x";

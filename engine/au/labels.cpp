@@ -47,7 +47,12 @@ AuTable read_au_table(const std::string& path, Role role, const std::string& key
   for (size_t c = 0; c < t.header.size(); ++c) {
     if (int(c) == kc) continue;
     const auto [au, suffix] = au_column(t.header[c]);
-    if (au > 0) by_suffix[suffix][au] = int(c);
+    if (au <= 0) continue;
+    // "AU1" and "AU01" (or a column given twice) would be one AU read from two columns.
+    if (const auto seen = by_suffix[suffix].find(au); seen != by_suffix[suffix].end())
+      throw InputError("'" + path + "' has two columns for AU" + std::to_string(au) + suffix + " ('" +
+                       t.header[size_t(seen->second)] + "' and '" + t.header[c] + "'): keep one");
+    by_suffix[suffix][au] = int(c);
   }
   std::string suffix;
   if (role == Role::Labels) {

@@ -191,7 +191,16 @@ Prior prior_from_labels(const std::vector<std::string>& files, double smoothing)
     t.i = i;
     t.j = j;
     for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) t.p[a][b] = c[a][b] / total;
+      for (int b = 0; b < 2; ++b) {
+        t.p[a][b] = c[a][b] / total;
+        // The prior's reader takes only entries in (0, 1): an empty cell (two AUs never seen
+        // in that combination, with no smoothing) would make a file that `fit --prior` refuses.
+        if (!(t.p[a][b] > 0 && t.p[a][b] < 1))
+          throw InputError("prior from-labels: AU" + std::to_string(i) + " " + (a ? "present" : "absent") + " with AU" +
+                           std::to_string(j) + " " + (b ? "present" : "absent") + " has " +
+                           (total > 0 ? "a share of " + std::to_string(t.p[a][b]) : std::string("no coded rows")) +
+                           " in the labels: give --smoothing > 0 (Laplace counts) or more varied labels");
+      }
     pr.pairs.push_back(t);
     raw.push_back({{"i", i}, {"j", j}, {"counts", c}});
   }
