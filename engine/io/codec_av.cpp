@@ -51,6 +51,8 @@ void log_callback(void*, int level, const char* fmt, va_list args) {
 }
 std::once_flag log_set;
 
+inline constexpr int kMaxErrorsInARow = 256;
+
 // One event in presentation order: a decoded picture or a frame that failed.
 struct FrameFree {
   void operator()(AVFrame* f) const { av_frame_free(&f); }
@@ -78,6 +80,7 @@ struct Reader {
   int64_t emitted = 0;     // events handed out
   double last_time = -1;   // of the last event
   bool draining = false, finished = false;
+  int errors_in_a_row = 0;     // failures from the decoder with no frame between them
   std::string read_problem;    // why the demuxer stopped early, if it did
   std::deque<Event> failed;    // failures not handed out yet (a later picture may come first)
   std::deque<Event> pictures;  // decoded, not handed out yet
@@ -198,6 +201,7 @@ void advance(Reader& r) {
   while (r.pictures.empty() && !r.finished) {
     const int got = avcodec_receive_frame(r.decoder, r.frame);
     if (got == 0) {
+      r.errors_in_a_row = 0;
       receive(r);
       continue;
     }
@@ -207,6 +211,12 @@ void advance(Reader& r) {
     }
     if (got != AVERROR(EAGAIN)) {
       // The decoder failed a frame it had taken: a failure at the time after the last one.
+      // A decoder that fails on and on without taking input ends the stream, not the run.
+      if (++r.errors_in_a_row > kMaxErrorsInARow) {
+        r.read_problem = "the decoder keeps failing: " + av_message(got);
+        r.finished = true;
+        break;
+      }
       Event e;
       e.ok = false;
       e.timestamp = r.seconds(AV_NOPTS_VALUE);
