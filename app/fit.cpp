@@ -141,6 +141,12 @@ nlohmann::json fit_summary(const fit::SequenceReport& seq) {
   return out;
 }
 
+// The temporal term's weight when --w-temporal is not given: kVideoTemporalWeight for one
+// video or frame folder (consecutive frames), else 0.
+void set_temporal_default(FitCommand& o) {
+  if (!o.temporal_given) o.fit.w_temporal = one_sequence(o.images) ? kVideoTemporalWeight : 0.0f;
+}
+
 // The face model (--model, else $AUFACE_MODEL) and the options that depend on each other.
 void resolve_options(FitCommand& o) {
   if (o.model.empty()) {
@@ -153,7 +159,7 @@ void resolve_options(FitCommand& o) {
   }
   o.prep.align = !o.no_align;
   o.prep.skin_mask = !o.no_skin;
-  if (!o.temporal_given && one_sequence(o.images)) o.fit.w_temporal = kVideoTemporalWeight;
+  set_temporal_default(o);
   if (o.fit.focal_log_sigma > 0 && o.camera.resolved() != "pinhole")
     throw InputError("fit: --focal-sigma refines a pinhole camera's focal length: add --camera pinhole");
   results::check_camera_choice(o.camera);
@@ -182,12 +188,19 @@ std::function<void(const fit::SequenceProgress&)> progress_printer(size_t faces,
   };
 }
 
-// The destination of one batch, checked first and written as one transaction
-// (io/output_folder.h).
-std::unique_ptr<io::OutputFolder> batch_output(const FitCommand& o) {
+// Every file a batch reads: its photos, videos or frame folders, landmark files, the model,
+// the landmark model and the AU prior (empty where not given).
+std::vector<std::string> batch_inputs(const FitCommand& o) {
   std::vector<std::string> inputs = o.images;
   inputs.insert(inputs.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
   inputs.insert(inputs.end(), {o.model, o.find.landmark_model, o.fit.objective.prior_file});
+  return inputs;
+}
+
+// The destination of one batch, checked first and written as one transaction
+// (io/output_folder.h).
+std::unique_ptr<io::OutputFolder> batch_output(const FitCommand& o) {
+  const std::vector<std::string> inputs = batch_inputs(o);
   // One video or frame folder can be long: its finished windows are kept beside the output
   // (.<name>.partial) so that an interrupted run goes on from there (--resume).
   return std::make_unique<io::OutputFolder>(o.out, o.overwrite, inputs, "fit",
@@ -204,10 +217,8 @@ std::string run_signature(const FitCommand& o) {
     const auto when = fs::last_write_time(p, ec).time_since_epoch().count();
     sig += "\n" + p.string() + " " + std::to_string(ec ? 0 : size) + " " + std::to_string(ec ? 0 : when);
   };
-  std::vector<std::string> files = o.images;
-  files.insert(files.end(), o.find.landmark_files.begin(), o.find.landmark_files.end());
-  files.push_back(o.model);
-  for (const std::string& f : files) {
+  for (const std::string& f : batch_inputs(o)) {
+    if (f.empty()) continue;
     std::error_code ec;
     if (!fs::is_directory(f, ec)) {
       add_file(f);
@@ -326,7 +337,7 @@ class PartialResults {
  private:
   // Each finished window's records once (its report, its outputs' entries), then the state.
   void keep(const fit::SequenceState& st) {
-    fs::create_directories(out_.path() / io::kPartialRecords);
+    io::make_folder(out_.path() / io::kPartialRecords, "the partial results");
     for (; kept_windows_ < st.report.windows.size(); ++kept_windows_) {
       const size_t n = st.report.windows[kept_windows_].frames.size();
       io::write_json(window_record(out_.path(), kept_windows_).string(),
@@ -440,11 +451,7 @@ int run_corpus(const FitCommand& o) {
     throw InputError("fit --corpus: --landmarks cannot be given for a corpus (each video's faces are detected)");
   const std::vector<CorpusItem> items = corpus_items(o.images);
   const Shard shard = parse_shard(o.shard);
-  std::error_code ec;
-  if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
-    throw InputError("fit --corpus: -o '" + o.out + "' is a file; give the folder for the corpus's result folders");
-  fs::create_directories(o.out, ec);
-  if (ec) throw InputError("fit --corpus: cannot create the folder '" + o.out + "': " + ec.message());
+  io::make_folder(o.out, "the corpus's result folders (fit --corpus -o)");
   const model::FaceModel m = model::load_model(o.model);
   vk::Context ctx(context_options(o.dev));
   io::preload_codecs();
@@ -461,7 +468,7 @@ int run_corpus(const FitCommand& o) {
       std::printf("fit: %s: done already (%s), skipped\n", items[i].input.c_str(), one.out.c_str());
       continue;
     }
-    if (!o.temporal_given) one.fit.w_temporal = one_sequence(one.images) ? kVideoTemporalWeight : 0.0f;
+    set_temporal_default(one);
     try {
       const std::unique_ptr<io::OutputFolder> out = batch_output(one);
       results::FaceFinder finder(one.find);
